@@ -1,0 +1,49 @@
+# HAMP toolkit: `make pipeline` and `make test` do all the set-up on a fresh machine.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV   := .venv
+BIN    := $(VENV)/bin
+RAW    ?= data/raw
+DB     ?= data/processed/hamp.duckdb
+MODEL  ?= data/processed/model.json
+SEED   ?= 1
+CONFIG ?=
+CONFIG_ARG := $(if $(CONFIG),--config $(CONFIG),)
+
+.PHONY: install pipeline data report test lint bench clean
+
+install: $(VENV)/.installed
+
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $@
+
+# Generate the virtual-participant demo set only when the raw folder has no manifest.
+data: install
+	@if [ ! -f $(RAW)/manifest.csv ]; then \
+		echo "no $(RAW)/manifest.csv: generating the demo data set (seed $(SEED))"; \
+		$(BIN)/hamp synth --out $(RAW) --preset demo --seed $(SEED); \
+	fi
+
+pipeline: data
+	$(BIN)/hamp run --raw $(RAW) --db $(DB) --model $(MODEL) $(CONFIG_ARG)
+	$(MAKE) report
+
+report: install
+	$(BIN)/hamp report --db $(DB) --model $(MODEL) --out reports
+
+test: install
+	$(BIN)/python -m pytest
+
+lint: install
+	$(BIN)/ruff check pipeline tests benchmarks
+	$(BIN)/mypy
+
+bench: install
+	$(BIN)/python benchmarks/ingest.py
+	$(BIN)/python benchmarks/plan.py
+	$(BIN)/python benchmarks/pipeline.py
+
+clean:
+	rm -rf $(VENV) data/processed/*.duckdb data/processed/model.json

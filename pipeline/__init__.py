@@ -1,0 +1,8 @@
+"""HAMP toolkit: human arm motion patterns from motion capture to human-like robot motion.
+
+The analysis pipeline follows the paper in ``shared/seeds`` ("Human-like motion planning of
+robotic arms based on human arm motion patterns", Robotica 2022); equations are cited as
+eq. N. Contracts (tables, model-file keys) are fixed in ``shared/SPEC.md``.
+"""
+
+__version__ = "0.1.0"

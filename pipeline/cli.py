@@ -1,0 +1,112 @@
+"""The ``hamp`` command line: one sub-command per job, each dispatching to its module.
+
+Sub-commands import their module only when called, so ``hamp --help`` stays fast and a
+problem in one part of the toolkit does not stop the others.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from pipeline import __version__
+from pipeline.errors import HampError
+
+# command -> "module:function"; the function takes the parsed namespace, returns an exit code
+COMMANDS: dict[str, str] = {
+    "ingest": "pipeline.stages.ingest:cli_main",
+    "synth": "pipeline.synth.cli:cli_main",
+    "run": "pipeline.runner:cli_run",
+    "export": "pipeline.runner:cli_export",
+    "plan": "pipeline.planner.cli:cli_main",
+    "rula": "pipeline.evaluation.cli:cli_rula",
+    "compare": "pipeline.evaluation.cli:cli_compare",
+    "report": "pipeline.reports.cli:cli_main",
+}
+
+DEFAULT_DB = "data/processed/hamp.duckdb"
+DEFAULT_MODEL = "data/processed/model.json"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every sub-command."""
+    parser = argparse.ArgumentParser(prog="hamp", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"hamp {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("ingest", help="read BVH / Motive CSV recordings into DuckDB arm tables")
+    p.add_argument("--raw", default="data/raw", help="dataset root (manifest.csv + files)")
+    p.add_argument("--db", default=DEFAULT_DB)
+    p.add_argument("--config", default=None, help="TOML config file")
+    p.add_argument("--workers", type=int, default=None, help="process-pool size (0 = CPUs)")
+    p.add_argument("--no-progress", action="store_true")
+
+    p = sub.add_parser("synth", help="generate virtual participants with planted truth")
+    p.add_argument("--out", required=True)
+    p.add_argument("--preset", choices=("demo", "paper"), default="demo")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--noise-mm", type=float, default=None)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a planted parameter (repeatable)")
+    p.add_argument("--no-bvh", action="store_true", help="write manifest and truth only")
+    p.add_argument("--no-progress", action="store_true")
+
+    p = sub.add_parser("run", help="run every stage in order and export the model")
+    p.add_argument("--raw", default="data/raw")
+    p.add_argument("--db", default=DEFAULT_DB)
+    p.add_argument("--model", default=DEFAULT_MODEL)
+    p.add_argument("--config", default=None)
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--force", action="store_true", help="rerun stages whose inputs did not change")
+    p.add_argument("--no-progress", action="store_true")
+
+    p = sub.add_parser("export", help="write the model file from an analysed database")
+    p.add_argument("--db", default=DEFAULT_DB)
+    p.add_argument("--model", default=DEFAULT_MODEL)
+    p.add_argument("--config", default=None)
+
+    p = sub.add_parser("plan", help="plan a human-like iiwa joint trajectory from a model file")
+    p.add_argument("--model", default=DEFAULT_MODEL)
+    p.add_argument("--task", choices=("pickup", "delivery"), required=True)
+    p.add_argument("--start", required=True, help="X,Y,Z[,QW,QX,QY,QZ] (base frame, m)")
+    p.add_argument("--target", required=True, help="X,Y,Z[,QW,QX,QY,QZ] (base frame, m)")
+    p.add_argument("--method", choices=("hmp", "mtpe"), default="hmp")
+    p.add_argument("--rate", type=float, default=120.0, help="samples per second")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="trajectory CSV (a .json sidecar is written)")
+    p.add_argument("--bvh", default=None, help="also write the motion as a BVH of the arm")
+
+    p = sub.add_parser("rula", help="per-frame RULA scores of a human trial or a robot CSV")
+    p.add_argument("--db", default=DEFAULT_DB)
+    p.add_argument("--trial", default=None, help="trial_id in the database")
+    p.add_argument("--robot-csv", default=None, help="a trajectory CSV written by hamp plan")
+    p.add_argument("--out", default=None, help="CSV of scores (default: stdout)")
+
+    p = sub.add_parser("compare", help="human trial vs both planners: RULA, joints, Φ and P")
+    p.add_argument("--db", default=DEFAULT_DB)
+    p.add_argument("--model", default=DEFAULT_MODEL)
+    p.add_argument("--trial", default=None, help="trial_id (default: a held-out trial)")
+    p.add_argument("--task", choices=("pickup", "delivery"), default=None)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="reports")
+
+    p = sub.add_parser("report", help="figures and index.html of the analysis")
+    p.add_argument("--db", default=DEFAULT_DB)
+    p.add_argument("--model", default=DEFAULT_MODEL)
+    p.add_argument("--out", default="reports")
+    p.add_argument("--no-animation", action="store_true")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``hamp`` script."""
+    args = build_parser().parse_args(argv)
+    module_name, func_name = COMMANDS[args.command].split(":")
+    func = getattr(importlib.import_module(module_name), func_name)
+    try:
+        return int(func(args) or 0)
+    except HampError as exc:
+        print(f"hamp {args.command}: error: {exc}", file=sys.stderr)
+        return 2
