@@ -22,6 +22,7 @@ TRIALS_COLUMNS: tuple[str, ...] = (
     "profile",  # skeleton profile name
     "unit_scale_m",  # metres per file unit
     "up_axis",  # "+y", "+z", ...
+    "fwd_x", "fwd_y", "fwd_z",  # body forward, unit horizontal vector (docs/architecture.md)
     "n_frames",
     "frame_time_s",
     "status",  # "ok" | "skipped"
