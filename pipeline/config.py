@@ -166,7 +166,8 @@ def validate_config(config: Config, source: str = "<config>") -> None:
     """Check value ranges that types alone cannot express."""
     problems: list[str] = []
     if config.filter.kind not in ("butterworth", "none"):
-        problems.append(f"[filter] kind must be 'butterworth' or 'none', got {config.filter.kind!r}")
+        problems.append(
+            f"[filter] kind must be 'butterworth' or 'none', got {config.filter.kind!r}")
     if config.filter.order < 1:
         problems.append("[filter] order must be >= 1")
     if config.filter.cutoff_hz <= 0:
