@@ -45,6 +45,9 @@ class MovementConfig:
 
     onset_fraction: float = 0.05  # of the peak fingertip speed
     min_peak_speed_mps: float = 0.05  # below this a trial has no detectable movement
+    window_method: str = "fit"  # "fit" (minimum-jerk least squares) or "corrected" (analytic)
+    fit_margin_fraction: float = 0.25  # frames this fraction of T either side enter the fit
+    min_frames: int = 10  # fewer frames in a recording or movement window: "too_few_frames"
 
 
 @dataclass(frozen=True)
@@ -56,6 +59,7 @@ class PrimitivesConfig:
     p_floor_mps: float = 0.02
     o_floor_radps: float = 0.05
     min_segment_s: float = 0.05  # shorter segments merge into a neighbour
+    profile_correction: bool = True  # extend active runs to the cosine-bell / min-jerk profile
 
 
 @dataclass(frozen=True)
@@ -72,6 +76,10 @@ class BandsConfig:
     quantiles: tuple[float, float, float] = (0.1, 0.5, 0.9)
     n_knots: int = 12
     min_trials: int = 20  # fewer trials in a task/phase: the band is not fitted
+    knot_quantile_range: tuple[float, float] = (0.02, 0.98)  # knots span these R_d quantiles
+    n_bootstrap: int = 200  # resamples for the saturation R_d interval
+    saturation_alpha: float = 0.05  # F-test level: a rise-then-plateau beats a constant
+    seed: int = 0  # bootstrap resampling
 
 
 @dataclass(frozen=True)
@@ -176,8 +184,19 @@ def validate_config(config: Config, source: str = "<config>") -> None:
         problems.append("[ingest] workers must be >= 0")
     if not 0 < config.movement.onset_fraction < 1:
         problems.append("[movement] onset_fraction must be in (0, 1)")
+    if config.movement.window_method not in ("fit", "corrected"):
+        problems.append("[movement] window_method must be 'fit' or 'corrected', got "
+                        f"{config.movement.window_method!r}")
+    if config.movement.fit_margin_fraction < 0:
+        problems.append("[movement] fit_margin_fraction must be >= 0")
+    if config.movement.min_frames < 3:
+        problems.append("[movement] min_frames must be >= 3")
     if not 0 < config.primitives.active_fraction < 1:
         problems.append("[primitives] active_fraction must be in (0, 1)")
+    if config.primitives.min_segment_s < 0:
+        problems.append("[primitives] min_segment_s must be >= 0")
+    if config.mpcsi.selection_margin < 0:
+        problems.append("[mpcsi] selection_margin must be >= 0")
     q = config.bands.quantiles
     if not (0 < q[0] < q[1] < q[2] < 1):
         problems.append(f"[bands] quantiles must be increasing inside (0, 1), got {q}")

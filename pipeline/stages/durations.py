@@ -1,0 +1,340 @@
+"""Duration laws of the swivel-angle primitive (paper §4, eq. 7; SPEC §3).
+
+Per trial: the duration ratios R_Φ = T_Φ/T, R_P = T_P/T, R_O = T_O/T and per phase
+R_Φ1 = T_Φ1/T1, R_Φ2 = T_Φ2/T2; the ranges Φ_M, P_M (largest ΔΦ, ΔP among a participant's
+ok trials of a task) and R_d = (ΔΦ/Φ_M)/(ΔP/P_M) (eq. 7), R_d1 and R_d2 with the per-phase
+changes and the same Φ_M, P_M.
+
+Per task and scope (whole movement, phase 1, phase 2): the R_Φ–R_d band of paper Fig. 6 as
+quantile regressions (statsmodels ``QuantReg``) on a piecewise-linear basis in R_d with
+breaks at the knots, so that linear interpolation between the knot values *is* the fitted
+curve; and the saturation R_d — the breakpoint of a rise-then-plateau (segmented) least
+squares fit, with a bootstrap 95 % interval (paper §4.2 reads 1.8 and 1.6 off its plots).
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+from scipy import stats
+from statsmodels.regression.quantile_regression import QuantReg
+from statsmodels.tools.sm_exceptions import IterationLimitWarning
+
+from pipeline import tables
+from pipeline.config import BandsConfig
+from pipeline.stages import Stage
+
+if TYPE_CHECKING:
+    import duckdb
+
+    from pipeline.config import Config
+
+SCOPES: tuple[str, ...] = ("whole", "1", "2")
+# scope -> (R_d column, R_Φ column) of the durations table
+SCOPE_COLUMNS: dict[str, tuple[str, str]] = {
+    "whole": ("r_d", "r_phi"),
+    "1": ("r_d1", "r_phi1"),
+    "2": ("r_d2", "r_phi2"),
+}
+_GRID_SIZE = 241  # candidate breakpoints of the segmented fit
+ELEMENT_DURATIONS = "element_durations"  # written by the primitives stage
+
+
+def _ratio(num: pd.Series, den: pd.Series) -> pd.Series:
+    """num/den with NaN where the denominator is not a positive finite number."""
+    den = den.astype(float)
+    return (num.astype(float) / den.where(den > 0)).astype(float)
+
+
+def compute_durations(movements: pd.DataFrame, element_durations: pd.DataFrame) -> pd.DataFrame:
+    """Duration ratios and R_d per trial (paper §4.1, eq. 7; SPEC §3).
+
+    Parameters
+    ----------
+    movements
+        The ``movements`` table: ``trial_id, participant, task, status, reason, T_s, T1_s,
+        T2_s, delta_phi_rad, delta_phi1_rad, delta_phi2_rad, delta_p_m, delta_p1_m,
+        delta_p2_m`` (seconds, radians, metres).
+    element_durations
+        The ``element_durations`` table: ``trial_id, T_phi_s, T_p_s, T_o_s, T_phi1_s,
+        T_phi2_s`` (seconds).
+
+    Returns
+    -------
+    DataFrame
+        One row per movement, columns ``tables.DURATIONS_COLUMNS``. ``status`` is the
+        movement's own status when it is not ``ok``; ``single_trial`` when the participant
+        has one ok trial of the task (Φ_M = ΔΦ and P_M = ΔP, so R_d ≡ 1 carries no
+        information and is NULL); ``no_r_d`` when Φ_M, P_M or ΔP is zero. Ratios are NULL
+        where a duration is missing or a denominator is zero.
+    """
+    d = movements.merge(element_durations, on="trial_id", how="left", validate="one_to_one")
+    ok = d["status"].eq("ok")
+    out = pd.DataFrame({c: d[c] for c in ("trial_id", "participant", "task")})
+    out["status"] = d["status"].astype(str)
+    out["reason"] = d["reason"].astype(object).where(~ok, None)
+    for ratio, num, den in (("r_phi", "T_phi_s", "T_s"), ("r_p", "T_p_s", "T_s"),
+                            ("r_o", "T_o_s", "T_s"), ("r_phi1", "T_phi1_s", "T1_s"),
+                            ("r_phi2", "T_phi2_s", "T2_s")):
+        out[ratio] = _ratio(d[num], d[den]).where(ok)
+    changes = ("delta_phi_rad", "delta_phi1_rad", "delta_phi2_rad",
+               "delta_p_m", "delta_p1_m", "delta_p2_m")
+    for c in changes:
+        out[c] = d[c].astype(float).where(ok)
+
+    groups = out.loc[ok].groupby(["participant", "task"], dropna=False)
+    out["phi_M_rad"] = groups["delta_phi_rad"].transform("max")
+    out["p_M_m"] = groups["delta_p_m"].transform("max")
+    n_ok = groups["trial_id"].transform("count").reindex(out.index)
+
+    for rd, dphi, dp in (("r_d", "delta_phi_rad", "delta_p_m"),
+                         ("r_d1", "delta_phi1_rad", "delta_p1_m"),
+                         ("r_d2", "delta_phi2_rad", "delta_p2_m")):
+        out[rd] = _ratio(_ratio(out[dphi], out["phi_M_rad"]), _ratio(out[dp], out["p_M_m"]))
+
+    single = ok & n_ok.eq(1)
+    no_range = ok & ~single & ~(out["phi_M_rad"].gt(0) & out["p_M_m"].gt(0)
+                                & out["delta_p_m"].gt(0))
+    out.loc[single | no_range, ["r_d", "r_d1", "r_d2"]] = np.nan
+    out.loc[single, "status"] = "single_trial"
+    out.loc[single, "reason"] = ("the participant has a single ok trial of this task: "
+                                 "Φ_M and P_M are that trial's own changes, R_d is undefined")
+    out.loc[no_range, "status"] = "no_r_d"
+    out.loc[no_range, "reason"] = "Φ_M, P_M or ΔP is zero: R_d (eq. 7) is undefined"
+    out = out.loc[:, list(tables.DURATIONS_COLUMNS)].reset_index(drop=True)
+    return typed(out, strings=("trial_id", "participant", "task", "status", "reason"))
+
+
+def _hinge_basis(x: NDArray[np.float64], knots: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Piecewise-linear basis [1, x, (x − k)+ for the interior knots], shape (N, K)."""
+    interior = knots[1:-1]
+    return np.column_stack([np.ones_like(x), x, np.maximum(x[:, None] - interior, 0.0)])
+
+
+def fit_band(r_d: NDArray[np.float64], r_phi: NDArray[np.float64], config: BandsConfig
+             ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Quantile curves of R_Φ over R_d on knots (paper Fig. 6).
+
+    Parameters
+    ----------
+    r_d, r_phi
+        Shape (N,), finite.
+    config
+        ``quantiles`` (lo, median, hi), ``n_knots``, ``knot_quantile_range``.
+
+    Returns
+    -------
+    knots, values
+        Knots in R_d, shape (K,), at evenly spaced quantiles of ``r_d``; the fitted
+        quantiles of R_Φ at the knots, shape (3, K), non-crossing (sorted per knot, the
+        rearrangement of Chernozhukov et al. 2010) and clipped to [0, 1].
+    """
+    q_lo, q_hi = config.knot_quantile_range
+    knots = np.unique(np.quantile(r_d, np.linspace(q_lo, q_hi, config.n_knots)))
+    if knots.size < 2:
+        raise ValueError("R_d takes a single value: no band can be fitted")
+    x = np.clip(r_d, knots[0], knots[-1])  # the band is not extrapolated past the knots
+    exog = _hinge_basis(x, knots)
+    at_knots = _hinge_basis(knots, knots)
+    values = np.empty((len(config.quantiles), knots.size))
+    model = QuantReg(r_phi, exog)
+    # the covariance statsmodels computes after the fit (unused here) divides by zero when
+    # the residuals vanish; the quantile coefficients themselves are unaffected
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", IterationLimitWarning)
+        for i, q in enumerate(config.quantiles):
+            values[i] = at_knots @ model.fit(q=q, max_iter=2000).params
+    return knots, np.clip(np.sort(values, axis=0), 0.0, 1.0)
+
+
+def _segmented_sse(xs: NDArray[np.float64], ys: NDArray[np.float64],
+                   weights: NDArray[np.float64], grid: NDArray[np.float64]
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Least squares of y = c + s·min(x − b, 0) for every breakpoint b of ``grid``.
+
+    ``xs`` is sorted; ``weights`` (B, N) are bootstrap counts (a row of ones is the plain
+    fit). Prefix sums give every breakpoint's normal equations at once, O(B·(N + G)).
+    Returns SSE, slope s and plateau c, each (B, G); SSE is the constant fit's where s ≤ 0.
+    """
+    zero = np.zeros((weights.shape[0], 1))
+
+    def prefix(v: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.concatenate([zero, np.cumsum(weights * v, axis=1)], axis=1)
+
+    idx = np.searchsorted(xs, grid)  # points left of b: x < b
+    sw, sx, sxx = prefix(np.ones_like(xs)), prefix(xs), prefix(xs * xs)
+    sy, sxy = prefix(ys), prefix(xs * ys)
+    w_tot, y_tot, yy_tot = sw[:, -1:], sy[:, -1:], prefix(ys * ys)[:, -1:]
+    b = grid[None, :]
+    su = sx[:, idx] - b * sw[:, idx]  # Σ w u with u = min(x − b, 0)
+    suu = sxx[:, idx] - 2 * b * sx[:, idx] + b * b * sw[:, idx]
+    suy = sxy[:, idx] - b * sy[:, idx]
+    var_u = suu - su * su / w_tot
+    cov = suy - su * y_tot / w_tot
+    sst = yy_tot - y_tot * y_tot / w_tot
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slope = np.where(var_u > 1e-12 * w_tot, cov / var_u, 0.0)
+    rising = slope > 0
+    sse = np.where(rising, sst - slope * cov, sst)
+    plateau = (y_tot - slope * su) / w_tot
+    return sse, slope, plateau
+
+
+def fit_saturation(r_d: NDArray[np.float64], r_phi: NDArray[np.float64], config: BandsConfig,
+                   span: tuple[float, float]) -> dict[str, Any]:
+    """Saturation R_d: the breakpoint b of R_Φ = c + s·min(R_d − b, 0) (paper §4.2).
+
+    The breakpoint is found by grid search over ``span`` (the band's knot range), each
+    candidate solved by least squares; its 95 % interval is the percentile interval of the
+    breakpoints of ``config.n_bootstrap`` resamples of the trials.
+
+    Returns
+    -------
+    dict
+        ``status``: ``ok``; ``flat`` when the rise-then-plateau does not beat a constant at
+        level ``config.saturation_alpha`` (F-test, 2 extra parameters) — R_Φ is saturated
+        over the whole range and ``saturation_r_d`` is the range's lower end; ``no_plateau``
+        when the best breakpoint is the range's upper end (R_Φ still rising, no saturation
+        seen: ``saturation_r_d`` None). Plus ``reason``, ``saturation_r_d`` and its ``_lo``,
+        ``_hi``, ``saturation_r_phi`` (plateau c), ``slope`` (s) and ``p_value``.
+    """
+    order = np.argsort(r_d, kind="stable")
+    xs, ys = r_d[order], r_phi[order]
+    n = xs.size
+    grid = np.linspace(span[0], span[1], _GRID_SIZE)
+    rng = np.random.default_rng(config.seed)
+    boot = rng.multinomial(n, np.full(n, 1.0 / n), size=config.n_bootstrap).astype(float)
+    weights = np.vstack([np.ones((1, n)), boot])
+    sse, slope, plateau = _segmented_sse(xs, ys, weights, grid)
+    best = np.argmin(sse, axis=1)
+    sse0 = float(np.sum((ys - ys.mean()) ** 2))
+    sse1 = float(sse[0, best[0]])
+    dof = n - 3
+    f_stat = ((sse0 - sse1) / 2) / (sse1 / dof) if sse1 > 0 and dof > 0 else np.inf
+    p_value = float(stats.f.sf(f_stat, 2, dof)) if dof > 0 else 1.0
+    result: dict[str, Any] = {
+        "status": "ok", "reason": None, "saturation_r_d": float(grid[best[0]]),
+        "saturation_r_d_lo": None, "saturation_r_d_hi": None,
+        "saturation_r_phi": float(plateau[0, best[0]]), "slope": float(slope[0, best[0]]),
+        "p_value": p_value,
+    }
+    if p_value >= config.saturation_alpha or slope[0, best[0]] <= 0:
+        result.update(status="flat", saturation_r_d=float(span[0]), slope=0.0,
+                      saturation_r_phi=float(ys.mean()),
+                      reason=f"no rise of R_Φ with R_d (F-test p = {p_value:.3g}): "
+                             "saturated over the whole R_d range")
+        return result
+    if best[0] == grid.size - 1:
+        result.update(status="no_plateau", saturation_r_d=None,
+                      reason="R_Φ still rises at the top of the R_d range: no saturation seen")
+        return result
+    lo, hi = np.percentile(grid[best[1:]], [2.5, 97.5])
+    result.update(saturation_r_d_lo=float(lo), saturation_r_d_hi=float(hi))
+    return result
+
+
+def compute_r_phi_bands(durations: pd.DataFrame, config: BandsConfig
+                        ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """R_Φ–R_d bands and saturation per task and scope (paper Fig. 6, §4.2).
+
+    Parameters
+    ----------
+    durations
+        The ``durations`` table (:func:`compute_durations`); only ``status == 'ok'`` rows
+        with finite R_d and R_Φ of the scope are used.
+    config
+        The ``[bands]`` section.
+
+    Returns
+    -------
+    bands, saturation
+        ``bands``: columns ``tables.R_PHI_BANDS_COLUMNS``, one row per knot of every fitted
+        task and scope. ``saturation``: ``tables.R_PHI_SATURATION_COLUMNS``, one row per task
+        and scope; ``status`` is ``insufficient_data`` (with the count in ``reason``) when
+        fewer than ``config.min_trials`` trials qualify, and then no band rows exist.
+    """
+    band_rows: list[pd.DataFrame] = []
+    sat_rows: list[dict[str, Any]] = []
+    ok = durations[durations["status"].eq("ok")]
+    for task in sorted(durations["task"].dropna().unique()):
+        of_task = ok[ok["task"].eq(task)]
+        for scope in SCOPES:
+            x_col, y_col = SCOPE_COLUMNS[scope]
+            x = of_task[x_col].to_numpy(dtype=float)
+            y = of_task[y_col].to_numpy(dtype=float)
+            keep = np.isfinite(x) & np.isfinite(y)
+            x, y = x[keep], y[keep]
+            row: dict[str, Any] = {"task": task, "scope": scope, "n": int(x.size)}
+            if x.size < config.min_trials or np.unique(x).size < 3:
+                sat_rows.append(row | {
+                    "status": "insufficient_data",
+                    "reason": f"{x.size} trials with R_d and R_Φ (at least "
+                              f"{config.min_trials} distinct are needed): band not fitted"})
+                continue
+            knots, values = fit_band(x, y, config)
+            band_rows.append(pd.DataFrame({
+                "task": task, "scope": scope, "knot": np.arange(knots.size), "r_d": knots,
+                "lo": values[0], "median": values[1], "hi": values[2]}))
+            sat_rows.append(row | fit_saturation(x, y, config, (knots[0], knots[-1])))
+    bands = (pd.concat(band_rows, ignore_index=True) if band_rows
+             else pd.DataFrame(columns=list(tables.R_PHI_BANDS_COLUMNS)))
+    saturation = pd.DataFrame(sat_rows, columns=list(tables.R_PHI_SATURATION_COLUMNS))
+    return (typed(bands.loc[:, list(tables.R_PHI_BANDS_COLUMNS)], strings=("task", "scope"),
+                  integers=("knot",)),
+            typed(saturation, strings=("task", "scope", "status", "reason"), integers=("n",)))
+
+
+def typed(frame: pd.DataFrame, strings: tuple[str, ...] = (), integers: tuple[str, ...] = ()
+          ) -> pd.DataFrame:
+    """Give every column a definite dtype: listed strings and nullable integers, else float.
+
+    DuckDB types an all-NULL object column as ``"NULL"``; typed columns keep the table's
+    schema stable even when a column is empty or entirely NULL (NaN is stored as NULL).
+    """
+    out = frame.copy()
+    for c in out.columns:
+        dtype: str = "string" if c in strings else "Int64" if c in integers else "float64"
+        out[c] = out[c].astype(dtype)  # type: ignore[call-overload]
+    return out
+
+
+def write_tables(con: duckdb.DuckDBPyConnection, frames: dict[str, pd.DataFrame]
+                 ) -> dict[str, int]:
+    """Replace whole tables from frames inside one transaction; return the row counts.
+
+    Shared by the duration-law, Fitts and posture stages.
+    """
+    con.execute("BEGIN TRANSACTION")
+    try:
+        for name, frame in frames.items():
+            con.register("_frame", frame)
+            con.execute(f'CREATE OR REPLACE TABLE "{name}" AS SELECT * FROM _frame')
+            con.unregister("_frame")
+        con.execute("COMMIT")
+    except BaseException:
+        con.execute("ROLLBACK")
+        raise
+    return {name: len(frame) for name, frame in frames.items()}
+
+
+def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
+    """Read ``movements`` and ``element_durations``; write the three duration tables."""
+    movements = con.execute(f"SELECT * FROM {tables.MOVEMENTS}").df()
+    elements = con.execute(f"SELECT * FROM {ELEMENT_DURATIONS}").df()
+    durations = compute_durations(movements, elements)
+    bands, saturation = compute_r_phi_bands(durations, config.bands)
+    return write_tables(con, {tables.DURATIONS: durations, tables.R_PHI_BANDS: bands,
+                              tables.R_PHI_SATURATION: saturation})
+
+
+STAGE = Stage(
+    name="durations",
+    reads=(tables.MOVEMENTS, ELEMENT_DURATIONS),
+    writes=(tables.DURATIONS, tables.R_PHI_BANDS, tables.R_PHI_SATURATION),
+    config_sections=("bands",),
+    run=run,
+)

@@ -1,0 +1,183 @@
+"""Duration laws: ratios, R_d (eq. 7), R_Φ–R_d bands and saturation (paper §4, Fig. 6)."""
+
+from __future__ import annotations
+
+import duckdb
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pipeline import tables
+from pipeline.config import BandsConfig, Config
+from pipeline.stages import durations as dur
+
+
+def _movements(rows: list[dict]) -> pd.DataFrame:
+    base = {"status": "ok", "reason": None, "T_s": 1.0, "T1_s": 0.5, "T2_s": 0.5,
+            "delta_phi1_rad": 0.1, "delta_phi2_rad": 0.1, "delta_p1_m": 0.1, "delta_p2_m": 0.1}
+    return pd.DataFrame([base | r for r in rows])
+
+
+def _elements(trial_ids: list[str]) -> pd.DataFrame:
+    return pd.DataFrame({"trial_id": trial_ids, "T_phi_s": 0.6, "T_p_s": 0.95, "T_o_s": 0.9,
+                         "T_phi1_s": 0.5, "T_phi2_s": 0.2})
+
+
+def test_r_d_known_answer_and_statuses():
+    mv = _movements([
+        {"trial_id": "a", "participant": "p1", "task": "pickup", "delta_phi_rad": 0.5,
+         "delta_p_m": 0.4, "delta_phi1_rad": 0.25, "delta_p1_m": 0.1},
+        {"trial_id": "b", "participant": "p1", "task": "pickup", "delta_phi_rad": 1.0,
+         "delta_p_m": 0.2},
+        {"trial_id": "c", "participant": "p2", "task": "pickup", "delta_phi_rad": 0.3,
+         "delta_p_m": 0.3},
+        {"trial_id": "d", "participant": "p1", "task": "pickup", "status": "no_peak",
+         "reason": "peak at the end of the recording", "delta_phi_rad": 9.0, "delta_p_m": 9.0},
+    ])
+    out = dur.compute_durations(mv, _elements(["a", "b", "c", "d"])).set_index("trial_id")
+    assert list(out.reset_index().columns) == list(tables.DURATIONS_COLUMNS)
+    # Φ_M = 1.0, P_M = 0.4 (the failed trial d does not count)
+    np.testing.assert_allclose(out.loc[["a", "b"], "phi_M_rad"], 1.0, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out.loc[["a", "b"], "p_M_m"], 0.4, rtol=0, atol=1e-12)
+    # R_d(a) = (0.5/1)/(0.4/0.4) = 0.5, R_d(b) = (1/1)/(0.2/0.4) = 2, R_d1(a) = 0.25/0.25 = 1
+    np.testing.assert_allclose(out.loc[["a", "b"], "r_d"], [0.5, 2.0], rtol=1e-12)
+    np.testing.assert_allclose(out.loc["a", "r_d1"], 1.0, rtol=1e-12)
+    np.testing.assert_allclose(out.loc["a", ["r_phi", "r_p", "r_o", "r_phi1", "r_phi2"]],
+                               [0.6, 0.95, 0.9, 1.0, 0.4], rtol=1e-12)
+    assert out.loc["c", "status"] == "single_trial" and pd.isna(out.loc["c", "r_d"])
+    assert "single ok trial" in out.loc["c", "reason"]
+    assert out.loc["d", "status"] == "no_peak" and pd.isna(out.loc["d", "r_phi"])
+    assert out.loc["d", "reason"] == "peak at the end of the recording"
+
+
+def test_zero_change_gives_no_r_d():
+    mv = _movements([
+        {"trial_id": "a", "participant": "p1", "task": "delivery", "delta_phi_rad": 0.0,
+         "delta_p_m": 0.3},
+        {"trial_id": "b", "participant": "p1", "task": "delivery", "delta_phi_rad": 0.0,
+         "delta_p_m": 0.2},
+    ])
+    out = dur.compute_durations(mv, _elements(["a", "b"]))
+    assert (out["status"] == "no_r_d").all() and out["r_d"].isna().all()
+
+
+@settings(max_examples=40, deadline=None)
+@given(phi_scale=st.floats(0.01, 100.0), p_scale=st.floats(0.01, 100.0),
+       seed=st.integers(0, 2**16))
+def test_r_d_invariant_to_participant_units(phi_scale, p_scale, seed):
+    """Eq. 7 normalises by the participant's own ranges: scaling all ΔΦ or all ΔP of a
+    participant leaves R_d unchanged (the point of R_d, paper §4.1)."""
+    rng = np.random.default_rng(seed)
+    n = 6
+    rows = [{"trial_id": str(i), "participant": "p", "task": "pickup",
+             "delta_phi_rad": rng.uniform(0.05, 1.0), "delta_p_m": rng.uniform(0.05, 0.5)}
+            for i in range(n)]
+    mv = _movements(rows)
+    scaled = mv.assign(delta_phi_rad=mv["delta_phi_rad"] * phi_scale,
+                       delta_p_m=mv["delta_p_m"] * p_scale)
+    el = _elements([str(i) for i in range(n)])
+    a = dur.compute_durations(mv, el)["r_d"].to_numpy()
+    b = dur.compute_durations(scaled, el)["r_d"].to_numpy()
+    np.testing.assert_allclose(a, b, rtol=1e-9)
+    assert np.nanmax(a) <= 1.0 / np.min(mv["delta_p_m"] / mv["delta_p_m"].max()) + 1e-9
+
+
+def _planted(n: int, breakpoint: float, plateau: float, slope: float, noise: float,
+             seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    r_d = rng.uniform(0.2, 3.0, n)
+    r_phi = plateau + slope * np.minimum(r_d - breakpoint, 0) + rng.uniform(-noise, noise, n)
+    return r_d, r_phi
+
+
+def test_segmented_sse_matches_scalar_least_squares():
+    r_d, r_phi = _planted(300, 1.6, 0.92, 0.3, 0.04)
+    order = np.argsort(r_d)
+    xs, ys = r_d[order], r_phi[order]
+    grid = np.array([0.8, 1.3, 2.2])
+    sse, slope, plateau = dur._segmented_sse(xs, ys, np.ones((1, xs.size)), grid)
+    for j, b in enumerate(grid):
+        design = np.column_stack([np.ones_like(xs), np.minimum(xs - b, 0)])
+        coef, res, *_ = np.linalg.lstsq(design, ys, rcond=None)
+        np.testing.assert_allclose([plateau[0, j], slope[0, j]], coef, rtol=1e-9)
+        np.testing.assert_allclose(sse[0, j], res[0], rtol=1e-9)
+
+
+@pytest.mark.parametrize(("breakpoint", "plateau"), [(1.8, 0.90), (1.6, 0.92), (1.2, 0.8)])
+def test_saturation_recovers_planted_breakpoint(breakpoint, plateau):
+    """600 trials, uniform noise ±0.04 (the paper's ±4 %): the breakpoint is found within
+    0.1 and inside its bootstrap interval; the plateau level within 0.01."""
+    r_d, r_phi = _planted(600, breakpoint, plateau, 0.3, 0.04, seed=3)
+    fit = dur.fit_saturation(r_d, r_phi, BandsConfig(n_bootstrap=100), (0.3, 2.9))
+    assert fit["status"] == "ok" and fit["p_value"] < 1e-6
+    assert abs(fit["saturation_r_d"] - breakpoint) < 0.1
+    assert fit["saturation_r_d_lo"] <= breakpoint <= fit["saturation_r_d_hi"]
+    assert abs(fit["saturation_r_phi"] - plateau) < 0.01
+    assert abs(fit["slope"] - 0.3) < 0.05
+
+
+def test_saturation_flat_and_still_rising():
+    rng = np.random.default_rng(1)
+    r_d = rng.uniform(0.2, 3.0, 400)
+    flat = dur.fit_saturation(r_d, 0.98 + rng.uniform(-0.02, 0.02, 400), BandsConfig(),
+                              (0.3, 2.9))
+    assert flat["status"] == "flat" and flat["saturation_r_d"] == 0.3
+    rising = dur.fit_saturation(r_d, 0.3 + 0.2 * r_d + rng.uniform(-0.02, 0.02, 400),
+                                BandsConfig(), (0.3, 2.9))
+    assert rising["status"] == "no_plateau" and rising["saturation_r_d"] is None
+
+
+def test_band_median_and_spread_follow_planted_relation():
+    """Uniform noise ±0.04: the 10/50/90 % quantiles are the curve −0.032, +0, +0.032.
+    With 2,000 trials the fitted quantiles are within 0.015 of them at every knot."""
+    bp, plateau, slope = 1.6, 0.92, 0.3
+    r_d, r_phi = _planted(2000, bp, plateau, slope, 0.04, seed=5)
+    knots, values = dur.fit_band(r_d, r_phi, BandsConfig())
+    truth = plateau + slope * np.minimum(knots - bp, 0)
+    for offset, fitted in zip((-0.032, 0.0, 0.032), values, strict=True):
+        np.testing.assert_allclose(fitted, truth + offset, atol=0.015)
+    assert np.all(np.diff(knots) > 0) and np.all(np.diff(values, axis=0) >= 0)
+
+
+def _durations_frame(n: int, task: str = "delivery") -> pd.DataFrame:
+    r_d, r_phi = _planted(n, 1.6, 0.92, 0.3, 0.04, seed=2)
+    r_d1, r_phi1 = _planted(n, 1.8, 0.95, 0.3, 0.04, seed=3)
+    r_d2, r_phi2 = _planted(n, 1.6, 0.93, 0.3, 0.04, seed=4)
+    return pd.DataFrame({"trial_id": [f"t{i}" for i in range(n)], "participant": "p",
+                         "task": task, "status": "ok", "reason": None, "r_d": r_d,
+                         "r_phi": r_phi, "r_d1": r_d1, "r_phi1": r_phi1, "r_d2": r_d2,
+                         "r_phi2": r_phi2})
+
+
+def test_bands_per_task_and_scope_and_too_few_trials():
+    frame = pd.concat([_durations_frame(300), _durations_frame(10, "pickup")])
+    bands, sat = dur.compute_r_phi_bands(frame, BandsConfig(n_bootstrap=50))
+    assert list(bands.columns) == list(tables.R_PHI_BANDS_COLUMNS)
+    assert list(sat.columns) == list(tables.R_PHI_SATURATION_COLUMNS)
+    assert set(bands["task"]) == {"delivery"}
+    assert (bands.groupby("scope").size() == 12).all()
+    sat = sat.set_index(["task", "scope"])
+    np.testing.assert_allclose(sat.loc[("delivery", "1"), "saturation_r_d"], 1.8, atol=0.15)
+    np.testing.assert_allclose(sat.loc[("delivery", "2"), "saturation_r_d"], 1.6, atol=0.15)
+    pickup = sat.loc["pickup"]
+    assert (pickup["status"] == "insufficient_data").all()
+    assert pickup["saturation_r_d"].isna().all()
+    assert "10 trials" in pickup.loc["whole", "reason"]
+
+
+def test_stage_run_writes_typed_tables():
+    con = duckdb.connect()
+    mv = _movements([{"trial_id": f"t{i}", "participant": f"p{i % 3}", "task": "pickup",
+                      "delta_phi_rad": 0.1 + 0.01 * i, "delta_p_m": 0.3 - 0.005 * i}
+                     for i in range(30)])
+    con.register("mv", mv)
+    con.execute(f"CREATE TABLE {tables.MOVEMENTS} AS SELECT * FROM mv")
+    con.register("el", _elements(list(mv["trial_id"])))
+    con.execute(f"CREATE TABLE {dur.ELEMENT_DURATIONS} AS SELECT * FROM el")
+    rows = dur.STAGE.run(con, Config())
+    assert rows[tables.DURATIONS] == 30
+    types = dict(con.execute(f"SELECT column_name, data_type FROM information_schema.columns "
+                             f"WHERE table_name = '{tables.R_PHI_SATURATION}'").fetchall())
+    assert types["saturation_r_d"] == "DOUBLE" and types["reason"] == "VARCHAR"
