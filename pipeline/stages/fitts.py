@@ -1,0 +1,91 @@
+"""Fitts' law T = a + b·log2(2A/W) per task (paper eq. 8, §5.3).
+
+Ordinary least squares (statsmodels) of the movement duration T on the index of difficulty
+log2(2A/W) over a task's ok movements, with A the fingertip distance from start to target
+and W the target width from the manifest (``[fitts] default_width_m``, the paper's 20 mm,
+where the manifest leaves it empty).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pandas as pd
+import statsmodels.api as sm
+
+from pipeline import tables
+from pipeline.config import FittsConfig
+from pipeline.stages import Stage
+from pipeline.stages.durations import typed, write_tables
+
+if TYPE_CHECKING:
+    import duckdb
+
+    from pipeline.config import Config
+
+
+def index_of_difficulty(a_m: np.ndarray, w_m: np.ndarray) -> np.ndarray:
+    """Index of difficulty log2(2A/W) in bits (eq. 8); A, W in metres, any equal shapes."""
+    return np.log2(2.0 * np.asarray(a_m, dtype=float) / np.asarray(w_m, dtype=float))
+
+
+def compute_fitts(movements: pd.DataFrame, config: FittsConfig) -> pd.DataFrame:
+    """Fit eq. 8 per task.
+
+    Parameters
+    ----------
+    movements
+        The ``movements`` table: ``task, status, T_s, A_m, target_width_m`` (s, m, m).
+    config
+        The ``[fitts]`` section: ``default_width_m`` and ``min_trials``.
+
+    Returns
+    -------
+    DataFrame
+        Columns ``tables.FITTS_COLUMNS``, one row per task: intercept ``a`` (s), slope ``b``
+        (s/bit), their 95 % confidence limits, r², the number ``n`` of trials fitted and
+        ``W_m`` (the median target width used). ``status`` is ``insufficient_data`` with a
+        reason when fewer than ``min_trials`` trials qualify or the index of difficulty does
+        not vary; the coefficients are then NULL.
+    """
+    width = movements["target_width_m"].astype(float)
+    width = width.where(width > 0, config.default_width_m)
+    usable = (movements["status"].eq("ok") & np.isfinite(movements["T_s"].astype(float))
+              & movements["A_m"].astype(float).gt(0))
+    frame = pd.DataFrame({"task": movements["task"], "T_s": movements["T_s"].astype(float),
+                          "A_m": movements["A_m"].astype(float), "W_m": width})[usable]
+    rows: list[dict[str, Any]] = []
+    for task in sorted(movements["task"].dropna().unique()):
+        of_task = frame[frame["task"].eq(task)]
+        ident = index_of_difficulty(of_task["A_m"].to_numpy(), of_task["W_m"].to_numpy())
+        row: dict[str, Any] = {
+            "task": task, "n": len(of_task),
+            "W_m": float(of_task["W_m"].median()) if len(of_task) else config.default_width_m}
+        if len(of_task) < max(config.min_trials, 3) or np.ptp(ident) <= 0:
+            rows.append(row | {"status": "insufficient_data",
+                               "reason": f"{len(of_task)} ok trials with distinct distances "
+                                         f"(at least {max(config.min_trials, 3)} needed)"})
+            continue
+        fit = sm.OLS(of_task["T_s"].to_numpy(), sm.add_constant(ident)).fit()
+        (a_lo, a_hi), (b_lo, b_hi) = fit.conf_int(alpha=0.05)
+        rows.append(row | {"status": "ok", "reason": None, "a": fit.params[0],
+                           "b": fit.params[1], "a_lo": a_lo, "a_hi": a_hi, "b_lo": b_lo,
+                           "b_hi": b_hi, "r2": fit.rsquared})
+    out = pd.DataFrame(rows, columns=list(tables.FITTS_COLUMNS))
+    return typed(out, strings=("task", "status", "reason"), integers=("n",))
+
+
+def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
+    """Read ``movements``; write ``fitts``."""
+    movements = con.execute(f"SELECT * FROM {tables.MOVEMENTS}").df()
+    return write_tables(con, {tables.FITTS: compute_fitts(movements, config.fitts)})
+
+
+STAGE = Stage(
+    name="fitts",
+    reads=(tables.MOVEMENTS,),
+    writes=(tables.FITTS,),
+    config_sections=("fitts",),
+    run=run,
+)
