@@ -1,0 +1,1 @@
+"""Evaluation of planned motions against human ones: RULA scores and the comparison (§6)."""
