@@ -251,8 +251,10 @@ def compute_rula_angles(
 
     # wrist twist: hand rotation since frame 0 about the forearm, swing of the forearm removed
     swing_axis = np.cross(g[0], g)
-    swing_angle = np.arctan2(np.linalg.norm(swing_axis, axis=-1), g @ g[0])
-    swing_rv = np.nan_to_num(_unit(swing_axis) * swing_angle[:, None])
+    sin_swing = np.linalg.norm(swing_axis, axis=-1, keepdims=True)
+    swing_unit = np.divide(swing_axis, sin_swing, out=np.zeros_like(swing_axis),
+                           where=sin_swing > 1e-12)
+    swing_rv = swing_unit * np.arctan2(sin_swing, (g @ g[0])[:, None])
     twist_rot = rot * rot[0].inv() * Rotation.from_rotvec(swing_rv).inv()
     quat = twist_rot.as_quat(scalar_first=True)
     twist = 2.0 * np.arctan2(np.sum(quat[:, 1:] * g, axis=-1), quat[:, 0])
