@@ -1,0 +1,217 @@
+"""Movement window and phases (SPEC §3) on generated minimum-jerk reaches with known T."""
+
+from __future__ import annotations
+
+import duckdb
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.signal import butter, filtfilt
+
+from pipeline import tables
+from pipeline.config import Config, MovementConfig
+from pipeline.stages.movements import (
+    STAGE,
+    compute_movements,
+    cosine_bell_cut_fraction,
+    minimum_jerk_cut_fraction,
+    minimum_jerk_speed,
+)
+
+RATE_HZ = 120.0
+
+
+def _minimum_jerk_position(x: np.ndarray) -> np.ndarray:
+    x = np.clip(x, 0.0, 1.0)
+    return 10 * x**3 - 15 * x**4 + 6 * x**5
+
+
+def _cosine_bell_angle(x: np.ndarray) -> np.ndarray:
+    """Integral of the cosine-bell speed of eq. 11–12, normalised to rise from 0 to 1."""
+    x = np.clip(x, 0.0, 1.0)
+    return x - np.sin(2 * np.pi * x) / (2 * np.pi)
+
+
+def make_trial_frames(trial_id: str = "t1", *, T_s: float = 0.8, pre_s: float = 0.5,
+                      post_s: float = 0.5, A_m: float = 0.35, phi=(0.0, 0.8, 0.6),
+                      o=(0.0, 1.0, 1.2), noise_m: float = 0.0, filtered: bool = False,
+                      seed: int = 0, p0=(0.1, 0.2, 0.3), phi0_rad: float = 0.4,
+                      t_start_s: float = 0.0) -> pd.DataFrame:
+    """``arm_frames``-shaped rows of one generated reach.
+
+    The fingertip follows a minimum-jerk path (eq. 13) from ``p0`` over ``A_m`` during
+    [pre_s, pre_s + T_s]; Φ and the hand rotation angle follow cosine-bell speeds (eq. 11–12)
+    given as (onset as a fraction of T, duration as a fraction of T, change in rad). With
+    ``filtered`` the signals pass the pipeline's default zero-lag 4th-order 6 Hz Butterworth
+    before differentiation, as the ingest stage does.
+    """
+    rng = np.random.default_rng(seed)
+    n = round((pre_s + T_s + post_s) * RATE_HZ) + 1
+    t = t_start_s + np.arange(n) / RATE_HZ
+    x = (t - t_start_s - pre_s) / T_s
+    direction = np.array([0.6, 0.0, 0.8])
+    pos = np.asarray(p0) + A_m * _minimum_jerk_position(x)[:, None] * direction
+    ph = phi0_rad + phi[2] * _cosine_bell_angle((x - phi[0]) / phi[1])
+    ang = o[2] * _cosine_bell_angle((x - o[0]) / o[1])
+    if noise_m:
+        pos = pos + rng.normal(0.0, noise_m, pos.shape)
+        ph = ph + rng.normal(0.0, noise_m * 3.0, n)  # ~1 mm on a 0.3 m elbow radius
+        ang = ang + rng.normal(0.0, noise_m * 10.0, n)  # ~1 mm on a 0.1 m hand
+    if filtered:
+        b, a = butter(4, 6.0 / (RATE_HZ / 2))
+        pos = filtfilt(b, a, pos, axis=0)
+        ph = filtfilt(b, a, ph)
+        ang = filtfilt(b, a, ang)
+    return pd.DataFrame({
+        "trial_id": trial_id, "frame": np.arange(n), "t_s": t,
+        "f_x": pos[:, 0], "f_y": pos[:, 1], "f_z": pos[:, 2], "phi_rad": ph,
+        "p_speed_mps": np.linalg.norm(np.gradient(pos, t, axis=0), axis=1),
+        "phi_speed_radps": np.abs(np.gradient(ph, t)),
+        "o_speed_radps": np.abs(np.gradient(ang, t)),
+    })
+
+
+def make_trials(ids, task: str = "pickup") -> pd.DataFrame:
+    return pd.DataFrame({"trial_id": list(ids), "participant": "p1", "task": task,
+                         "target_width_m": 0.02})
+
+
+def analyse(frames: pd.DataFrame, **overrides) -> pd.DataFrame:
+    ids = list(dict.fromkeys(frames["trial_id"]))
+    return compute_movements(frames, make_trials(ids), MovementConfig(**overrides))
+
+
+def test_cut_fractions_match_the_known_fractions():
+    # a 5 % threshold keeps 88.1 % of a minimum-jerk movement and 85.6 % of a cosine bell
+    np.testing.assert_allclose(1 - 2 * minimum_jerk_cut_fraction(0.05), 0.8811, atol=1e-4)
+    np.testing.assert_allclose(1 - 2 * cosine_bell_cut_fraction(0.05), 0.8564, atol=1e-4)
+    tau = minimum_jerk_cut_fraction(0.2)
+    speed = minimum_jerk_speed(np.array([tau, 0.5]), 0.0, 1.0, 1.0)
+    np.testing.assert_allclose(speed[0] / speed[1], 0.2, rtol=1e-12)
+
+
+def test_minimum_jerk_speed_integrates_to_the_amplitude():
+    t = np.linspace(-0.2, 1.5, 20001)
+    v = minimum_jerk_speed(t, 0.1, 1.2, 0.4)
+    np.testing.assert_allclose(np.trapezoid(v, t), 0.4, rtol=1e-6)
+    np.testing.assert_allclose(v.max(), 1.875 * 0.4 / 1.2, rtol=1e-6)
+
+
+# tolerance: SPEC §3 asks for T within 2 %; t0 within 1 % of T
+@pytest.mark.parametrize("T_s", [0.5, 0.8, 1.2])
+@pytest.mark.parametrize(("filtered", "noise_m"), [(False, 0.0), (True, 0.0), (True, 0.0005)])
+def test_fit_recovers_T_within_2_percent(T_s, filtered, noise_m):
+    frames = make_trial_frames(T_s=T_s, filtered=filtered, noise_m=noise_m, seed=3)
+    row = analyse(frames).iloc[0]
+    assert row["status"] == "ok", row["reason"]
+    assert row["window_method"] == "fit"
+    assert abs(row["T_s"] / T_s - 1) < 0.02
+    assert abs(row["t0_s"] - 0.5) < 0.01 * T_s
+
+
+@pytest.mark.parametrize("T_s", [0.5, 0.8, 1.2])
+def test_corrected_threshold_recovers_T_without_filtering(T_s):
+    # the analytic correction alone: exact up to the sub-frame interpolation of the crossings
+    row = analyse(make_trial_frames(T_s=T_s), window_method="corrected").iloc[0]
+    assert row["window_method"] == "corrected"
+    assert abs(row["T_s"] / T_s - 1) < 0.01
+
+
+def test_plain_threshold_would_lose_twelve_percent():
+    frames = make_trial_frames(T_s=1.0)
+    v = frames["p_speed_mps"].to_numpy()
+    kept = (v >= 0.05 * v.max()).sum() / RATE_HZ
+    np.testing.assert_allclose(kept, 0.881, atol=2 / RATE_HZ)
+
+
+def test_phases_end_points_and_changes():
+    T_s, A_m = 0.9, 0.3
+    frames = make_trial_frames(T_s=T_s, A_m=A_m, phi=(0.0, 1.0, 0.6), p0=(0.1, 0.2, 0.3))
+    row = analyse(frames).iloc[0]
+    # symmetric min-jerk: peak at the middle; parabolic interpolation within 2 ms
+    assert abs(row["t_peak_s"] - (0.5 + T_s / 2)) < 0.002
+    np.testing.assert_allclose(row["T1_s"] + row["T2_s"], row["T_s"], rtol=1e-12)
+    np.testing.assert_allclose(row["T1_s"], T_s / 2, atol=0.01)
+    np.testing.assert_allclose(row["A_m"], A_m, rtol=0.01)
+    np.testing.assert_allclose(row["delta_p_m"], row["A_m"], rtol=1e-12)
+    np.testing.assert_allclose(row["delta_p1_m"], A_m / 2, rtol=0.02)
+    np.testing.assert_allclose([row["p0_x"], row["p0_y"], row["p0_z"]], [0.1, 0.2, 0.3],
+                               atol=1e-3)
+    np.testing.assert_allclose([row["pf_x"], row["pf_z"]], [0.1 + 0.6 * A_m, 0.3 + 0.8 * A_m],
+                               atol=2e-3)
+    # Φ spans the whole movement: ΔΦ = 0.6 rad, half of it by the peak
+    np.testing.assert_allclose(row["delta_phi_rad"], 0.6, atol=0.01)
+    np.testing.assert_allclose(row["delta_phi1_rad"], 0.3, atol=0.01)
+    np.testing.assert_allclose(row["phi0_rad"], 0.4, atol=0.01)
+
+
+@settings(max_examples=25, deadline=None)
+@given(T_s=st.floats(0.4, 1.6), pre_s=st.floats(0.3, 1.0), A_m=st.floats(0.05, 0.6),
+       t_start_s=st.floats(-5.0, 50.0))
+def test_T_recovered_for_any_reach(T_s, pre_s, A_m, t_start_s):
+    frames = make_trial_frames(T_s=T_s, pre_s=pre_s, A_m=A_m, t_start_s=t_start_s)
+    row = analyse(frames).iloc[0]
+    assert row["status"] == "ok"
+    assert abs(row["T_s"] / T_s - 1) < 0.02
+    assert abs(row["t0_s"] - (t_start_s + pre_s)) < 0.01 * T_s
+    assert row["t0_s"] < row["t_peak_s"] < row["t0_s"] + row["T_s"]
+
+
+def test_bad_trials_get_a_status_and_a_reason():
+    ok = make_trial_frames("ok", T_s=0.8)
+    still = make_trial_frames("still", A_m=0.002)  # peak ~ 0.005 m/s
+    cut = make_trial_frames("cut", T_s=0.8)
+    cut = cut[cut["t_s"] < 0.5 + 0.3]  # recording stops before the peak speed
+    late = make_trial_frames("late", T_s=0.8)
+    late = late[late["t_s"] > 0.5 + 0.1]  # recording starts mid-movement, before the peak
+    short = make_trial_frames("short").iloc[:5]
+    frames = pd.concat([ok, still, cut, late, short], ignore_index=True)
+    ids = ["ok", "still", "cut", "late", "short", "absent"]
+    out = compute_movements(frames, make_trials(ids), MovementConfig()).set_index("trial_id")
+    assert list(out.index) == ids
+    assert out.loc["ok", "status"] == "ok"
+    expected = {"still": "no_movement", "cut": "no_peak", "late": "incomplete",
+                "short": "too_few_frames", "absent": "too_few_frames"}
+    for trial, status in expected.items():
+        assert out.loc[trial, "status"] == status, (trial, out.loc[trial, "reason"])
+        assert isinstance(out.loc[trial, "reason"], str) and out.loc[trial, "reason"]
+        assert np.isnan(out.loc[trial, "T_s"])
+    assert "below min_peak_speed_mps" in out.loc["still", "reason"]
+    assert pd.isna(out.loc["ok", "reason"])
+    assert list(out.reset_index().columns) == list(tables.MOVEMENTS_COLUMNS)
+
+
+def test_movement_running_past_the_end_is_incomplete():
+    frames = make_trial_frames("end", T_s=0.8, post_s=0.5)
+    frames = frames[frames["t_s"] < 0.5 + 0.7]  # stops at 7/8 of the movement
+    row = analyse(frames).iloc[0]
+    assert row["status"] == "incomplete"
+
+
+def _store(frames: pd.DataFrame, trials: pd.DataFrame) -> duckdb.DuckDBPyConnection:
+    con = duckdb.connect(":memory:")
+    trials = trials.assign(status="ok")
+    con.register("t", trials)
+    con.execute(f"CREATE TABLE {tables.TRIALS} AS SELECT * FROM t")
+    con.register("f", frames)
+    con.execute(f"CREATE TABLE {tables.ARM_FRAMES} AS SELECT * FROM f")
+    return con
+
+
+def test_run_writes_the_movements_table():
+    frames = pd.concat([make_trial_frames("a", T_s=0.7), make_trial_frames("b", T_s=1.1)])
+    trials = make_trials(["a", "b"])
+    con = _store(frames, pd.concat([trials, pd.DataFrame(
+        {"trial_id": ["bad"], "participant": "p1", "task": "pickup",
+         "target_width_m": 0.02})]).assign(status=["ok", "ok", "ok"]))
+    con.execute(f"UPDATE {tables.TRIALS} SET status = 'skipped' WHERE trial_id = 'bad'")
+    counts = STAGE.run(con, Config())
+    assert counts == {tables.MOVEMENTS: 2}
+    got = con.execute(f"SELECT trial_id, status, T_s FROM {tables.MOVEMENTS} "
+                      "ORDER BY trial_id").fetchall()
+    assert [g[0] for g in got] == ["a", "b"]
+    np.testing.assert_allclose([g[2] for g in got], [0.7, 1.1], rtol=0.02)
+    cols = [c[0] for c in con.execute(f"DESCRIBE {tables.MOVEMENTS}").fetchall()]
+    assert cols == list(tables.MOVEMENTS_COLUMNS)
