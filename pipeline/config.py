@@ -96,6 +96,8 @@ class PostureConfig:
 
     holdout_fraction: float = 0.2
     seed: int = 0
+    min_sw_tilt_deg: float = 15.0  # postures with SW closer to vertical: Φ ill-conditioned
+    min_postures: int = 10  # fewer usable static postures in a task: no model
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,157 @@
+"""Static swivel-angle model: Φ linear in the body-frame wrist position (paper §5.1)."""
+
+from __future__ import annotations
+
+import duckdb
+import numpy as np
+import pandas as pd
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from pipeline import tables
+from pipeline.config import Config, PostureConfig
+from pipeline.kinematics.swivel import up_vector
+from pipeline.stages import posture
+
+UPPER_M, FORE_M = 0.30, 0.27
+PLANTED = np.array([0.4, -0.5, 0.3, 0.8])  # intercept, forward, left, up (rad)
+
+
+def _elbow(s: np.ndarray, w: np.ndarray, phi: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """Elbow position giving swivel angle phi (SPEC §2 construction, inverted)."""
+    sw = w - s
+    d = np.linalg.norm(sw, axis=1, keepdims=True)
+    u = sw / d
+    along = (UPPER_M**2 - FORE_M**2 + d**2) / (2 * d)
+    radius = np.sqrt(UPPER_M**2 - along**2)
+    down = -up / np.linalg.norm(up)
+    r_ref = down - np.sum(down * u, axis=1, keepdims=True) * u
+    r_ref /= np.linalg.norm(r_ref, axis=1, keepdims=True)
+    r_e = np.cos(phi)[:, None] * r_ref + np.sin(phi)[:, None] * np.cross(u, r_ref)
+    return s + along * u + radius * r_e
+
+
+def _postures(n_trials: int, *, up_axis: str = "+y", yaw_deg: float = 0.0,
+              noise_rad: float = 0.0, seed: int = 0, task: str = "delivery") -> pd.DataFrame:
+    """Two postures per trial, wrist in front of a shoulder at (0.1, 1.4, -0.2) m (world)."""
+    rng = np.random.default_rng(seed)
+    up = up_vector(up_axis)
+    base_fwd = np.array([1.0, 0, 0]) if abs(up[0]) < 0.5 else np.array([0, 0, 1.0])
+    fwd = Rotation.from_rotvec(np.radians(yaw_deg) * up).apply(base_fwd)
+    left = np.cross(up, fwd)
+    n = 2 * n_trials
+    x = np.column_stack([rng.uniform(0.3, 0.8, n), rng.uniform(-0.5, 0.2, n),
+                         rng.uniform(-0.4, 0.3, n)])
+    length = UPPER_M + FORE_M
+    x *= np.minimum(1.0, 0.95 / np.linalg.norm(x, axis=1))[:, None]  # reachable
+    s = np.tile([0.1, 1.4, -0.2], (n, 1))
+    w = s + length * (x[:, :1] * fwd + x[:, 1:2] * left + x[:, 2:] * up)
+    phi = PLANTED[0] + x @ PLANTED[1:] + rng.normal(0, noise_rad, n)
+    e = _elbow(s, w, phi, np.tile(up, (n, 1)))
+    frame = pd.DataFrame(np.hstack([s, e, w]), columns=[
+        "s_x", "s_y", "s_z", "e_x", "e_y", "e_z", "w_x", "w_y", "w_z"])
+    frame.insert(0, "trial_id", [f"t{i // 2}" for i in range(n)])
+    frame.insert(1, "task", task)
+    frame["up_axis"] = up_axis
+    frame[["fwd_x", "fwd_y", "fwd_z"]] = fwd
+    return frame
+
+
+def test_elbow_construction_gives_the_planted_swivel_angle():
+    frame = _postures(20, seed=4)
+    x, phi, length, _ = posture.posture_features(frame)
+    np.testing.assert_allclose(phi, PLANTED[0] + x @ PLANTED[1:], atol=1e-9)
+    np.testing.assert_allclose(length, UPPER_M + FORE_M, atol=1e-9)
+
+
+def test_noise_free_coefficients_recovered_for_y_and_z_up():
+    frame = pd.concat([_postures(30, up_axis="+y", yaw_deg=35, task="pickup"),
+                       _postures(30, up_axis="+z", yaw_deg=-70, seed=1)], ignore_index=True)
+    terms, fit = posture.compute_swivel_model(frame, PostureConfig())
+    assert list(terms.columns) == list(tables.SWIVEL_MODEL_COLUMNS)
+    for task in ("pickup", "delivery"):
+        coef = terms[terms["task"] == task].set_index("term").loc[list(posture.TERMS)]
+        np.testing.assert_allclose(coef["coefficient_rad"], PLANTED, atol=1e-8)
+    fit = fit.set_index("task")
+    assert (fit["status"] == "ok").all() and (fit["n"] == 60).all()
+    assert (fit["n_heldout"] == 12).all()  # 20 % of 30 trials, both postures each
+    np.testing.assert_allclose(fit[["rms_error_deg", "heldout_rms_error_deg"]], 0, atol=1e-6)
+    np.testing.assert_allclose(fit["arm_length_m"], UPPER_M + FORE_M, atol=1e-9)
+
+
+def test_noise_level_is_what_the_errors_report():
+    """Φ noise σ = 3° on 400 trials: in-sample RMS within 10 % of 3°, held-out RMS within
+    20 % (80 trials held out), coefficients within 0.02 rad."""
+    frame = _postures(400, noise_rad=np.radians(3.0), seed=7)
+    terms, fit = posture.compute_swivel_model(frame, PostureConfig())
+    row = fit.iloc[0]
+    np.testing.assert_allclose(row["rms_error_deg"], 3.0, rtol=0.1)
+    np.testing.assert_allclose(row["heldout_rms_error_deg"], 3.0, rtol=0.2)
+    np.testing.assert_allclose(terms["coefficient_rad"], PLANTED, atol=0.02)
+
+
+def test_vertical_arm_postures_excluded_and_too_few_reported():
+    frame = _postures(3, seed=2)
+    hanging = frame.iloc[:1].copy()
+    hanging[["w_x", "w_y", "w_z"]] = hanging[["s_x", "s_y", "s_z"]].to_numpy() - [0, 0.5, 0]
+    hanging[["e_x", "e_y", "e_z"]] = hanging[["s_x", "s_y", "s_z"]].to_numpy() - [0.02, 0.25, 0]
+    _, _, _, tilt = posture.posture_features(hanging)
+    assert tilt[0] < 5
+    terms, fit = posture.compute_swivel_model(pd.concat([frame, hanging]), PostureConfig())
+    assert terms.empty
+    assert fit.iloc[0]["status"] == "insufficient_data" and fit.iloc[0]["n"] == 6
+    assert "6 usable static postures" in fit.iloc[0]["reason"]
+
+
+@settings(max_examples=30, deadline=None)
+@given(yaw=st.floats(-180, 180), shift=st.lists(st.floats(-5, 5), min_size=3, max_size=3),
+       seed=st.integers(0, 1000))
+def test_features_invariant_to_body_heading_and_position(yaw, shift, seed):
+    """Turning the participant about the vertical (forward turns with them) and moving them
+    changes neither the body-frame wrist position nor Φ."""
+    a = _postures(4, seed=seed)
+    rot = Rotation.from_rotvec(np.radians(yaw) * up_vector("+y"))
+    b = a.copy()
+    for joint in "sew":
+        cols = [f"{joint}_x", f"{joint}_y", f"{joint}_z"]
+        b[cols] = rot.apply(a[cols].to_numpy(dtype=float, copy=True)) + np.asarray(shift)
+    fwd = ["fwd_x", "fwd_y", "fwd_z"]
+    b[fwd] = rot.apply(a[fwd].to_numpy(dtype=float, copy=True))
+    xa, pa, _, _ = posture.posture_features(a)
+    xb, pb, _, _ = posture.posture_features(b)
+    np.testing.assert_allclose(xa, xb, atol=1e-9)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (pa - pb))), 0, atol=1e-9)
+
+
+def test_stage_reads_postures_at_movement_start_and_end():
+    """Tiny DuckDB: per trial 5 frames at 0.1 s; movement from 0.1 s to 0.3 s. The stage
+    must pick frames 1 and 3 (the planted postures), not the others (garbage)."""
+    frame = _postures(12, seed=3)
+    rows = []
+    joints = ["s_x", "s_y", "s_z", "e_x", "e_y", "e_z", "w_x", "w_y", "w_z"]
+    garbage = dict.fromkeys(joints, 9.0)
+    for tid, group in frame.groupby("trial_id", sort=True):
+        start, end = group.iloc[0][joints].to_dict(), group.iloc[1][joints].to_dict()
+        for k in range(5):
+            src = start if k == 1 else end if k == 3 else garbage
+            rows.append({"trial_id": tid, "frame": k, "t_s": 0.1 * k} | src)
+    con = duckdb.connect()
+    con.register("af", pd.DataFrame(rows))
+    con.execute(f"CREATE TABLE {tables.ARM_FRAMES} AS SELECT * FROM af")
+    trials = frame.groupby("trial_id").first().reset_index()[
+        ["trial_id", "up_axis", "fwd_x", "fwd_y", "fwd_z"]]
+    con.register("tr", trials)
+    con.execute(f"CREATE TABLE {tables.TRIALS} AS SELECT * FROM tr")
+    mv = trials[["trial_id"]].assign(task="delivery", status="ok", t0_s=0.1, T_s=0.2)
+    mv.loc[0, "status"] = "no_peak"
+    con.register("mv", mv)
+    con.execute(f"CREATE TABLE {tables.MOVEMENTS} AS SELECT * FROM mv")
+    counts = posture.STAGE.run(con, Config())
+    assert counts == {tables.SWIVEL_MODEL: 4, tables.SWIVEL_MODEL_FIT: 1}
+    n, rms = con.execute(f"SELECT n, rms_error_deg FROM {tables.SWIVEL_MODEL_FIT}").fetchone()
+    assert n == 22 and rms < 1e-6
+    coef = con.execute(f"SELECT coefficient_rad FROM {tables.SWIVEL_MODEL} "
+                       "ORDER BY list_position(['intercept','forward','left','up'], term)"
+                       ).fetchall()
+    np.testing.assert_allclose([c for (c,) in coef], PLANTED, atol=1e-8)
