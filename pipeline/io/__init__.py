@@ -1,0 +1,1 @@
+"""Reading recordings: BVH (bvhio hierarchy + NumPy FK), skeleton profiles, Motive CSV."""

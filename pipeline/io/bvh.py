@@ -1,0 +1,370 @@
+"""BVH reading: bvhio parses the hierarchy, NumPy tokenises the MOTION block and runs FK.
+
+The hierarchy (joint names, parents, channels, End Sites) comes from ``bvhio.readAsBvh``
+(without key frames). Before bvhio sees a file, :func:`read_bvh` checks what bvhio's parser
+cannot survive (empty or binary files, unbalanced braces, a missing MOTION / ``Frames:`` /
+``Frame Time:`` header: bvhio loops forever at an unexpected end of file) so every bad file
+ends in one :class:`~pipeline.errors.InputError`. OFFSET values are re-read from the text
+in float64 (bvhio keeps them in float32). The MOTION block is tokenised by one
+``numpy.loadtxt`` call; forward kinematics then runs over all frames at once, one matrix
+product per joint (:func:`forward_kinematics`). Position channels *replace* the matching
+OFFSET component (bvhio's reading); rotation channels compose intrinsically in file order
+(see :mod:`pipeline.kinematics.rotations`).
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import bvhio
+import numpy as np
+from numpy.typing import NDArray
+
+from pipeline.errors import InputError
+from pipeline.kinematics.rotations import matrix_from_intrinsic_euler
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+CHANNEL_NAMES = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
+_AXIS = {"X": 0, "Y": 1, "Z": 2}
+_MOTION_LINE = re.compile(r"^[ \t]*MOTION[ \t]*$", re.MULTILINE)
+_FRAMES_LINE = re.compile(r"\A\s*Frames:\s*(\S+)[ \t]*\n\s*Frame\s+Time:\s*(\S+)[ \t]*(?:\n|\Z)")
+_LOADTXT_ROW = re.compile(r"at row (\d+)")
+
+
+@dataclass(frozen=True)
+class BvhSkeleton:
+    """The hierarchy of a BVH file, joints in file (= channel) order.
+
+    Attributes
+    ----------
+    names
+        Joint names, shape (J,); parents precede children.
+    parents
+        Index of each joint's parent, ``-1`` for the root, shape (J,).
+    offsets
+        OFFSET of each joint in its parent's frame, file units, shape (J, 3).
+    channels
+        Channel names of each joint, in file order.
+    channel_start
+        Column of each joint's first channel in a frame line, shape (J,).
+    end_sites
+        End Site OFFSET (file units) of each joint that has one, by joint index.
+    """
+
+    names: tuple[str, ...]
+    parents: IntArray
+    offsets: FloatArray
+    channels: tuple[tuple[str, ...], ...]
+    channel_start: IntArray
+    end_sites: dict[int, FloatArray]
+
+    @property
+    def n_channels(self) -> int:
+        """Values per frame line."""
+        return sum(len(c) for c in self.channels)
+
+    def index(self, name: str) -> int:
+        """Index of the joint named exactly ``name`` (KeyError if absent)."""
+        return self.names.index(name)
+
+    def children(self, joint: int) -> list[int]:
+        """Indices of the direct children of ``joint``."""
+        return [int(i) for i in np.flatnonzero(self.parents == joint)]
+
+    def is_ancestor(self, ancestor: int, joint: int) -> bool:
+        """Whether ``ancestor`` lies on the chain from the root to ``joint`` (exclusive)."""
+        j = int(self.parents[joint])
+        while j >= 0:
+            if j == ancestor:
+                return True
+            j = int(self.parents[j])
+        return False
+
+
+@dataclass(frozen=True)
+class BvhRecording:
+    """A parsed BVH file: hierarchy, frame time and the raw channel values (N, C)."""
+
+    path: str
+    skeleton: BvhSkeleton
+    frame_time_s: float
+    values: FloatArray
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames."""
+        return int(self.values.shape[0])
+
+
+def _decode(path: Path, data: bytes) -> str:
+    if not data.strip():
+        raise InputError(str(path), "empty file")
+    if b"\x00" in data:
+        raise InputError(str(path), "binary data (NUL bytes), not BVH text")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(str(path), f"not UTF-8 text (byte {exc.start})") from exc
+    return text.replace("\r\n", "\n").replace("\r", "\n")
+
+
+def _scan_header(path: str, header: str) -> list[tuple[str, str, FloatArray]]:
+    """Check the HIERARCHY text before bvhio reads it; collect float64 OFFSETs.
+
+    Returns ``[(kind, joint, offset)]`` in file order, ``kind`` being ``"joint"`` (the
+    joint's own OFFSET) or ``"end"`` (the End Site of ``joint``).
+    """
+    lines = header.split("\n")
+    first = next((ln.split() for ln in lines if ln.split()), [])
+    if first != ["HIERARCHY"]:
+        raise InputError(path, "line 1: expected 'HIERARCHY'")
+    depth = 0
+    offsets: list[tuple[str, str, FloatArray]] = []
+    stack: list[str] = []  # names of the open joint blocks
+    opener: tuple[str, str] | None = None  # (kind, joint) of the block about to open
+    pending: tuple[str, str] | None = None  # (kind, joint) whose OFFSET comes next
+    for number, line in enumerate(lines, start=1):
+        tokens = line.split()
+        if not tokens:
+            continue
+        depth += line.count("{") - line.count("}")
+        if depth < 0:
+            raise InputError(path, f"line {number}: unbalanced braces ('}}' without '{{')")
+        head = tokens[0]
+        if head in ("ROOT", "JOINT") and len(tokens) >= 2:
+            opener = ("joint", " ".join(tokens[1:]))
+        elif head == "End":
+            opener = ("end", stack[-1] if stack else "")
+        elif tokens == ["{"]:
+            stack.append(opener[1] if opener and opener[0] == "joint" else "<end>")
+            pending, opener = opener, None
+        elif tokens == ["}"] and stack:
+            stack.pop()
+        elif head == "OFFSET":
+            if pending is None:
+                raise InputError(path, f"line {number}: OFFSET outside a joint")
+            try:
+                values = np.array([float(t) for t in tokens[1:]], dtype=np.float64)
+            except ValueError as exc:
+                raise InputError(path, f"line {number}: OFFSET is not numeric") from exc
+            if values.shape != (3,) or not np.isfinite(values).all():
+                raise InputError(path, f"line {number}: OFFSET needs 3 finite numbers")
+            offsets.append((pending[0], pending[1], values))
+            pending = None
+    if depth != 0:
+        raise InputError(path, f"unbalanced braces in HIERARCHY ({depth} '{{' not closed)")
+    if not offsets:
+        raise InputError(path, "HIERARCHY defines no joint")
+    return offsets
+
+
+def _skeleton_from_bvhio(path: str, offsets: list[tuple[str, str, FloatArray]]) -> BvhSkeleton:
+    """Build the skeleton from bvhio's parse, with float64 offsets from the text."""
+    try:
+        container = bvhio.readAsBvh(path, loadKeyFrames=False)
+    except (SyntaxError, ValueError, IndexError, TypeError, UnicodeDecodeError) as exc:
+        detail = exc.args[0] if exc.args else type(exc).__name__
+        line = ""
+        if isinstance(exc, SyntaxError) and len(exc.args) > 1 and len(exc.args[1]) > 1:
+            line = f"line {exc.args[1][1]}: "
+        raise InputError(path, f"{line}invalid HIERARCHY: {detail}") from exc
+    layout = container.Root.layout()
+    joints = [entry[0] for entry in layout]
+    position = {id(j): i for i, j in enumerate(joints)}
+    names = tuple(str(j.Name) for j in joints)
+    seen: set[str] = set()
+    for name in names:
+        if name in seen:
+            raise InputError(path, f"duplicate joint name {name!r}")
+        seen.add(name)
+    parents = np.full(len(joints), -1, dtype=np.int64)
+    for j in joints:
+        for child in j.Children:
+            parents[position[id(child)]] = position[id(j)]
+    # float64 offsets, matched to bvhio's joints by file order of the OFFSET lines
+    joint_offsets = [(j, v) for kind, j, v in offsets if kind == "joint"]
+    if [j for j, _ in joint_offsets] != list(names):
+        raise InputError(path, "HIERARCHY: OFFSET lines do not match the joints bvhio read")
+    offset_array = np.stack([v for _, v in joint_offsets])
+    end_sites = {names.index(j): v for kind, j, v in offsets if kind == "end" and j in names}
+    channels: list[tuple[str, ...]] = []
+    for name, j in zip(names, joints, strict=True):
+        chans = tuple(str(c) for c in j.Channels)
+        unknown = [c for c in chans if c not in CHANNEL_NAMES]
+        if unknown:
+            raise InputError(path, f"joint {name!r}: unknown channel name(s) {unknown} "
+                             f"(known: {', '.join(CHANNEL_NAMES)})")
+        if len(set(chans)) != len(chans):
+            raise InputError(path, f"joint {name!r}: repeated channel in {list(chans)}")
+        channels.append(chans)
+    counts = np.array([len(c) for c in channels], dtype=np.int64)
+    start = np.concatenate(([0], np.cumsum(counts)[:-1])).astype(np.int64)
+    return BvhSkeleton(names=names, parents=parents, offsets=offset_array,
+                       channels=tuple(channels), channel_start=start, end_sites=end_sites)
+
+
+def _tokenise_motion(path: str, body: str, first_line: int, n_channels: int) -> FloatArray:
+    """All frame lines as one (N, C) float64 array, by a single ``numpy.loadtxt`` call."""
+    if not body.strip():
+        return np.zeros((0, n_channels))
+    try:
+        values = np.loadtxt(io.StringIO(body), dtype=np.float64, comments=None, ndmin=2)
+    except ValueError as exc:
+        message = str(exc).split(";")[0]
+        match = _LOADTXT_ROW.search(message)
+        where = ""
+        if match:
+            row = int(match.group(1))
+            # loadtxt counts rows 1-based over all lines of the body, blank ones included
+            where = f"line {first_line + row - 1}: "
+            message = _LOADTXT_ROW.sub("", message).strip().rstrip(",.")
+        raise InputError(path, f"{where}MOTION data: {message}") from exc
+    if values.shape[1] != n_channels:
+        raise InputError(path, f"MOTION data: expected {n_channels} values per frame "
+                         f"(from the CHANNELS lines), found {values.shape[1]}")
+    return values
+
+
+def parse_bvh(path: str | Path, data: bytes) -> BvhRecording:
+    """Parse BVH bytes (already read from ``path``, which names the file in errors).
+
+    bvhio re-reads ``path`` for the hierarchy, so ``data`` must be that file's content.
+
+    Raises
+    ------
+    InputError
+        Empty or binary file, malformed HIERARCHY, unknown channel names, duplicate joint
+        names, missing or bad ``Frames:``/``Frame Time:``, zero frames, wrong count of values
+        per frame, non-numeric or non-finite values, ``Frames:`` disagreeing with the data.
+    """
+    name = str(path)
+    text = _decode(Path(path), data)
+    motion = _MOTION_LINE.search(text)
+    if motion is None:
+        raise InputError(name, "no MOTION line (truncated file or not BVH)")
+    header = text[: motion.start()]
+    offsets = _scan_header(name, header)
+    rest = text[motion.end() + 1:]
+    counts = _FRAMES_LINE.match(rest)
+    if counts is None:
+        raise InputError(name, "MOTION must be followed by 'Frames: N' and 'Frame Time: T'")
+    motion_line = header.count("\n") + 1
+    try:
+        n_declared = int(counts.group(1))
+        frame_time_s = float(counts.group(2))
+    except ValueError as exc:
+        raise InputError(name, f"line {motion_line + 1}: bad 'Frames:' or 'Frame Time:' "
+                         f"value ({counts.group(1)!r}, {counts.group(2)!r})") from exc
+    if not (math.isfinite(frame_time_s) and frame_time_s > 0):
+        raise InputError(name, f"Frame Time must be a positive number, got {frame_time_s!r}")
+    if n_declared <= 0:
+        raise InputError(name, f"zero frames (Frames: {n_declared})")
+    skeleton = _skeleton_from_bvhio(name, offsets)
+    body = rest[counts.end():]
+    first_data_line = motion_line + 1 + counts.group(0).count("\n")
+    values = _tokenise_motion(name, body, first_data_line, skeleton.n_channels)
+    if values.shape[0] != n_declared:
+        kind = "truncated MOTION" if values.shape[0] < n_declared else "extra frame lines"
+        raise InputError(name, f"Frames: {n_declared} but {values.shape[0]} frame lines "
+                         f"({kind})")
+    bad = ~np.isfinite(values)
+    if bad.any():
+        row, col = (int(v[0]) for v in np.nonzero(bad))
+        joint = int(np.searchsorted(skeleton.channel_start, col, side="right") - 1)
+        channel = skeleton.channels[joint][col - int(skeleton.channel_start[joint])]
+        raise InputError(name, f"frame {row} (line {first_data_line + row}): non-finite value "
+                         f"{values[row, col]} in {skeleton.names[joint]}.{channel}")
+    return BvhRecording(path=name, skeleton=skeleton, frame_time_s=frame_time_s, values=values)
+
+
+def read_bvh(path: str | Path) -> BvhRecording:
+    """Read a BVH file; see :func:`parse_bvh` for what is checked."""
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise InputError(str(p), f"cannot read file: {exc.strerror or exc}") from exc
+    return parse_bvh(p, data)
+
+
+def _required_joints(skeleton: BvhSkeleton, joints: Sequence[int]) -> list[int]:
+    """The requested joints and all their ancestors, in file (topological) order."""
+    needed: set[int] = set()
+    for j in joints:
+        k = int(j)
+        while k >= 0 and k not in needed:
+            needed.add(k)
+            k = int(skeleton.parents[k])
+    return sorted(needed)
+
+
+def forward_kinematics(
+    recording: BvhRecording,
+    joints: Sequence[int] | None = None,
+    frames: slice | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """World positions and rotations of joints over all frames at once.
+
+    For each joint (parents first): ``R_local = Π R_axis(θ)`` over its rotation channels in
+    file order (intrinsic), ``t_local`` = OFFSET with position channels replacing their
+    components; ``R_world = R_parent_world @ R_local`` and
+    ``p_world = p_parent_world + R_parent_world @ t_local``.
+
+    Parameters
+    ----------
+    recording
+        A parsed BVH file.
+    joints
+        Joint indices wanted (default: all). Only they and their ancestors are evaluated.
+    frames
+        A slice of frames (default: all).
+
+    Returns
+    -------
+    positions, rotations
+        Shapes (N, K, 3) in file units and (N, K, 3, 3), K = ``len(joints)``, in that order.
+    """
+    skeleton = recording.skeleton
+    values = recording.values if frames is None else recording.values[frames]
+    n = values.shape[0]
+    wanted = list(range(len(skeleton.names))) if joints is None else [int(j) for j in joints]
+    world_p: dict[int, FloatArray] = {}
+    world_r: dict[int, FloatArray] = {}
+    for j in _required_joints(skeleton, wanted):
+        chans = skeleton.channels[j]
+        start = int(skeleton.channel_start[j])
+        rot_cols = [start + i for i, c in enumerate(chans) if c.endswith("rotation")]
+        axes = "".join(c[0] for c in chans if c.endswith("rotation"))
+        r_local = matrix_from_intrinsic_euler(axes, values[:, rot_cols])
+        t_local = np.broadcast_to(skeleton.offsets[j], (n, 3)).copy()
+        for i, c in enumerate(chans):
+            if c.endswith("position"):
+                t_local[:, _AXIS[c[0]]] = values[:, start + i]
+        parent = int(skeleton.parents[j])
+        if parent < 0:
+            world_p[j], world_r[j] = t_local, r_local
+        else:
+            r_parent = world_r[parent]
+            world_p[j] = world_p[parent] + np.einsum("nij,nj->ni", r_parent, t_local)
+            world_r[j] = np.matmul(r_parent, r_local)
+    positions = np.stack([world_p[j] for j in wanted], axis=1)
+    rotations = np.stack([world_r[j] for j in wanted], axis=1)
+    return positions, rotations
+
+
+def end_site_positions(
+    recording: BvhRecording, joint: int, positions: FloatArray, rotations: FloatArray
+) -> FloatArray:
+    """World position (file units) of ``joint``'s End Site from its world pose, (N, 3).
+
+    ``positions`` (N, 3) and ``rotations`` (N, 3, 3) are the joint's world pose.
+    """
+    offset = recording.skeleton.end_sites[joint]
+    return np.asarray(positions + np.einsum("nij,j->ni", rotations, offset), dtype=np.float64)
