@@ -28,6 +28,7 @@ class IngestConfig:
     up_axis: str = "auto"  # "auto", or "+x", "+y", "+z", "-x", ...
     workers: int = 0  # process-pool size; 0 = number of CPUs
     motive_hand_length_m: float = 0.08  # wrist -> fingertip along the Motive hand bone
+    motive_frame_time_s: float = 1.0 / 120.0  # Motive CSV rows carry no time: 120 Hz
 
 
 @dataclass(frozen=True)
@@ -184,6 +185,16 @@ def validate_config(config: Config, source: str = "<config>") -> None:
         problems.append("[filter] cutoff_hz must be > 0")
     if config.ingest.workers < 0:
         problems.append("[ingest] workers must be >= 0")
+    if config.ingest.unit not in ("auto", "m", "cm", "mm", "in", "cmu"):
+        problems.append(f"[ingest] unit must be auto, m, cm, mm, in or cmu, "
+                        f"got {config.ingest.unit!r}")
+    if config.ingest.up_axis not in ("auto", "+x", "+y", "+z", "-x", "-y", "-z"):
+        problems.append(f"[ingest] up_axis must be auto or one of +x +y +z -x -y -z, "
+                        f"got {config.ingest.up_axis!r}")
+    if config.ingest.motive_hand_length_m < 0:
+        problems.append("[ingest] motive_hand_length_m must be >= 0")
+    if config.ingest.motive_frame_time_s <= 0:
+        problems.append("[ingest] motive_frame_time_s must be > 0")
     if not 0 < config.movement.onset_fraction < 1:
         problems.append("[movement] onset_fraction must be in (0, 1)")
     if config.movement.window_method not in ("fit", "corrected"):

@@ -27,6 +27,10 @@ TRIALS_COLUMNS: tuple[str, ...] = (
     "frame_time_s",
     "status",  # "ok" | "skipped"
     "error",  # reason when skipped, else NULL
+    "tip_source",  # how F was found: "end_site" | "finger_chain" | "finger_joint" |
+    #                "hand_length" (Motive CSV) | "wrist" (no fingertip: F = W)
+    "notes",  # warnings that did not stop the trial ("; "-joined), else NULL
+    "ingest_hash",  # sha256 of file hash + manifest row + ingest config: unchanged -> skip
 )
 
 ARM_FRAMES = "arm_frames"
