@@ -1,0 +1,331 @@
+"""Per-frame primitive types, their segments and the element durations (paper §2.1–2.2; SPEC §4).
+
+Element activity. Inside the movement window an element (Φ, P, O) is active on a frame when
+its speed exceeds max(active_fraction × the element's own peak in the window, its absolute
+noise floor). A threshold cuts the slow ends off every profile, so with ``profile_correction``
+each active run [a, b] (sub-frame crossings) is widened to the whole profile it is part of:
+a cosine bell (Φ, O; eq. 11–12) is above k·peak for a fraction 1 − arccos(1 − 2k)/π of its
+duration, a minimum-jerk speed (P; eq. 13) for 1 − 2τ_k (see :mod:`.movements`), so the run
+grows by x_k·(b − a)/(1 − 2x_k) at each end, k = threshold/peak (capped at 0.5). Widened runs
+are clipped to the window and overlapping runs united. T_Φ, T_P, T_O are the lengths of the
+united runs; T_Φ1, T_Φ2 ... their overlaps with phase 1 = [t0, t0 + T1) and 2 = [t0 + T1, t0 + T].
+
+Primitive types and segments. A frame's type lists its active elements in the order Φ, P, O
+(``ΦPO``, ``PO`` ...). Each frame stands for the time from the midpoint with its predecessor to
+the midpoint with its successor, clipped to the scope ('whole', '1', '2'), so the segments of a
+scope tile it exactly. Adjacent equal types merge; then, one at a time per scope, the segment
+to absorb is chosen — frames with no active element first, then the shortest segment below
+``min_segment_s`` (ties: the earliest) — and joins the neighbour with an active element that
+lasts longer (ties: the preceding one); equal neighbours merge again. A scope keeps at least
+one segment.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from pipeline import tables
+from pipeline.config import PrimitivesConfig
+from pipeline.stages import Stage
+from pipeline.stages.movements import (
+    cosine_bell_cut_fraction,
+    group_starts,
+    minimum_jerk_cut_fraction,
+    read_arm_frames,
+    stacked_time,
+    write_tables,
+)
+
+if TYPE_CHECKING:
+    import duckdb
+
+    from pipeline.config import Config
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+#: arm_frames columns this stage reads
+FRAME_COLUMNS = ("trial_id", "frame", "t_s", "phi_speed_radps", "p_speed_mps", "o_speed_radps")
+
+#: primitive type of a frame by its activity bits 4·Φ + 2·P + O ("" = nothing active)
+PRIMITIVE_TYPES: tuple[str, ...] = ("", "O", "P", "PO", "Φ", "ΦO", "ΦP", "ΦPO")
+SCOPES: tuple[str, ...] = ("whole", "1", "2")
+_MAX_CUT_K = 0.5  # threshold/peak above this is not widened further (x_k = 1/4 for a bell)
+
+
+class Primitives(NamedTuple):
+    """The three tables of the primitives stage."""
+
+    frame_primitives: pd.DataFrame
+    segments: pd.DataFrame
+    element_durations: pd.DataFrame
+
+
+class _Element(NamedTuple):
+    name: str  # column suffix in element_durations
+    column: str
+    floor: float
+    cut_fraction: Callable[[FloatArray], FloatArray]
+
+
+def _elements(config: PrimitivesConfig) -> tuple[_Element, ...]:
+    return (
+        _Element("phi", "phi_speed_radps", config.phi_floor_radps, cosine_bell_cut_fraction),
+        _Element("p", "p_speed_mps", config.p_floor_mps, minimum_jerk_cut_fraction),
+        _Element("o", "o_speed_radps", config.o_floor_radps, cosine_bell_cut_fraction),
+    )
+
+
+def _active_intervals(t: FloatArray, speed: FloatArray, codes: IntArray, in_window: FloatArray,
+                      t0: FloatArray, t1: FloatArray, element: _Element,
+                      config: PrimitivesConfig, span: float) -> tuple[FloatArray, FloatArray,
+                                                                      IntArray]:
+    """United active intervals of one element: stacked start, stacked end, trial code."""
+    n_trials = t0.size
+    peak = np.zeros(n_trials)
+    np.maximum.at(peak, codes[in_window], speed[in_window])
+    thr = np.maximum(config.active_fraction * peak, element.floor)
+    above = speed > thr[codes]
+    prev_same = np.r_[False, codes[1:] == codes[:-1]]
+    next_same = np.r_[codes[:-1] == codes[1:], False]
+    prev_above = np.r_[False, above[:-1]] & prev_same
+    next_above = np.r_[above[1:], False] & next_same
+    rs = np.flatnonzero(above & ~prev_above)
+    re = np.flatnonzero(above & ~next_above)
+    rc = codes[rs]
+    th = thr[rc]
+    ta = t[rs].copy()
+    inner = prev_same[rs]
+    i = rs[inner]
+    ta[inner] = (t[i - 1]
+                 + (th[inner] - speed[i - 1]) / (speed[i] - speed[i - 1]) * (t[i] - t[i - 1]))
+    tb = t[re].copy()
+    inner = next_same[re]
+    i = re[inner]
+    tb[inner] = t[i] + (speed[i] - th[inner]) / (speed[i] - speed[i + 1]) * (t[i + 1] - t[i])
+    if config.profile_correction:
+        k = np.minimum(th / np.where(peak[rc] > 0, peak[rc], np.inf), _MAX_CUT_K)
+        x = element.cut_fraction(k)
+        grow = x * (tb - ta) / (1.0 - 2.0 * x)
+        ta, tb = ta - grow, tb + grow
+    ta = np.maximum(ta, t0[rc])
+    tb = np.minimum(tb, t1[rc])
+    keep = tb > ta
+    a = ta[keep] + rc[keep] * span
+    b = tb[keep] + rc[keep] * span
+    rc = rc[keep]
+    if a.size == 0:
+        return a, b, rc
+    reach = np.maximum.accumulate(b)
+    new = np.r_[True, a[1:] > reach[:-1]]
+    first = np.flatnonzero(new)
+    return a[first], np.maximum.reduceat(b, first), rc[first]
+
+
+def _overlap(a: FloatArray, b: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    return np.clip(np.minimum(b, hi) - np.maximum(a, lo), 0.0, None)
+
+
+def _merge_short(g: IntArray, typ: IntArray, start: FloatArray, end: FloatArray,
+                 min_segment_s: float) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
+    """Coalesce equal neighbours and absorb empty / short segments (module docstring rule)."""
+
+    def coalesce(g: IntArray, typ: IntArray, start: FloatArray,
+                 end: FloatArray) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
+        new = np.flatnonzero(np.r_[True, (g[1:] != g[:-1]) | (typ[1:] != typ[:-1])])
+        return g[new], typ[new], np.minimum.reduceat(start, new), np.maximum.reduceat(end, new)
+
+    g, typ, start, end = coalesce(g, typ, start, end)
+    while g.size:  # one absorption per scope and round; rounds <= segments of a scope
+        first = np.r_[True, g[1:] != g[:-1]]
+        last = np.r_[g[1:] != g[:-1], True]
+        gid = np.cumsum(first) - 1
+        count = np.bincount(gid)[gid]
+        dur = end - start
+        cand = np.flatnonzero(((dur < min_segment_s) | (typ == 0)) & (count > 1))
+        if cand.size == 0:
+            break
+        cand = cand[np.lexsort((cand, dur[cand], typ[cand] != 0, gid[cand]))]
+        pick = cand[np.r_[True, gid[cand][1:] != gid[cand][:-1]]]
+        prev = np.maximum(pick - 1, 0)
+        nxt = np.minimum(pick + 1, g.size - 1)
+        score_prev = np.where(first[pick], -np.inf, (typ[prev] != 0) * 1e9 + dur[prev])
+        score_next = np.where(last[pick], -np.inf, (typ[nxt] != 0) * 1e9 + dur[nxt])
+        target = np.where(score_next > score_prev, nxt, prev)
+        typ = typ.copy()
+        typ[pick] = typ[target]
+        g, typ, start, end = coalesce(g, typ, start, end)
+    return g, typ, start, end
+
+
+def compute_segments(frame_primitives: pd.DataFrame, movements: pd.DataFrame,
+                     min_segment_s: float) -> pd.DataFrame:
+    """Segments of equal primitive type per trial and scope (SPEC §4).
+
+    Parameters
+    ----------
+    frame_primitives
+        ``trial_id, t_s, phase, primitive`` of the movement frames (primitive NULL when no
+        element is active).
+    movements
+        ``trial_id, t0_s, T_s, t_peak_s`` of the same trials.
+    min_segment_s
+        Shorter segments are absorbed by a neighbour (module docstring).
+
+    Returns
+    -------
+    DataFrame
+        :data:`pipeline.tables.SEGMENTS_COLUMNS`; ``seq`` counts from 1 in time order; the
+        segments of a scope tile [t0, t0 + T], [t0, t_peak) or [t_peak, t0 + T].
+    """
+    mv = movements.set_index("trial_id")
+    fp = frame_primitives.sort_values(["trial_id", "t_s"], kind="stable")
+    ids = pd.Index(fp["trial_id"].unique())
+    codes = ids.get_indexer(fp["trial_id"])
+    t = fp["t_s"].to_numpy(np.float64)
+    phase = fp["phase"].to_numpy()
+    prim = fp["primitive"].astype(object).where(fp["primitive"].notna(), "").to_numpy()
+    typ_all = pd.Index(PRIMITIVE_TYPES).get_indexer(pd.Index(prim))
+    if (typ_all < 0).any():
+        bad = sorted(set(prim[typ_all < 0]))
+        raise ValueError(f"unknown primitive types {bad}; expected one of {PRIMITIVE_TYPES}")
+    t0 = mv.loc[ids, "t0_s"].to_numpy(np.float64)
+    t_end = t0 + mv.loc[ids, "T_s"].to_numpy(np.float64)
+    t_pk = mv.loc[ids, "t_peak_s"].to_numpy(np.float64)
+    bounds = {"whole": (t0, t_end), "1": (t0, t_pk), "2": (t_pk, t_end)}
+
+    parts = []
+    for s_i, scope in enumerate(SCOPES):
+        sel = np.ones(len(t), bool) if scope == "whole" else phase == int(scope)
+        c, ts, ty = codes[sel], t[sel], typ_all[sel]
+        if c.size == 0:
+            continue
+        lo, hi = bounds[scope][0][c], bounds[scope][1][c]
+        same_prev = np.r_[False, c[1:] == c[:-1]]
+        mid = np.r_[ts[0], (ts[1:] + ts[:-1]) / 2]
+        start = np.where(same_prev, mid, lo)
+        end = np.where(np.r_[same_prev[1:], False], np.r_[start[1:], 0.0], hi)
+        g, typ, st, en = _merge_short(c * len(SCOPES) + s_i, ty, start, end, min_segment_s)
+        parts.append(pd.DataFrame({"g": g, "typ": typ, "t_start_s": st, "t_end_s": en}))
+    if not parts:
+        return pd.DataFrame({c: pd.Series(dtype=object) for c in tables.SEGMENTS_COLUMNS})
+    # g = trial code · 3 + scope index: sorting by g orders by trial, then whole, 1, 2
+    seg = pd.concat(parts, ignore_index=True).sort_values(["g", "t_start_s"], kind="stable")
+    g = seg["g"].to_numpy()
+    out = pd.DataFrame({
+        "trial_id": ids.to_numpy()[g // len(SCOPES)],
+        "scope": np.asarray(SCOPES, dtype=object)[g % len(SCOPES)],
+        "seq": seg.groupby("g", sort=False).cumcount().to_numpy() + 1,
+        "primitive": np.asarray(PRIMITIVE_TYPES, dtype=object)[seg["typ"].to_numpy()],
+        "t_start_s": seg["t_start_s"].to_numpy(),
+        "t_end_s": seg["t_end_s"].to_numpy(),
+    })
+    out["primitive"] = out["primitive"].where(out["primitive"] != "", None)
+    out["duration_s"] = out["t_end_s"] - out["t_start_s"]
+    return out[list(tables.SEGMENTS_COLUMNS)].reset_index(drop=True)
+
+
+def compute_primitives(frames: pd.DataFrame, movements: pd.DataFrame,
+                       config: PrimitivesConfig) -> Primitives:
+    """Element activity, per-frame primitive types, segments and element durations.
+
+    Parameters
+    ----------
+    frames
+        ``arm_frames`` rows with :data:`FRAME_COLUMNS` (filtered speeds: rad/s, m/s, rad/s).
+    movements
+        The ``movements`` table; only rows with status 'ok' are used.
+    config
+        The ``[primitives]`` section.
+
+    Returns
+    -------
+    Primitives
+        ``frame_primitives`` (movement frames only, phase 1 before t_peak, 2 from it),
+        ``segments`` (:func:`compute_segments`) and ``element_durations`` (s; onsets and
+        offsets relative to t0, NaN when Φ is never active).
+    """
+    mv = movements[movements["status"] == "ok"].reset_index(drop=True)
+    ids = pd.Index(mv["trial_id"])
+    frames = frames[frames["trial_id"].isin(ids)].sort_values(["trial_id", "frame"],
+                                                              kind="stable")
+    codes = ids.get_indexer(frames["trial_id"])
+    t = frames["t_s"].to_numpy(np.float64)
+    t0 = mv["t0_s"].to_numpy(np.float64)
+    t1 = t0 + mv["T_s"].to_numpy(np.float64)
+    t_pk = mv["t_peak_s"].to_numpy(np.float64)
+    in_window = (t >= t0[codes]) & (t <= t1[codes])
+    tt, span = stacked_time(t, codes)
+    shift = np.arange(len(ids)) * span
+
+    bits = np.zeros(len(t), dtype=np.intp)
+    active: dict[str, NDArray[np.bool_]] = {}
+    durations = pd.DataFrame({"trial_id": ids.to_numpy()})
+    for weight, element in zip((4, 2, 1), _elements(config), strict=True):
+        speed = np.nan_to_num(frames[element.column].to_numpy(np.float64), nan=0.0)
+        a, b, rc = _active_intervals(t, speed, codes, in_window, t0, t1, element, config, span)
+        j = np.searchsorted(a, tt, side="right") - 1
+        on = (j >= 0) & (tt <= b[np.maximum(j, 0)]) & in_window if a.size else in_window & False
+        active[element.name] = on
+        bits += weight * on
+        n_ids = len(ids)
+        lo, pk, hi = t0[rc] + shift[rc], t_pk[rc] + shift[rc], t1[rc] + shift[rc]
+        durations[f"T_{element.name}_s"] = np.bincount(rc, b - a, minlength=n_ids)
+        durations[f"T_{element.name}1_s"] = np.bincount(rc, _overlap(a, b, lo, pk),
+                                                        minlength=n_ids)
+        durations[f"T_{element.name}2_s"] = np.bincount(rc, _overlap(a, b, pk, hi),
+                                                        minlength=n_ids)
+        if element.name == "phi":
+            onset = np.full(n_ids, np.nan)
+            offset = np.full(n_ids, np.nan)
+            if rc.size:
+                firsts = group_starts(rc)
+                lasts = np.r_[firsts[1:], rc.size] - 1
+                onset[rc[firsts]] = a[firsts] - shift[rc[firsts]] - t0[rc[firsts]]
+                offset[rc[lasts]] = b[lasts] - shift[rc[lasts]] - t0[rc[lasts]]
+            durations["phi_onset_s"] = onset
+            durations["phi_offset_s"] = offset
+
+    w = in_window
+    prim = np.asarray(PRIMITIVE_TYPES, dtype=object)[bits[w]]
+    frame_primitives = pd.DataFrame({
+        "trial_id": frames["trial_id"].to_numpy()[w],
+        "frame": frames["frame"].to_numpy()[w],
+        "t_s": t[w],
+        "phase": np.where(t[w] < t_pk[codes[w]], 1, 2).astype(np.int8),
+        "phi_active": active["phi"][w],
+        "p_active": active["p"][w],
+        "o_active": active["o"][w],
+        "primitive": np.where(prim == "", None, prim),
+    })
+    segments = compute_segments(frame_primitives, mv, config.min_segment_s)
+    return Primitives(frame_primitives[list(tables.FRAME_PRIMITIVES_COLUMNS)], segments,
+                      durations[list(tables.ELEMENT_DURATIONS_COLUMNS)])
+
+
+def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
+    """Read ``arm_frames`` and ``movements``; write the three primitive tables."""
+    movements = con.execute(
+        f"SELECT trial_id, status, t0_s, T_s, t_peak_s FROM {tables.MOVEMENTS} "
+        "ORDER BY trial_id").df()
+    frames = read_arm_frames(con, FRAME_COLUMNS)
+    result = compute_primitives(frames, movements, config.primitives)
+    return write_tables(con, {
+        tables.FRAME_PRIMITIVES: result.frame_primitives,
+        tables.SEGMENTS: result.segments,
+        tables.ELEMENT_DURATIONS: result.element_durations,
+    })
+
+
+STAGE = Stage(
+    name="primitives",
+    reads=(tables.ARM_FRAMES, tables.MOVEMENTS),
+    writes=(tables.FRAME_PRIMITIVES, tables.SEGMENTS, tables.ELEMENT_DURATIONS),
+    config_sections=("primitives",),
+    run=run,
+)

@@ -1,0 +1,179 @@
+"""Element activity, primitive types, segments and element durations (SPEC §3–4)."""
+
+from __future__ import annotations
+
+import itertools
+
+import duckdb
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_movements import make_trial_frames, make_trials
+
+from pipeline import tables
+from pipeline.config import Config, MovementConfig, PrimitivesConfig
+from pipeline.stages import movements as movements_stage
+from pipeline.stages import primitives as primitives_stage
+from pipeline.stages.movements import compute_movements
+from pipeline.stages.primitives import PRIMITIVE_TYPES, compute_primitives, compute_segments
+
+
+def analyse(frames: pd.DataFrame, **overrides):
+    ids = list(dict.fromkeys(frames["trial_id"]))
+    mv = compute_movements(frames, make_trials(ids), MovementConfig())
+    return mv, compute_primitives(frames, mv, PrimitivesConfig(**overrides))
+
+
+def hamp_of(segments: pd.DataFrame, trial: str, scope: str) -> str:
+    s = segments[(segments["trial_id"] == trial) & (segments["scope"] == scope)]
+    return "-".join(s.sort_values("seq")["primitive"])
+
+
+# tolerance: SPEC §3 asks for element durations within 2 % of the generated ones
+@pytest.mark.parametrize(("filtered", "noise_m"), [(False, 0.0), (True, 0.0), (True, 0.0003)])
+@pytest.mark.parametrize(("T_s", "phi_frac"), [(0.8, 0.7), (1.1, 0.55), (0.6, 0.85)])
+def test_element_durations_recovered_within_2_percent(T_s, phi_frac, filtered, noise_m):
+    frames = make_trial_frames(T_s=T_s, phi=(0.0, phi_frac, 0.6), o=(0.0, 1.0, 1.2),
+                               filtered=filtered, noise_m=noise_m, seed=5)
+    mv, res = analyse(frames)
+    d = res.element_durations.iloc[0]
+    T = mv["T_s"].iloc[0]
+    assert abs(d["T_phi_s"] / (phi_frac * T_s) - 1) < 0.02
+    assert abs(d["T_p_s"] / T - 1) < 0.02
+    assert abs(d["T_o_s"] / T - 1) < 0.02
+    # Φ starts with the movement: all of phase 1, the rest in phase 2
+    T1 = mv["T1_s"].iloc[0]
+    assert abs(d["T_phi1_s"] / T1 - 1) < 0.02
+    np.testing.assert_allclose(d["T_phi1_s"] + d["T_phi2_s"], d["T_phi_s"], rtol=1e-12)
+    np.testing.assert_allclose(d["phi_onset_s"], 0.0, atol=0.02 * T_s)
+    np.testing.assert_allclose(d["phi_offset_s"], phi_frac * T_s, atol=0.02 * T_s)
+    assert hamp_of(res.segments, "t1", "whole") == "ΦPO-PO"
+    assert hamp_of(res.segments, "t1", "1") == "ΦPO"
+    assert hamp_of(res.segments, "t1", "2") == "ΦPO-PO"
+
+
+def test_without_profile_correction_the_bell_is_cut_short():
+    frames = make_trial_frames(T_s=1.0, phi=(0.0, 0.7, 0.6))
+    _, res = analyse(frames, profile_correction=False)
+    # a 5 % threshold keeps only 1 - arccos(0.9)/π = 85.6 % of the cosine bell
+    np.testing.assert_allclose(res.element_durations["T_phi_s"].iloc[0], 0.7 * 0.856,
+                               rtol=0.01)
+
+
+def test_late_swivel_gives_PO_then_PhiPO():
+    frames = make_trial_frames(T_s=1.0, phi=(0.3, 0.7, 0.6))
+    _, res = analyse(frames)
+    assert hamp_of(res.segments, "t1", "whole") == "PO-ΦPO"
+    assert hamp_of(res.segments, "t1", "1") == "PO-ΦPO"
+    assert hamp_of(res.segments, "t1", "2") == "ΦPO"
+    seg = res.segments[res.segments["scope"] == "whole"].sort_values("seq")
+    np.testing.assert_allclose(seg["duration_s"], [0.3, 0.7], atol=0.02)
+    np.testing.assert_allclose(res.element_durations["phi_onset_s"].iloc[0], 0.3, atol=0.02)
+
+
+def test_still_swivel_below_floor_is_never_active():
+    frames = make_trial_frames(T_s=1.0, phi=(0.0, 1.0, 0.01))  # peak Φ speed 0.02 rad/s
+    _, res = analyse(frames)
+    assert not res.frame_primitives["phi_active"].any()
+    assert res.element_durations["T_phi_s"].iloc[0] == 0.0
+    assert np.isnan(res.element_durations["phi_onset_s"].iloc[0])
+    assert hamp_of(res.segments, "t1", "whole") == "PO"
+
+
+def test_frame_table_covers_the_window_with_phases():
+    frames = make_trial_frames(T_s=0.8)
+    mv, res = analyse(frames)
+    fp = res.frame_primitives
+    t0, T, tpk = mv[["t0_s", "T_s", "t_peak_s"]].iloc[0]
+    assert fp["t_s"].min() >= t0 and fp["t_s"].max() <= t0 + T
+    assert ((fp["phase"] == 1) == (fp["t_s"] < tpk)).all()
+    assert set(fp["primitive"].dropna()) <= set(PRIMITIVE_TYPES[1:])
+    assert list(fp.columns) == list(tables.FRAME_PRIMITIVES_COLUMNS)
+    assert list(res.element_durations.columns) == list(tables.ELEMENT_DURATIONS_COLUMNS)
+
+
+def _frames_from_types(types_per_trial: list[list[str]], dt: float = 1 / 120):
+    rows, mv = [], []
+    for i, types in enumerate(types_per_trial):
+        trial = f"tr{i}"
+        t = 10.0 * i + np.arange(len(types)) * dt
+        t0, t_end = t[0] - 0.3 * dt, t[-1] + 0.4 * dt
+        tpk = t[len(types) // 2] - 0.2 * dt
+        rows.append(pd.DataFrame({"trial_id": trial, "t_s": t,
+                                  "phase": np.where(t < tpk, 1, 2),
+                                  "primitive": [p or None for p in types]}))
+        mv.append({"trial_id": trial, "t0_s": t0, "T_s": t_end - t0, "t_peak_s": tpk})
+    return pd.concat(rows, ignore_index=True), pd.DataFrame(mv)
+
+
+type_lists = st.lists(st.lists(st.sampled_from(PRIMITIVE_TYPES), min_size=2, max_size=60),
+                      min_size=1, max_size=5)
+
+
+@settings(max_examples=60, deadline=None)
+@given(types_per_trial=type_lists, min_segment_s=st.sampled_from([0.0, 0.02, 0.05, 0.2]))
+def test_segments_cover_every_movement_frame_exactly_once(types_per_trial, min_segment_s):
+    fp, mv = _frames_from_types(types_per_trial)
+    seg = compute_segments(fp, mv, min_segment_s)
+    bounds = mv.set_index("trial_id")
+    for (trial, scope), s in seg.groupby(["trial_id", "scope"]):
+        s = s.sort_values("seq")
+        b = bounds.loc[trial]
+        lo, hi = {"whole": (b.t0_s, b.t0_s + b.T_s), "1": (b.t0_s, b.t_peak_s),
+                  "2": (b.t_peak_s, b.t0_s + b.T_s)}[scope]
+        # the segments tile the scope: contiguous, starting and ending at its bounds
+        np.testing.assert_allclose(s["t_start_s"].iloc[0], lo, atol=1e-12)
+        np.testing.assert_allclose(s["t_end_s"].iloc[-1], hi, atol=1e-12)
+        np.testing.assert_allclose(s["t_start_s"].to_numpy()[1:], s["t_end_s"].to_numpy()[:-1],
+                                   atol=1e-12)
+        assert list(s["seq"]) == list(range(1, len(s) + 1))
+        # each frame of the scope lies in exactly one segment
+        f = fp[fp["trial_id"] == trial]
+        if scope != "whole":
+            f = f[f["phase"] == int(scope)]
+        inside = ((f["t_s"].to_numpy()[:, None] >= s["t_start_s"].to_numpy()[None, :])
+                  & (f["t_s"].to_numpy()[:, None] < s["t_end_s"].to_numpy()[None, :]))
+        inside[:, -1] |= f["t_s"].to_numpy() == hi
+        assert (inside.sum(axis=1) == 1).all()
+        # merged: no equal neighbours; short or empty segments only when alone
+        prim = s["primitive"].fillna("").to_list()
+        assert all(a != b for a, b in itertools.pairwise(prim))
+        if len(s) > 1:
+            assert (s["duration_s"] >= min_segment_s - 1e-12).all()
+            assert s["primitive"].notna().all()
+    # every scope that has frames has segments
+    n_scopes = sum(1 + (fp[fp.trial_id == f"tr{i}"]["phase"].nunique())
+                   for i in range(len(types_per_trial)))
+    assert seg.groupby(["trial_id", "scope"]).ngroups == n_scopes
+
+
+def test_short_segment_joins_the_longer_neighbour():
+    dt = 0.01
+    types = ["ΦPO"] * 30 + ["ΦP"] * 3 + ["PO"] * 10 + [""] * 2 + ["PO"] * 5
+    fp, mv = _frames_from_types([types], dt=dt)
+    seg = compute_segments(fp, mv, 0.05)
+    whole = seg[seg["scope"] == "whole"]
+    # ΦP (0.03 s) sits between ΦPO (0.30 s) and PO (0.10 s): it joins ΦPO; the empty frames
+    # join PO on either side
+    assert list(whole["primitive"]) == ["ΦPO", "PO"]
+    np.testing.assert_allclose(whole["duration_s"], [0.3 + 0.03 - 0.003 + 0.0, 0.17 + 0.004],
+                               atol=0.006)
+
+
+def test_run_writes_the_three_tables():
+    frames = pd.concat([make_trial_frames("a", T_s=0.7), make_trial_frames("b", T_s=1.0)])
+    con = duckdb.connect(":memory:")
+    con.register("t", make_trials(["a", "b"]).assign(status="ok"))
+    con.execute(f"CREATE TABLE {tables.TRIALS} AS SELECT * FROM t")
+    con.register("f", frames)
+    con.execute(f"CREATE TABLE {tables.ARM_FRAMES} AS SELECT * FROM f")
+    movements_stage.STAGE.run(con, Config())
+    counts = primitives_stage.STAGE.run(con, Config())
+    assert counts[tables.ELEMENT_DURATIONS] == 2
+    assert counts[tables.SEGMENTS] >= 6
+    n = con.execute(f"SELECT count(*) FROM {tables.FRAME_PRIMITIVES}").fetchone()[0]
+    assert n == counts[tables.FRAME_PRIMITIVES] > 0
+    cols = [c[0] for c in con.execute(f"DESCRIBE {tables.SEGMENTS}").fetchall()]
+    assert cols == list(tables.SEGMENTS_COLUMNS)
