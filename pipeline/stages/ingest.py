@@ -1,0 +1,532 @@
+"""Ingest: recordings (BVH, Motive CSV) → the ``trials`` and ``arm_frames`` tables (SPEC §1–2).
+
+Pure part: :func:`read_recording` turns one file into an :class:`ArmRecording` (S, E, W, F
+in metres, the wrist's world rotation, unit, up axis, body forward) and
+:func:`compute_arm_frames` turns that into the per-frame table (hand orientation O as a
+sign-continuous quaternion, swivel angle Φ, and the speeds after a zero-lag low-pass).
+I/O edge: :func:`run_ingest` discovers the recordings of a dataset root, reads the changed
+ones in a process pool and writes each trial in its own transaction (delete its rows, insert
+the new ones), so a crash followed by a rerun leaves the same tables. A trial is unchanged
+when its ``ingest_hash`` (file bytes + manifest row + ingest-relevant config) is the same.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+import time
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import duckdb
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+from tqdm import tqdm
+
+from pipeline import __version__
+from pipeline.config import Config, config_json, load_config
+from pipeline.errors import ConfigError, InputError
+from pipeline.io import motive_csv
+from pipeline.io.bvh import BvhRecording, end_site_positions, forward_kinematics, read_bvh
+from pipeline.io.manifest import RecordingEntry, discover_recordings
+from pipeline.io.profiles import (
+    PROFILES,
+    SkeletonProfile,
+    detect_profile,
+    unit_scale_from_upper_arm,
+    up_axis_from_points,
+)
+from pipeline.kinematics import swivel_angle, up_vector
+from pipeline.kinematics.rotations import (
+    make_sign_continuous,
+    matrix_from_quaternion,
+    quaternion_from_matrix,
+)
+from pipeline.kinematics.signals import (
+    angular_speed,
+    fill_gaps,
+    linear_speed,
+    lowpass_zero_lag,
+    scalar_speed,
+)
+from pipeline.tables import ARM_FRAMES, ARM_FRAMES_COLUMNS, RUN_CONFIG, TRIALS, TRIALS_COLUMNS
+
+FloatArray = NDArray[np.float64]
+
+ZERO_LENGTH_FRACTION = 1e-6  # End Sites shorter than this × upper arm count as zero length
+
+_TRIALS_TYPES = {
+    "trial_id": "VARCHAR PRIMARY KEY", "path": "VARCHAR", "sha256": "VARCHAR",
+    "participant": "VARCHAR", "task": "VARCHAR", "start_id": "VARCHAR",
+    "target_id": "VARCHAR", "repetition": "INTEGER", "target_width_m": "DOUBLE",
+    "source_format": "VARCHAR", "profile": "VARCHAR", "unit_scale_m": "DOUBLE",
+    "up_axis": "VARCHAR", "fwd_x": "DOUBLE", "fwd_y": "DOUBLE", "fwd_z": "DOUBLE",
+    "n_frames": "INTEGER", "frame_time_s": "DOUBLE", "status": "VARCHAR", "error": "VARCHAR",
+    "tip_source": "VARCHAR", "notes": "VARCHAR", "ingest_hash": "VARCHAR",
+}
+_ARM_TYPES = {c: "DOUBLE" for c in ARM_FRAMES_COLUMNS} | {
+    "trial_id": "VARCHAR", "frame": "INTEGER"}
+
+
+@dataclass(frozen=True)
+class ArmRecording:
+    """The right arm of one recording, in metres and the file's world axes.
+
+    Attributes
+    ----------
+    path
+        The file (or Motive CSV prefix) it came from, for error messages.
+    source_format, profile
+        ``"bvh"`` | ``"motive-csv"``, and the skeleton profile name.
+    unit_scale_m, up_axis
+        Metres per file unit and the up-axis label (``"+y"`` …), detected or declared.
+    forward
+        Unit horizontal body forward vector, shape (3,) (docs/architecture.md "Frames").
+    frame_time_s
+        Sampling interval (s).
+    shoulder, elbow, wrist, fingertip
+        S, E, W, F world positions (m), shape (N, 3) each.
+    wrist_rotation
+        World rotation of the wrist joint (hand orientation O), shape (N, 3, 3).
+    tip_source
+        How F was found (see ``pipeline.tables.TRIALS_COLUMNS``).
+    notes
+        Warnings that did not stop the trial.
+    """
+
+    path: str
+    source_format: str
+    profile: str
+    unit_scale_m: float
+    up_axis: str
+    forward: FloatArray
+    frame_time_s: float
+    shoulder: FloatArray
+    elbow: FloatArray
+    wrist: FloatArray
+    fingertip: FloatArray
+    wrist_rotation: FloatArray
+    tip_source: str
+    notes: tuple[str, ...] = ()
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames."""
+        return int(self.shoulder.shape[0])
+
+
+def body_forward(path: str, left: FloatArray, right: FloatArray, up_axis: str) -> FloatArray:
+    """Unit horizontal forward = normalise((L − R) × up), L/R the shoulder joints at frame 0.
+
+    Raises
+    ------
+    InputError
+        When L − R is (nearly) vertical.
+    """
+    fwd = np.cross(np.asarray(left) - np.asarray(right), up_vector(up_axis))
+    norm = float(np.linalg.norm(fwd))
+    if not norm > 1e-9 * max(1.0, float(np.linalg.norm(np.asarray(left) - right))):
+        raise InputError(path, "left and right shoulders are aligned with the up axis at "
+                         "frame 0: no body forward direction")
+    return np.asarray(fwd / norm, dtype=np.float64)
+
+
+def _fingertip(rec: BvhRecording, profile: SkeletonProfile, wrist: int, upper_arm: float
+               ) -> tuple[int, str, str | None]:
+    """Where the fingertip F is: (joint, how, note).
+
+    F is that joint's End Site unless ``how`` is ``"finger_joint"`` (the joint itself) or
+    ``"wrist"`` (W, no fingertip).
+    """
+    sk = rec.skeleton
+    tiny = ZERO_LENGTH_FRACTION * upper_arm
+
+    def has_tip(j: int) -> bool:
+        return j in sk.end_sites and float(np.linalg.norm(sk.end_sites[j])) > tiny
+
+    for chain in profile.finger_chains:
+        last = wrist
+        for name in chain:
+            if name in sk.names and int(sk.parents[sk.index(name)]) == last:
+                last = sk.index(name)
+            else:
+                break
+        if last == wrist:
+            continue
+        if has_tip(last):
+            return last, "finger_chain", None
+        return last, "finger_joint", (f"End Site after {sk.names[last]} missing or zero "
+                                      f"length: F = joint {sk.names[last]}")
+    if has_tip(wrist):
+        return wrist, "end_site", None
+    return wrist, "wrist", (f"End Site after wrist {sk.names[wrist]} missing or zero length: "
+                            "F = W (no fingertip)")
+
+
+def _bvh_arm(path: str, config: Config) -> ArmRecording:
+    rec = read_bvh(path)
+    sk = rec.skeleton
+    profile = detect_profile(path, sk.names, sk.parents, config.ingest.profile)
+    s, e, w = (sk.index(n) for n in (profile.shoulder, profile.elbow, profile.wrist))
+    pose0, _ = forward_kinematics(rec, frames=slice(0, 1))
+    p0 = pose0[0]
+    upper_arm = float(np.linalg.norm(p0[e] - p0[s]))
+    unit = config.ingest.unit if config.ingest.unit != "auto" else profile.unit
+    _, scale = unit_scale_from_upper_arm(path, upper_arm, unit)
+    up = config.ingest.up_axis if config.ingest.up_axis != "auto" else profile.up_axis
+    if up == "auto":
+        if not (profile.head in sk.names and profile.pelvis in sk.names):
+            raise InputError(path, f"profile {profile.name!r}: no {profile.head or 'head'} / "
+                             f"{profile.pelvis or 'pelvis'} joint to detect the up axis; "
+                             "set [ingest] up_axis")
+        up = up_axis_from_points(path, p0[sk.index(profile.head)], p0[sk.index(profile.pelvis)])
+    if profile.left_shoulder in sk.names:
+        forward = body_forward(path, p0[sk.index(profile.left_shoulder)], p0[s], up)
+    elif profile.forward_axis:
+        forward = up_vector(profile.forward_axis)
+    else:
+        raise InputError(path, f"no left shoulder joint {profile.left_shoulder!r}: "
+                         "cannot derive the body forward direction")
+    tip, tip_source, note = _fingertip(rec, profile, w, upper_arm)
+    positions, rotations = forward_kinematics(rec, joints=[s, e, w, tip])
+    if tip_source in ("finger_chain", "end_site"):
+        fingertip = end_site_positions(rec, tip, positions[:, 3], rotations[:, 3])
+    else:
+        fingertip = positions[:, 3]
+    return ArmRecording(
+        path=path, source_format="bvh", profile=profile.name, unit_scale_m=scale, up_axis=up,
+        forward=forward, frame_time_s=rec.frame_time_s, shoulder=positions[:, 0] * scale,
+        elbow=positions[:, 1] * scale, wrist=positions[:, 2] * scale,
+        fingertip=fingertip * scale, wrist_rotation=rotations[:, 2], tip_source=tip_source,
+        notes=(note,) if note else ())
+
+
+def _motive_arm(prefix: str, config: Config) -> ArmRecording:
+    bones = motive_csv.read_motive_bones(prefix)
+    pos, quat = bones.positions, bones.quaternions_wxyz
+    upper_arm = float(np.linalg.norm(pos["RFArm"][0] - pos["RUArm"][0]))
+    unit = config.ingest.unit if config.ingest.unit != "auto" else "m"
+    _, scale = unit_scale_from_upper_arm(prefix, upper_arm, unit)
+    up = config.ingest.up_axis
+    if up == "auto":
+        up = up_axis_from_points(prefix, pos["head"][0], pos["hip"][0])
+    forward = body_forward(prefix, pos["LUArm"][0], pos["RUArm"][0], up)
+    hand = matrix_from_quaternion(quat["RHand"])
+    wrist = pos["RHand"] * scale
+    tip = wrist + config.ingest.motive_hand_length_m * (hand @ motive_csv.HAND_AXIS_LOCAL)
+    return ArmRecording(
+        path=prefix, source_format="motive-csv", profile="motive", unit_scale_m=scale,
+        up_axis=up, forward=forward, frame_time_s=config.ingest.motive_frame_time_s,
+        shoulder=pos["RUArm"] * scale, elbow=pos["RFArm"] * scale, wrist=wrist, fingertip=tip,
+        wrist_rotation=hand, tip_source="hand_length",
+        notes=(f"F = W + {config.ingest.motive_hand_length_m:g} m along the RHand bone's "
+               "local -x axis",))
+
+
+def read_recording(path: str | Path, source_format: str, config: Config) -> ArmRecording:
+    """Read one recording into an :class:`ArmRecording` (pure apart from reading the file).
+
+    Parameters
+    ----------
+    path
+        A BVH file, or a Motive CSV prefix (``dir/giver`` for ``dir/giver_<Bone>_pose_saved.csv``).
+    source_format
+        ``"bvh"`` or ``"motive-csv"``.
+    config
+        ``[ingest]`` gives profile, unit, up axis and the Motive hand length.
+
+    Raises
+    ------
+    InputError
+        For every file that cannot be read or mapped; the message names the file and problem.
+    """
+    name = str(path)
+    if source_format == "bvh":
+        return _bvh_arm(name, config)
+    if source_format == "motive-csv":
+        return _motive_arm(name, config)
+    raise InputError(name, f"unknown source format {source_format!r}")
+
+
+def compute_arm_frames(recording: ArmRecording, config: Config, trial_id: str = ""
+                       ) -> pd.DataFrame:
+    """The ``arm_frames`` rows of one recording (SPEC §2).
+
+    Positions are stored as read; Φ is ``swivel_angle(S, E, W, up)`` unwrapped (NaN where the
+    arm is straight or SW vertical). Speeds come from low-passed signals
+    (:func:`~pipeline.kinematics.signals.lowpass_zero_lag`, ``[filter]``): |dP/dt| of F (m/s),
+    |dΦ/dt| of Φ with NaN gaps interpolated (rad/s), and the hand angular speed from
+    consecutive filtered, renormalised quaternions (rad/s).
+
+    Returns
+    -------
+    DataFrame
+        Columns :data:`pipeline.tables.ARM_FRAMES_COLUMNS`, one row per frame.
+
+    Raises
+    ------
+    InputError
+        When the filter cutoff is not below the recording's Nyquist frequency.
+    """
+    n = recording.n_frames
+    dt = recording.frame_time_s
+    q = make_sign_continuous(quaternion_from_matrix(recording.wrist_rotation))
+    up = up_vector(recording.up_axis)
+    phi = swivel_angle(recording.shoulder, recording.elbow, recording.wrist, up)
+    phi = np.atleast_1d(phi)
+    try:
+        p_f = lowpass_zero_lag(recording.fingertip, dt, config.filter)
+        phi_f = lowpass_zero_lag(fill_gaps(phi), dt, config.filter) if np.isfinite(phi).any() \
+            else phi
+        q_f = lowpass_zero_lag(q, dt, config.filter)
+    except ValueError as exc:
+        raise InputError(recording.path, str(exc)) from exc
+    q_f = q_f / np.linalg.norm(q_f, axis=1, keepdims=True)
+    data: dict[str, Any] = {
+        "trial_id": np.full(n, trial_id, dtype=object),
+        "frame": np.arange(n, dtype=np.int32),
+        "t_s": np.arange(n) * dt,
+    }
+    for prefix, points in (("s", recording.shoulder), ("e", recording.elbow),
+                           ("w", recording.wrist), ("f", recording.fingertip)):
+        for k, axis in enumerate("xyz"):
+            data[f"{prefix}_{axis}"] = points[:, k]
+    for k, comp in enumerate("wxyz"):
+        data[f"q_{comp}"] = q[:, k]
+    data["phi_rad"] = phi
+    data["p_speed_mps"] = linear_speed(p_f, dt)
+    data["phi_speed_radps"] = scalar_speed(phi_f, dt)
+    data["o_speed_radps"] = angular_speed(q_f, dt)
+    return pd.DataFrame(data, columns=list(ARM_FRAMES_COLUMNS))
+
+
+# --- I/O edge ------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class _Task:
+    entry: RecordingEntry
+    absolute: str
+    trial_id: str
+    sha256: str
+    ingest_hash: str
+
+
+@dataclass
+class IngestSummary:
+    """What :func:`run_ingest` did: counts, and the reason for every skipped trial."""
+
+    n_read: int = 0
+    n_skipped: int = 0
+    n_unchanged: int = 0
+    n_removed: int = 0
+    n_frames: int = 0
+    skipped: list[tuple[str, str]] = field(default_factory=list)  # (path, reason)
+    notes: list[str] = field(default_factory=list)
+    duration_s: float = 0.0
+
+    def format(self) -> str:
+        """Human-readable summary, printed at the end of ``hamp ingest``."""
+        lines = [f"ingest: {self.n_read} trials read ({self.n_frames} frames), "
+                 f"{self.n_skipped} skipped, {self.n_unchanged} unchanged, "
+                 f"{self.n_removed} removed, {self.duration_s:.1f} s"]
+        lines += [f"  note: {n}" for n in self.notes]
+        lines += [f"  skipped {p}: {r}" for p, r in self.skipped]
+        return "\n".join(lines)
+
+
+def trial_id_of(rel_path: str) -> str:
+    """Stable trial id: the first 16 hex digits of sha256 of the relative path."""
+    return hashlib.sha256(rel_path.encode("utf-8")).hexdigest()[:16]
+
+
+def _file_sha256(entry: RecordingEntry, absolute: Path) -> str:
+    if entry.source_format == "motive-csv":
+        return motive_csv.motive_sha256(absolute)
+    try:
+        return hashlib.sha256(absolute.read_bytes()).hexdigest()
+    except OSError:
+        return ""
+
+
+def _ingest_config_json(config: Config) -> str:
+    return config_json(config, "ingest") + config_json(config, "filter")
+
+
+def _trial_row(task: _Task, **values: Any) -> dict[str, Any]:
+    e = task.entry
+    row: dict[str, Any] = dict.fromkeys(TRIALS_COLUMNS)
+    row.update(trial_id=task.trial_id, path=e.path, sha256=task.sha256,
+               participant=e.participant, task=e.task, start_id=e.start_id,
+               target_id=e.target_id, repetition=e.repetition,
+               target_width_m=e.target_width_m, source_format=e.source_format,
+               ingest_hash=task.ingest_hash)
+    row.update(values)
+    return row
+
+
+def _process(task: _Task, config: Config) -> tuple[dict[str, Any], pd.DataFrame | None]:
+    """Read one recording: (trials row, arm_frames rows or None when skipped)."""
+    if task.entry.error is not None:
+        return _trial_row(task, status="skipped", error=task.entry.error), None
+    try:
+        arm = read_recording(task.absolute, task.entry.source_format, config)
+        frames = compute_arm_frames(arm, config, task.trial_id)
+    except InputError as exc:
+        reason = exc.reason if exc.path == task.absolute else str(exc)
+        return _trial_row(task, status="skipped", error=reason), None
+    notes = list(arm.notes)
+    if task.entry.participant is None and task.entry.task is None:
+        notes.append("no manifest row: participant and task unknown")
+    row = _trial_row(
+        task, profile=arm.profile, unit_scale_m=arm.unit_scale_m, up_axis=arm.up_axis,
+        fwd_x=float(arm.forward[0]), fwd_y=float(arm.forward[1]), fwd_z=float(arm.forward[2]),
+        n_frames=arm.n_frames, frame_time_s=arm.frame_time_s, status="ok",
+        tip_source=arm.tip_source, notes="; ".join(notes) or None)
+    return row, frames
+
+
+def _process_star(args: tuple[_Task, Config]) -> tuple[dict[str, Any], pd.DataFrame | None]:
+    return _process(*args)
+
+
+def create_tables(con: duckdb.DuckDBPyConnection) -> None:
+    """Create ``trials``, ``arm_frames`` and ``run_config`` if they do not exist."""
+    cols = ", ".join(f"{c} {_TRIALS_TYPES[c]}" for c in TRIALS_COLUMNS)
+    con.execute(f"CREATE TABLE IF NOT EXISTS {TRIALS} ({cols})")
+    cols = ", ".join(f"{c} {_ARM_TYPES[c]}" for c in ARM_FRAMES_COLUMNS)
+    con.execute(f"CREATE TABLE IF NOT EXISTS {ARM_FRAMES} ({cols})")
+    con.execute(f"CREATE TABLE IF NOT EXISTS {RUN_CONFIG} (key VARCHAR PRIMARY KEY, "
+                "value VARCHAR)")
+
+
+def write_trial(con: duckdb.DuckDBPyConnection, row: dict[str, Any],
+                frames: pd.DataFrame | None) -> None:
+    """Replace one trial's rows in one transaction (delete, then insert)."""
+    trial = pd.DataFrame([row], columns=list(TRIALS_COLUMNS))
+    con.execute("BEGIN TRANSACTION")
+    try:
+        con.execute(f"DELETE FROM {ARM_FRAMES} WHERE trial_id = ?", [row["trial_id"]])
+        con.execute(f"DELETE FROM {TRIALS} WHERE trial_id = ?", [row["trial_id"]])
+        con.register("_ingest_trial", trial)
+        con.execute(f"INSERT INTO {TRIALS} SELECT * FROM _ingest_trial")
+        con.unregister("_ingest_trial")
+        if frames is not None and len(frames):
+            con.register("_ingest_frames", frames)
+            con.execute(f"INSERT INTO {ARM_FRAMES} SELECT * FROM _ingest_frames")
+            con.unregister("_ingest_frames")
+        con.execute("COMMIT")
+    except BaseException:
+        con.execute("ROLLBACK")
+        raise
+
+
+def _results(tasks: list[_Task], config: Config, workers: int
+             ) -> Iterator[tuple[dict[str, Any], pd.DataFrame | None]]:
+    if workers <= 1 or len(tasks) <= 1:
+        for task in tasks:
+            yield _process(task, config)
+        return
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        yield from pool.map(_process_star, [(t, config) for t in tasks], chunksize=1)
+
+
+def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Config, *,
+               workers: int | None = None, progress: bool = True) -> IngestSummary:
+    """Ingest every recording of ``raw_dir`` into ``trials`` and ``arm_frames``.
+
+    Unchanged trials (same ``ingest_hash``) are left alone; changed or new ones are read (in
+    a process pool of ``workers``, default ``[ingest] workers``, 0 = CPUs) and each written in
+    its own transaction; trials no longer in the dataset are removed. The effective config
+    is stored in ``run_config`` (key ``config``), with this run's summary (key ``ingest``).
+
+    Raises
+    ------
+    InputError
+        When the dataset root is not a folder or its manifest header is bad.
+    ConfigError
+        For an unknown ``[ingest] profile``.
+    """
+    started = time.perf_counter()
+    if config.ingest.profile != "auto" and config.ingest.profile not in PROFILES:
+        raise ConfigError(f"[ingest] profile: unknown {config.ingest.profile!r} "
+                          f"(known: auto, {', '.join(PROFILES)})")
+    root = Path(raw_dir)
+    entries, has_manifest = discover_recordings(root)
+    create_tables(con)
+    known = dict(con.execute(f"SELECT trial_id, ingest_hash FROM {TRIALS}").fetchall())
+    summary = IngestSummary()
+    if not has_manifest:
+        summary.notes.append(f"no manifest.csv in {root}: {len(entries)} recordings found, "
+                             "participant and task unknown")
+    settings = _ingest_config_json(config)
+    tasks: list[_Task] = []
+    for entry in entries:
+        absolute = root / entry.path
+        sha = _file_sha256(entry, absolute) if entry.error is None else ""
+        meta = json.dumps([entry.path, entry.source_format, entry.participant, entry.task,
+                           entry.start_id, entry.target_id, entry.repetition,
+                           entry.target_width_m, entry.error])
+        ingest_hash = hashlib.sha256(f"{sha}|{meta}|{settings}|{__version__}".encode()
+                                     ).hexdigest()
+        trial_id = trial_id_of(entry.path)
+        task = _Task(entry=entry, absolute=str(absolute), trial_id=trial_id, sha256=sha,
+                     ingest_hash=ingest_hash)
+        if known.get(trial_id) == ingest_hash:
+            summary.n_unchanged += 1
+            status = con.execute(f"SELECT status, error FROM {TRIALS} WHERE trial_id = ?",
+                                 [trial_id]).fetchone()
+            if status is not None and status[0] == "skipped":
+                summary.skipped.append((entry.path, f"{status[1]} (unchanged)"))
+            continue
+        tasks.append(task)
+    n_workers = config.ingest.workers if workers is None else workers
+    n_workers = n_workers or (os.cpu_count() or 1)
+    bar = tqdm(total=len(tasks), desc="ingest", unit="file", disable=not progress,
+               file=sys.stderr)
+    for row, frames in _results(tasks, config, n_workers):
+        write_trial(con, row, frames)
+        if row["status"] == "ok":
+            summary.n_read += 1
+            summary.n_frames += int(row["n_frames"])
+        else:
+            summary.n_skipped += 1
+            summary.skipped.append((row["path"], row["error"]))
+        bar.update(1)
+    bar.close()
+    current = {trial_id_of(e.path) for e in entries}
+    stale = [t for t in known if t not in current]
+    if stale:
+        con.execute("BEGIN TRANSACTION")
+        for trial_id in stale:
+            con.execute(f"DELETE FROM {ARM_FRAMES} WHERE trial_id = ?", [trial_id])
+            con.execute(f"DELETE FROM {TRIALS} WHERE trial_id = ?", [trial_id])
+        con.execute("COMMIT")
+    summary.n_removed = len(stale)
+    summary.duration_s = time.perf_counter() - started
+    record = {"read": summary.n_read, "skipped": summary.n_skipped,
+              "unchanged": summary.n_unchanged, "removed": summary.n_removed,
+              "raw_dir": str(root), "pipeline_version": __version__}
+    con.execute(f"INSERT OR REPLACE INTO {RUN_CONFIG} VALUES (?, ?), (?, ?)",
+                ["config", config_json(config), "ingest", json.dumps(record, sort_keys=True)])
+    return summary
+
+
+def cli_main(args: Any) -> int:
+    """``hamp ingest``: args ``raw``, ``db``, ``config``, ``workers``, ``no_progress``."""
+    config = load_config(args.config)
+    db = Path(args.db)
+    db.parent.mkdir(parents=True, exist_ok=True)
+    con = duckdb.connect(str(db))
+    try:
+        summary = run_ingest(args.raw, con, config, workers=args.workers,
+                             progress=not args.no_progress)
+    finally:
+        con.close()
+    print(summary.format())
+    return 0
