@@ -124,6 +124,8 @@ def test_saturation_flat_and_still_rising():
     flat = dur.fit_saturation(r_d, 0.98 + rng.uniform(-0.02, 0.02, 400), BandsConfig(),
                               (0.3, 2.9))
     assert flat["status"] == "flat" and flat["saturation_r_d"] == 0.3
+    exact = dur.fit_saturation(r_d, np.ones(400), BandsConfig(), (0.3, 2.9))
+    assert exact["status"] == "flat" and exact["saturation_r_phi"] == 1.0
     rising = dur.fit_saturation(r_d, 0.3 + 0.2 * r_d + rng.uniform(-0.02, 0.02, 400),
                                 BandsConfig(), (0.3, 2.9))
     assert rising["status"] == "no_plateau" and rising["saturation_r_d"] is None

@@ -41,5 +41,13 @@ class Stage:
     run: Callable[[duckdb.DuckDBPyConnection, Config], dict[str, int]]
 
 
-# Filled by the analysis stages (issue 4); ingest runs before them from files.
-STAGES: list[Stage] = []
+# The analysis stages in order (issue 4); ingest runs before them from files. Imported here,
+# after ``Stage`` is defined, because each stage module builds its ``STAGE`` from it.
+from pipeline.stages import durations, fitts, movements, posture  # noqa: E402
+
+STAGES: list[Stage] = [
+    movements.STAGE,
+    durations.STAGE,
+    fitts.STAGE,
+    posture.STAGE,
+]

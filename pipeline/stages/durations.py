@@ -214,8 +214,11 @@ def fit_saturation(r_d: NDArray[np.float64], r_phi: NDArray[np.float64], config:
     sse0 = float(np.sum((ys - ys.mean()) ** 2))
     sse1 = float(sse[0, best[0]])
     dof = n - 3
-    f_stat = ((sse0 - sse1) / 2) / (sse1 / dof) if sse1 > 0 and dof > 0 else np.inf
-    p_value = float(stats.f.sf(f_stat, 2, dof)) if dof > 0 else 1.0
+    if sse0 <= 1e-12 * n or dof <= 0:  # constant R_Φ (or too few points): nothing rises
+        p_value = 1.0
+    else:
+        f_stat = ((sse0 - sse1) / 2) / (sse1 / dof) if sse1 > 0 else np.inf
+        p_value = float(stats.f.sf(f_stat, 2, dof))
     result: dict[str, Any] = {
         "status": "ok", "reason": None, "saturation_r_d": float(grid[best[0]]),
         "saturation_r_d_lo": None, "saturation_r_d_hi": None,
@@ -331,7 +334,7 @@ def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
                               tables.R_PHI_SATURATION: saturation})
 
 
-STAGE = Stage(
+STAGE: Stage = Stage(
     name="durations",
     reads=(tables.MOVEMENTS, ELEMENT_DURATIONS),
     writes=(tables.DURATIONS, tables.R_PHI_BANDS, tables.R_PHI_SATURATION),

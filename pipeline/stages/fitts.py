@@ -82,7 +82,7 @@ def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
     return write_tables(con, {tables.FITTS: compute_fitts(movements, config.fitts)})
 
 
-STAGE = Stage(
+STAGE: Stage = Stage(
     name="fitts",
     reads=(tables.MOVEMENTS,),
     writes=(tables.FITTS,),

@@ -195,7 +195,7 @@ def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
     return write_tables(con, {tables.SWIVEL_MODEL: terms, tables.SWIVEL_MODEL_FIT: fits})
 
 
-STAGE = Stage(
+STAGE: Stage = Stage(
     name="posture",
     reads=(tables.MOVEMENTS, tables.ARM_FRAMES, tables.TRIALS),
     writes=(tables.SWIVEL_MODEL, tables.SWIVEL_MODEL_FIT),

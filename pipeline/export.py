@@ -1,0 +1,241 @@
+"""The model file from the analysed tables (SPEC §5): ``hamp export`` and ``hamp run``'s end.
+
+:func:`build_model` is pure — DataFrames of the analysis tables in, the model mapping out —
+and :func:`export_model` reads the tables from DuckDB and writes the file with
+:func:`pipeline.model.write_model` (schema-validated, atomic, deterministic bytes).
+
+Choices the SPEC leaves open (docs/decisions.md, "Duration laws, Fitts, posture, export"):
+``ranges`` are the medians over participants of their Φ_M and P_M (participants with at
+least two ok trials of the task); ``provenance.dataset_sha256`` is the sha256 of the sorted
+file hashes of every trial row, one per line; ``n_trials`` counts the trials read,
+``n_skipped`` those skipped at ingest. A task the data cannot support says so in ``status``
+(``ok``, ``partial``, ``insufficient_data``) and ``reasons``; unfitted numbers are null.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import duckdb
+import pandas as pd
+
+from pipeline import __version__, tables
+from pipeline.errors import InputError
+from pipeline.model import write_model
+from pipeline.stages import posture
+from pipeline.stages.durations import SCOPES
+
+TASKS: tuple[str, ...] = ("pickup", "delivery")
+MPCSI_MEANS_PHASE = "phase"  # mpcsi_means names its scope column "phase" (eq. 4-6 wording)
+
+#: tables the model is built from (all written by ``hamp run``)
+MODEL_TABLES: tuple[str, ...] = (
+    tables.TRIALS, tables.MOVEMENTS, tables.DURATIONS, tables.R_PHI_BANDS,
+    tables.R_PHI_SATURATION, tables.FITTS, tables.SWIVEL_MODEL, tables.SWIVEL_MODEL_FIT,
+    tables.HAMP_FREQUENCIES, tables.CONNECTION_FREQUENCIES, tables.MPCSI_MEANS,
+)
+
+
+def _num(value: Any) -> float | None:
+    """A finite float, or None for NULL / NaN / inf."""
+    if value is None or value is pd.NA:
+        return None
+    number = float(value)
+    return number if math.isfinite(number) else None
+
+
+def dataset_sha256(trials: pd.DataFrame) -> str:
+    """sha256 of the trials' file hashes, sorted, one per line (order-free, content-bound)."""
+    lines = sorted(str(h) for h in trials["sha256"].dropna())
+    return hashlib.sha256("\n".join(lines).encode("ascii")).hexdigest()
+
+
+def _provenance(trials: pd.DataFrame, config: Mapping[str, Any]) -> dict[str, Any]:
+    skipped = trials[trials["status"].ne("ok")]
+    reasons = skipped["error"].fillna("unknown").astype(str).value_counts()
+    return {
+        "dataset_sha256": dataset_sha256(trials),
+        "n_trials": int(trials["status"].eq("ok").sum()),
+        "n_skipped": len(skipped),
+        "skipped_reasons": {str(k): int(v) for k, v in reasons.items()},
+        "config": dict(config),
+    }
+
+
+def _fitts(row: pd.Series | None) -> tuple[dict[str, Any], list[str]]:
+    if row is None:
+        return ({"a": None, "b": None, "W_m": 0.02, "n": 0, "r2": None, "a_ci95": None,
+                 "b_ci95": None, "status": "insufficient_data"}, ["fitts: no trials"])
+    ok = row["status"] == "ok"
+    out = {"a": _num(row["a"]), "b": _num(row["b"]), "W_m": float(row["W_m"]),
+           "n": int(row["n"]), "r2": _num(row["r2"]), "status": str(row["status"]),
+           "a_ci95": [float(row["a_lo"]), float(row["a_hi"])] if ok else None,
+           "b_ci95": [float(row["b_lo"]), float(row["b_hi"])] if ok else None}
+    return out, [] if ok else [f"fitts: {row['reason']}"]
+
+
+def _ranges(durations: pd.DataFrame) -> dict[str, Any]:
+    fitted = durations[durations["status"].eq("ok")]
+    per_participant = fitted.groupby("participant")[["phi_M_rad", "p_M_m"]].first()
+    return {"phi_M_rad": _num(per_participant["phi_M_rad"].median()),
+            "p_M_m": _num(per_participant["p_M_m"].median()),
+            "n_participants": len(per_participant),
+            "statistic": "median over participants of their largest change (SPEC §3)"}
+
+
+def _swivel(terms: pd.DataFrame, fit: pd.Series | None) -> tuple[dict[str, Any], list[str]]:
+    base: dict[str, Any] = {"form": posture.FORM, "inputs": list(posture.INPUTS),
+                            "frame": "body frame of the participant: x_f forward, x_l left, "
+                                     "x_u up; S shoulder, W wrist (docs/architecture.md)"}
+    if fit is None or fit["status"] != "ok":
+        reason = "no static postures" if fit is None else str(fit["reason"])
+        return base | {"status": "insufficient_data", "intercept_rad": None,
+                       "coefficients_rad": [], "arm_length_m": None, "rms_error_deg": None,
+                       "heldout_rms_error_deg": None,
+                       "n": 0 if fit is None else int(fit["n"])}, [f"swivel_model: {reason}"]
+    coef = terms.set_index("term")["coefficient_rad"]
+    return base | {
+        "status": "ok", "intercept_rad": float(coef["intercept"]),
+        "coefficients_rad": [float(coef[t]) for t in posture.TERMS[1:]],
+        "arm_length_m": _num(fit["arm_length_m"]), "rms_error_deg": _num(fit["rms_error_deg"]),
+        "heldout_rms_error_deg": _num(fit["heldout_rms_error_deg"]), "n": int(fit["n"]),
+    }, []
+
+
+def _band(band: pd.DataFrame, sat: pd.Series | None, quantiles: list[float]
+          ) -> tuple[dict[str, Any], list[str]]:
+    band = band.sort_values("knot")
+    out: dict[str, Any] = {
+        "r_d": band["r_d"].tolist(), "lo": band["lo"].tolist(),
+        "median": band["median"].tolist(), "hi": band["hi"].tolist(), "quantiles": quantiles,
+        "saturation_r_d": None, "saturation_r_d_ci95": None, "saturation_r_phi": None,
+        "status": "insufficient_data" if sat is None else str(sat["status"]),
+        "reason": None if sat is None or pd.isna(sat["reason"]) else str(sat["reason"]),
+        "n": 0 if sat is None else int(sat["n"]),
+    }
+    if sat is not None:
+        lo, hi = _num(sat["saturation_r_d_lo"]), _num(sat["saturation_r_d_hi"])
+        out.update(saturation_r_d=_num(sat["saturation_r_d"]),
+                   saturation_r_d_ci95=[lo, hi] if lo is not None and hi is not None else None,
+                   saturation_r_phi=_num(sat["saturation_r_phi"]))
+    problems = [] if out["status"] in ("ok", "flat", "no_plateau") else \
+        [f"r_phi_band: {out['reason'] or 'not fitted'}"]
+    return out, problems
+
+
+def _phase(task: str, scope: str, t: Mapping[str, pd.DataFrame], quantiles: list[float]
+           ) -> tuple[dict[str, Any], list[str]]:
+    def rows(name: str, column: str = "scope") -> pd.DataFrame:
+        frame = t[name]
+        return frame[frame["task"].eq(task) & frame[column].astype(str).eq(scope)]
+
+    freq = rows(tables.HAMP_FREQUENCIES).sort_values(["rank", "hamp"])
+    conn = rows(tables.CONNECTION_FREQUENCIES)
+    means = rows(tables.MPCSI_MEANS, MPCSI_MEANS_PHASE)
+    selected = means[means["selected"].astype(bool)].sort_values(
+        ["mean_mpcsi", "hamp"], ascending=[False, True])
+    sat = rows(tables.R_PHI_SATURATION)
+    band, band_problems = _band(rows(tables.R_PHI_BANDS), sat.iloc[0] if len(sat) else None,
+                                quantiles)
+    phase = {
+        "n_distinct_hamps": len(freq),
+        "hamp_frequencies": dict(zip(freq["hamp"], freq["frequency"].astype(float),
+                                     strict=True)),
+        "connection_frequencies": dict(zip(conn["connection"], conn["frequency"].astype(float),
+                                           strict=True)),
+        "mpcsi": dict(zip(means["hamp"], means["mean_mpcsi"].astype(float), strict=True)),
+        "selected": selected["hamp"].tolist(),
+        "r_phi_band": band,
+    }
+    problems = band_problems + ([] if len(selected) else ["no HAMP selected (no HAMPs)"])
+    return phase, [f"phase {scope}: {p}" for p in problems]
+
+
+def _duration_ratios(durations: pd.DataFrame) -> dict[str, Any]:
+    fitted = durations[durations["status"].isin(["ok", "single_trial", "no_r_d"])]
+    return {f"{c}_median": _num(fitted[c].median())
+            for c in ("r_phi", "r_p", "r_o", "r_phi1", "r_phi2")}
+
+
+def build_model(t: Mapping[str, pd.DataFrame], config: Mapping[str, Any]) -> dict[str, Any]:
+    """The model mapping (SPEC §5) from the analysis tables.
+
+    Parameters
+    ----------
+    t
+        Every table of ``MODEL_TABLES`` by name, as DataFrames.
+    config
+        The effective config (``config_to_dict``), stored in the provenance.
+
+    Returns
+    -------
+    dict
+        ``pipeline_version``, ``provenance`` and ``tasks.<task>`` with ``status``,
+        ``reasons``, ``n_trials``, ``fitts``, ``ranges``, ``swivel_model``,
+        ``duration_ratios`` and ``phases.<whole|1|2>``; ``schema_version``, ``created`` and
+        ``content_sha256`` are stamped by :func:`pipeline.model.write_model`.
+    """
+    quantiles = [float(q) for q in config.get("bands", {}).get("quantiles", [0.1, 0.5, 0.9])]
+    movements = t[tables.MOVEMENTS]
+    present = set(movements["task"].dropna().astype(str))
+    model_tasks: dict[str, Any] = {}
+    for task in (x for x in TASKS if x in present):
+        n_ok = int((movements["task"].eq(task) & movements["status"].eq("ok")).sum())
+        fitts_rows = t[tables.FITTS][t[tables.FITTS]["task"].eq(task)]
+        fitts, reasons = _fitts(fitts_rows.iloc[0] if len(fitts_rows) else None)
+        fit_rows = t[tables.SWIVEL_MODEL_FIT][t[tables.SWIVEL_MODEL_FIT]["task"].eq(task)]
+        swivel, swivel_reasons = _swivel(t[tables.SWIVEL_MODEL][
+            t[tables.SWIVEL_MODEL]["task"].eq(task)], fit_rows.iloc[0] if len(fit_rows) else None)
+        durations = t[tables.DURATIONS][t[tables.DURATIONS]["task"].eq(task)]
+        ranges = _ranges(durations)
+        phases: dict[str, Any] = {}
+        phase_reasons: list[str] = []
+        for scope in SCOPES:
+            phases[scope], problems = _phase(task, scope, t, quantiles)
+            phase_reasons += problems
+        range_reasons = [] if ranges["phi_M_rad"] is not None else \
+            ["ranges: no participant with two or more ok trials (Φ_M, P_M undefined)"]
+        reasons += swivel_reasons + range_reasons + phase_reasons
+        status = ("insufficient_data" if n_ok == 0 or fitts["a"] is None
+                  or not any(p["selected"] for p in phases.values())
+                  else "partial" if reasons else "ok")
+        model_tasks[task] = {
+            "status": status, "reasons": reasons, "n_trials": n_ok, "fitts": fitts,
+            "ranges": ranges, "swivel_model": swivel,
+            "duration_ratios": _duration_ratios(durations), "phases": phases,
+        }
+    return {"pipeline_version": __version__,
+            "provenance": _provenance(t[tables.TRIALS], config), "tasks": model_tasks}
+
+
+def read_model_tables(con: duckdb.DuckDBPyConnection, db_path: str | Path = ""
+                      ) -> dict[str, pd.DataFrame]:
+    """Every table of ``MODEL_TABLES``; a missing one is an :class:`InputError`."""
+    existing = {name for (name,) in con.execute(
+        "SELECT table_name FROM information_schema.tables").fetchall()}
+    missing = [name for name in MODEL_TABLES if name not in existing]
+    if missing:
+        raise InputError(str(db_path), f"tables {', '.join(missing)} are missing: run "
+                                       "`hamp run` on this database first")
+    return {name: con.execute(f'SELECT * FROM "{name}"').df() for name in MODEL_TABLES}
+
+
+def stored_config(con: duckdb.DuckDBPyConnection) -> dict[str, Any] | None:
+    """The effective config ``hamp run`` stored in ``run_config``, or None."""
+    try:
+        row = con.execute(f"SELECT value FROM {tables.RUN_CONFIG} WHERE key = 'config'"
+                          ).fetchone()
+    except duckdb.CatalogException:  # no run_config table: nothing stored
+        return None
+    return None if row is None else dict(json.loads(row[0]))
+
+
+def export_model(con: duckdb.DuckDBPyConnection, model_path: str | Path,
+                 config: Mapping[str, Any], db_path: str | Path = "") -> dict[str, Any]:
+    """Build the model from the database and write it to ``model_path``; return it."""
+    return write_model(build_model(read_model_tables(con, db_path), config), model_path)

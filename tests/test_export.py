@@ -1,0 +1,165 @@
+"""Model export (SPEC §5): keys, schema, determinism, tasks the data cannot support."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+
+import duckdb
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipeline import tables
+from pipeline.config import Config, config_to_dict
+from pipeline.errors import InputError
+from pipeline.export import build_model, export_model, read_model_tables
+from pipeline.model import load_model, validate_model
+from pipeline.model.io import SCHEMA_VERSION
+from pipeline.stages.durations import compute_r_phi_bands
+
+SPEC_PHASE_KEYS = {"hamp_frequencies", "connection_frequencies", "mpcsi", "selected",
+                   "r_phi_band"}
+SPEC_BAND_KEYS = {"r_d", "lo", "median", "hi", "saturation_r_d"}
+
+
+def _analysis_tables(n: int = 60, tasks: tuple[str, ...] = ("pickup", "delivery")
+                     ) -> dict[str, pd.DataFrame]:
+    """Small but complete analysis tables with known values."""
+    rng = np.random.default_rng(0)
+    trials, movements, durations, fitts, terms, fits = [], [], [], [], [], []
+    freq, conn, means = [], [], []
+    for task in tasks:
+        ids = [f"{task}{i:03d}" for i in range(n)]
+        trials.append(pd.DataFrame({"trial_id": ids, "sha256": [hashlib.sha256(i.encode())
+                                                                 .hexdigest() for i in ids],
+                                    "status": "ok", "error": None, "task": task}))
+        movements.append(pd.DataFrame({"trial_id": ids, "task": task, "status": "ok"}))
+        r_d = rng.uniform(0.2, 3, n)
+        durations.append(pd.DataFrame({
+            "trial_id": ids, "participant": [f"p{i % 3}" for i in range(n)], "task": task,
+            "status": "ok", "reason": None, "r_phi": 0.9 + 0.1 * np.minimum(r_d - 1.6, 0),
+            "r_p": 0.97, "r_o": 0.95, "r_phi1": 1.0, "r_phi2": 0.7, "r_d": r_d, "r_d1": r_d,
+            "r_d2": r_d, "phi_M_rad": [0.5, 0.7, 0.9][0] + 0.2 * (np.arange(n) % 3),
+            "p_M_m": 0.4}))
+        fitts.append({"task": task, "status": "ok", "reason": None, "a": 0.3625,
+                      "b": 0.1325, "a_lo": 0.3, "a_hi": 0.4, "b_lo": 0.12, "b_hi": 0.14,
+                      "r2": 0.8, "n": n, "W_m": 0.02})
+        terms += [{"task": task, "term": t, "coefficient_rad": c}
+                  for t, c in zip(("intercept", "forward", "left", "up"), (0.4, -0.5, 0.3, 0.8),
+                                  strict=True)]
+        fits.append({"task": task, "status": "ok", "reason": None, "n": 2 * n,
+                     "n_heldout": 24, "arm_length_m": 0.57, "rms_error_deg": 4.0,
+                     "heldout_rms_error_deg": 4.5})
+        for scope, hamps in (("whole", ["ΦPO", "PO-ΦPO"]), ("1", ["ΦPO", "PO-ΦPO"]),
+                             ("2", ["ΦPO-PO", "ΦPO"])):
+            freq += [{"task": task, "scope": scope, "hamp": h, "count": c, "frequency": f,
+                      "rank": r} for h, c, f, r in zip(hamps, (45, 15), (0.75, 0.25), (1, 2),
+                                                       strict=True)]
+            conn.append({"task": task, "scope": scope, "connection": "ΦPO-", "frequency": 1.0})
+            means += [{"task": task, "phase": scope, "hamp": h, "mean_mpcsi": m,
+                       "similarity_mean": m, "selected": s}
+                      for h, m, s in zip(hamps, (0.8, 0.5), (True, False), strict=True)]
+    dur = pd.concat(durations, ignore_index=True)
+    bands, sat = compute_r_phi_bands(dur, Config().bands)
+    return {
+        tables.TRIALS: pd.concat(trials, ignore_index=True),
+        tables.MOVEMENTS: pd.concat(movements, ignore_index=True),
+        tables.DURATIONS: dur, tables.R_PHI_BANDS: bands, tables.R_PHI_SATURATION: sat,
+        tables.FITTS: pd.DataFrame(fitts), tables.SWIVEL_MODEL: pd.DataFrame(terms),
+        tables.SWIVEL_MODEL_FIT: pd.DataFrame(fits),
+        tables.HAMP_FREQUENCIES: pd.DataFrame(freq),
+        tables.CONNECTION_FREQUENCIES: pd.DataFrame(conn),
+        tables.MPCSI_MEANS: pd.DataFrame(means),
+    }
+
+
+def test_model_has_the_spec_keys_and_validates(tmp_path):
+    t = _analysis_tables()
+    written = export_model_from(t, tmp_path / "model.json")
+    model = load_model(tmp_path / "model.json")
+    assert model == written
+    assert model["schema_version"] == SCHEMA_VERSION
+    assert {"pipeline_version", "created", "provenance", "tasks"} <= set(model)
+    prov = model["provenance"]
+    assert {"dataset_sha256", "n_trials", "n_skipped", "config"} <= set(prov)
+    assert prov["n_trials"] == 120 and prov["n_skipped"] == 0
+    expected = hashlib.sha256("\n".join(sorted(t[tables.TRIALS]["sha256"])).encode()).hexdigest()
+    assert prov["dataset_sha256"] == expected
+    for task in ("pickup", "delivery"):
+        entry = model["tasks"][task]
+        assert entry["status"] == "ok" and entry["reasons"] == []
+        assert {"a", "b", "W_m", "n", "r2"} <= set(entry["fitts"])
+        assert entry["fitts"]["a"] == 0.3625 and entry["fitts"]["b_ci95"] == [0.12, 0.14]
+        # Φ_M per participant 0.5, 0.7, 0.9 -> median 0.7
+        assert entry["ranges"]["phi_M_rad"] == pytest.approx(0.7)
+        assert entry["ranges"]["p_M_m"] == pytest.approx(0.4)
+        assert entry["swivel_model"]["coefficients_rad"] == [-0.5, 0.3, 0.8]
+        assert entry["swivel_model"]["intercept_rad"] == 0.4
+        assert set(entry["phases"]) == {"whole", "1", "2"}
+        for scope, phase in entry["phases"].items():
+            assert SPEC_PHASE_KEYS <= set(phase)
+            assert SPEC_BAND_KEYS <= set(phase["r_phi_band"])
+            assert len(phase["r_phi_band"]["r_d"]) == 12
+            assert phase["selected"] == (["ΦPO-PO"] if scope == "2" else ["ΦPO"])
+            assert sum(phase["hamp_frequencies"].values()) == pytest.approx(1.0)
+        sat = entry["phases"]["whole"]["r_phi_band"]["saturation_r_d"]
+        assert sat == pytest.approx(1.6, abs=0.05)  # planted noise-free breakpoint
+        assert entry["phases"]["1"]["r_phi_band"]["status"] == "flat"  # R_Φ1 ≡ 1
+
+
+def export_model_from(t, path):
+    con = duckdb.connect()
+    for name, frame in t.items():
+        con.register("_f", frame)
+        con.execute(f'CREATE TABLE "{name}" AS SELECT * FROM _f')
+        con.unregister("_f")
+    return export_model(con, path, config_to_dict(Config()))
+
+
+def test_same_tables_same_bytes_and_row_order_does_not_matter(tmp_path, monkeypatch):
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")
+    t = _analysis_tables()
+    export_model_from(t, tmp_path / "a.json")
+    shuffled = {k: v.sample(frac=1.0, random_state=3) for k, v in t.items()}
+    export_model_from(shuffled, tmp_path / "b.json")
+    assert (tmp_path / "a.json").read_bytes() == (tmp_path / "b.json").read_bytes()
+
+
+def test_task_without_enough_data_says_so():
+    t = _analysis_tables(n=8)  # below [bands] min_trials = 20
+    for name in (tables.FITTS,):
+        frame = t[name].copy()
+        frame.loc[frame["task"] == "delivery", ["status", "reason", "a", "b", "r2"]] = [
+            "insufficient_data", "3 ok trials with distinct distances", np.nan, np.nan, np.nan]
+        t[name] = frame
+    model = build_model(t, config_to_dict(Config()))
+    validate_model(dict(model, schema_version=SCHEMA_VERSION, created="1970-01-01T00:00:00Z"))
+    pickup, delivery = model["tasks"]["pickup"], model["tasks"]["delivery"]
+    assert pickup["status"] == "partial"  # Fitts and HAMPs fine, bands not fitted
+    assert any("r_phi_band" in r and "8 trials" in r for r in pickup["reasons"])
+    band = pickup["phases"]["2"]["r_phi_band"]
+    assert band["saturation_r_d"] is None and band["r_d"] == []
+    assert delivery["status"] == "insufficient_data"
+    assert delivery["fitts"]["a"] is None and delivery["fitts"]["a_ci95"] is None
+    assert any(r.startswith("fitts: 3 ok trials") for r in delivery["reasons"])
+
+
+def test_only_tasks_present_are_exported_and_skips_are_counted():
+    t = _analysis_tables(tasks=("pickup",))
+    extra = pd.DataFrame({"trial_id": ["bad1", "bad2"], "sha256": ["0" * 64, "1" * 64],
+                          "status": "skipped", "error": "no right arm", "task": "pickup"})
+    t[tables.TRIALS] = pd.concat([t[tables.TRIALS], extra], ignore_index=True)
+    model = build_model(t, config_to_dict(Config()))
+    assert set(model["tasks"]) == {"pickup"}
+    assert model["provenance"]["n_skipped"] == 2
+    assert model["provenance"]["skipped_reasons"] == {"no right arm": 2}
+    json.dumps(model)  # plain JSON types only
+
+
+def test_missing_table_is_an_input_error():
+    con = duckdb.connect()
+    con.execute(f"CREATE TABLE {tables.TRIALS} (trial_id VARCHAR)")
+    with pytest.raises(InputError, match="missing: run `hamp run`") as err:
+        read_model_tables(con, "db.duckdb")
+    assert "db.duckdb" in str(err.value) and tables.MPCSI_MEANS in str(err.value)
