@@ -1,0 +1,1 @@
+"""KUKA LBR iiwa 14 R820 planner: kinematics, arm-angle IK, human-like planner, MTPE."""

@@ -1,0 +1,404 @@
+"""Analytic inverse kinematics of the iiwa parameterised by the arm angle ψ.
+
+Method of Shimizu et al., "Analytical inverse kinematic computation for 7-DOF redundant
+manipulators with joint limits and its application to redundancy resolution", IEEE T-RO
+24(5), 2008, in the form Faria et al. give it for the KUKA LBR iiwa ("Position-based
+kinematics for 7-DoF serial manipulators with global configuration control, joint limit
+and singularity avoidance", Mech. Mach. Theory 121, 2018).
+
+- The shoulder S (joint-2 centre) and the wrist W (joint-6 centre, ``W = F − d7 z_7``) fix
+  q4 by the law of cosines: ``|SW|² = d3² + d5² + 2 d3 d5 cos q4``.
+- The *reference plane* is the arm with q3 = 0; its shoulder rotation is ``R_03°``.
+- Every solution is that reference arm turned by ψ about the unit shoulder–wrist line u:
+  ``R_03 = R_u(ψ) R_03° = A_s sin ψ + B_s cos ψ + C_s`` and
+  ``R_47 = R_34ᵀ R_03ᵀ R_07 = A_w sin ψ + B_w cos ψ + C_w``.
+- The *global configuration* GC = (sign q2, sign q4, sign q6) picks one of the 8 solutions
+  of a given (pose, ψ).
+
+The human swivel angle Φ (SPEC §2, vertical reference, up = base z) of the robot triangle
+S–E–W is ``Φ = Φ°(W) + ψ``, where Φ° is the swivel angle of the reference-plane elbow: both
+measure the elbow's turn about the same line u with the same right-hand sign, so their
+offset depends on the wrist position (and GC4) only (:func:`swivel_offset_rad`).
+
+Joint-limit feasible ψ intervals are found on a dense ψ grid (vectorised over poses and ψ)
+and their ends refined by bisection (:func:`feasible_arm_angle_intervals`).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from pipeline.errors import PlanningError
+from pipeline.kinematics import swivel_angle
+from pipeline.planner.kinematics import (
+    D_BS_M,
+    D_EW_M,
+    D_SE_M,
+    D_WF_M,
+    Q_LIMIT_RAD,
+    arm_points,
+)
+
+FloatArray = NDArray[np.float64]
+
+#: The 8 global configurations (sign q2, sign q4, sign q6).
+GLOBAL_CONFIGURATIONS: tuple[tuple[int, int, int], ...] = tuple(
+    (a, b, c) for a, b, c in itertools.product((1, -1), repeat=3))
+
+#: Base-frame up direction used for the swivel angle of the robot.
+UP = np.array([0.0, 0.0, 1.0])
+
+_EPS = 1e-12
+
+
+def global_configuration(q: ArrayLike) -> NDArray[np.int_]:
+    """GC = (sign q2, sign q4, sign q6) of joint vectors (..., 7); zero counts as +1."""
+    q_ = np.asarray(q, dtype=np.float64)
+    return np.where(q_[..., [1, 3, 5]] < 0.0, -1, 1)
+
+
+def _skew(u: FloatArray) -> FloatArray:
+    """Cross-product matrices [u]× of vectors (N, 3), shape (N, 3, 3)."""
+    k = np.zeros((*u.shape[:-1], 3, 3))
+    k[..., 0, 1], k[..., 0, 2] = -u[..., 2], u[..., 1]
+    k[..., 1, 0], k[..., 1, 2] = u[..., 2], -u[..., 0]
+    k[..., 2, 0], k[..., 2, 1] = -u[..., 1], u[..., 0]
+    return k
+
+
+def _r03(q1: FloatArray, q2: FloatArray, q3: FloatArray) -> FloatArray:
+    """Shoulder rotation ``R_03`` of the DH chain, shape (N, 3, 3)."""
+    c1, s1, c2, s2, c3, s3 = (np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2), np.cos(q3),
+                              np.sin(q3))
+    r = np.empty((*q1.shape, 3, 3))
+    r[..., 0, :] = np.stack([c1 * c2 * c3 - s1 * s3, c1 * s2, c1 * c2 * s3 + s1 * c3], -1)
+    r[..., 1, :] = np.stack([s1 * c2 * c3 + c1 * s3, s1 * s2, s1 * c2 * s3 - c1 * c3], -1)
+    r[..., 2, :] = np.stack([-s2 * c3, c2, -s2 * s3], -1)
+    return r
+
+
+def _r34(q4: FloatArray) -> FloatArray:
+    """Elbow rotation ``R_34``, shape (N, 3, 3)."""
+    c4, s4 = np.cos(q4), np.sin(q4)
+    z = np.zeros_like(q4)
+    return np.stack([np.stack([c4, z, -s4], -1), np.stack([s4, z, c4], -1),
+                     np.stack([z, z - 1.0, z], -1)], -2)
+
+
+def _as_poses(pose: ArrayLike) -> FloatArray:
+    t = np.asarray(pose, dtype=np.float64)
+    if t.shape[-2:] != (4, 4):
+        raise ValueError(f"poses are 4×4 homogeneous matrices; got shape {t.shape}")
+    return t.reshape(-1, 4, 4)
+
+
+def shoulder_wrist(pose: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Shoulder S (fixed, joint-2 centre) and wrist W = F − d7 z_7 of flange poses (N, 4, 4)."""
+    t = _as_poses(pose)
+    w = t[:, :3, 3] - D_WF_M * t[:, :3, 2]
+    s = np.broadcast_to(np.array([0.0, 0.0, D_BS_M]), w.shape)
+    return s, w
+
+
+def elbow_joint_rad(x_sw: FloatArray, gc4: int) -> FloatArray:
+    """q4 from the shoulder–wrist vectors (N, 3); :class:`PlanningError` when out of reach."""
+    dist = np.linalg.norm(x_sw, axis=-1)
+    cos4 = (dist**2 - D_SE_M**2 - D_EW_M**2) / (2.0 * D_SE_M * D_EW_M)
+    bad = np.flatnonzero((cos4 > 1.0 + 1e-12) | (cos4 < -1.0 + 1e-9))
+    if bad.size:
+        i = int(bad[0])
+        raise PlanningError(
+            f"pose {i}: wrist at {dist[i]:.4f} m from the shoulder is out of reach "
+            f"(the arm spans {abs(D_SE_M - D_EW_M):.2f}–{D_SE_M + D_EW_M:.2f} m)")
+    return np.asarray(gc4 * np.arccos(np.clip(cos4, -1.0, 1.0)), dtype=np.float64)
+
+
+def reference_shoulder_rotation(x_sw: FloatArray, q4: FloatArray) -> FloatArray:
+    """``R_03°`` of the reference plane (q3 = 0) reaching the wrist, shape (N, 3, 3).
+
+    With q3 = 0 the wrist in frame 3 is v = (−d5 sin q4, d3 + d5 cos q4, 0) and the chain is
+    planar: q1° = atan2(y, x) of SW, q2° = atan2(√(x² + y²), z) − atan2(v_x, v_y). When SW is
+    vertical (the shoulder singularity) q1° = 0 is taken.
+    """
+    beta = np.arctan2(-D_EW_M * np.sin(q4), D_SE_M + D_EW_M * np.cos(q4))
+    horiz = np.hypot(x_sw[:, 0], x_sw[:, 1])
+    q1 = np.where(horiz > 1e-12, np.arctan2(x_sw[:, 1], x_sw[:, 0]), 0.0)
+    q2 = np.arctan2(horiz, x_sw[:, 2]) - beta
+    return _r03(q1, q2, np.zeros_like(q1))
+
+
+def arm_angle_coefficients(pose: ArrayLike, gc4: int) -> dict[str, FloatArray]:
+    """Shimizu's coefficient matrices of a flange pose: R_03 and R_47 as functions of ψ.
+
+    Parameters
+    ----------
+    pose
+        Flange poses in the base frame, shape (N, 4, 4) or (4, 4).
+    gc4
+        Sign of q4 (+1 or −1).
+
+    Returns
+    -------
+    dict
+        ``As, Bs, Cs, Aw, Bw, Cw`` (N, 3, 3), ``q4`` (N,), ``u`` (N, 3) unit SW, ``S``, ``W``.
+    """
+    t = _as_poses(pose)
+    s, w = shoulder_wrist(t)
+    x_sw = w - s
+    q4 = elbow_joint_rad(x_sw, gc4)
+    u = x_sw / np.linalg.norm(x_sw, axis=-1, keepdims=True)
+    r_ref = reference_shoulder_rotation(x_sw, q4)
+    k = _skew(u)
+    a_s = k @ r_ref
+    b_s = -(k @ k) @ r_ref
+    c_s = (u[:, :, None] * u[:, None, :]) @ r_ref
+    r34_t = np.swapaxes(_r34(q4), -1, -2)
+    r07 = t[:, :3, :3]
+    a_w, b_w, c_w = (r34_t @ np.swapaxes(m, -1, -2) @ r07 for m in (a_s, b_s, c_s))
+    return {"As": a_s, "Bs": b_s, "Cs": c_s, "Aw": a_w, "Bw": b_w, "Cw": c_w, "q4": q4,
+            "u": u, "S": s, "W": w}
+
+
+def _joints_from_coefficients(coef: dict[str, FloatArray], psi: FloatArray,
+                              gc: tuple[int, int, int]) -> FloatArray:
+    """Joint vectors for ψ of shape (N,) or (N, M) (broadcast over poses N), → (..., 7)."""
+    gc2, _, gc6 = gc
+    sp, cp = np.sin(psi), np.cos(psi)
+    extra = (None,) * (psi.ndim - 1)
+
+    def element(prefix: str, i: int, j: int) -> FloatArray:
+        a, b, c = (coef[f"{m}{prefix}"][(slice(None), i, j, *extra)] for m in "ABC")
+        return np.asarray(a * sp + b * cp + c)
+
+    q1 = np.arctan2(gc2 * element("s", 1, 1), gc2 * element("s", 0, 1))
+    q2 = gc2 * np.arccos(np.clip(element("s", 2, 1), -1.0, 1.0))
+    q3 = np.arctan2(-gc2 * element("s", 2, 2), -gc2 * element("s", 2, 0))
+    q5 = np.arctan2(gc6 * element("w", 1, 2), gc6 * element("w", 0, 2))
+    q6 = gc6 * np.arccos(np.clip(element("w", 2, 2), -1.0, 1.0))
+    q7 = np.arctan2(gc6 * element("w", 2, 1), -gc6 * element("w", 2, 0))
+    q4 = np.broadcast_to(coef["q4"][(slice(None), *extra)], q1.shape)
+    return np.stack([q1, q2, q3, q4, q5, q6, q7], axis=-1)
+
+
+def inverse_kinematics(pose: ArrayLike, psi_rad: ArrayLike, gc: tuple[int, int, int],
+                       *, check_limits: bool = True) -> FloatArray:
+    """Joint vectors reaching flange poses at arm angles ψ in global configuration GC.
+
+    Parameters
+    ----------
+    pose
+        Flange poses (base frame), shape (N, 4, 4) or (4, 4).
+    psi_rad
+        Arm angle ψ per pose (rad), shape (N,) or scalar.
+    gc
+        Global configuration (sign q2, sign q4, sign q6), each ±1.
+    check_limits
+        Raise :class:`PlanningError` when a solution leaves the joint limits.
+
+    Returns
+    -------
+    ndarray
+        Joint angles (rad), shape (N, 7).
+
+    Raises
+    ------
+    PlanningError
+        A pose out of reach, or (with ``check_limits``) a joint outside its limit.
+    """
+    t = _as_poses(pose)
+    psi = np.broadcast_to(np.asarray(psi_rad, dtype=np.float64), (t.shape[0],))
+    coef = arm_angle_coefficients(t, gc[1])
+    q = _joints_from_coefficients(coef, psi, gc)
+    if check_limits:
+        over = np.abs(q) > Q_LIMIT_RAD + 1e-12
+        if over.any():
+            i, j = np.argwhere(over)[0]
+            raise PlanningError(
+                f"pose {i}: arm angle {np.rad2deg(psi[i]):.1f}° in GC {gc} needs joint "
+                f"{j + 1} at {np.rad2deg(q[i, j]):.1f}°, beyond its ±"
+                f"{np.rad2deg(Q_LIMIT_RAD[j]):.0f}° limit")
+    return q
+
+
+def arm_angle(q: ArrayLike) -> FloatArray:
+    """Arm angle ψ (rad) of joint vectors (N, 7): the elbow's turn from the reference plane."""
+    q_ = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    pts = arm_points(q_)
+    x_sw = pts["W"] - pts["S"]
+    u = x_sw / np.linalg.norm(x_sw, axis=-1, keepdims=True)
+    r_ref = reference_shoulder_rotation(x_sw, q_[:, 3])
+    e_ref = D_SE_M * r_ref[:, :, 1]  # reference elbow − S (frame-3 y axis is the upper arm)
+    e_act = pts["E"] - pts["S"]
+    sin = np.sum(np.cross(e_ref, e_act) * u, axis=-1)
+    cos = np.sum(e_ref * e_act, axis=-1) - np.sum(e_ref * u, -1) * np.sum(e_act * u, -1)
+    return np.asarray(np.arctan2(sin, cos), dtype=np.float64)
+
+
+def swivel_offset_rad(pose: ArrayLike, gc4: int) -> FloatArray:
+    """Φ° = the SPEC §2 swivel angle of the reference-plane elbow, so that Φ = Φ° + ψ.
+
+    Parameters
+    ----------
+    pose
+        Flange poses (base frame), shape (N, 4, 4) or (4, 4).
+    gc4
+        Sign of q4.
+
+    Returns
+    -------
+    ndarray
+        Φ° (rad), shape (N,); a function of the wrist position (and GC4) only.
+    """
+    s, w = shoulder_wrist(pose)
+    x_sw = w - s
+    q4 = elbow_joint_rad(x_sw, gc4)
+    e_ref = s + D_SE_M * reference_shoulder_rotation(x_sw, q4)[:, :, 1]
+    return swivel_angle(s, e_ref, w, UP, unwrap=False)
+
+
+def arm_angle_from_swivel(phi_rad: ArrayLike, pose: ArrayLike, gc4: int) -> FloatArray:
+    """ψ = Φ − Φ°(W), wrapped to (−π, π], for wanted human swivel angles Φ (N,)."""
+    psi = np.asarray(phi_rad, dtype=np.float64) - swivel_offset_rad(pose, gc4)
+    return np.asarray(np.angle(np.exp(1j * psi)), dtype=np.float64)
+
+
+def swivel_from_joints(q: ArrayLike) -> FloatArray:
+    """SPEC §2 swivel angle Φ (rad, unwrapped) of the robot triangle, joint vectors (N, 7)."""
+    pts = arm_points(np.atleast_2d(np.asarray(q, dtype=np.float64)))
+    return swivel_angle(pts["S"], pts["E"], pts["W"], UP)
+
+
+def joints_on_arm_angle_grid(pose: ArrayLike, psi_grid_rad: ArrayLike,
+                             gc: tuple[int, int, int]) -> FloatArray:
+    """Joint vectors for every pose × every ψ of a grid: shape (N, M, 7)."""
+    t = _as_poses(pose)
+    grid = np.asarray(psi_grid_rad, dtype=np.float64)
+    coef = arm_angle_coefficients(t, gc[1])
+    psi = np.broadcast_to(grid, (t.shape[0], grid.size))
+    return _joints_from_coefficients(coef, psi, gc)
+
+
+def _feasible(coef: dict[str, FloatArray], psi: FloatArray, gc: tuple[int, int, int]
+              ) -> NDArray[np.bool_]:
+    q = _joints_from_coefficients(coef, psi, gc)
+    return np.all(np.abs(q) <= Q_LIMIT_RAD, axis=-1)
+
+
+def feasible_arm_angle_intervals(pose: ArrayLike, gc: tuple[int, int, int],
+                                 n_grid: int = 720, n_bisect: int = 40
+                                 ) -> list[FloatArray]:
+    """Arm-angle intervals [ψ_lo, ψ_hi] inside which every joint respects its limits.
+
+    Each joint is continuous in ψ inside its limits (all limits are below π, so no atan2 wrap
+    lies inside a feasible set), so the feasible set is a union of intervals. They are found
+    on a uniform grid of ``n_grid`` ψ values over [−π, π) and each end refined by
+    ``n_bisect`` bisection steps (to 2π/n_grid/2**n_bisect rad). An interval crossing ±π is
+    returned with ψ_hi > π.
+
+    Parameters
+    ----------
+    pose
+        Flange poses (base frame), shape (N, 4, 4) or (4, 4).
+    gc
+        Global configuration (sign q2, sign q4, sign q6).
+    n_grid, n_bisect
+        Grid size and refinement steps.
+
+    Returns
+    -------
+    list of ndarray
+        Per pose, an array (K, 2) of intervals (rad), K = 0 when the GC cannot reach it.
+    """
+    t = _as_poses(pose)
+    coef = arm_angle_coefficients(t, gc[1])
+    step = 2.0 * np.pi / n_grid
+    grid = -np.pi + step * np.arange(n_grid)
+    ok = _feasible(coef, np.broadcast_to(grid, (t.shape[0], n_grid)), gc)
+    nxt = np.roll(ok, -1, axis=1)
+    rise_i, rise_j = np.nonzero(~ok & nxt)  # infeasible at j, feasible at j+1: a start
+    fall_i, fall_j = np.nonzero(ok & ~nxt)  # feasible at j, infeasible at j+1: an end
+
+    def refine(rows: NDArray[np.intp], cols: NDArray[np.intp], rising: bool) -> FloatArray:
+        lo = grid[cols].copy()
+        hi = lo + step
+        sub = {k: v[rows] for k, v in coef.items()}
+        for _ in range(n_bisect):  # bisection steps, vectorised over every boundary
+            mid = 0.5 * (lo + hi)
+            f = _feasible(sub, mid, gc)
+            inside = f if rising else ~f
+            hi = np.where(inside, mid, hi)
+            lo = np.where(inside, lo, mid)
+        return hi if rising else lo
+
+    starts = refine(rise_i, rise_j, True)
+    ends = refine(fall_i, fall_j, False)
+    out: list[FloatArray] = []
+    for i in range(t.shape[0]):  # per pose: pair the sorted boundaries (few per pose)
+        s_i, e_i = np.sort(starts[rise_i == i]), np.sort(ends[fall_i == i])
+        if s_i.size == 0:
+            out.append(np.array([[-np.pi, np.pi]]) if ok[i].all() else np.empty((0, 2)))
+            continue
+        e_i = np.where(e_i < s_i[0], e_i + 2.0 * np.pi, e_i)
+        e_i = np.sort(e_i)
+        out.append(np.stack([s_i, e_i], axis=1))
+    return out
+
+
+def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: tuple[int, int, int],
+                                  margin_rad: float = 0.0, n_grid: int = 720,
+                                  n_bisect: int = 40) -> FloatArray:
+    """Per pose, ψ itself when feasible, otherwise the nearest feasible arm angle.
+
+    The nearest feasible point of a ``n_grid`` ψ grid is found (wrapped distance), the
+    feasibility boundary between it and its neighbour towards the wanted ψ is refined by
+    bisection, and the result moved ``margin_rad`` into the feasible set when that stays
+    feasible. Vectorised over poses.
+
+    Parameters
+    ----------
+    pose
+        Flange poses, shape (N, 4, 4).
+    psi_rad
+        Wanted arm angles, shape (N,).
+    gc
+        Global configuration.
+    margin_rad, n_grid, n_bisect
+        Inward margin, grid size and bisection steps.
+
+    Returns
+    -------
+    ndarray
+        Arm angles (rad), shape (N,), continuous with ``psi_rad`` (no 2π jumps); NaN where no
+        arm angle is feasible.
+    """
+    t = _as_poses(pose)
+    psi = np.broadcast_to(np.asarray(psi_rad, dtype=np.float64), (t.shape[0],)).copy()
+    coef = arm_angle_coefficients(t, gc[1])
+    ok = _feasible(coef, psi, gc)
+    if ok.all():
+        return psi
+    bad = np.flatnonzero(~ok)
+    sub = {k: v[bad] for k, v in coef.items()}
+    step = 2.0 * np.pi / n_grid
+    grid = -np.pi + step * np.arange(n_grid)
+    feasible = _feasible(sub, np.broadcast_to(grid, (bad.size, n_grid)), gc)
+    dist = np.angle(np.exp(1j * (grid[None, :] - psi[bad, None])))
+    dist_masked = np.where(feasible, np.abs(dist), np.inf)
+    j = np.argmin(dist_masked, axis=1)
+    rows = np.arange(bad.size)
+    d = dist[rows, j]
+    found = np.isfinite(dist_masked[rows, j])
+    direction = np.sign(d)  # from the wanted ψ towards the feasible point
+    inside = psi[bad] + d  # feasible, continuous with the wanted ψ
+    outside = inside - direction * np.minimum(step, np.abs(d))
+    for _ in range(n_bisect):  # bisection steps, vectorised over the projected poses
+        mid = 0.5 * (inside + outside)
+        f = _feasible(sub, mid, gc)
+        inside, outside = np.where(f, mid, inside), np.where(f, outside, mid)
+    moved = inside + direction * margin_rad
+    result = np.where(_feasible(sub, moved, gc), moved, inside)
+    psi[bad] = np.where(found, result, np.nan)
+    return np.asarray(psi, dtype=np.float64)

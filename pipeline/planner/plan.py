@@ -1,0 +1,585 @@
+"""The human-like motion planner of paper §5 (Fig. 7) and the MTPE baseline of §6.
+
+Steps of :func:`plan_motion` for ``method="hmp"``:
+
+1. Static human-like postures: Φ at start, phase boundary and target from the model's
+   ``swivel_model`` (:func:`human_like_swivel_rad`).
+2. ΔΦ, ΔP and R_d, R_d1, R_d2 (eq. 7) with the model's ``phi_M_rad``, ``p_M_m``.
+3. HAMP per phase (Fig. 8, :func:`decide_hamp`), thresholds = the bands' ``saturation_r_d``.
+4. Durations: T by Fitts (eq. 8), T1 = T2 = T/2 (peak speed of the symmetric minimum-jerk
+   P), T_Φk = R_Φk T_k (eq. 9–10) with R_Φk drawn uniformly inside the band at R_dk.
+5. Profiles (eq. 11–13) → flange poses and Φ(t) → ψ(t) → joints by the arm-angle IK in one
+   global configuration, then the joint speed check (uniform time stretch if needed).
+
+Human → robot scaling: the robot's arm length ``L_r = d3 + d5 = 0.82 m`` stands for the
+model's ``arm_length_m`` ``L_h``; robot distances are multiplied by ``k = L_h / L_r`` to
+give the human-equivalent distances of Fitts' A and of ΔP in R_d, and the posture model's
+inputs (wrist − shoulder)/arm length are the same dimensionless numbers for both.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+
+from pipeline.errors import ModelError, PlanningError
+from pipeline.model.io import SCHEMA_VERSION
+from pipeline.planner.ik import (
+    GLOBAL_CONFIGURATIONS,
+    arm_angle_from_swivel,
+    elbow_joint_rad,
+    feasible_arm_angle_intervals,
+    inverse_kinematics,
+    project_to_feasible_arm_angle,
+    shoulder_wrist,
+    swivel_from_joints,
+    swivel_offset_rad,
+)
+from pipeline.planner.kinematics import ARM_LENGTH_M, D_BS_M, QD_LIMIT_RADPS
+from pipeline.planner.mtpe import minimum_energy_arm_angle
+from pipeline.planner.profiles import (
+    minimum_jerk_position,
+    orientation_profile,
+    swivel_profile,
+)
+
+FloatArray = NDArray[np.float64]
+
+PHI, FULL = "Φ", "ΦPO"
+#: Default flange orientation when a pose gives none: the flange rotated 135° about base y
+#: from pointing up, i.e. its z axis forward and down at 45° (x, z) = (1, −1)/√2: a hand
+#: reaching forward over a table, away from the wrist singularity (q6 = 0) of a flange in
+#: line with a horizontal forearm.
+DEFAULT_ORIENTATION_WXYZ = (float(np.cos(3 * np.pi / 8)), 0.0, float(np.sin(3 * np.pi / 8)),
+                            0.0)
+#: Largest uniform time stretch accepted before the plan is refused.
+MAX_STRETCH_FACTOR = 4.0
+#: Largest joint step (rad) between consecutive samples before the IK is called discontinuous.
+MAX_JOINT_STEP_RAD = 0.2
+#: Distance kept from a joint limit when a static posture is moved into the feasible set.
+FEASIBLE_MARGIN_RAD = np.deg2rad(2.0)
+#: Body-frame names of the swivel model's inputs → base-frame axis (x fwd, y left, z up).
+SWIVEL_INPUT_AXES = {"forward": 0, "left": 1, "up": 2}
+
+
+@dataclass(frozen=True)
+class PlannedMotion:
+    """A planned joint trajectory with the primitives beside it (docs/architecture.md).
+
+    Attributes
+    ----------
+    t_s
+        Sample times (s), shape (N,).
+    q_rad
+        Joint angles q1…q7 (rad), shape (N, 7).
+    phi_rad
+        Swivel angle Φ of the robot triangle (SPEC §2, up = base z), shape (N,).
+    p_m
+        Flange position (m, base frame), shape (N, 3).
+    o_wxyz
+        Flange orientation, unit quaternions w, x, y, z, shape (N, 4).
+    phase
+        1 before the peak flange speed (t < T1), 2 from it on, shape (N,).
+    primitive
+        Active elements of each sample (``"ΦPO"``, ``"PO"``...), shape (N,).
+    info
+        The JSON sidecar: method, task, seed, durations, HAMPs, ratios, stretch factor...
+    """
+
+    t_s: FloatArray
+    q_rad: FloatArray
+    phi_rad: FloatArray
+    p_m: FloatArray
+    o_wxyz: FloatArray
+    phase: NDArray[np.int_]
+    primitive: NDArray[np.str_]
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+# --- reading the model --------------------------------------------------------------------
+
+def task_model(model: dict[str, Any], task: str) -> dict[str, Any]:
+    """The model's entry for ``task``; :class:`ModelError` if absent, unusable or unknown."""
+    version = str(model.get("schema_version", ""))
+    if version.split(".")[0] != SCHEMA_VERSION.split(".")[0]:
+        raise ModelError(f"model schema_version {version!r}: unknown major version (the "
+                         f"planner reads {SCHEMA_VERSION.split('.')[0]}.x)")
+    tasks = model.get("tasks", {})
+    if task not in tasks:
+        raise ModelError(f"the model has no data for task {task!r} (it has "
+                         f"{', '.join(sorted(tasks)) or 'none'})")
+    entry: dict[str, Any] = tasks[task]
+    if entry.get("status") == "insufficient_data":
+        raise ModelError(f"the model marks task {task!r} insufficient_data: "
+                         f"{'; '.join(entry.get('reasons', [])) or 'no reason given'}")
+    missing = [name for name, value in (
+        ("fitts.a", entry["fitts"]["a"]), ("fitts.b", entry["fitts"]["b"]),
+        ("ranges.phi_M_rad", entry["ranges"]["phi_M_rad"]),
+        ("ranges.p_M_m", entry["ranges"]["p_M_m"]),
+        ("swivel_model.arm_length_m", entry["swivel_model"].get("arm_length_m")),
+        ("swivel_model.intercept_rad", entry["swivel_model"].get("intercept_rad")),
+    ) if value is None]
+    if missing:
+        raise ModelError(f"task {task!r}: the model lacks {', '.join(missing)}")
+    return entry
+
+
+def human_like_swivel_rad(swivel_model: dict[str, Any], wrist_m: ArrayLike) -> FloatArray:
+    """Static human-like Φ (rad) at robot wrist positions (N, 3), base frame.
+
+    The model's form: Φ = intercept_rad + Σ c_i x_i with x the wrist position relative to the
+    shoulder divided by the arm length, in the body frame (inputs named ``forward``,
+    ``left``, ``up``; the robot base frame's x, y, z). The robot's x uses its own shoulder
+    and arm length (d3 + d5).
+    """
+    inputs = swivel_model.get("inputs", [])
+    coefficients = swivel_model.get("coefficients_rad", [])
+    if not str(swivel_model.get("form", "")).startswith("linear"):
+        raise ModelError(f"swivel_model form {swivel_model.get('form')!r} is not a linear form "
+                         "this planner knows")
+    if len(inputs) != len(coefficients):
+        raise ModelError(f"swivel_model has {len(inputs)} inputs but {len(coefficients)} "
+                         "coefficients")
+    unknown = [name for name in inputs if name not in SWIVEL_INPUT_AXES]
+    if unknown:
+        raise ModelError(f"swivel_model inputs {unknown} unknown (known: "
+                         f"{', '.join(SWIVEL_INPUT_AXES)})")
+    w = np.atleast_2d(np.asarray(wrist_m, dtype=np.float64))
+    x = (w - np.array([0.0, 0.0, D_BS_M])) / ARM_LENGTH_M
+    phi = np.full(w.shape[0], float(swivel_model["intercept_rad"]))
+    for name, c in zip(inputs, coefficients, strict=True):
+        phi = phi + float(c) * x[:, SWIVEL_INPUT_AXES[name]]
+    return phi
+
+
+def band_interval(band: dict[str, Any], r_d: float) -> tuple[float, float]:
+    """[lo, hi] of R_Φ at R_d, linear between the band's knots, constant beyond them."""
+    knots = np.asarray(band["r_d"], dtype=np.float64)
+    if knots.size == 0 or len(band["lo"]) != knots.size or len(band["hi"]) != knots.size:
+        raise ModelError("r_phi_band has no knots (or lo/hi of another length)")
+    lo = float(np.interp(r_d, knots, np.asarray(band["lo"], dtype=np.float64)))
+    hi = float(np.interp(r_d, knots, np.asarray(band["hi"], dtype=np.float64)))
+    return min(lo, hi), max(lo, hi)
+
+
+def _tokens(hamp: str) -> list[str]:
+    return hamp.split("-")
+
+
+def _phi_placement_ok(hamp: str, phase: str) -> bool:
+    """Whether a phase HAMP is ΦPO or a PO/ΦPO pair with Φ at the phase-boundary side."""
+    tokens = _tokens(hamp)
+    wanted = {"1": ["PO", FULL], "2": [FULL, "PO"]}[phase]
+    return tokens == wanted
+
+
+def decide_hamp(phase_model: dict[str, Any], r_d: float, phase: str) -> str:
+    """HAMP of one phase (paper Fig. 8).
+
+    ``ΦPO`` when R_d reaches the band's ``saturation_r_d`` (R_Φ has saturated near 1);
+    otherwise the first of the phase's ``selected`` HAMPs (then the others by mean MPCSI)
+    that places Φ on the phase-boundary side — phase 1 ``PO-ΦPO`` (Φ starts late), phase 2
+    ``ΦPO-PO`` (Φ stops early) — so that Φ forms one window across the phases; ``ΦPO`` if
+    only that is selected.
+
+    Raises
+    ------
+    ModelError
+        When the phase offers no HAMP the planner can compose.
+    """
+    band = phase_model["r_phi_band"]
+    saturation = band.get("saturation_r_d")
+    if saturation is not None and r_d >= float(saturation):
+        return FULL
+    mpcsi: dict[str, float] = phase_model.get("mpcsi", {})
+    selected = list(phase_model.get("selected", []))
+    ranked = selected + sorted((h for h in mpcsi if h not in selected),
+                               key=lambda h: -float(mpcsi[h]))
+    for hamp in ranked:
+        if _phi_placement_ok(hamp, phase):
+            return hamp
+    if FULL in selected:
+        return FULL
+    raise ModelError(f"phase {phase}: none of the model's HAMPs {ranked} can be planned "
+                     f"(expected ΦPO or {'PO-ΦPO' if phase == '1' else 'ΦPO-PO'})")
+
+
+# --- poses --------------------------------------------------------------------------------
+
+def parse_pose(values: Sequence[float], name: str) -> tuple[FloatArray, FloatArray]:
+    """Position (3,) and unit quaternion w, x, y, z (4,) of ``X,Y,Z[,QW,QX,QY,QZ]``."""
+    v = np.asarray(values, dtype=np.float64).ravel()
+    if v.size not in (3, 7) or not np.all(np.isfinite(v)):
+        raise PlanningError(f"{name}: expected X,Y,Z or X,Y,Z,QW,QX,QY,QZ (finite), got "
+                            f"{v.size} values")
+    quat = np.asarray(DEFAULT_ORIENTATION_WXYZ) if v.size == 3 else v[3:]
+    norm = float(np.linalg.norm(quat))
+    if norm < 1e-9:
+        raise PlanningError(f"{name}: orientation quaternion has zero length")
+    return v[:3].copy(), np.asarray(quat / norm, dtype=np.float64)
+
+
+def pose_matrices(p_m: FloatArray, o_wxyz: FloatArray) -> FloatArray:
+    """Homogeneous flange poses (N, 4, 4) from positions (N, 3) and quaternions (N, 4)."""
+    t = np.zeros((p_m.shape[0], 4, 4))
+    t[:, :3, :3] = Rotation.from_quat(o_wxyz[:, [1, 2, 3, 0]]).as_matrix()
+    t[:, :3, 3] = p_m
+    t[:, 3, 3] = 1.0
+    return t
+
+
+def _check_reachable(pose: FloatArray, name: str) -> None:
+    s, w = shoulder_wrist(pose)
+    try:
+        elbow_joint_rad(w - s, 1)
+    except PlanningError as exc:
+        raise PlanningError(f"{name} pose unreachable: {exc}") from None
+
+
+# --- the plan -----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class _Timing:
+    duration_s: float
+    t1_s: float
+    phi_onset_s: float
+    phi_duration_s: float
+
+
+def _sample_times(duration_s: float, rate_hz: float) -> FloatArray:
+    n = round(duration_s * rate_hz)
+    return np.arange(n + 1) / rate_hz
+
+
+def _primitive_labels(t_s: FloatArray, timing: _Timing, o_changes: bool) -> NDArray[np.str_]:
+    """Active elements per sample, in the order Φ, P, O (SPEC §4)."""
+    phi_on = (t_s >= timing.phi_onset_s - 1e-9) & (
+        t_s <= timing.phi_onset_s + timing.phi_duration_s + 1e-9) & (timing.phi_duration_s > 0)
+    labels = np.where(phi_on, PHI, "")
+    labels = np.char.add(labels, "P")
+    if o_changes:
+        labels = np.char.add(labels, "O")
+    return np.asarray(labels, dtype=np.str_)
+
+
+def _merge_hamp(labels: NDArray[np.str_]) -> str:
+    keep = np.concatenate([[True], labels[1:] != labels[:-1]]) if labels.size else labels
+    return "-".join(str(x) for x in labels[keep])
+
+
+def _wrap(angle: FloatArray | float) -> FloatArray:
+    return np.asarray(np.angle(np.exp(1j * np.asarray(angle))), dtype=np.float64)
+
+
+def nearest_feasible_swivel_rad(pose: FloatArray, gc: tuple[int, int, int], phi_rad: float,
+                                margin_rad: float = FEASIBLE_MARGIN_RAD) -> float | None:
+    """The swivel angle nearest to ``phi_rad`` that the joint limits allow at one pose.
+
+    Feasible arm-angle intervals (:func:`feasible_arm_angle_intervals`) are moved to Φ by
+    Φ = Φ° + ψ; a wanted Φ inside one is kept, otherwise the nearest interval end, moved
+    ``margin_rad`` inside (or to the middle of a narrower interval), is taken. ``None``
+    when the GC cannot reach the pose at any arm angle.
+    """
+    intervals = feasible_arm_angle_intervals(pose[None], gc)[0]
+    if intervals.shape[0] == 0:
+        return None
+    offset = float(swivel_offset_rad(pose[None], gc[1])[0])
+    lo, hi = intervals[:, 0] + offset, intervals[:, 1] + offset
+    inner = np.minimum(margin_rad, (hi - lo) / 2.0)
+    lo, hi = lo + inner, hi - inner
+    # each interval shifted by 2πk to the copy nearest phi: distance 0 inside
+    centre = (lo + hi) / 2.0
+    shift = (phi_rad - _wrap(phi_rad - centre)) - centre
+    lo_s, hi_s = lo + shift, hi + shift
+    candidates = np.clip(phi_rad, lo_s, hi_s)
+    return float(candidates[np.argmin(np.abs(candidates - phi_rad))])
+
+
+@dataclass(frozen=True)
+class _Postures:
+    """Static swivel angles at start, phase boundary and target in one global configuration."""
+
+    gc: tuple[int, int, int]
+    phi_rad: tuple[float, float, float]
+    cost_rad: float
+
+
+def static_posture_candidates(poses: FloatArray, phi_wanted_rad: FloatArray
+                              ) -> list[_Postures]:
+    """Per GC the feasible static swivel angles nearest to the human-like ones, best first.
+
+    Parameters
+    ----------
+    poses
+        Flange poses at start, phase boundary and target, shape (3, 4, 4).
+    phi_wanted_rad
+        The human-like static Φ at those poses, shape (3,).
+
+    Returns
+    -------
+    list
+        One entry per GC that reaches all three poses, sorted by the total move
+        Σ|Φ_robot − Φ_wanted| (0 when the human-like postures are feasible).
+    """
+    out = []
+    for gc in GLOBAL_CONFIGURATIONS:
+        phis = [nearest_feasible_swivel_rad(poses[i], gc, float(phi_wanted_rad[i]))
+                for i in range(3)]
+        if any(phi is None for phi in phis):
+            continue
+        phi0 = float(phis[0])  # type: ignore[arg-type]
+        rest = [phi0 + float(_wrap(float(phi) - phi0)) for phi in phis[1:]]  # type: ignore[arg-type]
+        chosen = (phi0, rest[0], rest[1])
+        cost = float(np.sum(np.abs(_wrap(np.asarray(chosen) - phi_wanted_rad))))
+        out.append(_Postures(gc, chosen, cost))
+    return sorted(out, key=lambda c: c.cost_rad)
+
+
+def _draw_ratio(rng: np.random.Generator, band: dict[str, Any], r_d: float) -> float:
+    lo, hi = band_interval(band, r_d)
+    return float(np.clip(rng.uniform(lo, hi), 0.0, 1.0))
+
+
+def _saturated(phase_model: dict[str, Any], r_d: float) -> bool:
+    saturation = phase_model["r_phi_band"].get("saturation_r_d")
+    return saturation is not None and r_d >= float(saturation)
+
+
+@dataclass(frozen=True)
+class _Request:
+    entry: dict[str, Any]
+    task: str
+    method: str
+    rate_hz: float
+    seed: int
+    p0: FloatArray
+    pf: FloatArray
+    o0: FloatArray
+    of: FloatArray
+    scale: float
+    delta_p_m: float
+    phi_wanted_rad: FloatArray
+
+
+def plan_motion(model: dict[str, Any], task: str, start: Sequence[float],
+                target: Sequence[float], method: str = "hmp", rate_hz: float = 120.0,
+                seed: int = 0) -> PlannedMotion:
+    """Plan a human-like (or MTPE) iiwa joint trajectory from a model (paper §5–6).
+
+    Parameters
+    ----------
+    model
+        The model file's content (``pipeline.model.load_model``).
+    task
+        ``"pickup"`` or ``"delivery"``.
+    start, target
+        Flange poses ``X, Y, Z[, QW, QX, QY, QZ]`` (base frame, m); without a quaternion
+        the flange points forward and down (``DEFAULT_ORIENTATION_WXYZ``).
+    method
+        ``"hmp"`` (paper §5) or ``"mtpe"`` (§6: same P(t), O(t) and duration T; ψ of least
+        potential energy at every sample).
+    rate_hz
+        Sample rate (Hz).
+    seed
+        Seed of the R_Φ draws (eq. 9–10).
+
+    Returns
+    -------
+    PlannedMotion
+
+    Raises
+    ------
+    ModelError
+        Unknown major schema version, task absent or marked insufficient, unusable band.
+    PlanningError
+        Unreachable start/target, no feasible arm angle, a joint-speed stretch beyond
+        ``MAX_STRETCH_FACTOR``.
+    """
+    if method not in ("hmp", "mtpe"):
+        raise PlanningError(f"method must be 'hmp' or 'mtpe', got {method!r}")
+    if not rate_hz > 0:
+        raise PlanningError(f"rate must be positive, got {rate_hz}")
+    entry = task_model(model, task)
+    p0, o0 = parse_pose(start, "start")
+    pf, of = parse_pose(target, "target")
+    if float(np.dot(o0, of)) < 0.0:
+        of = -of  # the same rotation, on o0's hemisphere
+    o_mid = orientation_profile(np.array([0.5]), o0, of, 1.0)[0]
+    poses = pose_matrices(np.stack([p0, (p0 + pf) / 2.0, pf]), np.stack([o0, o_mid, of]))
+    _check_reachable(poses[:1], "start")
+    _check_reachable(poses[2:], "target")
+    delta_p_m = float(np.linalg.norm(pf - p0))
+    if delta_p_m <= 1e-6:
+        raise PlanningError("start and target positions coincide: nothing to plan")
+    _, wrists = shoulder_wrist(poses)
+    request = _Request(entry, task, method, float(rate_hz), int(seed), p0, pf, o0, of,
+                       float(entry["swivel_model"]["arm_length_m"]) / ARM_LENGTH_M,
+                       delta_p_m, human_like_swivel_rad(entry["swivel_model"], wrists))
+    candidates = static_posture_candidates(poses, request.phi_wanted_rad)
+    if method == "mtpe":
+        return _plan(request, candidates[0] if candidates else None)
+    if not candidates:
+        raise PlanningError("no global configuration reaches start, phase boundary and "
+                            "target within the joint limits")
+    reasons = []
+    for candidate in candidates:
+        try:
+            return _plan(request, candidate)
+        except PlanningError as exc:
+            reasons.append(f"GC {candidate.gc}: {exc}")
+    raise PlanningError("no global configuration gives a feasible plan: "
+                        + "; ".join(reasons[:3]))
+
+
+def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
+    """Steps 2–5 of the planner for one choice of static postures (GC and Φ values)."""
+    entry, phases = req.entry, req.entry["phases"]
+    a_human_m = req.delta_p_m * req.scale
+    phi_m, p_m = float(entry["ranges"]["phi_M_rad"]), float(entry["ranges"]["p_M_m"])
+    if phi_m <= 0 or p_m <= 0:
+        raise ModelError(f"task {req.task!r}: ranges phi_M_rad and p_M_m must be positive")
+
+    def r_d_of(d_phi: float, d_p: float) -> float:
+        return (abs(d_phi) / phi_m) / (d_p / p_m)  # eq. 7
+
+    phi0, phi_mid, phif = postures.phi_rad if postures else (np.nan, np.nan, np.nan)
+    r_d = r_d_of(phif - phi0, a_human_m)
+    r_d1 = r_d_of(phi_mid - phi0, a_human_m / 2.0)
+    r_d2 = r_d_of(phif - phi_mid, a_human_m / 2.0)
+    hamp_whole = hamp_1 = hamp_2 = None
+    r_phi1 = r_phi2 = 1.0
+    if postures is not None:  # Fig. 8
+        hamp_whole = FULL if _saturated(phases["whole"], r_d) else None
+        if hamp_whole == FULL:
+            hamp_1 = hamp_2 = FULL
+        else:
+            hamp_1 = decide_hamp(phases["1"], r_d1, "1")
+            hamp_2 = decide_hamp(phases["2"], r_d2, "2")
+        rng = np.random.default_rng(req.seed)  # eq. 9–10
+        if hamp_1 != FULL:
+            r_phi1 = _draw_ratio(rng, phases["1"]["r_phi_band"], r_d1)
+        if hamp_2 != FULL:
+            r_phi2 = _draw_ratio(rng, phases["2"]["r_phi_band"], r_d2)
+
+    fitts = entry["fitts"]  # eq. 8
+    duration_fitts_s = float(fitts["a"]) + float(fitts["b"]) * float(
+        np.log2(2.0 * a_human_m / float(fitts["W_m"])))
+    if not duration_fitts_s > 0:
+        raise PlanningError(f"Fitts' law gives a non-positive duration "
+                            f"({duration_fitts_s:.3f} s) for A = {a_human_m:.3f} m")
+
+    stretch = 1.0
+    for _ in range(4):  # at most a few re-timings after a joint-speed violation
+        duration_s = max(round(duration_fitts_s * stretch * req.rate_hz), 2) / req.rate_hz
+        t1_s = duration_s / 2.0
+        timing = _Timing(duration_s, t1_s, t1_s * (1.0 - r_phi1),
+                         t1_s * r_phi1 + (duration_s - t1_s) * r_phi2)
+        t_s, q, gc, p_path, o_path = _sample_motion(req, timing, postures)
+        qd = np.gradient(q, 1.0 / req.rate_hz, axis=0)
+        speed_ratio = float(np.max(np.abs(qd) / QD_LIMIT_RADPS))
+        if speed_ratio <= 1.0:
+            break
+        stretch *= speed_ratio * 1.01
+        if stretch > MAX_STRETCH_FACTOR:
+            raise PlanningError(f"the duration needs a {stretch:.1f}× time stretch to respect "
+                                f"the joint speed limits (more than {MAX_STRETCH_FACTOR}×)")
+    else:
+        raise PlanningError("joint speed limits still exceeded after re-timing")
+
+    phi_robot = swivel_from_joints(q)
+    phase = np.where(t_s < timing.t1_s - 1e-9, 1, 2)
+    o_changes = bool(abs(float(np.dot(req.o0, req.of))) < 1.0 - 1e-12)
+    if req.method == "hmp":
+        labels = _primitive_labels(t_s, timing, o_changes)
+    else:
+        phi_speed = np.abs(np.gradient(phi_robot, t_s))
+        active = phi_speed > 0.05 * max(float(phi_speed.max()), 1e-12)
+        labels = np.char.add(np.where(active, PHI, ""), "PO" if o_changes else "P")
+
+    def finite_or_none(x: float) -> float | None:
+        return float(x) if np.isfinite(x) else None
+
+    info: dict[str, Any] = {
+        "method": req.method, "task": req.task, "seed": req.seed, "rate_hz": req.rate_hz,
+        "duration_s": timing.duration_s, "fitts_duration_s": duration_fitts_s,
+        "T1_s": timing.t1_s, "T2_s": timing.duration_s - timing.t1_s,
+        "hamp_whole": hamp_whole,
+        "hamp_1": _merge_hamp(labels[phase == 1]), "hamp_2": _merge_hamp(labels[phase == 2]),
+        "decided_hamp_1": hamp_1, "decided_hamp_2": hamp_2,
+        "r_d": finite_or_none(r_d), "r_d1": finite_or_none(r_d1),
+        "r_d2": finite_or_none(r_d2),
+        "r_phi1": r_phi1 if req.method == "hmp" else None,
+        "r_phi2": r_phi2 if req.method == "hmp" else None,
+        "T_phi1_s": r_phi1 * timing.t1_s,
+        "T_phi2_s": r_phi2 * (timing.duration_s - timing.t1_s),
+        "phi_onset_s": timing.phi_onset_s, "phi_duration_s": timing.phi_duration_s,
+        "stretch_factor": stretch, "max_joint_speed_ratio": speed_ratio,
+        "phi_start_rad": float(phi_robot[0]), "phi_target_rad": float(phi_robot[-1]),
+        "phi_human_like_rad": [float(x) for x in req.phi_wanted_rad],
+        "phi_static_rad": [finite_or_none(x) for x in (phi0, phi_mid, phif)],
+        "A_human_m": a_human_m, "human_scale": req.scale,
+        "global_configuration": list(gc),
+        "start": [*req.p0.tolist(), *req.o0.tolist()],
+        "target": [*req.pf.tolist(), *req.of.tolist()],
+    }
+    return PlannedMotion(t_s=t_s, q_rad=q, phi_rad=phi_robot, p_m=p_path, o_wxyz=o_path,
+                         phase=phase, primitive=labels, info=info)
+
+
+def _sample_motion(req: _Request, timing: _Timing, postures: _Postures | None
+                   ) -> tuple[FloatArray, FloatArray, tuple[int, int, int], FloatArray,
+                              FloatArray]:
+    """Profiles (eq. 11–13) sampled at the rate, and the joints by the arm-angle IK."""
+    t_s = _sample_times(timing.duration_s, req.rate_hz)
+    p_path = minimum_jerk_position(t_s, req.p0, req.pf, timing.duration_s)
+    o_path = orientation_profile(t_s, req.o0, req.of, timing.duration_s)
+    poses = pose_matrices(p_path, o_path)
+    if req.method == "hmp":
+        assert postures is not None
+        gc = postures.gc
+        phi = swivel_profile(t_s, postures.phi_rad[0], postures.phi_rad[2],
+                             timing.phi_onset_s, timing.phi_duration_s)
+        psi_wanted = arm_angle_from_swivel(phi, poses, gc[1])
+        psi = project_to_feasible_arm_angle(poses, psi_wanted, gc, FEASIBLE_MARGIN_RAD)
+        if not np.all(np.isfinite(psi)):
+            i = int(np.flatnonzero(~np.isfinite(psi))[0])
+            raise PlanningError(f"GC {gc}: no arm angle is feasible at sample {i}")
+        q = inverse_kinematics(poses, psi, gc)
+        _check_continuous(q, gc)
+    else:
+        q, gc = _minimum_energy_joints(poses)
+    if not np.all(np.isfinite(q)):
+        raise PlanningError("the inverse kinematics returned non-finite joints")
+    return t_s, q, gc, p_path, o_path
+
+
+def _check_continuous(q: FloatArray, gc: tuple[int, int, int]) -> None:
+    step = np.abs(np.diff(q, axis=0))
+    if step.size and float(step.max()) > MAX_JOINT_STEP_RAD:
+        i, j = np.unravel_index(np.argmax(step), step.shape)
+        raise PlanningError(f"GC {gc}: joint {j + 1} jumps by {np.rad2deg(step[i, j]):.1f}° "
+                            f"between samples {i} and {i + 1} (a singularity on the path)")
+
+
+def _minimum_energy_joints(poses: FloatArray) -> tuple[FloatArray, tuple[int, int, int]]:
+    """MTPE: per sample the least-energy feasible ψ, in the GC of least total energy."""
+    best: tuple[float, FloatArray, tuple[int, int, int]] | None = None
+    for gc in GLOBAL_CONFIGURATIONS:
+        psi, energy = minimum_energy_arm_angle(poses, gc)
+        if not np.all(np.isfinite(energy)):
+            continue
+        q = inverse_kinematics(poses, psi, gc, check_limits=True)
+        if q.shape[0] > 1 and float(np.abs(np.diff(q, axis=0)).max()) > MAX_JOINT_STEP_RAD:
+            continue
+        total = float(energy.sum())
+        if best is None or total < best[0]:
+            best = (total, q, gc)
+    if best is None:
+        raise PlanningError("MTPE: no global configuration has a feasible, continuous "
+                            "least-energy arm angle along the whole path")
+    return best[1], best[2]
