@@ -351,7 +351,7 @@ def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
     return write_tables(con, {tables.MOVEMENTS: movements})
 
 
-STAGE = Stage(
+STAGE: Stage = Stage(
     name="movements",
     reads=(tables.TRIALS, tables.ARM_FRAMES),
     writes=(tables.MOVEMENTS,),

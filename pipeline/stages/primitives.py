@@ -322,7 +322,7 @@ def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
     })
 
 
-STAGE = Stage(
+STAGE: Stage = Stage(
     name="primitives",
     reads=(tables.ARM_FRAMES, tables.MOVEMENTS),
     writes=(tables.FRAME_PRIMITIVES, tables.SEGMENTS, tables.ELEMENT_DURATIONS),

@@ -1,0 +1,101 @@
+"""HAMPs per trial and scope with primitive durations, and their frequency tables."""
+
+from __future__ import annotations
+
+import duckdb
+import numpy as np
+import pandas as pd
+from test_movements import make_trial_frames, make_trials
+
+from pipeline import tables
+from pipeline.config import Config
+from pipeline.stages import hamps as hamps_stage
+from pipeline.stages import movements as movements_stage
+from pipeline.stages import primitives as primitives_stage
+from pipeline.stages.hamps import compute_hamps, hamp_frequencies
+
+
+def _segments(rows):
+    """rows: (trial, scope, [(primitive, duration_s), ...])."""
+    out = []
+    for trial, scope, segs in rows:
+        t = 0.0
+        for seq, (prim, dur) in enumerate(segs, start=1):
+            out.append({"trial_id": trial, "scope": scope, "seq": seq, "primitive": prim,
+                        "t_start_s": t, "t_end_s": t + dur, "duration_s": dur})
+            t += dur
+    return pd.DataFrame(out)
+
+
+def test_hamp_strings_durations_and_counts():
+    seg = _segments([
+        ("a", "whole", [("ΦPO", 0.6), ("PO", 0.3)]),
+        ("a", "1", [("ΦPO", 0.45)]),
+        ("a", "2", [("ΦPO", 0.15), ("PO", 0.3)]),
+        ("b", "whole", [("P", 0.1), ("ΦPO", 0.5), ("PO", 0.2)]),
+        ("c", "whole", [(None, 0.4)]),  # nothing ever active: no HAMP
+    ])
+    mv = pd.DataFrame({"trial_id": ["a", "b", "c"], "participant": "p1", "task": "pickup"})
+    res = compute_hamps(seg, mv)
+    h = res.hamps.set_index(["trial_id", "scope"])
+    assert h.loc[("a", "whole"), "hamp"] == "ΦPO-PO"
+    assert h.loc[("a", "2"), "hamp"] == "ΦPO-PO"
+    assert h.loc[("b", "whole"), "hamp"] == "P-ΦPO-PO"
+    assert h.loc[("b", "whole"), "n_primitives"] == 3
+    np.testing.assert_allclose(h.loc[("b", "whole"), "durations_s"], [0.1, 0.5, 0.2])
+    np.testing.assert_allclose(h.loc[("a", "whole"), "duration_s"], 0.9)
+    assert ("c", "whole") not in h.index
+    assert list(res.hamps["scope"][res.hamps["trial_id"] == "a"]) == ["whole", "1", "2"]
+    assert list(res.hamps.columns) == list(tables.HAMPS_COLUMNS)
+
+
+def test_frequency_table_counts_ranks_and_distinct():
+    h = pd.DataFrame({
+        "task": ["pickup"] * 5 + ["delivery"] * 2 + [None],
+        "scope": ["1"] * 5 + ["1", "1", "1"],
+        "hamp": ["ΦPO", "ΦPO", "P-ΦPO", "ΦPO", "ΦP-ΦPO", "PO-ΦPO", "PO-ΦPO", "ΦPO"],
+    })
+    f = hamp_frequencies(h)
+    p = f[f["task"] == "pickup"].set_index("hamp")
+    assert p.loc["ΦPO", "count"] == 3 and p.loc["ΦPO", "rank"] == 1
+    np.testing.assert_allclose(p.loc["ΦPO", "frequency"], 0.6)
+    # ties ranked alphabetically: "P-ΦPO" < "ΦP-ΦPO"
+    assert p.loc["P-ΦPO", "rank"] == 2 and p.loc["ΦP-ΦPO", "rank"] == 3
+    assert (p["n_distinct"] == 3).all() and (p["n_trials"] == 5).all()
+    d = f[f["task"] == "delivery"]
+    assert d["count"].tolist() == [2] and d["n_trials"].tolist() == [2]  # no-task trial left out
+    np.testing.assert_allclose(f.groupby(["task", "scope"])["frequency"].sum(), 1.0)
+    assert list(f.columns) == list(tables.HAMP_FREQUENCIES_COLUMNS)
+
+
+def _store_with(frames, trials):
+    con = duckdb.connect(":memory:")
+    con.register("t", trials.assign(status="ok"))
+    con.execute(f"CREATE TABLE {tables.TRIALS} AS SELECT * FROM t")
+    con.register("f", frames)
+    con.execute(f"CREATE TABLE {tables.ARM_FRAMES} AS SELECT * FROM f")
+    return con
+
+
+def test_planted_patterns_are_counted_end_to_end():
+    # three early-swivel reaches (ΦPO-PO) and one late-swivel reach (PO-ΦPO)
+    frames = pd.concat([
+        make_trial_frames("e1", T_s=0.8, phi=(0.0, 0.7, 0.6)),
+        make_trial_frames("e2", T_s=1.0, phi=(0.0, 0.6, 0.5)),
+        make_trial_frames("e3", T_s=0.9, phi=(0.0, 0.75, 0.4)),
+        make_trial_frames("l1", T_s=1.0, phi=(0.3, 0.7, 0.6)),
+    ])
+    con = _store_with(frames, make_trials(["e1", "e2", "e3", "l1"]))
+    for stage in (movements_stage.STAGE, primitives_stage.STAGE, hamps_stage.STAGE):
+        stage.run(con, Config())
+    got = con.execute(f"SELECT scope, hamp, count, frequency, rank FROM "
+                      f"{tables.HAMP_FREQUENCIES} WHERE scope = 'whole' ORDER BY rank").fetchall()
+    assert [(g[1], g[2], g[4]) for g in got] == [("ΦPO-PO", 3, 1), ("PO-ΦPO", 1, 2)]
+    np.testing.assert_allclose([g[3] for g in got], [0.75, 0.25])
+    phase1 = con.execute(f"SELECT hamp, count FROM {tables.HAMP_FREQUENCIES} "
+                         "WHERE scope = '1' ORDER BY rank").fetchall()
+    assert phase1 == [("ΦPO", 3), ("PO-ΦPO", 1)]
+    durs = con.execute(f"SELECT durations_s, duration_s FROM {tables.HAMPS} "
+                       "WHERE trial_id = 'e1' AND scope = 'whole'").fetchone()
+    np.testing.assert_allclose(durs[0], [0.7 * 0.8, 0.3 * 0.8], atol=0.02)
+    np.testing.assert_allclose(sum(durs[0]), durs[1], rtol=1e-12)

@@ -1,0 +1,141 @@
+"""Connection types (eq. 2), similarity (eq. 3) and MPCSI selection (eq. 4–6)."""
+
+from __future__ import annotations
+
+import duckdb
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pipeline import tables
+from pipeline.config import Config, MpcsiConfig
+from pipeline.stages import mpcsi as mpcsi_stage
+from pipeline.stages.mpcsi import (
+    compute_mpcsi,
+    connection_frequencies,
+    connection_types,
+    mpcsi_matrix,
+    similarity_matrix,
+)
+from pipeline.stages.primitives import PRIMITIVE_TYPES
+
+# top five rows of the paper's Tables II and III (ratios in %), renormalised in the tests
+PAPER_TABLES = {
+    ("pickup", "1"): {"ΦPO": 45.43, "ΦP-ΦPO": 16.70, "P-ΦPO": 14.19, "PO-ΦPO": 4.97,
+                      "ΦPO-PO-ΦPO": 4.11},
+    ("pickup", "2"): {"ΦPO-PO": 63.40, "ΦPO-PO-ΦPO-PO": 18.39, "ΦPO-PO-ΦPO": 4.69,
+                      "PO-ΦPO-PO": 4.59, "ΦPO": 1.59},
+    ("delivery", "1"): {"PO-ΦPO": 36.34, "ΦPO": 31.61, "ΦPO-PO-ΦPO": 9.22, "ΦPO-PO": 5.45,
+                        "P-PO-ΦPO": 3.63},
+    ("delivery", "2"): {"ΦPO-PO": 41.20, "ΦPO": 25.00, "ΦPO-PO-ΦPO": 10.71,
+                        "ΦPO-PO-ΦPO-PO": 8.52, "PO-ΦPO-PO": 3.96},
+}
+SPEC_PICKS = {("pickup", "1"): "ΦPO", ("pickup", "2"): "ΦPO-PO",
+              ("delivery", "1"): "PO-ΦPO", ("delivery", "2"): "ΦPO-PO"}
+
+
+def _paper_frequencies() -> pd.DataFrame:
+    rows = []
+    for (task, scope), table in PAPER_TABLES.items():
+        total = sum(table.values())
+        rows += [{"task": task, "scope": scope, "hamp": h, "frequency": r / total}
+                 for h, r in table.items()]
+    return pd.DataFrame(rows)
+
+
+def test_connection_types_of_a_hamp():
+    assert connection_types("ΦPO") == ["ΦPO-"]
+    assert connection_types("ΦPO-PO") == ["ΦPO-PO", "PO-"]
+    assert connection_types("ΦPO-PO-ΦPO-PO") == ["ΦPO-PO", "PO-ΦPO", "ΦPO-PO", "PO-"]
+
+
+def test_connection_frequencies_by_hand():
+    # N: ΦPO-PO has {ΦPO-PO: 1, PO-: 1}, ΦPO has {ΦPO-: 1}; Σ N_c f = 0.5·2 + 0.5·1 = 1.5
+    f_l = connection_frequencies(["ΦPO-PO", "ΦPO"], [0.5, 0.5])
+    np.testing.assert_allclose(f_l.loc[["ΦPO-PO", "PO-", "ΦPO-"]], [1 / 3] * 3, rtol=1e-12)
+    # counts give the same ratios as frequencies
+    f_c = connection_frequencies(["ΦPO-PO", "ΦPO"], [30, 10])
+    np.testing.assert_allclose(f_c.loc[["ΦPO-PO", "PO-", "ΦPO-"]], [0.3 / 0.7, 0.3 / 0.7,
+                                                                    0.1 / 0.7], rtol=1e-12)
+
+
+def test_similarity_and_mpcsi_by_hand():
+    hamps = ["ΦPO-PO", "ΦPO"]
+    # d = 1 (delete PO), m + n = 3
+    np.testing.assert_allclose(similarity_matrix(hamps), [[1, 2 / 3], [2 / 3, 1]], rtol=1e-12)
+    sm = mpcsi_matrix(hamps, [0.75, 0.25])
+    # f_L: ΦPO-PO 0.75/1.75, PO- 0.75/1.75, ΦPO- 0.25/1.75; all three counts differ → Σ = 1
+    np.testing.assert_allclose(sm, [[1, (3 - 0.25) / 3], [(3 - 0.75) / 3, 1]], rtol=1e-12)
+
+
+def test_paper_tables_give_the_spec_picks():
+    res = compute_mpcsi(_paper_frequencies(), MpcsiConfig())
+    means = res.mpcsi_means
+    for (task, phase), pick in SPEC_PICKS.items():
+        m = means[(means["task"] == task) & (means["phase"] == phase)]
+        assert m.loc[m["selected"], "hamp"].tolist() == [pick], (task, phase)
+        assert m.loc[m["mean_mpcsi"].idxmax(), "hamp"] == pick
+    # plain similarity (eq. 3) would pick PO-ΦPO in pick-up phase 1
+    m = means[(means["task"] == "pickup") & (means["phase"] == "1")]
+    assert m.loc[m["similarity_mean"].idxmax(), "hamp"] == "PO-ΦPO"
+    assert len(res.mpcsi_matrix) == 4 * 25
+    assert list(res.mpcsi_matrix.columns) == list(tables.MPCSI_MATRIX_COLUMNS)
+    assert list(means.columns) == list(tables.MPCSI_MEANS_COLUMNS)
+    np.testing.assert_allclose(
+        res.connection_frequencies.groupby(["task", "scope"])["frequency"].sum(), 1.0)
+
+
+def test_selection_margin_adds_close_runners_up():
+    # pick-up phase 1 means: ΦPO 0.9880, ΦPO-PO-ΦPO 0.9771, PO-ΦPO 0.9766 (computed here)
+    res = compute_mpcsi(_paper_frequencies(), MpcsiConfig(selection_margin=0.0115))
+    m = res.mpcsi_means
+    m = m[(m["task"] == "pickup") & (m["phase"] == "1") & m["selected"]]
+    assert sorted(m["hamp"]) == sorted(["ΦPO", "ΦPO-PO-ΦPO", "PO-ΦPO"])
+
+
+hamp_strategy = st.lists(st.sampled_from(PRIMITIVE_TYPES[1:]), min_size=1, max_size=6).map(
+    "-".join)
+
+
+@settings(max_examples=80, deadline=None)
+@given(hamps=st.lists(hamp_strategy, min_size=1, max_size=12, unique=True),
+       data=st.data())
+def test_mpcsi_of_a_hamp_with_itself_is_one(hamps, data):
+    weights = data.draw(st.lists(st.floats(0.01, 1.0), min_size=len(hamps),
+                                 max_size=len(hamps)))
+    f = np.asarray(weights) / np.sum(weights)
+    sm = mpcsi_matrix(hamps, f)
+    np.testing.assert_allclose(np.diag(sm), 1.0, rtol=0, atol=1e-12)
+    assert (sm > 0).all() and (sm <= 1 + 1e-12).all()
+    np.testing.assert_allclose(connection_frequencies(hamps, f).sum(), 1.0, rtol=1e-12)
+    sim = similarity_matrix(hamps)
+    np.testing.assert_allclose(sim, sim.T, atol=1e-12)
+    if len(hamps) > 1:  # a_j only counts differences: the penalty is symmetric but (1 - f_h)
+        penalty = (1 - sm) / (1 - f)[:, None]
+        np.testing.assert_allclose(penalty, penalty.T, atol=1e-9)
+
+
+@pytest.mark.parametrize("k", [60])
+def test_matrix_size_follows_distinct_hamps(k):
+    rng = np.random.default_rng(0)
+    hamps = sorted({"-".join(rng.choice(PRIMITIVE_TYPES[1:], size=rng.integers(1, 6)))
+                    for _ in range(4 * k)})[:k]
+    freq = pd.DataFrame({"task": "pickup", "scope": "whole", "hamp": hamps,
+                         "frequency": rng.dirichlet(np.ones(len(hamps)))})
+    res = compute_mpcsi(freq, MpcsiConfig())
+    assert len(res.mpcsi_matrix) == len(hamps) ** 2
+    assert res.mpcsi_means["selected"].sum() >= 1
+
+
+def test_run_reads_frequencies_and_writes_three_tables():
+    con = duckdb.connect(":memory:")
+    freq = _paper_frequencies()
+    con.register("f", freq)
+    con.execute(f"CREATE TABLE {tables.HAMP_FREQUENCIES} AS SELECT * FROM f")
+    counts = mpcsi_stage.STAGE.run(con, Config())
+    assert counts[tables.MPCSI_MATRIX] == 100
+    picks = con.execute(f"SELECT task, phase, hamp FROM {tables.MPCSI_MEANS} WHERE selected "
+                        "ORDER BY task, phase").fetchall()
+    assert {(t, p): h for t, p, h in picks} == SPEC_PICKS
