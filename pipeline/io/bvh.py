@@ -368,3 +368,53 @@ def end_site_positions(
     """
     offset = recording.skeleton.end_sites[joint]
     return np.asarray(positions + np.einsum("nij,j->ni", rotations, offset), dtype=np.float64)
+
+
+def format_bvh(skeleton: BvhSkeleton, frame_time_s: float, values: FloatArray,
+               precision: int = 6) -> str:
+    """BVH text of a skeleton and its (N, C) channel values (the inverse of :func:`parse_bvh`).
+
+    Used by the tests and the benchmark to make files with known content; numbers are
+    written with ``precision`` decimals, one frame per line.
+    """
+    lines = ["HIERARCHY"]
+
+    def emit(j: int, depth: int) -> None:
+        pad = "  " * depth
+        kind = "ROOT" if skeleton.parents[j] < 0 else "JOINT"
+        lines.append(f"{pad}{kind} {skeleton.names[j]}")
+        lines.append(f"{pad}{{")
+        lines.append(f"{pad}  OFFSET " + " ".join(f"{v:.{precision}f}"
+                                                  for v in skeleton.offsets[j]))
+        chans = skeleton.channels[j]
+        lines.append(f"{pad}  CHANNELS {len(chans)} {' '.join(chans)}".rstrip())
+        if j in skeleton.end_sites:
+            lines.append(f"{pad}  End Site")
+            lines.append(f"{pad}  {{")
+            lines.append(f"{pad}    OFFSET " + " ".join(f"{v:.{precision}f}"
+                                                        for v in skeleton.end_sites[j]))
+            lines.append(f"{pad}  }}")
+        for child in skeleton.children(j):
+            emit(child, depth + 1)
+        lines.append(f"{pad}}}")
+
+    emit(0, 0)
+    values = np.atleast_2d(np.asarray(values, dtype=np.float64))
+    lines += ["MOTION", f"Frames: {values.shape[0]}", f"Frame Time: {frame_time_s:.9g}"]
+    fmt = " ".join([f"%.{precision}f"] * values.shape[1])
+    body = "\n".join(fmt % tuple(row) for row in values) if values.shape[1] else ""
+    return "\n".join(lines) + "\n" + body + "\n"
+
+
+def make_skeleton(joints: Sequence[tuple[str, int, Sequence[float], Sequence[str]]],
+                  end_sites: dict[int, Sequence[float]] | None = None) -> BvhSkeleton:
+    """A :class:`BvhSkeleton` from ``(name, parent, offset, channels)`` rows (parents first)."""
+    channels = tuple(tuple(j[3]) for j in joints)
+    counts = np.array([len(c) for c in channels], dtype=np.int64)
+    return BvhSkeleton(
+        names=tuple(j[0] for j in joints),
+        parents=np.array([j[1] for j in joints], dtype=np.int64),
+        offsets=np.array([j[2] for j in joints], dtype=np.float64).reshape(-1, 3),
+        channels=channels,
+        channel_start=np.concatenate(([0], np.cumsum(counts)[:-1])).astype(np.int64),
+        end_sites={k: np.asarray(v, dtype=np.float64) for k, v in (end_sites or {}).items()})
