@@ -136,10 +136,10 @@ def format_report(report: StageReport) -> str:
     return f"  {report.name:<11} {when:<27} {rows}"
 
 
-def _format_summary(summary: Any) -> str:
-    if isinstance(summary, dict):
-        return ", ".join(f"{k} {v}" for k, v in summary.items())
-    return str(summary)
+def _format_summary(summary: Any, duration_s: float) -> str:
+    """The ingest summary's own text (``IngestSummary.format``), timed here."""
+    text = summary.format() if hasattr(summary, "format") else str(summary)
+    return f"  {'ingest':<11} {duration_s:7.2f} s   {text}"
 
 
 def cli_run(args: argparse.Namespace) -> int:
@@ -153,8 +153,7 @@ def cli_run(args: argparse.Namespace) -> int:
         start = time.perf_counter()
         summary = run_ingest(Path(args.raw), con, config, workers=args.workers,
                              progress=not args.no_progress)
-        print(f"  {'ingest':<11} {time.perf_counter() - start:7.2f} s{'':<18} "
-              f"{_format_summary(summary)}")
+        print(_format_summary(summary, time.perf_counter() - start))
         store_run_config(con, config, raw_dir=str(Path(args.raw).resolve()))
         run_stages(con, config, force=args.force, db_path=str(db), log=print)
         model = export_model(con, args.model, config_to_dict(config), db)

@@ -177,7 +177,7 @@ def test_stage_run_writes_typed_tables():
     con.register("mv", mv)
     con.execute(f"CREATE TABLE {tables.MOVEMENTS} AS SELECT * FROM mv")
     con.register("el", _elements(list(mv["trial_id"])))
-    con.execute(f"CREATE TABLE {dur.ELEMENT_DURATIONS} AS SELECT * FROM el")
+    con.execute(f"CREATE TABLE {tables.ELEMENT_DURATIONS} AS SELECT * FROM el")
     rows = dur.STAGE.run(con, Config())
     assert rows[tables.DURATIONS] == 30
     types = dict(con.execute(f"SELECT column_name, data_type FROM information_schema.columns "

@@ -41,7 +41,6 @@ SCOPE_COLUMNS: dict[str, tuple[str, str]] = {
     "2": ("r_d2", "r_phi2"),
 }
 _GRID_SIZE = 241  # candidate breakpoints of the segmented fit
-ELEMENT_DURATIONS = "element_durations"  # written by the primitives stage
 
 
 def _ratio(num: pd.Series, den: pd.Series) -> pd.Series:
@@ -327,7 +326,7 @@ def write_tables(con: duckdb.DuckDBPyConnection, frames: dict[str, pd.DataFrame]
 def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
     """Read ``movements`` and ``element_durations``; write the three duration tables."""
     movements = con.execute(f"SELECT * FROM {tables.MOVEMENTS}").df()
-    elements = con.execute(f"SELECT * FROM {ELEMENT_DURATIONS}").df()
+    elements = con.execute(f"SELECT * FROM {tables.ELEMENT_DURATIONS}").df()
     durations = compute_durations(movements, elements)
     bands, saturation = compute_r_phi_bands(durations, config.bands)
     return write_tables(con, {tables.DURATIONS: durations, tables.R_PHI_BANDS: bands,
@@ -336,7 +335,7 @@ def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
 
 STAGE: Stage = Stage(
     name="durations",
-    reads=(tables.MOVEMENTS, ELEMENT_DURATIONS),
+    reads=(tables.MOVEMENTS, tables.ELEMENT_DURATIONS),
     writes=(tables.DURATIONS, tables.R_PHI_BANDS, tables.R_PHI_SATURATION),
     config_sections=("bands",),
     run=run,
