@@ -97,7 +97,7 @@ def test_channel_order_is_intrinsic_in_file_order(tmp_path: Path) -> None:
 
 def test_position_channels_replace_offset(tmp_path: Path) -> None:
     sk = make_skeleton([("Hip", -1, (5.0, 5.0, 5.0), POS + ROT),
-                        ("Spine", 0, (0.0, 1.0, 0.0), ("Yposition",) + ROT)])
+                        ("Spine", 0, (0.0, 1.0, 0.0), ("Yposition", *ROT))])
     values = np.array([[1.0, 2.0, 3.0, 0, 0, 0, 0.5, 0, 0, 0]])
     pos, _ = forward_kinematics(_parse(tmp_path, format_bvh(sk, 0.01, values)))
     np.testing.assert_allclose(pos[0], [[1.0, 2.0, 3.0], [1.0, 2.5, 3.0]], atol=1e-12)

@@ -126,6 +126,12 @@ def _scan_header(path: str, header: str) -> list[tuple[str, str, FloatArray]]:
     if first != ["HIERARCHY"]:
         raise InputError(path, "line 1: expected 'HIERARCHY'")
     depth = 0
+    for number, line in enumerate(lines, start=1):
+        depth += line.count("{") - line.count("}")
+        if depth < 0:
+            raise InputError(path, f"line {number}: unbalanced braces ('}}' without '{{')")
+    if depth != 0:
+        raise InputError(path, f"unbalanced braces in HIERARCHY ({depth} '{{' not closed)")
     offsets: list[tuple[str, str, FloatArray]] = []
     stack: list[str] = []  # names of the open joint blocks
     opener: tuple[str, str] | None = None  # (kind, joint) of the block about to open
@@ -134,9 +140,6 @@ def _scan_header(path: str, header: str) -> list[tuple[str, str, FloatArray]]:
         tokens = line.split()
         if not tokens:
             continue
-        depth += line.count("{") - line.count("}")
-        if depth < 0:
-            raise InputError(path, f"line {number}: unbalanced braces ('}}' without '{{')")
         head = tokens[0]
         if head in ("ROOT", "JOINT") and len(tokens) >= 2:
             opener = ("joint", " ".join(tokens[1:]))
@@ -158,8 +161,6 @@ def _scan_header(path: str, header: str) -> list[tuple[str, str, FloatArray]]:
                 raise InputError(path, f"line {number}: OFFSET needs 3 finite numbers")
             offsets.append((pending[0], pending[1], values))
             pending = None
-    if depth != 0:
-        raise InputError(path, f"unbalanced braces in HIERARCHY ({depth} '{{' not closed)")
     if not offsets:
         raise InputError(path, "HIERARCHY defines no joint")
     return offsets
