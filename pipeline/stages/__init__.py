@@ -43,11 +43,21 @@ class Stage:
 
 # The analysis stages in order (issue 4); ingest runs before them from files. Imported here,
 # after ``Stage`` is defined, because each stage module builds its ``STAGE`` from it.
-from pipeline.stages import durations, fitts, movements, posture, primitives  # noqa: E402
+from pipeline.stages import (  # noqa: E402
+    durations,
+    fitts,
+    hamps,
+    movements,
+    mpcsi,
+    posture,
+    primitives,
+)
 
 STAGES: list[Stage] = [
     movements.STAGE,
     primitives.STAGE,
+    hamps.STAGE,
+    mpcsi.STAGE,
     durations.STAGE,
     fitts.STAGE,
     posture.STAGE,

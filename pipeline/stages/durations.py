@@ -27,6 +27,7 @@ from statsmodels.tools.sm_exceptions import IterationLimitWarning
 from pipeline import tables
 from pipeline.config import BandsConfig
 from pipeline.stages import Stage
+from pipeline.stages.movements import write_tables
 
 if TYPE_CHECKING:
     import duckdb
@@ -302,25 +303,6 @@ def typed(frame: pd.DataFrame, strings: tuple[str, ...] = (), integers: tuple[st
         dtype: str = "string" if c in strings else "Int64" if c in integers else "float64"
         out[c] = out[c].astype(dtype)  # type: ignore[call-overload]
     return out
-
-
-def write_tables(con: duckdb.DuckDBPyConnection, frames: dict[str, pd.DataFrame]
-                 ) -> dict[str, int]:
-    """Replace whole tables from frames inside one transaction; return the row counts.
-
-    Shared by the duration-law, Fitts and posture stages.
-    """
-    con.execute("BEGIN TRANSACTION")
-    try:
-        for name, frame in frames.items():
-            con.register("_frame", frame)
-            con.execute(f'CREATE OR REPLACE TABLE "{name}" AS SELECT * FROM _frame')
-            con.unregister("_frame")
-        con.execute("COMMIT")
-    except BaseException:
-        con.execute("ROLLBACK")
-        raise
-    return {name: len(frame) for name, frame in frames.items()}
 
 
 def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:

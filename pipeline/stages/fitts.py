@@ -17,7 +17,8 @@ import statsmodels.api as sm
 from pipeline import tables
 from pipeline.config import FittsConfig
 from pipeline.stages import Stage
-from pipeline.stages.durations import typed, write_tables
+from pipeline.stages.durations import typed
+from pipeline.stages.movements import write_tables
 
 if TYPE_CHECKING:
     import duckdb

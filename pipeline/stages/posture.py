@@ -26,7 +26,8 @@ from pipeline import tables
 from pipeline.config import PostureConfig
 from pipeline.kinematics.swivel import swivel_angle, up_vector
 from pipeline.stages import Stage
-from pipeline.stages.durations import typed, write_tables
+from pipeline.stages.durations import typed
+from pipeline.stages.movements import write_tables
 
 if TYPE_CHECKING:
     import duckdb
