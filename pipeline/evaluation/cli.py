@@ -1,0 +1,171 @@
+"""``hamp rula`` and ``hamp compare``: thin wiring of files to the evaluation functions."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import duckdb
+import numpy as np
+import pandas as pd
+
+from pipeline import tables
+from pipeline.errors import InputError
+from pipeline.evaluation.compare import ArmMotion, TrialComparison, compare_human_trial
+from pipeline.evaluation.data import (
+    connect,
+    has_table,
+    human_motion,
+    read_robot_csv,
+    read_trial,
+)
+from pipeline.evaluation.rula import compute_rula
+from pipeline.reports.figures import plot_joint_trajectories, plot_rula_series, save_figure
+
+TASK_ORDER = ("pickup", "delivery")
+
+
+def rula_frame(motion: ArmMotion) -> pd.DataFrame:
+    """Per-frame RULA scores of a motion with ``frame`` and ``t_s`` in front."""
+    scores = compute_rula(motion.s, motion.e, motion.w, motion.f, motion.o_wxyz, motion.trunk)
+    scores.insert(0, "t_s", motion.t_s)
+    scores.insert(0, "frame", np.arange(len(motion.t_s)))
+    return scores
+
+
+def _write_csv(frame: pd.DataFrame, out: str | None) -> None:
+    if out is None:
+        frame.to_csv(sys.stdout, index=False, float_format="%.6g")
+        return
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    frame.to_csv(out, index=False, float_format="%.6g")
+
+
+def cli_rula(args: argparse.Namespace) -> int:
+    """``hamp rula``: per-frame RULA of a human trial (``--trial``) or a robot CSV."""
+    if (args.trial is None) == (args.robot_csv is None):
+        raise InputError("", "give exactly one of --trial ID or --robot-csv FILE")
+    if args.robot_csv is not None:
+        motion = read_robot_csv(args.robot_csv)
+    else:
+        with connect(args.db) as con:
+            motion = human_motion(*read_trial(con, args.trial, args.db))
+    _write_csv(rula_frame(motion), args.out)
+    return 0
+
+
+def movement_window(con: duckdb.DuckDBPyConnection, trial_id: str, source: str
+                    ) -> tuple[float, float]:
+    """(t0_s, t0_s + T_s) of an ok movement; :class:`InputError` otherwise."""
+    if not has_table(con, tables.MOVEMENTS):
+        raise InputError(source, f"no table {tables.MOVEMENTS}: run `hamp run` first")
+    row = con.execute(f"SELECT status, reason, t0_s, T_s FROM {tables.MOVEMENTS} "
+                      "WHERE trial_id = ?", [trial_id]).fetchone()
+    if row is None:
+        raise InputError(source, f"trial {trial_id!r} is not in {tables.MOVEMENTS}")
+    if row[0] != "ok":
+        raise InputError(source, f"trial {trial_id!r} has no usable movement ({row[0]}: "
+                                 f"{row[1]})")
+    return float(row[2]), float(row[2]) + float(row[3])
+
+
+def default_trial(con: duckdb.DuckDBPyConnection, task: str, source: str) -> str:
+    """The comparison's default human trial of a task.
+
+    The participant whose id sorts last stands for the held-out virtual participant; its
+    first ok movement (by start, target, repetition, trial id) is taken.
+    """
+    row = con.execute(
+        f"SELECT t.trial_id FROM {tables.TRIALS} t JOIN {tables.MOVEMENTS} m USING (trial_id) "
+        "WHERE m.status = 'ok' AND t.task = ? "
+        "ORDER BY t.participant DESC, t.start_id, t.target_id, t.repetition, t.trial_id "
+        "LIMIT 1", [task]).fetchone()
+    if row is None:
+        raise InputError(source, f"no ok {task} movement in the database")
+    return str(row[0])
+
+
+def compare_trial(con: duckdb.DuckDBPyConnection, model: dict[str, Any], trial_id: str,
+                  seed: int, source: str) -> TrialComparison:
+    """Load a trial's movement window and compare it with both planners."""
+    trial, frames = read_trial(con, trial_id, source)
+    task = str(trial["task"])
+    if task not in TASK_ORDER:
+        raise InputError(source, f"trial {trial_id!r} has task {task!r}, not pickup/delivery")
+    t0, t1 = movement_window(con, trial_id, source)
+    human = human_motion(trial, frames).window(t0, t1)
+    return compare_human_trial(human, model, task, seed)
+
+
+def comparison_summary(runs: list[TrialComparison]) -> dict[str, Any]:
+    """JSON-able numbers of the comparisons (metrics per task and method, the mapping)."""
+    out: dict[str, Any] = {}
+    for run in runs:
+        metrics = run.result.metrics.set_index("method")
+        out[run.task] = {
+            "trial_id": run.trial_id,
+            "mapping": run.mapping,
+            "duration_s": {"human": float(run.human.t_s[-1] - run.human.t_s[0]),
+                           **{m: float(p.t_s[-1] - p.t_s[0]) for m, p in run.plans.items()}},
+            "hamps": {m: [p.info.get("hamp_1"), p.info.get("hamp_2")]
+                      for m, p in run.plans.items()},
+            "metrics": {m: {k: (None if not np.isfinite(v) else float(v))
+                            for k, v in row.items()} for m, row in metrics.iterrows()},
+        }
+    return out
+
+
+def write_comparison(runs: list[TrialComparison], out_dir: str | Path) -> dict[str, Path]:
+    """Write the comparison's CSVs, JSON and Fig. 10 / Fig. 12 PNGs into ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written: dict[str, Path] = {}
+    runs = sorted(runs, key=lambda r: TASK_ORDER.index(r.task))
+    metrics = pd.concat([r.result.metrics.assign(task=r.task, trial_id=r.trial_id)
+                         for r in runs], ignore_index=True)
+    written["metrics"] = out / "comparison.csv"
+    metrics.to_csv(written["metrics"], index=False, float_format="%.6g")
+    series = pd.concat([pd.concat([frame.assign(series=name, task=r.task)
+                                   for name, frame in r.result.rula.items()])
+                        for r in runs], ignore_index=True)
+    written["rula"] = out / "comparison_rula.csv"
+    series.to_csv(written["rula"], index=False, float_format="%.6g")
+    written["json"] = out / "comparison.json"
+    written["json"].write_text(json.dumps(comparison_summary(runs), indent=2,
+                                          ensure_ascii=False) + "\n", encoding="utf-8")
+    # Fig. 10: pick-up then delivery, each on its own frames, as in the paper
+    names = list(runs[0].result.rula)
+    joined = {n: pd.concat([r.result.rula[n] for r in runs], ignore_index=True) for n in names}
+    boundary = len(runs[0].result.rula["human"]) if len(runs) > 1 else None
+    fig = plot_rula_series(joined, boundary_frame=boundary,
+                           title="Fig. 10. RULA scores: " + " then ".join(r.task for r in runs))
+    written["fig10"] = save_figure(fig, out / "fig10_rula.png")
+    for r in runs:
+        fig = plot_joint_trajectories({m: p.t_s for m, p in r.plans.items()},
+                                      {m: p.q_rad for m, p in r.plans.items()},
+                                      title=f"Fig. 12. The first four joints, {r.task}")
+        written[f"fig12_{r.task}"] = save_figure(fig, out / f"fig12_joints_{r.task}.png")
+    return written
+
+
+def cli_compare(args: argparse.Namespace) -> int:
+    """``hamp compare``: a human trial (or one per task) against HMP and MTPE."""
+    from pipeline.model.io import load_model
+
+    model = load_model(args.model)
+    with connect(args.db) as con:
+        if args.trial is not None:
+            trial_ids = [args.trial]
+        else:
+            tasks = [args.task] if args.task else list(TASK_ORDER)
+            trial_ids = [default_trial(con, t, args.db) for t in tasks]
+        runs = [compare_trial(con, model, tid, args.seed, args.db) for tid in trial_ids]
+    written = write_comparison(runs, args.out)
+    for run in runs:
+        print(f"{run.task} trial {run.trial_id}:")
+        print(run.result.metrics.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    print(f"wrote {', '.join(str(p) for p in written.values())}")
+    return 0
