@@ -166,21 +166,19 @@ def _joints_from_coefficients(coef: dict[str, FloatArray], psi: FloatArray,
                               gc: tuple[int, int, int]) -> FloatArray:
     """Joint vectors for ψ of shape (N,) or (N, M) (broadcast over poses N), → (..., 7)."""
     gc2, _, gc6 = gc
-    sp, cp = np.sin(psi), np.cos(psi)
-    extra = (None,) * (psi.ndim - 1)
-
-    def element(prefix: str, i: int, j: int) -> FloatArray:
-        a, b, c = (coef[f"{m}{prefix}"][(slice(None), i, j, *extra)] for m in "ABC")
-        return np.asarray(a * sp + b * cp + c)
-
-    q1 = np.arctan2(gc2 * element("s", 1, 1), gc2 * element("s", 0, 1))
-    q2 = gc2 * np.arccos(np.clip(element("s", 2, 1), -1.0, 1.0))
-    q3 = np.arctan2(-gc2 * element("s", 2, 2), -gc2 * element("s", 2, 0))
-    q5 = np.arctan2(gc6 * element("w", 1, 2), gc6 * element("w", 0, 2))
-    q6 = gc6 * np.arccos(np.clip(element("w", 2, 2), -1.0, 1.0))
-    q7 = np.arctan2(gc6 * element("w", 2, 1), -gc6 * element("w", 2, 0))
-    q4 = np.broadcast_to(coef["q4"][(slice(None), *extra)], q1.shape)
-    return np.stack([q1, q2, q3, q4, q5, q6, q7], axis=-1)
+    extra = (slice(None),) + (None,) * (psi.ndim - 1)
+    sp, cp = np.sin(psi)[..., None, None], np.cos(psi)[..., None, None]
+    r03 = coef["As"][extra] * sp + coef["Bs"][extra] * cp + coef["Cs"][extra]
+    r47 = coef["Aw"][extra] * sp + coef["Bw"][extra] * cp + coef["Cw"][extra]
+    q = np.empty((*psi.shape, 7))
+    q[..., 0] = np.arctan2(gc2 * r03[..., 1, 1], gc2 * r03[..., 0, 1])
+    q[..., 1] = gc2 * np.arccos(np.clip(r03[..., 2, 1], -1.0, 1.0))
+    q[..., 2] = np.arctan2(-gc2 * r03[..., 2, 2], -gc2 * r03[..., 2, 0])
+    q[..., 3] = coef["q4"][extra]
+    q[..., 4] = np.arctan2(gc6 * r47[..., 1, 2], gc6 * r47[..., 0, 2])
+    q[..., 5] = gc6 * np.arccos(np.clip(r47[..., 2, 2], -1.0, 1.0))
+    q[..., 6] = np.arctan2(gc6 * r47[..., 2, 1], -gc6 * r47[..., 2, 0])
+    return q
 
 
 def inverse_kinematics(pose: ArrayLike, psi_rad: ArrayLike, gc: tuple[int, int, int],
@@ -288,7 +286,7 @@ def _feasible(coef: dict[str, FloatArray], psi: FloatArray, gc: tuple[int, int, 
 
 
 def feasible_arm_angle_intervals(pose: ArrayLike, gc: tuple[int, int, int],
-                                 n_grid: int = 720, n_bisect: int = 40
+                                 n_grid: int = 360, n_bisect: int = 24
                                  ) -> list[FloatArray]:
     """Arm-angle intervals [ψ_lo, ψ_hi] inside which every joint respects its limits.
 
@@ -331,7 +329,7 @@ def feasible_arm_angle_intervals(pose: ArrayLike, gc: tuple[int, int, int],
             inside = f if rising else ~f
             hi = np.where(inside, mid, hi)
             lo = np.where(inside, lo, mid)
-        return hi if rising else lo
+        return np.asarray(hi if rising else lo, dtype=np.float64)
 
     starts = refine(rise_i, rise_j, True)
     ends = refine(fall_i, fall_j, False)
@@ -348,8 +346,8 @@ def feasible_arm_angle_intervals(pose: ArrayLike, gc: tuple[int, int, int],
 
 
 def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: tuple[int, int, int],
-                                  margin_rad: float = 0.0, n_grid: int = 720,
-                                  n_bisect: int = 40) -> FloatArray:
+                                  margin_rad: float = 0.0, n_grid: int = 360,
+                                  n_bisect: int = 24) -> FloatArray:
     """Per pose, ψ itself when feasible, otherwise the nearest feasible arm angle.
 
     The nearest feasible point of a ``n_grid`` ψ grid is found (wrapped distance), the

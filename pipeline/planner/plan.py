@@ -33,12 +33,10 @@ from pipeline.planner.ik import (
     GLOBAL_CONFIGURATIONS,
     arm_angle_from_swivel,
     elbow_joint_rad,
-    feasible_arm_angle_intervals,
     inverse_kinematics,
     project_to_feasible_arm_angle,
     shoulder_wrist,
     swivel_from_joints,
-    swivel_offset_rad,
 )
 from pipeline.planner.kinematics import ARM_LENGTH_M, D_BS_M, QD_LIMIT_RADPS
 from pipeline.planner.mtpe import minimum_energy_arm_angle
@@ -276,30 +274,6 @@ def _wrap(angle: FloatArray | float) -> FloatArray:
     return np.asarray(np.angle(np.exp(1j * np.asarray(angle))), dtype=np.float64)
 
 
-def nearest_feasible_swivel_rad(pose: FloatArray, gc: tuple[int, int, int], phi_rad: float,
-                                margin_rad: float = FEASIBLE_MARGIN_RAD) -> float | None:
-    """The swivel angle nearest to ``phi_rad`` that the joint limits allow at one pose.
-
-    Feasible arm-angle intervals (:func:`feasible_arm_angle_intervals`) are moved to Φ by
-    Φ = Φ° + ψ; a wanted Φ inside one is kept, otherwise the nearest interval end, moved
-    ``margin_rad`` inside (or to the middle of a narrower interval), is taken. ``None``
-    when the GC cannot reach the pose at any arm angle.
-    """
-    intervals = feasible_arm_angle_intervals(pose[None], gc)[0]
-    if intervals.shape[0] == 0:
-        return None
-    offset = float(swivel_offset_rad(pose[None], gc[1])[0])
-    lo, hi = intervals[:, 0] + offset, intervals[:, 1] + offset
-    inner = np.minimum(margin_rad, (hi - lo) / 2.0)
-    lo, hi = lo + inner, hi - inner
-    # each interval shifted by 2πk to the copy nearest phi: distance 0 inside
-    centre = (lo + hi) / 2.0
-    shift = (phi_rad - _wrap(phi_rad - centre)) - centre
-    lo_s, hi_s = lo + shift, hi + shift
-    candidates = np.clip(phi_rad, lo_s, hi_s)
-    return float(candidates[np.argmin(np.abs(candidates - phi_rad))])
-
-
 @dataclass(frozen=True)
 class _Postures:
     """Static swivel angles at start, phase boundary and target in one global configuration."""
@@ -328,15 +302,13 @@ def static_posture_candidates(poses: FloatArray, phi_wanted_rad: FloatArray
     """
     out = []
     for gc in GLOBAL_CONFIGURATIONS:
-        phis = [nearest_feasible_swivel_rad(poses[i], gc, float(phi_wanted_rad[i]))
-                for i in range(3)]
-        if any(phi is None for phi in phis):
+        psi_wanted = arm_angle_from_swivel(phi_wanted_rad, poses, gc[1])
+        psi = project_to_feasible_arm_angle(poses, psi_wanted, gc, FEASIBLE_MARGIN_RAD)
+        if not np.all(np.isfinite(psi)):
             continue
-        phi0 = float(phis[0])  # type: ignore[arg-type]
-        rest = [phi0 + float(_wrap(float(phi) - phi0)) for phi in phis[1:]]  # type: ignore[arg-type]
-        chosen = (phi0, rest[0], rest[1])
-        cost = float(np.sum(np.abs(_wrap(np.asarray(chosen) - phi_wanted_rad))))
-        out.append(_Postures(gc, chosen, cost))
+        phi = phi_wanted_rad + _wrap(psi - psi_wanted)
+        cost = float(np.sum(np.abs(phi - phi_wanted_rad)))
+        out.append(_Postures(gc, (float(phi[0]), float(phi[1]), float(phi[2])), cost))
     return sorted(out, key=lambda c: c.cost_rad)
 
 
@@ -474,12 +446,14 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
                             f"({duration_fitts_s:.3f} s) for A = {a_human_m:.3f} m")
 
     stretch = 1.0
+    mtpe_gc: tuple[int, int, int] | None = None
     for _ in range(4):  # at most a few re-timings after a joint-speed violation
         duration_s = max(round(duration_fitts_s * stretch * req.rate_hz), 2) / req.rate_hz
         t1_s = duration_s / 2.0
         timing = _Timing(duration_s, t1_s, t1_s * (1.0 - r_phi1),
                          t1_s * r_phi1 + (duration_s - t1_s) * r_phi2)
-        t_s, q, gc, p_path, o_path = _sample_motion(req, timing, postures)
+        t_s, q, gc, p_path, o_path = _sample_motion(req, timing, postures, mtpe_gc)
+        mtpe_gc = gc  # re-timings keep the configuration
         qd = np.gradient(q, 1.0 / req.rate_hz, axis=0)
         speed_ratio = float(np.max(np.abs(qd) / QD_LIMIT_RADPS))
         if speed_ratio <= 1.0:
@@ -531,8 +505,8 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
                          phase=phase, primitive=labels, info=info)
 
 
-def _sample_motion(req: _Request, timing: _Timing, postures: _Postures | None
-                   ) -> tuple[FloatArray, FloatArray, tuple[int, int, int], FloatArray,
+def _sample_motion(req: _Request, timing: _Timing, postures: _Postures | None,
+                   mtpe_gc: tuple[int, int, int] | None = None) -> tuple[FloatArray, FloatArray, tuple[int, int, int], FloatArray,
                               FloatArray]:
     """Profiles (eq. 11–13) sampled at the rate, and the joints by the arm-angle IK."""
     t_s = _sample_times(timing.duration_s, req.rate_hz)
@@ -552,7 +526,8 @@ def _sample_motion(req: _Request, timing: _Timing, postures: _Postures | None
         q = inverse_kinematics(poses, psi, gc)
         _check_continuous(q, gc)
     else:
-        q, gc = _minimum_energy_joints(poses)
+        q, gc = _minimum_energy_joints(poses, 1.0 / req.rate_hz,
+                                       [mtpe_gc] if mtpe_gc else GLOBAL_CONFIGURATIONS)
     if not np.all(np.isfinite(q)):
         raise PlanningError("the inverse kinematics returned non-finite joints")
     return t_s, q, gc, p_path, o_path
@@ -566,19 +541,28 @@ def _check_continuous(q: FloatArray, gc: tuple[int, int, int]) -> None:
                             f"between samples {i} and {i + 1} (a singularity on the path)")
 
 
-def _minimum_energy_joints(poses: FloatArray) -> tuple[FloatArray, tuple[int, int, int]]:
-    """MTPE: per sample the least-energy feasible ψ, in the GC of least total energy."""
-    best: tuple[float, FloatArray, tuple[int, int, int]] | None = None
-    for gc in GLOBAL_CONFIGURATIONS:
+def _minimum_energy_joints(poses: FloatArray, dt_s: float,
+                           gcs: Sequence[tuple[int, int, int]] = GLOBAL_CONFIGURATIONS
+                           ) -> tuple[FloatArray, tuple[int, int, int]]:
+    """MTPE: per sample the least-energy feasible ψ, in the GC of least total energy.
+
+    Among the GCs whose least-energy joint path is continuous, those within the joint speed
+    limits come first (near the shoulder singularity the least-energy ψ can swing q1 and q3
+    very fast), then the least total energy; otherwise the GC needing the least stretch.
+    """
+    best: tuple[tuple[float, float], FloatArray, tuple[int, int, int]] | None = None
+    for gc in gcs:
         psi, energy = minimum_energy_arm_angle(poses, gc)
         if not np.all(np.isfinite(energy)):
             continue
         q = inverse_kinematics(poses, psi, gc, check_limits=True)
         if q.shape[0] > 1 and float(np.abs(np.diff(q, axis=0)).max()) > MAX_JOINT_STEP_RAD:
             continue
+        speed_ratio = float(np.max(np.abs(np.gradient(q, dt_s, axis=0)) / QD_LIMIT_RADPS))
         total = float(energy.sum())
-        if best is None or total < best[0]:
-            best = (total, q, gc)
+        key = (max(speed_ratio, 1.0), total)  # no stretch first, then least energy
+        if best is None or key < best[0]:
+            best = (key, q, gc)
     if best is None:
         raise PlanningError("MTPE: no global configuration has a feasible, continuous "
                             "least-energy arm angle along the whole path")
