@@ -64,7 +64,7 @@ def potential_energy_j(q: ArrayLike) -> FloatArray:
     return np.asarray(GRAVITY_MPS2 * link_com_heights(q) @ LINK_MASS_KG, dtype=np.float64)
 
 
-def minimum_energy_arm_angle(pose: ArrayLike, gc: tuple[int, int, int], n_grid: int = 90,
+def minimum_energy_arm_angle(pose: ArrayLike, gc: tuple[int, int, int], n_grid: int = 48,
                              n_refine: int = 30) -> tuple[FloatArray, FloatArray]:
     """Per pose, the feasible arm angle ψ (rad) of least potential energy.
 

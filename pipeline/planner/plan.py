@@ -25,7 +25,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 from pipeline.errors import ModelError, PlanningError
 from pipeline.model.io import SCHEMA_VERSION
@@ -59,6 +58,10 @@ DEFAULT_ORIENTATION_WXYZ = (float(np.cos(3 * np.pi / 8)), 0.0, float(np.sin(3 * 
 MAX_STRETCH_FACTOR = 4.0
 #: Largest joint step (rad) between consecutive samples before the IK is called discontinuous.
 MAX_JOINT_STEP_RAD = 0.2
+#: Φ counts as active above 5 % of its peak speed and above this floor (the pipeline's).
+PHI_ACTIVE_FLOOR_RADPS = 0.05
+#: Path samples on which the MTPE planner compares the global configurations.
+MTPE_SELECTION_SAMPLES = 24
 #: Distance kept from a joint limit when a static posture is moved into the feasible set.
 FEASIBLE_MARGIN_RAD = np.deg2rad(2.0)
 #: Body-frame names of the swivel model's inputs → base-frame axis (x fwd, y left, z up).
@@ -224,8 +227,11 @@ def parse_pose(values: Sequence[float], name: str) -> tuple[FloatArray, FloatArr
 
 def pose_matrices(p_m: FloatArray, o_wxyz: FloatArray) -> FloatArray:
     """Homogeneous flange poses (N, 4, 4) from positions (N, 3) and quaternions (N, 4)."""
+    w, x, y, z = (o_wxyz / np.linalg.norm(o_wxyz, axis=1, keepdims=True)).T
     t = np.zeros((p_m.shape[0], 4, 4))
-    t[:, :3, :3] = Rotation.from_quat(o_wxyz[:, [1, 2, 3, 0]]).as_matrix()
+    t[:, 0, :3] = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], 1)
+    t[:, 1, :3] = np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], 1)
+    t[:, 2, :3] = np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], 1)
     t[:, :3, 3] = p_m
     t[:, 3, 3] = 1.0
     return t
@@ -472,7 +478,7 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
         labels = _primitive_labels(t_s, timing, o_changes)
     else:
         phi_speed = np.abs(np.gradient(phi_robot, t_s))
-        active = phi_speed > 0.05 * max(float(phi_speed.max()), 1e-12)
+        active = phi_speed > max(0.05 * float(phi_speed.max()), PHI_ACTIVE_FLOOR_RADPS)
         labels = np.char.add(np.where(active, PHI, ""), "PO" if o_changes else "P")
 
     def finite_or_none(x: float) -> float | None:
@@ -550,20 +556,28 @@ def _minimum_energy_joints(poses: FloatArray, dt_s: float,
     limits come first (near the shoulder singularity the least-energy ψ can swing q1 and q3
     very fast), then the least total energy; otherwise the GC needing the least stretch.
     """
-    best: tuple[tuple[float, float], FloatArray, tuple[int, int, int]] | None = None
-    for gc in gcs:
-        psi, energy = minimum_energy_arm_angle(poses, gc)
+    stride = max(1, poses.shape[0] // MTPE_SELECTION_SAMPLES) if len(gcs) > 1 else 1
+    coarse = poses[::stride]
+    best: tuple[tuple[float, float], tuple[int, int, int]] | None = None
+    for gc in gcs:  # choose the GC on a subsample of the path, then solve it in full
+        psi, energy = minimum_energy_arm_angle(coarse, gc)
         if not np.all(np.isfinite(energy)):
             continue
-        q = inverse_kinematics(poses, psi, gc, check_limits=True)
-        if q.shape[0] > 1 and float(np.abs(np.diff(q, axis=0)).max()) > MAX_JOINT_STEP_RAD:
+        q = inverse_kinematics(coarse, psi, gc, check_limits=True)
+        if q.shape[0] > 1 and float(np.abs(np.diff(q, axis=0)).max()) > (
+                MAX_JOINT_STEP_RAD * stride):
             continue
-        speed_ratio = float(np.max(np.abs(np.gradient(q, dt_s, axis=0)) / QD_LIMIT_RADPS))
-        total = float(energy.sum())
-        key = (max(speed_ratio, 1.0), total)  # no stretch first, then least energy
-        if best is None or key < best[0]:
-            best = (key, q, gc)
+        speed = np.abs(np.gradient(q, dt_s * stride, axis=0)) if q.shape[0] > 1 else q * 0
+        key = (max(float(np.max(speed / QD_LIMIT_RADPS)), 1.0), float(energy.mean()))
+        if best is None or key < best[0]:  # no stretch first, then least energy
+            best = (key, gc)
+    if best is not None:
+        gc = best[1]
+        psi, energy = minimum_energy_arm_angle(poses, gc)
+        if np.all(np.isfinite(energy)):
+            q = inverse_kinematics(poses, psi, gc, check_limits=True)
+            _check_continuous(q, gc)
+            return q, gc
     if best is None:
         raise PlanningError("MTPE: no global configuration has a feasible, continuous "
                             "least-energy arm angle along the whole path")
-    return best[1], best[2]

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation, Slerp
 
 FloatArray = NDArray[np.float64]
 
@@ -56,13 +55,19 @@ def orientation_profile(t_s: ArrayLike, o0_wxyz: ArrayLike, of_wxyz: ArrayLike,
                         duration_s: float) -> FloatArray:
     """O(t) as unit quaternions w, x, y, z (N, 4): slerp along a cosine bell (eq. 12).
 
-    The result is sign-continuous and starts at ``o0_wxyz`` as given (its sign kept).
+    ``O(s) = sin((1 − s)θ)/sin θ · O0 + sin(sθ)/sin θ · Of`` with cos θ = |O0·Of| (Of's sign
+    taken on O0's hemisphere, the shorter way), s the bell progress. The result starts at
+    ``o0_wxyz`` as given and is sign-continuous.
     """
     o0 = np.asarray(o0_wxyz, dtype=np.float64)
     of = np.asarray(of_wxyz, dtype=np.float64)
-    ends = Rotation.from_quat(np.stack([o0, of])[:, [1, 2, 3, 0]])
-    s = bell_progress(t_s, 0.0, duration_s)
-    xyzw = Slerp([0.0, 1.0], ends)(s).as_quat()
-    wxyz = xyzw[:, [3, 0, 1, 2]]
-    flip = np.sign(np.sum(wxyz * o0, axis=1))  # slerp keeps the hemisphere of o0
-    return np.asarray(wxyz * np.where(flip < 0, -1.0, 1.0)[:, None], dtype=np.float64)
+    o0, of = o0 / np.linalg.norm(o0), of / np.linalg.norm(of)
+    dot = float(np.dot(o0, of))
+    if dot < 0.0:
+        of, dot = -of, -dot
+    s = bell_progress(t_s, 0.0, duration_s)[:, None]
+    theta = float(np.arccos(min(dot, 1.0)))
+    if theta < 1e-9:
+        return np.asarray(np.broadcast_to(o0, (s.shape[0], 4)).copy(), dtype=np.float64)
+    out = (np.sin((1.0 - s) * theta) * o0 + np.sin(s * theta) * of) / np.sin(theta)
+    return np.asarray(out / np.linalg.norm(out, axis=1, keepdims=True), dtype=np.float64)
