@@ -82,6 +82,8 @@ def _read_bone(path: Path) -> FloatArray:
     if header != HEADER:
         raise InputError(str(path), f"line 1: expected header {','.join(HEADER)}, "
                          f"got {first.strip()[:60]!r}")
+    if not body.strip():
+        raise InputError(str(path), "zero frames")
     try:
         values = np.loadtxt(body.splitlines(), delimiter=",", dtype=np.float64, ndmin=2,
                             comments=None)

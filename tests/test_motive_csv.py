@@ -1,0 +1,114 @@
+"""Motive bone-pose CSV: the quaternion order read off the data, arm tables, bad files."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pipeline.config import Config, IngestConfig
+from pipeline.errors import InputError
+from pipeline.io import motive_csv
+from pipeline.kinematics.rotations import matrix_from_quaternion
+from pipeline.stages.ingest import compute_arm_frames, read_recording
+
+SHARED = Path(__file__).resolve().parents[2] / "shared"
+KTH = SHARED / "data" / "motive-csv" / "kth-handover-sample"
+needs_kth = pytest.mark.skipif(not KTH.is_dir(), reason=f"Motive CSV sample not found at {KTH}")
+
+
+@needs_kth
+@pytest.mark.parametrize("person", ["giver", "taker"])
+@pytest.mark.parametrize(("bone", "child"), [("RUArm", "RFArm"), ("RFArm", "RHand"),
+                                             ("RShoulder", "RUArm")])
+def test_q0_is_x_bone_local_minus_x_along_segment(person, bone, child) -> None:
+    bones = motive_csv.read_motive_bones(KTH / person, bones=(bone, child))
+    seg = bones.positions[child] - bones.positions[bone]
+    seg /= np.linalg.norm(seg, axis=1, keepdims=True)
+    # the reader's w, x, y, z (q0..q3 = x, y, z, w): the segment is the bone's local -x
+    local = np.einsum("nji,nj->ni", matrix_from_quaternion(bones.quaternions_wxyz[bone]), seg)
+    np.testing.assert_allclose(local, np.tile([-1.0, 0, 0], (len(local), 1)), atol=1e-3)
+    # the other reading (q0 = w) does not keep the segment fixed in the bone frame
+    raw = np.loadtxt(motive_csv.bone_path(KTH / person, bone), delimiter=",", skiprows=1)
+    wrong = np.einsum("nji,nj->ni", matrix_from_quaternion(raw[:, 3:]), seg)
+    assert wrong.std(axis=0).max() > 0.05
+
+
+@needs_kth
+def test_giver_arm_matches_the_documented_recording() -> None:
+    arm = read_recording(KTH / "giver", "motive-csv", Config())
+    assert (arm.profile, arm.up_axis, arm.n_frames, arm.tip_source) == \
+        ("motive", "+z", 801, "hand_length")
+    np.testing.assert_allclose(np.linalg.norm(arm.elbow - arm.shoulder, axis=1), 0.252,
+                               atol=5e-4)
+    np.testing.assert_allclose(arm.shoulder[0, 2], 1.27, atol=0.01)
+    np.testing.assert_allclose(np.linalg.norm(arm.fingertip - arm.wrist, axis=1), 0.08,
+                               atol=1e-9)
+    frames = compute_arm_frames(arm, Config(), "giver")
+    w = frames[["w_x", "w_y", "w_z"]].to_numpy()
+    assert 0.84 < w[0, 2] < 0.88 and w[:, 2].max() > 1.08  # wrist 0.86 m -> 1.10 m
+    # the fast reach near frame 496 (SOURCES.md); 6 Hz low-passed fingertip peak ~1.6 m/s
+    peak = int(frames["p_speed_mps"].idxmax())
+    assert abs(peak - 496) < 30
+    assert 1.2 < frames["p_speed_mps"].max() < 3.0
+
+
+@needs_kth
+def test_giver_and_taker_face_each_other() -> None:
+    giver = read_recording(KTH / "giver", "motive-csv", Config())
+    taker = read_recording(KTH / "taker", "motive-csv", Config())
+    assert giver.forward @ taker.forward < -0.9
+
+
+@needs_kth
+def test_hand_length_is_configurable() -> None:
+    arm = read_recording(KTH / "taker", "motive-csv",
+                         Config(ingest=IngestConfig(motive_hand_length_m=0.0)))
+    np.testing.assert_array_equal(arm.fingertip, arm.wrist)
+
+
+def _write_person(tmp_path: Path, n=20, **override: str) -> Path:
+    rng = np.random.default_rng(1)
+    positions = {"hip": (0, 0, 1.0), "head": (0, 0, 1.6), "RUArm": (0, -0.2, 1.4),
+                 "RFArm": (0, -0.2, 1.12), "RHand": (0.25, -0.2, 1.12), "LUArm": (0, 0.2, 1.4)}
+    for bone, p in positions.items():
+        q = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)) + rng.normal(0, 1e-4, (n, 4))
+        q /= np.linalg.norm(q, axis=1, keepdims=True)
+        rows = np.hstack([np.tile(p, (n, 1)), q])
+        text = "x,y,z,q0,q1,q2,q3\n" + "\n".join(",".join(f"{v:.9f}" for v in r) for r in rows)
+        path = motive_csv.bone_path(tmp_path / "p", bone)
+        path.write_text(override.get(bone, text) if bone in override else text + "\n")
+    return tmp_path / "p"
+
+
+def test_synthetic_person_reads(tmp_path) -> None:
+    arm = read_recording(_write_person(tmp_path), "motive-csv", Config())
+    assert arm.up_axis == "+z"
+    np.testing.assert_allclose(arm.forward, [1, 0, 0], atol=1e-12)  # (L-R) x up = +y x +z
+
+
+@pytest.mark.parametrize(("bone", "content", "message"), [
+    ("RHand", "", "empty file"),
+    ("RFArm", "x,y,z,qw,qx,qy,qz\n0,0,0,1,0,0,0\n", "expected header"),
+    ("RUArm", "x,y,z,q0,q1,q2,q3\n0,0,0,0,0,0,1\n0,0,,0,0,0,1\n", "bad data"),
+    ("RUArm", "x,y,z,q0,q1,q2,q3\n0,0,0,0,0,0,1\n0,0,nan,0,0,0,1\n", "line 3: non-finite"),
+    ("LUArm", "x,y,z,q0,q1,q2,q3\n0,0,0,0,0,0,2\n", "quaternion norm 2"),
+    ("hip", "x,y,z,q0,q1,q2,q3\n" + "0,0,1,0,0,0,1\n" * 5, "different numbers of frames"),
+    ("head", "x,y,z,q0,q1,q2,q3\n", "zero frames"),
+])
+def test_bad_motive_files(tmp_path, bone, content, message) -> None:
+    prefix = _write_person(tmp_path, **{bone: content})
+    with pytest.raises(InputError, match=message):
+        read_recording(prefix, "motive-csv", Config())
+
+
+def test_missing_bone_file(tmp_path) -> None:
+    prefix = _write_person(tmp_path)
+    motive_csv.bone_path(prefix, "RFArm").unlink()
+    with pytest.raises(InputError, match="bone file missing"):
+        read_recording(prefix, "motive-csv", Config())
+
+
+def test_prefix_of_rhand_file() -> None:
+    assert motive_csv.prefix_of("a/giver_RHand_pose_saved.csv") == Path("a/giver")
+    assert motive_csv.prefix_of("a/giver_RUArm_pose_saved.csv") is None
+    assert motive_csv.prefix_of("a/_RHand_pose_saved.csv") is None
