@@ -578,6 +578,5 @@ def _minimum_energy_joints(poses: FloatArray, dt_s: float,
             q = inverse_kinematics(poses, psi, gc, check_limits=True)
             _check_continuous(q, gc)
             return q, gc
-    if best is None:
-        raise PlanningError("MTPE: no global configuration has a feasible, continuous "
-                            "least-energy arm angle along the whole path")
+    raise PlanningError("MTPE: no global configuration has a feasible, continuous "
+                        "least-energy arm angle along the whole path")
