@@ -166,6 +166,9 @@ def _print_model_summary(model: dict[str, Any], path: str | Path) -> None:
     print(f"model {path}: {prov['n_trials']} trials, {prov['n_skipped']} skipped")
     for reason, count in sorted(prov.get("skipped_reasons", {}).items()):
         print(f"  skipped {count}: {reason}")
+    if not model["tasks"]:
+        print("  no pick-up or delivery movements: the model has no tasks "
+              "(does the data set have a manifest.csv naming the tasks?)")
     for task, entry in model["tasks"].items():
         print(f"  {task}: {entry['status']}" + "".join(f"\n    - {r}" for r in entry["reasons"]))
 
