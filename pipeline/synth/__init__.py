@@ -1,0 +1,1 @@
+"""Virtual participants with planted, known truth (``hamp synth``, issue 3)."""

@@ -1,0 +1,227 @@
+"""Planted motion model of one reach: profiles (eq. 11–13), Φ-window placement, arm IK.
+
+Everything here is pure NumPy, vectorised over frames (and over trials where the inputs are
+per-trial arrays). Angles in radians, lengths in metres, times in seconds.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+
+Array = NDArray[np.float64]
+
+
+def minimum_jerk_fraction(tau: ArrayLike) -> Array:
+    """Position fraction of a minimum-jerk movement, 10τ³ − 15τ⁴ + 6τ⁵ (integral of eq. 13).
+
+    τ = t/T_P is clipped to [0, 1]; the speed profile is symmetric, peak at τ = 1/2.
+    """
+    t = np.clip(np.asarray(tau, dtype=np.float64), 0.0, 1.0)
+    return np.asarray(t**3 * (10.0 - 15.0 * t + 6.0 * t**2))
+
+
+def cosine_bell_fraction(x: ArrayLike) -> Array:
+    """Fraction completed by a cosine-bell velocity profile (eq. 11–12), x − sin(2πx)/(2π).
+
+    x = (t − t_on)/T is clipped to [0, 1]; the velocity (1 − cos 2πx)/T is a single bell.
+    """
+    u = np.clip(np.asarray(x, dtype=np.float64), 0.0, 1.0)
+    return np.asarray(u - np.sin(2.0 * np.pi * u) / (2.0 * np.pi))
+
+
+def saturating_ratio(r_d: ArrayLike, r0: float, r_sat: float, r_d_sat: float) -> Array:
+    """Planted R_Φ(R_d): r0 + (r_sat − r0)·min(R_d / R_d,sat, 1) (paper Fig. 6 shape)."""
+    rd = np.maximum(np.asarray(r_d, dtype=np.float64), 0.0)
+    return np.asarray(r0 + (r_sat - r0) * np.minimum(rd / r_d_sat, 1.0))
+
+
+def solve_phase_ratios(
+    r_d: ArrayLike,
+    relation_1: tuple[float, float, float],
+    relation_2: tuple[float, float, float],
+    offset_1: ArrayLike,
+    offset_2: ArrayLike,
+    bounds: tuple[float, float] = (0.2, 1.0),
+    iterations: int = 60,
+) -> tuple[Array, Array, Array]:
+    """Per-phase Φ ratios consistent with the R_d they produce (vectorised bisection).
+
+    With one cosine-bell Φ window starting at t0 + (1 − R_Φ1)·T1 and ending at
+    t0 + T1 + R_Φ2·T2, and T1 = T2 (minimum-jerk P), the share of ΔΦ done in phase 1 is
+    g(x) = x − sin(2πx)/(2π) with x = R_Φ1/(R_Φ1 + R_Φ2); ΔP1 = ΔP/2, so (eq. 7)
+    R_d1 = 2·g(x)·R_d and R_d2 = 2·R_d − R_d1. The planted relations are
+    R_Φi = clip(relation_i(R_di) + offset_i, *bounds). This solves
+    h(R_d1) = R_d1 − 2·R_d·g(x(R_d1)) = 0 on [0, 2·R_d], where h changes sign.
+
+    Parameters
+    ----------
+    r_d
+        Whole-movement R_d per trial, shape (n,).
+    relation_1, relation_2
+        (r0, r_sat, r_d_sat) of :func:`saturating_ratio` for phases 1 and 2.
+    offset_1, offset_2
+        Individual scatter (participant + trial) added to the relation, shape (n,).
+    bounds
+        Clip range of R_Φ1 and R_Φ2.
+
+    Returns
+    -------
+    r_phi1, r_phi2, r_d1
+        Shape (n,) each; R_d2 = 2·R_d − R_d1.
+    """
+    rd = np.asarray(r_d, dtype=np.float64)
+    o1 = np.broadcast_to(np.asarray(offset_1, dtype=np.float64), rd.shape)
+    o2 = np.broadcast_to(np.asarray(offset_2, dtype=np.float64), rd.shape)
+
+    def ratios(rd1: Array) -> tuple[Array, Array]:
+        r1 = np.clip(saturating_ratio(rd1, *relation_1) + o1, *bounds)
+        r2 = np.clip(saturating_ratio(2.0 * rd - rd1, *relation_2) + o2, *bounds)
+        return r1, r2
+
+    lo = np.zeros_like(rd)
+    hi = 2.0 * rd
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        r1, r2 = ratios(mid)
+        h = mid - 2.0 * rd * cosine_bell_fraction(r1 / (r1 + r2))
+        hi = np.where(h > 0.0, mid, hi)
+        lo = np.where(h > 0.0, lo, mid)
+    rd1 = 0.5 * (lo + hi)
+    r1, r2 = ratios(rd1)
+    # report the R_d1 the final ratios realise exactly (differs from rd1 by < 2^-60 · R_d)
+    rd1 = 2.0 * rd * cosine_bell_fraction(r1 / (r1 + r2))
+    return r1, r2, rd1
+
+
+def hamp_from_windows(t_start: float, t_end: float, windows: dict[str, tuple[float, float]],
+                      min_segment_s: float) -> str:
+    """The HAMP (SPEC §4) an ideal observer sees in [t_start, t_end] given element windows.
+
+    ``windows`` maps ``"Φ"``, ``"P"``, ``"O"`` to (on, off) times. The frame types are the
+    active sets in the order Φ, P, O; adjacent equal types merge; then, while a segment is
+    shorter than ``min_segment_s`` and there is more than one, the shortest such segment is
+    merged into its longer neighbour (and equal neighbours merge again).
+    """
+    edges = {t_start, t_end}
+    for on, off in windows.values():
+        edges.update(t for t in (on, off) if t_start < t < t_end)
+    cuts = sorted(edges)
+    kinds: list[str] = []
+    durations: list[float] = []
+    for a, b in itertools.pairwise(cuts):
+        mid = 0.5 * (a + b)
+        kinds.append("".join(k for k in ("Φ", "P", "O") if windows[k][0] <= mid < windows[k][1]))
+        durations.append(b - a)
+    kinds, durations = _merge_equal(kinds, durations)
+    while len(kinds) > 1 and min(durations) < min_segment_s:
+        i = int(np.argmin(durations))
+        left = durations[i - 1] if i > 0 else -1.0
+        right = durations[i + 1] if i + 1 < len(kinds) else -1.0
+        durations[i - 1 if left >= right else i + 1] += durations[i]
+        del kinds[i], durations[i]
+        kinds, durations = _merge_equal(kinds, durations)
+    return "-".join(k for k in kinds if k)
+
+
+def _merge_equal(kinds: list[str], durations: list[float]) -> tuple[list[str], list[float]]:
+    out_k: list[str] = []
+    out_d: list[float] = []
+    for k, d in zip(kinds, durations, strict=True):
+        if out_k and out_k[-1] == k:
+            out_d[-1] += d
+        else:
+            out_k.append(k)
+            out_d.append(d)
+    return out_k, out_d
+
+
+def elbow_position(s: ArrayLike, w: ArrayLike, phi_rad: ArrayLike, upper_arm_m: float,
+                   forearm_m: float, up: ArrayLike) -> Array:
+    """Elbow E from S, W and the swivel angle Φ (SPEC §2), inverse of ``swivel_angle``.
+
+    E lies on the circle of the arm triangle about SW: centre C = S + c·u with
+    c = (L1² − L2² + d²)/(2d), radius √(L1² − c²); E = C + r·(cos Φ·r_ref + sin Φ·(u × r_ref)),
+    r_ref the downward vertical projected on the plane ⟂ u.
+
+    Parameters
+    ----------
+    s, w
+        Shoulder and wrist, shape (N, 3) (or broadcastable), metres.
+    phi_rad
+        Swivel angle, shape (N,).
+    upper_arm_m, forearm_m
+        L1 = |SE| and L2 = |EW|.
+    up
+        Up direction, shape (3,).
+
+    Raises
+    ------
+    ValueError
+        When a wrist is out of reach (|SW| ≥ L1 + L2 or ≤ |L1 − L2|) or SW is vertical.
+    """
+    s_ = np.asarray(s, dtype=np.float64)
+    w_ = np.asarray(w, dtype=np.float64)
+    phi = np.asarray(phi_rad, dtype=np.float64)
+    up_ = np.asarray(up, dtype=np.float64) / np.linalg.norm(up)
+    sw = w_ - s_
+    d = np.linalg.norm(sw, axis=-1)
+    if np.any(d >= upper_arm_m + forearm_m) or np.any(d <= abs(upper_arm_m - forearm_m)):
+        raise ValueError(f"wrist out of reach: |SW| in [{d.min():.4f}, {d.max():.4f}] m, "
+                         f"arm {upper_arm_m:.4f} + {forearm_m:.4f} m")
+    u = sw / d[..., None]
+    down = -up_
+    r_ref = down - np.sum(down * u, axis=-1, keepdims=True) * u
+    norm = np.linalg.norm(r_ref, axis=-1)
+    if np.any(norm < 1e-6):
+        raise ValueError("shoulder–wrist line vertical: swivel reference undefined")
+    r_ref = r_ref / norm[..., None]
+    c = (upper_arm_m**2 - forearm_m**2 + d**2) / (2.0 * d)
+    radius = np.sqrt(upper_arm_m**2 - c**2)
+    r_e = np.cos(phi)[..., None] * r_ref + np.sin(phi)[..., None] * np.cross(u, r_ref)
+    return np.asarray(s_ + c[..., None] * u + radius[..., None] * r_e)
+
+
+def hinge_frames(s: ArrayLike, e: ArrayLike, w: ArrayLike) -> tuple[Rotation, Rotation]:
+    """World rotations of the upper arm and forearm with the elbow as a pure hinge.
+
+    Each segment's local −x axis points along the bone (the Motive rest pose: right arm
+    toward −X), its local y axis is the hinge axis n = (E − S) × (W − E) normalised, and
+    z = x × y. The forearm's rotation relative to the upper arm is then a rotation about
+    local y only (the elbow flexion).
+    """
+    s_, e_, w_ = (np.asarray(x, dtype=np.float64) for x in (s, e, w))
+    a = e_ - s_
+    a /= np.linalg.norm(a, axis=-1, keepdims=True)
+    b = w_ - e_
+    b /= np.linalg.norm(b, axis=-1, keepdims=True)
+    n = np.cross(a, b)
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+
+    def frame(x_axis: Array) -> Rotation:
+        z_axis = np.cross(x_axis, n)
+        return Rotation.from_matrix(np.stack([x_axis, n, z_axis], axis=-1))
+
+    return frame(-a), frame(-b)
+
+
+def hand_rotation(direction: ArrayLike, hinge_axis: ArrayLike, roll_rad: ArrayLike) -> Rotation:
+    """Hand orientation O whose local −x axis is ``direction`` (wrist → fingertip).
+
+    Local y is the hinge axis projected ⟂ direction, then turned by ``roll_rad`` about the
+    direction (pronation / supination relative to the forearm).
+    """
+    d = np.asarray(direction, dtype=np.float64)
+    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    n = np.asarray(hinge_axis, dtype=np.float64)
+    y0 = n - np.sum(n * d, axis=-1, keepdims=True) * d
+    y0 /= np.linalg.norm(y0, axis=-1, keepdims=True)
+    x_axis = -d
+    z0 = np.cross(x_axis, y0)
+    roll = np.asarray(roll_rad, dtype=np.float64)[..., None]
+    y_axis = np.cos(roll) * y0 + np.sin(roll) * z0
+    z_axis = np.cross(x_axis, y_axis)
+    return Rotation.from_matrix(np.stack([x_axis, y_axis, z_axis], axis=-1))
