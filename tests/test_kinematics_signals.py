@@ -1,0 +1,73 @@
+"""Zero-lag filter and the three speeds: known answers, short trials, bad cutoffs."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from pipeline.config import FilterConfig
+from pipeline.kinematics.signals import (
+    angular_speed,
+    fill_gaps,
+    linear_speed,
+    lowpass_zero_lag,
+    scalar_speed,
+)
+
+DT = 1 / 120
+BUTTER = FilterConfig()  # 4th order, 6 Hz
+
+
+def test_filter_keeps_slow_signal_without_lag_and_removes_fast() -> None:
+    t = np.arange(600) * DT
+    slow = np.sin(2 * np.pi * 0.5 * t)
+    fast = 0.2 * np.sin(2 * np.pi * 30 * t)
+    out = lowpass_zero_lag(slow + fast, DT, BUTTER)
+    np.testing.assert_allclose(out[60:-60], slow[60:-60], atol=2e-3)  # no lag, noise gone
+    assert np.argmax(out[:240]) == np.argmax(slow[:240])  # peak at the same frame
+
+
+def test_filter_leaves_constant_and_the_inside_of_a_ramp() -> None:
+    x = np.stack([np.full(200, 3.0), np.linspace(0, 1, 200)], axis=1)
+    out = lowpass_zero_lag(x, DT, BUTTER)
+    np.testing.assert_allclose(out[:, 0], 3.0, atol=1e-9)
+    # odd padding continues the ramp; the start-up transient (5e-4 at the first frame)
+    # decays below 1e-6 of the ramp height 50 frames (0.4 s) from the ends
+    np.testing.assert_allclose(out[50:-50, 1], x[50:-50, 1], atol=1e-6)
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 3, 10])
+def test_short_trials_are_filtered_without_error(n) -> None:
+    x = np.linspace(0, 1, n)
+    out = lowpass_zero_lag(x, DT, BUTTER)
+    assert out.shape == (n,) and np.isfinite(out).all()
+
+
+def test_cutoff_above_nyquist_is_refused() -> None:
+    with pytest.raises(ValueError, match="Nyquist"):
+        lowpass_zero_lag(np.zeros(100), 1 / 10, BUTTER)
+
+
+def test_kind_none_passes_through() -> None:
+    x = np.random.default_rng(0).normal(size=30)
+    np.testing.assert_array_equal(lowpass_zero_lag(x, DT, FilterConfig(kind="none")), x)
+
+
+def test_uniform_linear_motion_speed() -> None:
+    t = np.arange(100) * DT
+    p = np.stack([0.3 * t, 0.4 * t, np.zeros_like(t)], axis=1)  # 0.5 m/s
+    np.testing.assert_allclose(linear_speed(p, DT), 0.5, atol=1e-12)
+    np.testing.assert_allclose(scalar_speed(-2.0 * t, DT), 2.0, atol=1e-12)
+
+
+def test_constant_angular_velocity() -> None:
+    t = np.arange(120) * DT
+    r = Rotation.from_rotvec(np.outer(1.5 * t, [0, 0.6, 0.8]))  # 1.5 rad/s
+    q = np.roll(r.as_quat(), 1, axis=1)
+    np.testing.assert_allclose(angular_speed(q, DT), 1.5, atol=1e-9)
+    assert angular_speed(q[:1], DT).tolist() == [0.0]
+
+
+def test_fill_gaps() -> None:
+    np.testing.assert_allclose(fill_gaps(np.array([np.nan, 1.0, np.nan, 3.0, np.nan])),
+                               [1, 1, 2, 3, 3])
+    assert np.isnan(fill_gaps(np.full(3, np.nan))).all()
