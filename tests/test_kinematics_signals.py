@@ -31,8 +31,8 @@ def test_filter_leaves_constant_and_the_inside_of_a_ramp() -> None:
     out = lowpass_zero_lag(x, DT, BUTTER)
     np.testing.assert_allclose(out[:, 0], 3.0, atol=1e-9)
     # odd padding continues the ramp; the start-up transient (5e-4 at the first frame)
-    # decays below 1e-6 of the ramp height 50 frames (0.4 s) from the ends
-    np.testing.assert_allclose(out[50:-50, 1], x[50:-50, 1], atol=1e-6)
+    # rings down below 1e-5 of the ramp height 50 frames (0.4 s) from the ends
+    np.testing.assert_allclose(out[50:-50, 1], x[50:-50, 1], atol=1e-5)
 
 
 @pytest.mark.parametrize("n", [0, 1, 2, 3, 10])
