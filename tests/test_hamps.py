@@ -99,3 +99,18 @@ def test_planted_patterns_are_counted_end_to_end():
                        "WHERE trial_id = 'e1' AND scope = 'whole'").fetchone()
     np.testing.assert_allclose(durs[0], [0.7 * 0.8, 0.3 * 0.8], atol=0.02)
     np.testing.assert_allclose(sum(durs[0]), durs[1], rtol=1e-12)
+
+
+def test_no_usable_trial_gives_empty_typed_tables():
+    from pipeline.stages import mpcsi as mpcsi_stage
+
+    con = _store_with(make_trial_frames("still", A_m=0.001), make_trials(["still"]))
+    for stage in (movements_stage.STAGE, primitives_stage.STAGE, hamps_stage.STAGE,
+                  mpcsi_stage.STAGE):
+        stage.run(con, Config())
+    assert con.execute(f"SELECT status FROM {tables.MOVEMENTS}").fetchall() == [("no_movement",)]
+    types = dict(con.execute(f"SELECT column_name, data_type FROM information_schema.columns "
+                             f"WHERE table_name = '{tables.HAMPS}'").fetchall())
+    assert types["durations_s"] == "DOUBLE[]" and types["hamp"] == "VARCHAR"
+    for name in (tables.SEGMENTS, tables.HAMPS, tables.HAMP_FREQUENCIES, tables.MPCSI_MEANS):
+        assert con.execute(f"SELECT count(*) FROM {name}").fetchone() == (0,)

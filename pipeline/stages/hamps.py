@@ -28,6 +28,16 @@ if TYPE_CHECKING:
 #: separator between the primitives of a HAMP (and of a connection type)
 SEPARATOR = "-"
 
+#: DuckDB column types of the two tables
+TYPES: dict[str, dict[str, str]] = {
+    tables.HAMPS: {"trial_id": "VARCHAR", "participant": "VARCHAR", "task": "VARCHAR",
+                   "scope": "VARCHAR", "hamp": "VARCHAR", "n_primitives": "INTEGER",
+                   "durations_s": "DOUBLE[]", "duration_s": "DOUBLE"},
+    tables.HAMP_FREQUENCIES: {"task": "VARCHAR", "scope": "VARCHAR", "hamp": "VARCHAR",
+                              "count": "INTEGER", "frequency": "DOUBLE", "rank": "INTEGER",
+                              "n_distinct": "INTEGER", "n_trials": "INTEGER"},
+}
+
 
 class Hamps(NamedTuple):
     """The two tables of the HAMP stage."""
@@ -110,7 +120,7 @@ def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
         f"SELECT trial_id, participant, task FROM {tables.MOVEMENTS} WHERE status = 'ok'").df()
     result = compute_hamps(segments, movements)
     return write_tables(con, {tables.HAMPS: result.hamps,
-                              tables.HAMP_FREQUENCIES: result.hamp_frequencies})
+                              tables.HAMP_FREQUENCIES: result.hamp_frequencies}, TYPES)
 
 
 STAGE: Stage = Stage(

@@ -20,6 +20,7 @@ highest at the first or last frame: the peak is not inside the recording), ``inc
 from __future__ import annotations
 
 import warnings
+from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -41,6 +42,11 @@ IntArray = NDArray[np.intp]
 
 #: arm_frames columns this stage reads
 FRAME_COLUMNS = ("trial_id", "frame", "t_s", "f_x", "f_y", "f_z", "phi_rad", "p_speed_mps")
+
+#: DuckDB column types of ``movements`` (every other column is DOUBLE)
+TYPES: dict[str, str] = {c: "DOUBLE" for c in tables.MOVEMENTS_COLUMNS} | {
+    c: "VARCHAR" for c in ("trial_id", "participant", "task", "status", "reason",
+                           "window_method")}
 
 
 def minimum_jerk_speed(t_s: FloatArray, t0_s: float, T_s: float, A_m: float) -> FloatArray:
@@ -187,8 +193,8 @@ def compute_movements(frames: pd.DataFrame, trials: pd.DataFrame,
     peak = nan.copy()
     ipeak = np.zeros(n_trials, dtype=np.intp)
     if n:
-        by_trial = pd.Series(v).groupby(codes)
-        ipeak[by_trial.idxmax().index] = by_trial.idxmax().to_numpy()
+        where_max = pd.Series(v).groupby(codes).idxmax()  # positional: the index is a range
+        ipeak[where_max.index] = where_max.to_numpy()
         peak[has] = v[ipeak[has]]
 
     few = n_frames < config.min_frames
@@ -328,13 +334,24 @@ def read_arm_frames(con: duckdb.DuckDBPyConnection, columns: tuple[str, ...]) ->
         "USING (trial_id) WHERE t.status = 'ok' ORDER BY a.trial_id, a.frame").df()
 
 
-def write_tables(con: duckdb.DuckDBPyConnection, frames: dict[str, pd.DataFrame]) -> dict[str, int]:
-    """Replace each table with its frame inside one transaction; returns row counts."""
+def write_tables(con: duckdb.DuckDBPyConnection, frames: dict[str, pd.DataFrame],
+                 types: Mapping[str, Mapping[str, str]] | None = None) -> dict[str, int]:
+    """Replace each table with its frame inside one transaction; returns row counts.
+
+    ``types`` optionally gives a table's DuckDB column types (``{"seq": "INTEGER", ...}``), so
+    the schema is the same whether or not the frame has rows.
+    """
     con.execute("BEGIN TRANSACTION")
     try:
         for name, frame in frames.items():
             con.register("_stage_frame", frame)
-            con.execute(f"CREATE OR REPLACE TABLE {name} AS SELECT * FROM _stage_frame")
+            schema = (types or {}).get(name)
+            if schema is None:
+                con.execute(f"CREATE OR REPLACE TABLE {name} AS SELECT * FROM _stage_frame")
+            else:
+                columns = ", ".join(f'"{c}" {schema[c]}' for c in frame.columns)
+                con.execute(f"CREATE OR REPLACE TABLE {name} ({columns})")
+                con.execute(f"INSERT INTO {name} SELECT * FROM _stage_frame")
             con.unregister("_stage_frame")
         con.execute("COMMIT")
     except Exception:
@@ -348,7 +365,7 @@ def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
     trials = read_ok_trials(con)
     frames = read_arm_frames(con, FRAME_COLUMNS)
     movements = compute_movements(frames, trials, config.movement)
-    return write_tables(con, {tables.MOVEMENTS: movements})
+    return write_tables(con, {tables.MOVEMENTS: movements}, {tables.MOVEMENTS: TYPES})
 
 
 STAGE: Stage = Stage(

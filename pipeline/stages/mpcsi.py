@@ -45,6 +45,17 @@ if TYPE_CHECKING:
 
 FloatArray = NDArray[np.float64]
 
+#: DuckDB column types of the three tables
+TYPES: dict[str, dict[str, str]] = {
+    tables.CONNECTION_FREQUENCIES: {"task": "VARCHAR", "scope": "VARCHAR",
+                                    "connection": "VARCHAR", "frequency": "DOUBLE"},
+    tables.MPCSI_MATRIX: {"task": "VARCHAR", "phase": "VARCHAR", "target": "VARCHAR",
+                          "original": "VARCHAR", "value": "DOUBLE"},
+    tables.MPCSI_MEANS: {"task": "VARCHAR", "phase": "VARCHAR", "hamp": "VARCHAR",
+                         "frequency": "DOUBLE", "mean_mpcsi": "DOUBLE",
+                         "similarity_mean": "DOUBLE", "selected": "BOOLEAN"},
+}
+
 
 class Mpcsi(NamedTuple):
     """The three tables of the MPCSI stage."""
@@ -203,7 +214,7 @@ def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
         tables.CONNECTION_FREQUENCIES: result.connection_frequencies,
         tables.MPCSI_MATRIX: result.mpcsi_matrix,
         tables.MPCSI_MEANS: result.mpcsi_means,
-    })
+    }, TYPES)
 
 
 STAGE: Stage = Stage(

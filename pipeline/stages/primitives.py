@@ -55,6 +55,19 @@ FRAME_COLUMNS = ("trial_id", "frame", "t_s", "phi_speed_radps", "p_speed_mps", "
 #: primitive type of a frame by its activity bits 4·Φ + 2·P + O ("" = nothing active)
 PRIMITIVE_TYPES: tuple[str, ...] = ("", "O", "P", "PO", "Φ", "ΦO", "ΦP", "ΦPO")
 SCOPES: tuple[str, ...] = ("whole", "1", "2")
+
+#: DuckDB column types of the three tables
+TYPES: dict[str, dict[str, str]] = {
+    tables.FRAME_PRIMITIVES: {"trial_id": "VARCHAR", "frame": "INTEGER", "t_s": "DOUBLE",
+                              "phase": "TINYINT", "phi_active": "BOOLEAN",
+                              "p_active": "BOOLEAN", "o_active": "BOOLEAN",
+                              "primitive": "VARCHAR"},
+    tables.SEGMENTS: {"trial_id": "VARCHAR", "scope": "VARCHAR", "seq": "INTEGER",
+                      "primitive": "VARCHAR", "t_start_s": "DOUBLE", "t_end_s": "DOUBLE",
+                      "duration_s": "DOUBLE"},
+    tables.ELEMENT_DURATIONS: {c: "VARCHAR" if c == "trial_id" else "DOUBLE"
+                               for c in tables.ELEMENT_DURATIONS_COLUMNS},
+}
 _MAX_CUT_K = 0.5  # threshold/peak above this is not widened further (x_k = 1/4 for a bell)
 
 
@@ -319,7 +332,7 @@ def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
         tables.FRAME_PRIMITIVES: result.frame_primitives,
         tables.SEGMENTS: result.segments,
         tables.ELEMENT_DURATIONS: result.element_durations,
-    })
+    }, TYPES)
 
 
 STAGE: Stage = Stage(
