@@ -128,7 +128,8 @@ def compute_handover(recordings: dict[str, tuple[dict[str, Any], pd.DataFrame]],
         rula.insert(0, "t_s", t)
         out[role] = HandoverRole(
             role=role, task=str(trial["task"]), frames=frames, reach_s=reach,
-            movement=movements.iloc[0].to_dict(), segments=primitives.segments,
+            movement={str(k): v for k, v in movements.iloc[0].to_dict().items()},
+            segments=primitives.segments,
             hamps={str(r["scope"]): str(r["hamp"]) for _, r in hamps.iterrows()},
             rula=rula)
     return out
