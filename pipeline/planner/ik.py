@@ -294,7 +294,8 @@ def feasible_arm_angle_intervals(pose: ArrayLike, gc: tuple[int, int, int],
     lies inside a feasible set), so the feasible set is a union of intervals. They are found
     on a uniform grid of ``n_grid`` ψ values over [−π, π) and each end refined by
     ``n_bisect`` bisection steps (to 2π/n_grid/2**n_bisect rad). An interval crossing ±π is
-    returned with ψ_hi > π.
+    returned with ψ_hi > π. An interval narrower than the grid step can be missed (only near
+    poses where several joints sit at their limits at once).
 
     Parameters
     ----------
