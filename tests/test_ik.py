@@ -109,7 +109,8 @@ def test_feasible_intervals_contain_feasible_and_exclude_infeasible_arm_angles(q
     full_circle = intervals[:, 1] - intervals[:, 0] >= 2 * np.pi - 1e-6
     ends = intervals[~full_circle].ravel()
     if ends.size:
-        q_end = inverse_kinematics(np.repeat(pose[None], ends.size, 0), ends, gc, check_limits=False)
+        poses = np.repeat(pose[None], ends.size, 0)
+        q_end = inverse_kinematics(poses, ends, gc, check_limits=False)
         gap = np.min(np.abs(Q_LIMIT_RAD - np.abs(q_end)), axis=1)
         assert np.all(gap < 1e-6)
 
