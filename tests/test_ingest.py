@@ -1,0 +1,257 @@
+"""Ingest stage: arm-frame known answers, and run_ingest on a real DuckDB (files made here)."""
+
+from pathlib import Path
+
+import duckdb
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipeline import cli
+from pipeline.config import Config, FilterConfig, IngestConfig
+from pipeline.errors import InputError
+from pipeline.io.bvh import format_bvh, make_skeleton
+from pipeline.stages import ingest
+from pipeline.stages.ingest import ArmRecording, compute_arm_frames, run_ingest
+from pipeline.tables import ARM_FRAMES, ARM_FRAMES_COLUMNS, RUN_CONFIG, TRIALS, TRIALS_COLUMNS
+
+ROT = ("Zrotation", "Xrotation", "Yrotation")
+POS = ("Xposition", "Yposition", "Zposition")
+HEADER = "path,participant,task,start_id,target_id,repetition,target_width_m\n"
+DT = 1 / 120
+
+
+def motive_text(n_frames=40, swing_deg=40.0):
+    rows = [("Hip", -1, (0, 0.9, 0), POS + ROT), ("Ab", 0, (0, 0.1, 0), ROT),
+            ("Chest", 1, (0, 0.2, 0), ROT), ("Neck", 2, (0, 0.2, 0), ROT),
+            ("Head", 3, (0, 0.1, 0), ROT),
+            ("RShoulder", 2, (-0.05, 0.15, 0), ROT), ("RUArm", 5, (-0.12, 0, 0), ROT),
+            ("RFArm", 6, (-0.30, 0, 0), ROT), ("RHand", 7, (-0.25, 0, 0), ROT),
+            ("LShoulder", 2, (0.05, 0.15, 0), ROT), ("LUArm", 9, (0.12, 0, 0), ROT)]
+    sk = make_skeleton(rows, {4: (0, 0.15, 0), 8: (-0.18, 0, 0), 10: (0.3, 0, 0)})
+    values = np.zeros((n_frames, sk.n_channels))
+    t = np.linspace(0, 1, n_frames)
+    values[:, 21] = -70 + swing_deg * t
+    values[:, 24] = 10 + 60 * t
+    values[:, 25] = 30.0
+    return format_bvh(sk, DT, values)
+
+
+def make_dataset(root: Path, manifest_rows: list[str] | None) -> Path:
+    (root / "p01").mkdir(parents=True, exist_ok=True)
+    (root / "p01" / "a.bvh").write_text(motive_text(40))
+    (root / "p01" / "b.bvh").write_text(motive_text(50, 20.0))
+    (root / "p01" / "bad.bvh").write_text(motive_text(40).replace("Frames: 40", "Frames: 41"))
+    if manifest_rows is not None:
+        (root / "manifest.csv").write_text(HEADER + "".join(r + "\n" for r in manifest_rows))
+    return root
+
+
+GOOD_ROWS = ["p01/a.bvh,P01,pickup,s1,t3,1,0.02", "p01/b.bvh,P01,delivery,s2,t4,2,",
+             "p01/bad.bvh,P01,pickup,s1,t3,2,0.02"]
+
+
+def tables(con) -> tuple[pd.DataFrame, pd.DataFrame]:
+    trials = con.execute(f"SELECT * FROM {TRIALS} ORDER BY trial_id").df()
+    frames = con.execute(f"SELECT * FROM {ARM_FRAMES} ORDER BY trial_id, frame").df()
+    return trials, frames
+
+
+def test_arm_frames_known_answers() -> None:
+    n = 200
+    t = np.arange(n) * DT
+    omega_phi, omega_o, v = 0.8, 1.5, 0.4
+    s = np.zeros((n, 3))
+    w = np.tile([0.0, 0.0, 0.5], (n, 1))  # u = +z, r_ref = -y (up = +y)
+    e = np.stack([0.1 * np.sin(omega_phi * t), -0.1 * np.cos(omega_phi * t),
+                  np.full(n, 0.25)], axis=1)  # Φ = ω t
+    f = w + np.stack([v * t, np.zeros(n), np.full(n, 0.1)], axis=1)
+    angle = omega_o * t
+    rot = np.zeros((n, 3, 3))
+    rot[:, 0, 0] = rot[:, 1, 1] = np.cos(angle)
+    rot[:, 0, 1], rot[:, 1, 0] = -np.sin(angle), np.sin(angle)
+    rot[:, 2, 2] = 1.0
+    arm = ArmRecording(path="x", source_format="bvh", profile="motive", unit_scale_m=1.0,
+                       up_axis="+y", forward=np.array([0, 0, 1.0]), frame_time_s=DT,
+                       shoulder=s, elbow=e, wrist=w, fingertip=f, wrist_rotation=rot,
+                       tip_source="end_site")
+    # unfiltered: exact; 6 Hz Butterworth: ramps ring by < 1e-3 (0.1 %) inside the trial
+    for config, atol in ((Config(filter=FilterConfig(kind="none")), 1e-9), (Config(), 1e-3)):
+        frames = compute_arm_frames(arm, config, "tid")
+        assert list(frames.columns) == list(ARM_FRAMES_COLUMNS)
+        inner = slice(40, -40)
+        np.testing.assert_allclose(frames["phi_rad"], omega_phi * t, atol=1e-9)
+        np.testing.assert_allclose(frames["phi_speed_radps"][inner], omega_phi, atol=atol)
+        np.testing.assert_allclose(frames["p_speed_mps"][inner], v, atol=atol)
+        np.testing.assert_allclose(frames["o_speed_radps"][inner], omega_o, atol=atol)
+        q = frames[["q_w", "q_x", "q_y", "q_z"]].to_numpy()
+        np.testing.assert_allclose(q[:, 0], np.cos(angle / 2), atol=1e-12)  # sign-continuous
+        np.testing.assert_allclose(q[:, 3], np.sin(angle / 2), atol=1e-12)
+        np.testing.assert_allclose(frames["t_s"], t, atol=1e-12)
+
+
+def test_filter_cutoff_above_nyquist_is_an_input_error() -> None:
+    n = 20
+    arm = ArmRecording(path="slow.bvh", source_format="bvh", profile="motive",
+                       unit_scale_m=1.0, up_axis="+y", forward=np.array([0, 0, 1.0]),
+                       frame_time_s=0.1, shoulder=np.zeros((n, 3)),
+                       elbow=np.tile([0.1, -0.2, 0.1], (n, 1)),
+                       wrist=np.tile([0.3, -0.3, 0.2], (n, 1)), fingertip=np.ones((n, 3)),
+                       wrist_rotation=np.tile(np.eye(3), (n, 1, 1)), tip_source="end_site")
+    with pytest.raises(InputError, match=r"slow\.bvh: .*Nyquist"):
+        compute_arm_frames(arm, Config())
+
+
+def test_run_with_manifest_records_every_case(tmp_path) -> None:
+    rows = [*GOOD_ROWS, "p01/missing.bvh,P01,pickup,s1,t3,3,", "p01/a2.bvh,P01,throw,s1,t3,1,",
+            "p01/dup.bvh,P01,pickup,s1,t3,1,", "p01/dup.bvh,P01,pickup,s1,t3,2,"]
+    root = make_dataset(tmp_path / "raw", rows)
+    (root / "p01" / "a2.bvh").write_text(motive_text(30))
+    (root / "p01" / "dup.bvh").write_text(motive_text(30))
+    con = duckdb.connect()
+    summary = run_ingest(root, con, Config(), workers=1, progress=False)
+    assert (summary.n_read, summary.n_skipped, summary.n_unchanged) == (2, 4, 0)
+    trials, frames = tables(con)
+    assert list(trials.columns) == list(TRIALS_COLUMNS)
+    by_path = trials.set_index("path")
+    assert by_path.loc["p01/a.bvh", "status"] == "ok"
+    assert by_path.loc["p01/a.bvh", "participant"] == "P01"
+    assert by_path.loc["p01/b.bvh", "task"] == "delivery"
+    assert pd.isna(by_path.loc["p01/b.bvh", "target_width_m"])  # empty: the Fitts default
+    assert "Frames: 41 but 40 frame lines" in by_path.loc["p01/bad.bvh", "error"]
+    assert "file not found: p01/missing.bvh" in by_path.loc["p01/missing.bvh", "error"]
+    assert "task must be one of pickup, delivery" in by_path.loc["p01/a2.bvh", "error"]
+    assert "duplicate path 'p01/dup.bvh' on lines 7, 8" in by_path.loc["p01/dup.bvh", "error"]
+    assert set(trials.loc[trials.status == "skipped", "path"]) == {
+        "p01/bad.bvh", "p01/missing.bvh", "p01/a2.bvh", "p01/dup.bvh"}
+    assert len(frames) == 90
+    assert frames.groupby("trial_id").frame.max().sort_values().tolist() == [39, 49]
+    config_json = con.execute(f"SELECT value FROM {RUN_CONFIG} WHERE key = 'config'").fetchone()
+    assert '"cutoff_hz":6.0' in config_json[0]
+    text = summary.format()
+    assert "2 trials read" in text and "4 skipped" in text and "p01/bad.bvh" in text
+
+
+def test_rerun_is_idempotent_and_changed_files_are_reread(tmp_path) -> None:
+    root = make_dataset(tmp_path / "raw", GOOD_ROWS)
+    con = duckdb.connect()
+    run_ingest(root, con, Config(), workers=1, progress=False)
+    before = tables(con)
+    again = run_ingest(root, con, Config(), workers=1, progress=False)
+    assert (again.n_read, again.n_skipped, again.n_unchanged) == (0, 0, 3)
+    for a, b in zip(before, tables(con), strict=True):
+        pd.testing.assert_frame_equal(a, b)
+    (root / "p01" / "b.bvh").write_text(motive_text(60, 25.0))
+    changed = run_ingest(root, con, Config(), workers=1, progress=False)
+    assert (changed.n_read, changed.n_unchanged) == (1, 2)
+    assert con.execute(f"SELECT count(*) FROM {ARM_FRAMES}").fetchone()[0] == 100
+    # a config change that alters the arm tables re-reads everything
+    cfg = Config(filter=FilterConfig(cutoff_hz=5.0))
+    assert run_ingest(root, con, cfg, workers=1, progress=False).n_unchanged == 0
+
+
+def test_crash_mid_run_then_rerun_gives_the_same_tables(tmp_path, monkeypatch) -> None:
+    root = make_dataset(tmp_path / "raw", GOOD_ROWS)
+    clean = duckdb.connect()
+    run_ingest(root, clean, Config(), workers=1, progress=False)
+    expected = tables(clean)
+
+    db = tmp_path / "crash.duckdb"
+    con = duckdb.connect(str(db))
+    calls = {"n": 0}
+    real_write = ingest.write_trial
+
+    def crashing_write(c, row, frames):
+        calls["n"] += 1
+        if calls["n"] == 2:  # die half-way through the second trial's transaction
+            c.execute("BEGIN TRANSACTION")
+            c.execute(f"DELETE FROM {TRIALS}")
+            raise KeyboardInterrupt
+        real_write(c, row, frames)
+
+    monkeypatch.setattr(ingest, "write_trial", crashing_write)
+    with pytest.raises(KeyboardInterrupt):
+        run_ingest(root, con, Config(), workers=1, progress=False)
+    con.close()
+    monkeypatch.setattr(ingest, "write_trial", real_write)
+    con = duckdb.connect(str(db))
+    assert con.execute(f"SELECT count(*) FROM {TRIALS}").fetchone()[0] == 1  # rolled back
+    summary = run_ingest(root, con, Config(), workers=1, progress=False)
+    assert summary.n_unchanged == 1
+    for a, b in zip(expected, tables(con), strict=True):
+        pd.testing.assert_frame_equal(a, b)
+
+
+def test_process_pool_gives_the_same_tables(tmp_path) -> None:
+    root = make_dataset(tmp_path / "raw", GOOD_ROWS)
+    one, two = duckdb.connect(), duckdb.connect()
+    run_ingest(root, one, Config(), workers=1, progress=False)
+    run_ingest(root, two, Config(), workers=2, progress=False)
+    for a, b in zip(tables(one), tables(two), strict=True):
+        pd.testing.assert_frame_equal(a, b)
+
+
+def test_folder_without_manifest_still_ingests(tmp_path) -> None:
+    root = make_dataset(tmp_path / "raw", None)
+    con = duckdb.connect()
+    summary = run_ingest(root, con, Config(), workers=1, progress=False)
+    assert (summary.n_read, summary.n_skipped) == (2, 1)
+    assert any("no manifest.csv" in n for n in summary.notes)
+    trials = con.execute(f"SELECT * FROM {TRIALS} WHERE status = 'ok'").df()
+    assert trials.participant.isna().all() and trials.task.isna().all()
+    assert trials.notes.str.contains("participant and task unknown").all()
+
+
+def test_trials_leaving_the_dataset_are_removed(tmp_path) -> None:
+    root = make_dataset(tmp_path / "raw", GOOD_ROWS)
+    con = duckdb.connect()
+    run_ingest(root, con, Config(), workers=1, progress=False)
+    (root / "manifest.csv").write_text(HEADER + GOOD_ROWS[0] + "\n")
+    summary = run_ingest(root, con, Config(), workers=1, progress=False)
+    assert summary.n_removed == 2
+    assert con.execute(f"SELECT count(*) FROM {TRIALS}").fetchone()[0] == 1
+
+
+@pytest.mark.parametrize(("header", "message"), [
+    ("path,participant,task,start_id,target_id,repetition\n", r"missing columns \['target_w"),
+    (HEADER.strip() + ",colour\n", r"unknown columns \['colour'\]"),
+    ("path,path,participant,task,start_id,target_id,repetition,target_width_m\n", "repeated"),
+])
+def test_bad_manifest_header_stops_the_run(tmp_path, header, message) -> None:
+    root = make_dataset(tmp_path / "raw", None)
+    (root / "manifest.csv").write_text(header + "p01/a.bvh,P01,pickup,s,t,1\n")
+    with pytest.raises(InputError, match=message):
+        run_ingest(root, duckdb.connect(), Config(), workers=1, progress=False)
+
+
+@pytest.mark.parametrize(("row", "message"), [
+    ("p01/a.bvh,P01,pickup,s,t,one,0.02", "repetition must be an integer"),
+    ("p01/a.bvh,P01,pickup,s,t,1,wide", "target_width_m must be a number"),
+    ("p01/a.bvh,P01,pickup,s,t,1,-0.02", "target_width_m must be > 0"),
+    ("p01/a.bvh,P01,pickup", "expected 7 fields"),
+])
+def test_bad_manifest_values_skip_that_trial(tmp_path, row, message) -> None:
+    root = make_dataset(tmp_path / "raw", [row, GOOD_ROWS[1]])
+    con = duckdb.connect()
+    summary = run_ingest(root, con, Config(), workers=1, progress=False)
+    assert (summary.n_read, summary.n_skipped) == (1, 1)
+    assert message in summary.skipped[0][1]
+
+
+def test_unknown_profile_in_config(tmp_path) -> None:
+    from pipeline.errors import ConfigError
+    root = make_dataset(tmp_path / "raw", GOOD_ROWS)
+    with pytest.raises(ConfigError, match="profile"):
+        run_ingest(root, duckdb.connect(), Config(ingest=IngestConfig(profile="kinect")),
+                   workers=1, progress=False)
+
+
+def test_hamp_ingest_command(tmp_path, capsys) -> None:
+    root = make_dataset(tmp_path / "raw", GOOD_ROWS)
+    db = tmp_path / "out" / "hamp.duckdb"
+    code = cli.main(["ingest", "--raw", str(root), "--db", str(db), "--workers", "1",
+                     "--no-progress"])
+    assert code == 0
+    assert "2 trials read" in capsys.readouterr().out
+    with duckdb.connect(str(db)) as con:
+        assert con.execute(f"SELECT count(*) FROM {TRIALS}").fetchone()[0] == 3
