@@ -511,9 +511,11 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
                          phase=phase, primitive=labels, info=info)
 
 
+_Sampled = tuple[FloatArray, FloatArray, tuple[int, int, int], FloatArray, FloatArray]
+
+
 def _sample_motion(req: _Request, timing: _Timing, postures: _Postures | None,
-                   mtpe_gc: tuple[int, int, int] | None = None) -> tuple[FloatArray, FloatArray, tuple[int, int, int], FloatArray,
-                              FloatArray]:
+                   mtpe_gc: tuple[int, int, int] | None = None) -> _Sampled:
     """Profiles (eq. 11–13) sampled at the rate, and the joints by the arm-angle IK."""
     t_s = _sample_times(timing.duration_s, req.rate_hz)
     p_path = minimum_jerk_position(t_s, req.p0, req.pf, timing.duration_s)
