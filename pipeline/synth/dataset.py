@@ -1,0 +1,131 @@
+"""Write a virtual-participant data set: BVH files, ``manifest.csv``, ``ground_truth.json``.
+
+Participants are generated in a process pool (each job seeds its own generator, so the
+result does not depend on the pool); every file is written via a temporary file and a
+rename, the manifest and the ground truth last.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pipeline.synth.bvh_writer import format_bvh, write_text_atomic
+from pipeline.synth.generate import TASKS, compute_participant, participant_id
+from pipeline.synth.presets import SynthParams
+from pipeline.synth.truth import format_ground_truth, format_manifest, ground_truth, trial_rows
+
+
+@dataclass(frozen=True)
+class DatasetSummary:
+    """What ``generate_dataset`` wrote."""
+
+    out_dir: Path
+    n_trials: dict[str, int]
+    n_files: int
+    bytes_written: int
+    duration_s: float
+
+
+def trial_path(participant: str, task: str, start_id: int, target_id: int,
+               repetition: int) -> str:
+    """Path of a trial's BVH relative to the data-set root."""
+    return (f"{participant}/{task}/{participant}_{task}_s{start_id:02d}_t{target_id:03d}"
+            f"_r{repetition}.bvh")
+
+
+def _participant_job(params: SynthParams, task: str, index: int, seed: int, out_dir: str,
+                     write_files: bool) -> tuple[str, str, dict[str, Any], list[dict[str, Any]],
+                                                 int]:
+    data = compute_participant(params, task, index, seed)
+    tr = data.trials
+    paths = [trial_path(data.participant, task, int(s), int(t), int(r))
+             for s, t, r in zip(tr["start_id"], tr["target_id"], tr["repetition"], strict=True)]
+    written = 0
+    if write_files:
+        frame_time = 1.0 / params.frame_rate_hz
+        for path, motion in zip(paths, data.motions, strict=True):
+            text = format_bvh(data.skeleton, motion, frame_time, params.precision)
+            write_text_atomic(Path(out_dir) / path, text)
+            written += len(text)
+    body = data.body
+    info = {
+        "task": task,
+        "phi_M_rad": round(float(tr["delta_phi_rad"].max()), 9),
+        "p_M_m": round(float(tr["delta_p_m"].max()), 9),
+        "segment_lengths_m": {"upper_arm": round(data.geometry.upper_arm_m, 9),
+                              "forearm": round(data.geometry.forearm_m, 9),
+                              "hand": round(data.geometry.hand_m, 9)},
+        "stature_m": round(body.stature_m, 9),
+        "shoulder_m": [round(float(v), 9) for v in data.geometry.shoulder_m],
+        "up_axis": "+y", "forward": [0.0, 0.0, 1.0],
+        "skeleton_naming": params.skeleton_naming, "unit": params.unit,
+        "n_trials": len(paths),
+    }
+    return task, data.participant, info, trial_rows(tr, paths), written
+
+
+def generate_dataset(out_dir: str | Path, params: SynthParams, seed: int, preset_name: str,
+                     write_bvh: bool = True, workers: int | None = None,
+                     progress: Callable[[int, int], None] | None = None) -> DatasetSummary:
+    """Generate every participant and write the data set under ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir
+        Data-set root (created).
+    params
+        Planted parameters (a preset with overrides).
+    seed
+        Data-set seed.
+    preset_name
+        Recorded in the ground truth.
+    write_bvh
+        False: manifest and ground truth only (the truth is identical).
+    workers
+        Process-pool size (default: CPUs; 1 = in this process).
+    progress
+        Called as ``progress(done, total)`` after each participant.
+    """
+    start = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(task, i) for task in TASKS for i in range(getattr(params, task).n_participants)]
+    workers = min(workers or os.cpu_count() or 1, len(jobs))
+    results: dict[tuple[str, int], Any] = {}
+    if workers <= 1:
+        for n_done, (task, i) in enumerate(jobs, start=1):
+            results[(task, i)] = _participant_job(params, task, i, seed, str(out), write_bvh)
+            if progress:
+                progress(n_done, len(jobs))
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = {job: pool.submit(_participant_job, params, job[0], job[1], seed, str(out),
+                                        write_bvh) for job in jobs}
+            for n_done, job in enumerate(jobs, start=1):
+                results[job] = futures[job].result()
+                if progress:
+                    progress(n_done, len(jobs))
+    participants: dict[str, dict[str, Any]] = {}
+    rows: list[dict[str, Any]] = []
+    written = 0
+    for job in jobs:
+        task, pid, info, task_rows, n_bytes = results[job]
+        assert pid == participant_id(task, job[1])
+        participants[pid] = info
+        rows.extend(task_rows)
+        written += n_bytes
+    manifest = format_manifest(rows)
+    truth = format_ground_truth(ground_truth(params, preset_name, seed, participants, rows))
+    write_text_atomic(out / "manifest.csv", manifest)
+    write_text_atomic(out / "ground_truth.json", truth)
+    written += len(manifest) + len(truth.encode("utf-8"))
+    counts = {task: sum(1 for r in rows if r["task"] == task) for task in TASKS}
+    return DatasetSummary(out_dir=out, n_trials=counts,
+                          n_files=(len(rows) if write_bvh else 0) + 2, bytes_written=written,
+                          duration_s=time.perf_counter() - start)

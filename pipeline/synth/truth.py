@@ -1,0 +1,134 @@
+"""``ground_truth.json`` and ``manifest.csv`` of a generated data set.
+
+The ground truth holds every planted parameter (``planted``), the planted laws per task in
+evaluable form (``tasks.<task>``: Fitts a, b; R_Φ(R_d) relations; swivel model; the HAMP
+frequencies the windows produce), the participants (body, Φ_M, P_M) and one row per trial.
+Floats are rounded to 9 decimals so the same data always give the same bytes.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import json
+from collections import Counter
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+from pipeline import __version__
+from pipeline.synth.presets import SynthParams, TaskParams
+
+MANIFEST_HEADER: tuple[str, ...] = (
+    "path", "participant", "task", "start_id", "target_id", "repetition", "target_width_m")
+HAMP_SCOPES: tuple[str, ...] = ("whole", "1", "2")
+RELATION_FORM = "r0 + (r_sat - r0) * min(r_d / r_d_sat, 1), clipped to [0.2, 1]"
+SWIVEL_FORM = ("phi_deg = intercept_deg + forward_deg*w_f + left_deg*w_l + up_deg*w_u "
+               "(+ participant habit + noise), (w_f, w_l, w_u) = (W - S) / (upper_arm + "
+               "forearm) in the body frame (forward, left, up); SPEC section 2 sign")
+TRUTH_KEYS: tuple[str, ...] = (  # per-trial keys, in this order, after path/participant/task
+    "start_id", "target_id", "repetition", "target_width_m", "n_frames",
+    "t0_s", "T_s", "T1_s", "T2_s", "A_m", "fitts_id_bits", "P0_m", "Pf_m", "W0_m", "Wf_m",
+    "E0_m", "Ef_m", "O0_wxyz", "Of_wxyz", "phi0_rad", "phif_rad", "delta_phi_rad",
+    "delta_phi1_rad", "delta_phi2_rad", "delta_p_m", "delta_p1_m", "delta_p2_m",
+    "r_d", "r_d1", "r_d2", "r_phi", "r_phi1", "r_phi2", "r_o", "r_p",
+    "phi_on_s", "phi_off_s", "o_on_s", "o_off_s", "T_phi_s", "T_o_s",
+    "phi_peak_speed_radps", "o_late", "hamp_whole", "hamp_1", "hamp_2")
+
+
+def json_value(value: Any) -> Any:
+    """A NumPy / Python value as plain JSON data, floats rounded to 9 decimals."""
+    if isinstance(value, np.ndarray):
+        return [json_value(v) for v in value.tolist()]
+    if isinstance(value, list | tuple):
+        return [json_value(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): json_value(v) for k, v in value.items()}
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, bool | int | str) or value is None:
+        return value
+    if isinstance(value, float):
+        return round(value, 9) + 0.0
+    raise TypeError(f"not JSON-able: {type(value).__name__}")
+
+
+def trial_rows(trials: dict[str, Any], paths: Sequence[str]) -> list[dict[str, Any]]:
+    """One JSON-ready dict per trial, keys in the documented order."""
+    rows = []
+    for i, path in enumerate(paths):
+        row: dict[str, Any] = {"path": path, "participant": str(trials["participant"][i]),
+                               "task": str(trials["task"][i])}
+        for key in TRUTH_KEYS:
+            row[key] = json_value(trials[key][i])
+        rows.append(row)
+    return rows
+
+
+def hamp_frequencies(rows: Iterable[dict[str, Any]], task: str) -> dict[str, dict[str, float]]:
+    """Relative frequency of each planted HAMP per scope, most frequent first."""
+    out: dict[str, dict[str, float]] = {}
+    task_rows = [r for r in rows if r["task"] == task]
+    for scope in HAMP_SCOPES:
+        counts = Counter(r[f"hamp_{scope}"] for r in task_rows)
+        n = sum(counts.values())
+        ordered = sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))
+        out[scope] = {h: round(c / n, 9) for h, c in ordered} if n else {}
+    return out
+
+
+def _relation(tp: TaskParams, name: str) -> dict[str, Any]:
+    rel = getattr(tp, name)
+    return {"form": RELATION_FORM, **dataclasses.asdict(rel),
+            "participant_sd": tp.r_phi_participant_sd, "trial_sd": tp.r_phi_trial_sd}
+
+
+def task_truth(tp: TaskParams, rows: list[dict[str, Any]], task: str) -> dict[str, Any]:
+    """Planted laws of one task in evaluable form, plus the frequencies they produced."""
+    return {
+        "fitts": {"a": tp.fitts_a_s, "b": tp.fitts_b_s_per_bit, "W_m": tp.target_width_m,
+                  "form": "T = a + b*log2(2A/W) (+ participant offset on a, centred, "
+                          "+ trial noise)",
+                  "participant_a_sd_s": tp.participant_a_sd_s, "trial_sd_s": tp.duration_sd_s},
+        "r_phi_relations": {"1": _relation(tp, "r_phi1"), "2": _relation(tp, "r_phi2"),
+                            "whole": {"form": "(r_phi1 + r_phi2) / 2 (T1 = T2)"}},
+        "r_o": {"form": "1 - delay/T - end/T; delay = U(o_late_fraction)*T1 with probability "
+                        "o_late_probability else 0; end = U(o_end_fraction)*T",
+                "o_late_probability": tp.o_late_probability},
+        "swivel_model": {"form": SWIVEL_FORM, **dataclasses.asdict(tp.swivel)},
+        "hamp_frequencies": hamp_frequencies(rows, task),
+        "n_trials": sum(1 for r in rows if r["task"] == task),
+    }
+
+
+def ground_truth(params: SynthParams, preset_name: str, seed: int,
+                 participants: dict[str, dict[str, Any]], rows: list[dict[str, Any]]
+                 ) -> dict[str, Any]:
+    """The whole ``ground_truth.json`` document."""
+    return {
+        "generator": {"name": "hamp synth", "version": __version__, "preset": preset_name,
+                      "seed": seed, "n_trials": len(rows)},
+        "planted": json_value(dataclasses.asdict(params)),
+        "tasks": {task: task_truth(getattr(params, task), rows, task)
+                  for task in ("pickup", "delivery")},
+        "participants": participants,
+        "trials": rows,
+    }
+
+
+def format_ground_truth(truth: dict[str, Any]) -> str:
+    """Deterministic JSON text (insertion order kept, one space indent)."""
+    return json.dumps(truth, indent=1, ensure_ascii=False) + "\n"
+
+
+def format_manifest(rows: Iterable[dict[str, Any]]) -> str:
+    """``manifest.csv`` text (SPEC §1 header), one line per trial."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(MANIFEST_HEADER)
+    for r in rows:
+        writer.writerow([r["path"], r["participant"], r["task"], r["start_id"], r["target_id"],
+                         r["repetition"], f"{r['target_width_m']:.4f}"])
+    return buf.getvalue()

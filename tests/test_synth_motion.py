@@ -1,0 +1,137 @@
+"""Planted motion model of the generator: profiles, Φ-window solving, HAMP labels, arm IK."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from pipeline.kinematics.swivel import swivel_angle
+from pipeline.synth.motion import (
+    cosine_bell_fraction,
+    elbow_position,
+    hamp_from_windows,
+    hand_rotation,
+    hinge_frames,
+    minimum_jerk_fraction,
+    saturating_ratio,
+    solve_phase_ratios,
+)
+
+UP = np.array([0.0, 1.0, 0.0])
+
+
+def test_minimum_jerk_known_values_and_peak_at_half():
+    np.testing.assert_allclose(minimum_jerk_fraction([-1.0, 0.0, 0.5, 1.0, 2.0]),
+                               [0.0, 0.0, 0.5, 1.0, 1.0], atol=1e-15)
+    tau = np.linspace(0.0, 1.0, 10001)
+    speed = np.gradient(minimum_jerk_fraction(tau), tau)
+    assert abs(tau[np.argmax(speed)] - 0.5) < 1e-4
+    np.testing.assert_allclose(speed.max(), 1.875, rtol=1e-6)  # 30/16, eq. 13 at τ = 1/2
+    np.testing.assert_allclose(speed, speed[::-1], atol=1e-6)  # symmetric: T1 = T2
+
+
+def test_cosine_bell_fraction_has_the_bell_velocity_of_eq_11():
+    x = np.linspace(0.0, 1.0, 20001)
+    frac = cosine_bell_fraction(x)
+    np.testing.assert_allclose(frac[[0, 10000, -1]], [0.0, 0.5, 1.0], atol=1e-15)
+    np.testing.assert_allclose(np.gradient(frac, x)[1:-1], (1 - np.cos(2 * np.pi * x))[1:-1],
+                               atol=1e-6)
+
+
+@pytest.mark.parametrize(("r_d", "expected"), [(0.0, 0.4), (0.9, 0.65), (1.8, 0.9), (3.0, 0.9)])
+def test_saturating_ratio_known_values(r_d, expected):
+    np.testing.assert_allclose(saturating_ratio(r_d, 0.4, 0.9, 1.8), expected, atol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(r_d=st.floats(0.0, 4.0), o1=st.floats(-0.2, 0.2), o2=st.floats(-0.2, 0.2),
+       r0=st.floats(0.2, 0.9), r_sat=st.floats(0.5, 1.0), r_d_sat=st.floats(0.3, 2.5))
+def test_solved_ratios_obey_the_planted_relation_and_eq_7(r_d, o1, o2, r0, r_sat, r_d_sat):
+    rel = (r0, r_sat, r_d_sat)
+    r1, r2, rd1 = solve_phase_ratios(np.array([r_d]), rel, rel, np.array([o1]), np.array([o2]))
+    # the ratios the windows realise give back the R_d1 they were drawn at (fixed point)
+    np.testing.assert_allclose(rd1, 2 * r_d * cosine_bell_fraction(r1 / (r1 + r2)), atol=1e-12)
+    np.testing.assert_allclose(r1, np.clip(saturating_ratio(rd1, *rel) + o1, 0.2, 1.0),
+                               atol=1e-9)
+    np.testing.assert_allclose(r2, np.clip(saturating_ratio(2 * r_d - rd1, *rel) + o2, 0.2, 1.0),
+                               atol=1e-9)
+
+
+@pytest.mark.parametrize(("phi", "o", "span", "expected"), [
+    ((0.0, 1.0), (0.0, 1.0), (0.0, 1.0), "ΦPO"),
+    ((0.2, 1.0), (0.0, 1.0), (0.0, 1.0), "PO-ΦPO"),
+    ((0.0, 0.7), (0.0, 1.0), (0.0, 1.0), "ΦPO-PO"),
+    ((0.2, 0.7), (0.0, 1.0), (0.0, 1.0), "PO-ΦPO-PO"),
+    ((0.0, 1.0), (0.2, 1.0), (0.0, 1.0), "ΦP-ΦPO"),
+    ((0.2, 1.0), (0.2, 1.0), (0.0, 1.0), "P-ΦPO"),
+    ((0.3, 1.0), (0.1, 1.0), (0.0, 1.0), "P-PO-ΦPO"),
+    ((0.03, 1.0), (0.0, 1.0), (0.0, 1.0), "ΦPO"),  # a 30 ms PO is below 50 ms: merged
+    ((0.03, 0.5), (0.0, 1.0), (0.5, 1.0), "PO"),  # phase 2 of a window that ended at T1
+    ((0.2, 0.7), (0.0, 1.0), (0.5, 1.0), "ΦPO-PO"),
+])
+def test_hamp_from_windows_table(phi, o, span, expected):
+    windows = {"Φ": phi, "P": (0.0, 1.0), "O": o}
+    assert hamp_from_windows(span[0], span[1], windows, 0.05) == expected
+
+
+def _arm_cases():
+    return st.tuples(
+        st.floats(0.25, 0.34), st.floats(0.22, 0.30),  # L1, L2
+        st.floats(0.35, 0.95),  # |SW| / (L1 + L2)
+        st.floats(-0.9, 0.9), st.floats(0.0, 2 * np.pi),  # SW elevation (not vertical), azimuth
+        st.floats(-3.0, 3.0))  # Φ
+
+
+@settings(max_examples=80, deadline=None)
+@given(case=_arm_cases())
+def test_elbow_position_inverts_swivel_angle(case):
+    l1, l2, reach, elev, azim, phi = case
+    d = reach * (l1 + l2)
+    d = float(np.clip(d, abs(l1 - l2) + 1e-3, l1 + l2 - 1e-3))
+    u = np.array([np.cos(elev) * np.cos(azim), np.sin(elev), np.cos(elev) * np.sin(azim)])
+    s = np.array([[0.1, 1.4, -0.2]])
+    w = s + d * u
+    e = elbow_position(s, w, np.array([phi]), l1, l2, UP)
+    np.testing.assert_allclose(np.linalg.norm(e - s), l1, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(w - e), l2, atol=1e-12)
+    got = swivel_angle(s, e, w, UP, unwrap=False)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (got - phi))), 0.0, atol=1e-9)
+
+
+def test_elbow_position_rejects_unreachable_wrist_and_vertical_arm():
+    s = np.zeros((1, 3))
+    with pytest.raises(ValueError, match="out of reach"):
+        elbow_position(s, np.array([[0.0, 0.0, 0.7]]), np.zeros(1), 0.3, 0.25, UP)
+    with pytest.raises(ValueError, match="vertical"):
+        elbow_position(s, np.array([[0.0, -0.4, 0.0]]), np.zeros(1), 0.3, 0.25, UP)
+
+
+@settings(max_examples=50, deadline=None)
+@given(case=_arm_cases())
+def test_hinge_frames_make_the_elbow_a_pure_hinge(case):
+    l1, l2, reach, elev, azim, phi = case
+    d = float(np.clip(reach * (l1 + l2), abs(l1 - l2) + 1e-2, l1 + l2 - 1e-2))
+    u = np.array([np.cos(elev) * np.cos(azim), np.sin(elev), np.cos(elev) * np.sin(azim)])
+    s = np.zeros((1, 3))
+    w = d * u[None]
+    e = elbow_position(s, w, np.array([phi]), l1, l2, UP)
+    upper, fore = hinge_frames(s, e, w)
+    np.testing.assert_allclose(upper.apply([-l1, 0.0, 0.0]), e - s, atol=1e-12)
+    np.testing.assert_allclose(fore.apply([-l2, 0.0, 0.0]), w - e, atol=1e-12)
+    rotvec = (upper.inv() * fore).as_rotvec()
+    np.testing.assert_allclose(rotvec[:, [0, 2]], 0.0, atol=1e-9)  # about local y only
+    assert rotvec[0, 1] > 0  # flexion is positive about the hinge axis
+
+
+def test_hand_rotation_points_local_minus_x_along_the_hand():
+    direction = np.array([[0.0, -0.6, 0.8], [1.0, 0.0, 0.0]])
+    hinge = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    rot = hand_rotation(direction, hinge, np.array([0.3, -0.5]))
+    np.testing.assert_allclose(rot.apply([-1.0, 0.0, 0.0]), direction, atol=1e-12)
+    no_roll = hand_rotation(direction, hinge, np.zeros(2))
+    angle = (no_roll.inv() * rot).magnitude()
+    np.testing.assert_allclose(angle, [0.3, 0.5], atol=1e-12)
+    assert isinstance(rot, Rotation)
