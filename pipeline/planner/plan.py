@@ -183,10 +183,10 @@ def decide_hamp(phase_model: dict[str, Any], r_d: float, phase: str) -> str:
     """HAMP of one phase (paper Fig. 8).
 
     ``ΦPO`` when R_d reaches the band's ``saturation_r_d`` (R_Φ has saturated near 1);
-    otherwise the first of the phase's ``selected`` HAMPs (then the others by mean MPCSI)
-    that places Φ on the phase-boundary side — phase 1 ``PO-ΦPO`` (Φ starts late), phase 2
-    ``ΦPO-PO`` (Φ stops early) — so that Φ forms one window across the phases; ``ΦPO`` if
-    only that is selected.
+    otherwise the first of the phase's ``selected`` HAMPs that places Φ on the
+    phase-boundary side — phase 1 ``PO-ΦPO`` (Φ starts late), phase 2 ``ΦPO-PO`` (Φ stops
+    early) — so that Φ forms one window across the phases; else ``ΦPO`` when it is selected;
+    else the first such HAMP among the others by mean MPCSI.
 
     Raises
     ------
@@ -199,13 +199,16 @@ def decide_hamp(phase_model: dict[str, Any], r_d: float, phase: str) -> str:
         return FULL
     mpcsi: dict[str, float] = phase_model.get("mpcsi", {})
     selected = list(phase_model.get("selected", []))
-    ranked = selected + sorted((h for h in mpcsi if h not in selected),
-                               key=lambda h: -float(mpcsi[h]))
-    for hamp in ranked:
+    others = sorted((h for h in mpcsi if h not in selected), key=lambda h: -float(mpcsi[h]))
+    for hamp in selected:
         if _phi_placement_ok(hamp, phase):
             return hamp
     if FULL in selected:
         return FULL
+    for hamp in others:
+        if _phi_placement_ok(hamp, phase):
+            return hamp
+    ranked = selected + others
     raise ModelError(f"phase {phase}: none of the model's HAMPs {ranked} can be planned "
                      f"(expected ΦPO or {'PO-ΦPO' if phase == '1' else 'ΦPO-PO'})")
 
@@ -470,6 +473,7 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
                                 f"the joint speed limits (more than {MAX_STRETCH_FACTOR}×)")
     else:
         raise PlanningError("joint speed limits still exceeded after re-timing")
+    _check_continuous(q, gc)
 
     phi_robot = swivel_from_joints(q)
     phase = np.where(t_s < timing.t1_s - 1e-9, 1, 2)
@@ -532,7 +536,6 @@ def _sample_motion(req: _Request, timing: _Timing, postures: _Postures | None,
             i = int(np.flatnonzero(~np.isfinite(psi))[0])
             raise PlanningError(f"GC {gc}: no arm angle is feasible at sample {i}")
         q = inverse_kinematics(poses, psi, gc)
-        _check_continuous(q, gc)
     else:
         q, gc = _minimum_energy_joints(poses, 1.0 / req.rate_hz,
                                        [mtpe_gc] if mtpe_gc else GLOBAL_CONFIGURATIONS)
