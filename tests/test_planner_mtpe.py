@@ -1,0 +1,81 @@
+"""MTPE baseline (paper §6): link centres of mass against the URDF, least-energy arm angle."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeline.planner import plan_motion
+from pipeline.planner.ik import global_configuration, inverse_kinematics
+from pipeline.planner.kinematics import Q_LIMIT_RAD, forward_kinematics, link_frames
+from pipeline.planner.mtpe import (
+    LINK_COM_M,
+    LINK_MASS_KG,
+    link_com_heights,
+    minimum_energy_arm_angle,
+    potential_energy_j,
+)
+from pipeline.planner.paper_model import paper_model
+
+pybullet = pytest.importorskip("pybullet")
+pybullet_data = pytest.importorskip("pybullet_data")
+
+
+def test_centres_of_mass_match_pybullet():
+    """Link COM heights equal pybullet's link inertial frames of model.urdf within 1e-6 m."""
+    client = pybullet.connect(pybullet.DIRECT)
+    try:
+        robot = pybullet.loadURDF(f"{pybullet_data.getDataPath()}/kuka_iiwa/model.urdf",
+                                  useFixedBase=True, physicsClientId=client)
+        masses = [pybullet.getDynamicsInfo(robot, j, physicsClientId=client)[0]
+                  for j in range(7)]
+        np.testing.assert_allclose(masses, LINK_MASS_KG)
+        rng = np.random.default_rng(3)
+        for q in rng.uniform(-1, 1, (30, 7)) * Q_LIMIT_RAD:
+            for j in range(7):
+                pybullet.resetJointState(robot, j, float(q[j]), physicsClientId=client)
+            com = np.array([pybullet.getLinkState(robot, j, computeForwardKinematics=True,
+                                                  physicsClientId=client)[0]
+                            for j in range(7)])
+            np.testing.assert_allclose(link_com_heights(q), com[:, 2], atol=1e-6)
+            # the full DH frames give the same 3-D centres
+            frames = link_frames(q)
+            full = np.einsum("lij,lj->li", frames[:, :3, :3], LINK_COM_M) + frames[:, :3, 3]
+            np.testing.assert_allclose(full, com, atol=1e-6)
+    finally:
+        pybullet.disconnect(client)
+
+
+def test_energy_ignores_the_vertical_base_axis_and_counts_every_kilogram():
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-1, 1, (20, 7)) * Q_LIMIT_RAD
+    turned = q.copy()
+    turned[:, 0] = rng.uniform(-2.9, 2.9, 20)  # q1 turns about the base z axis
+    np.testing.assert_allclose(potential_energy_j(turned), potential_energy_j(q), atol=1e-12)
+    assert LINK_MASS_KG.sum() == pytest.approx(17.5)
+
+
+def test_least_energy_arm_angle_beats_a_dense_grid():
+    q = np.array([0.3, 0.8, -0.4, 1.3, 0.6, -0.9, 0.2])
+    gc = tuple(int(x) for x in global_configuration(q))
+    pose = forward_kinematics(q)[None]
+    psi, energy = minimum_energy_arm_angle(pose, gc)
+    grid = np.linspace(-np.pi, np.pi, 20001)
+    sol = inverse_kinematics(np.repeat(pose, grid.size, 0), grid, gc, check_limits=False)
+    ok = np.all(np.abs(sol) <= Q_LIMIT_RAD, axis=1)
+    e_grid = potential_energy_j(sol[ok])
+    assert energy[0] <= e_grid.min() + 1e-6
+    q_best = inverse_kinematics(pose, psi, gc)
+    assert potential_energy_j(q_best)[0] == pytest.approx(energy[0], abs=1e-9)
+
+
+def test_mtpe_plan_has_no_more_energy_than_the_human_like_plan():
+    model = paper_model()
+    start, target = (0.7, 0.0, 0.45), (0.6, 0.35, 0.75)
+    hmp = plan_motion(model, "delivery", start, target, method="hmp")
+    mtpe = plan_motion(model, "delivery", start, target, method="mtpe")
+    np.testing.assert_allclose(mtpe.p_m, hmp.p_m, atol=1e-12)  # the same flange path
+    assert mtpe.info["duration_s"] == hmp.info["duration_s"]
+    e_hmp, e_mtpe = potential_energy_j(hmp.q_rad), potential_energy_j(mtpe.q_rad)
+    assert np.all(e_mtpe <= e_hmp + 1e-6)
+    assert mtpe.info["r_phi1"] is None
