@@ -1,0 +1,241 @@
+"""Generated data sets: bvhio read-back against the planted truth, manifest, determinism."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+from pathlib import Path
+
+import bvhio
+import numpy as np
+import pytest
+
+from pipeline.cli import main as hamp_main
+from pipeline.errors import ConfigError
+from pipeline.kinematics.swivel import swivel_angle
+from pipeline.synth.bvh_writer import BvhJoint
+from pipeline.synth.dataset import generate_dataset
+from pipeline.synth.generate import compute_participant
+from pipeline.synth.motion import cosine_bell_fraction, minimum_jerk_fraction
+from pipeline.synth.presets import apply_overrides, preset
+from pipeline.synth.skeleton import forward_kinematics, joint_index
+from pipeline.synth.truth import MANIFEST_HEADER
+
+UP = np.array([0.0, 1.0, 0.0])
+SMALL = ["pickup.n_participants=1", "delivery.n_participants=2", "pickup.target_ids=1,20,36,73,108",
+         "delivery.start_ids=1,10", "delivery.target_ids=3,13"]
+
+
+def _small(*extra: str):
+    return apply_overrides(preset("demo"), [*SMALL, *extra])
+
+
+@pytest.fixture(scope="module")
+def clean_set(tmp_path_factory) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp("synth_clean")
+    generate_dataset(out, _small("noise_mm=0"), seed=5, preset_name="demo", workers=1)
+    return out, json.loads((out / "ground_truth.json").read_text(encoding="utf-8"))
+
+
+def _read_motion(path: Path) -> tuple[list[BvhJoint], np.ndarray]:
+    """Hierarchy and channel values of a BVH file, via bvhio's own parser."""
+    container = bvhio.readAsBvh(str(path))
+    layout = [j for j, _, _ in container.Root.layout()]
+    parent = {c.Name: i for i, j in enumerate(layout) for c in j.Children}
+    joints = [BvhJoint(j.Name, parent.get(j.Name, -1), tuple(j.Offset), tuple(j.Channels),
+                       None if j.Children else tuple(j.EndSite)) for j in layout]
+    values = np.loadtxt(path, skiprows=sum(1 for _ in _header_lines(path)), ndmin=2)
+    return joints, values
+
+
+def _header_lines(path: Path):
+    with path.open(encoding="utf-8") as handle:
+        for line in handle:
+            yield line
+            if line.startswith("Frame Time"):
+                return
+
+
+def _bvhio_points(path: Path) -> dict[str, np.ndarray]:
+    root = bvhio.readAsHierarchy(str(path))
+    joints = {j.Name: j for j, _, _ in root.layout()}
+    pts: dict[str, list] = {"S": [], "E": [], "W": []}
+    for frame in range(len(root.Keyframes)):
+        root.loadPose(frame)
+        for key, name in (("S", "RUArm"), ("E", "RFArm"), ("W", "RHand")):
+            pts[key].append(np.array(joints[name].PositionWorld, dtype=np.float64))
+    return {k: np.array(v) for k, v in pts.items()}
+
+
+def _planted_frames(row: dict, n_frames: int) -> tuple[np.ndarray, np.ndarray]:
+    """Fingertip and Φ per frame from the truth row alone (eq. 13 and eq. 11)."""
+    t = np.arange(n_frames) / 120.0
+    p0, pf = np.array(row["P0_m"]), np.array(row["Pf_m"])
+    f = p0 + (pf - p0) * minimum_jerk_fraction((t - row["t0_s"]) / row["T_s"])[:, None]
+    x = (t - row["phi_on_s"]) / (row["phi_off_s"] - row["phi_on_s"])
+    phi = row["phi0_rad"] + (row["phif_rad"] - row["phi0_rad"]) * cosine_bell_fraction(x)
+    return f, phi
+
+
+def test_bvhio_read_back_reproduces_planted_arm_frame_by_frame(clean_set):
+    out, truth = clean_set
+    params = _small("noise_mm=0")
+    planted = {task: compute_participant(params, task, 0, 5) for task in ("pickup", "delivery")}
+    checked = 0
+    for pid, task in (("P01", "pickup"), ("D01", "delivery")):
+        rows = [r for r in truth["trials"] if r["participant"] == pid]  # in generation order
+        for i, row in enumerate(rows):
+            if row["target_id"] not in (1, 20, 108, 13):
+                continue
+            checked += _check_trial(out, row, planted[task], i)
+    assert checked >= 3
+
+
+def _check_trial(out: Path, row: dict, data, i: int) -> int:
+    """Trial i of a participant: bvhio S, E, W; own FK F; both against the planted frames."""
+    mask = data.frame_trial == i
+    pts = _bvhio_points(out / row["path"])
+    for key in ("S", "E", "W"):
+        np.testing.assert_allclose(pts[key], data.frames[f"{key}_m"][mask], atol=1e-4)
+    joints, values = _read_motion(out / row["path"])
+    _pos, _rot, ends = forward_kinematics(joints, values)
+    hand = joint_index(joints, "RHand")
+    np.testing.assert_allclose(ends[:, hand], data.frames["F_m"][mask], atol=1e-4)
+    f_planted, phi_planted = _planted_frames(row, values.shape[0])
+    np.testing.assert_allclose(ends[:, hand], f_planted, atol=1e-4)  # 0.1 mm
+    phi = swivel_angle(pts["S"], pts["E"], pts["W"], UP)
+    np.testing.assert_allclose(np.degrees(phi - phi_planted), 0.0, atol=0.1)  # 0.1°
+    return 1
+
+
+def test_manifest_and_truth_agree_with_the_files(clean_set):
+    out, truth = clean_set
+    with (out / "manifest.csv").open(newline="", encoding="utf-8") as handle:
+        reader = csv.DictReader(handle)
+        assert tuple(reader.fieldnames or ()) == MANIFEST_HEADER
+        manifest = list(reader)
+    rows = truth["trials"]
+    assert [m["path"] for m in manifest] == [r["path"] for r in rows]
+    assert len(rows) == 5 + 2 * 2 * 2  # 1 × 5 pick-up targets, 2 × 2 starts × 2 targets
+    for m, r in zip(manifest, rows, strict=True):
+        assert (m["participant"], m["task"], int(m["target_id"])) == \
+            (r["participant"], r["task"], r["target_id"])
+        text = (out / m["path"]).read_text(encoding="utf-8")
+        assert f"Frames: {r['n_frames']}\n" in text
+        assert float(m["target_width_m"]) == r["target_width_m"] == 0.02
+    bvh_files = sorted(p.relative_to(out).as_posix() for p in out.rglob("*.bvh"))
+    assert bvh_files == sorted(r["path"] for r in rows)
+    assert not list(out.rglob("*.tmp"))
+
+
+def test_truth_ranges_and_r_d_follow_spec_section_3(clean_set):
+    _out, truth = clean_set
+    for pid, info in truth["participants"].items():
+        rows = [r for r in truth["trials"] if r["participant"] == pid]
+        phi_m = max(abs(r["phif_rad"] - r["phi0_rad"]) for r in rows)
+        p_m = max(float(np.linalg.norm(np.subtract(r["Pf_m"], r["P0_m"]))) for r in rows)
+        assert info["phi_M_rad"] == pytest.approx(phi_m, abs=1e-8)
+        assert info["p_M_m"] == pytest.approx(p_m, abs=1e-8)
+        assert set(info["segment_lengths_m"]) == {"upper_arm", "forearm", "hand"}
+        for r in rows:
+            dp = float(np.linalg.norm(np.subtract(r["Pf_m"], r["P0_m"])))
+            assert r["r_d"] == pytest.approx((r["delta_phi_rad"] / phi_m) / (dp / p_m), abs=1e-7)
+            assert r["r_d1"] == pytest.approx(
+                (r["delta_phi1_rad"] / phi_m) / (r["delta_p1_m"] / p_m), abs=1e-7)
+            assert r["delta_phi1_rad"] + r["delta_phi2_rad"] == pytest.approx(
+                r["delta_phi_rad"], abs=1e-8)
+            assert r["T1_s"] == pytest.approx(r["T2_s"]) and r["r_phi1"] <= 1.0
+
+
+def test_truth_has_the_keys_outside_checks_read(clean_set):
+    _out, truth = clean_set
+    assert {"planted", "tasks", "participants", "trials"} <= set(truth)
+    for task in ("pickup", "delivery"):
+        t = truth["tasks"][task]
+        assert {"a", "b"} <= set(t["fitts"])
+        for scope in ("whole", "1", "2"):
+            freqs = t["hamp_frequencies"][scope]
+            assert sum(freqs.values()) == pytest.approx(1.0, abs=1e-6)
+    need = {"path", "participant", "task", "t0_s", "T_s", "T1_s", "T2_s", "P0_m", "Pf_m",
+            "phi0_rad", "phif_rad", "delta_phi1_rad", "delta_phi2_rad", "r_d", "r_d1", "r_d2",
+            "r_phi", "r_phi1", "r_phi2", "r_o", "hamp_whole", "hamp_1", "hamp_2"}
+    assert all(need <= set(r) for r in truth["trials"])
+    assert truth["planted"]["pickup"]["fitts_a_s"] == truth["tasks"]["pickup"]["fitts"]["a"]
+
+
+def _digest(folder: Path) -> dict[str, str]:
+    return {p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_same_seed_gives_identical_bytes_and_another_seed_does_not(tmp_path):
+    params = _small()
+    for name, seed, workers in (("a", 11, 1), ("b", 11, 2), ("c", 12, 1)):
+        generate_dataset(tmp_path / name, params, seed=seed, preset_name="demo", workers=workers)
+    a, b, c = (_digest(tmp_path / n) for n in "abc")
+    assert a == b
+    assert a.keys() == c.keys() and a["manifest.csv"] == c["manifest.csv"]
+    assert a["ground_truth.json"] != c["ground_truth.json"]
+
+
+def test_noise_reaches_the_fingertip_at_about_the_requested_size():
+    noisy = compute_participant(_small("noise_mm=0.5"), "delivery", 0, 5)
+    joints = noisy.skeleton
+    f_noisy = np.concatenate([forward_kinematics(joints, m)[2][:, joint_index(joints, "RHand")]
+                              for m in noisy.motions])
+    err_mm = 1000 * np.linalg.norm(f_noisy - noisy.frames["F_m"], axis=1)
+    rms = float(np.sqrt(np.mean(err_mm**2)))
+    assert 0.3 < rms < 1.0, rms  # ≈ 0.5 mm 3-D RMS
+
+
+def test_fbx_centimetre_set_has_the_same_geometry(tmp_path):
+    generate_dataset(tmp_path / "cm", _small("noise_mm=0", "skeleton_naming=fbx", "unit=cm"),
+                     seed=5, preset_name="demo", workers=1)
+    text = next((tmp_path / "cm").rglob("*.bvh")).read_text(encoding="utf-8")
+    assert "JOINT RightForeArm" in text and "JOINT RFArm" not in text
+    truth = json.loads((tmp_path / "cm" / "ground_truth.json").read_text(encoding="utf-8"))
+    row = truth["trials"][0]
+    joints, values = _read_motion(tmp_path / "cm" / row["path"])
+    ends = forward_kinematics(joints, values)[2][:, joint_index(joints, "RHand")] / 100.0
+    f_planted, _ = _planted_frames(row, values.shape[0])
+    np.testing.assert_allclose(ends, f_planted, atol=1e-4)
+
+
+def test_cli_writes_a_set_and_rejects_bad_overrides(tmp_path, capsys):
+    args = ["synth", "--out", str(tmp_path / "cli"), "--preset", "demo", "--seed", "2",
+            "--no-progress", "--no-bvh", *[a for s in SMALL for a in ("--set", s)]]
+    assert hamp_main(args) == 0
+    assert (tmp_path / "cli" / "manifest.csv").exists()
+    assert not list((tmp_path / "cli").rglob("*.bvh"))
+    assert "13 trials" in capsys.readouterr().err
+    assert hamp_main([*args, "--set", "pickup.no_such=1"]) == 2
+    assert "unknown parameter 'no_such'" in capsys.readouterr().err
+    with pytest.raises(ConfigError, match="not a float"):
+        apply_overrides(preset("demo"), ["pickup.fitts_a_s=fast"])
+    with pytest.raises(ConfigError, match="skeleton_naming"):
+        apply_overrides(preset("demo"), ["skeleton_naming=cmu"])
+
+
+def test_demo_preset_has_enough_trials_per_task():
+    params = preset("demo")
+    n_pickup = params.pickup.n_participants * len(params.pickup.target_ids)
+    n_delivery = params.delivery.n_participants * len(params.delivery.start_ids) * len(
+        params.delivery.target_ids)
+    assert 300 <= n_pickup + n_delivery <= 500 and min(n_pickup, n_delivery) >= 100
+
+
+@pytest.mark.slow
+def test_paper_preset_has_the_papers_counts(tmp_path):
+    summary = generate_dataset(tmp_path, preset("paper"), seed=1, preset_name="paper",
+                               write_bvh=False)
+    assert summary.n_trials == {"pickup": 3240, "delivery": 4950}
+    truth = json.loads((tmp_path / "ground_truth.json").read_text(encoding="utf-8"))
+    rows = truth["trials"]
+    pick = [r for r in rows if r["task"] == "pickup"]
+    deliv = [r for r in rows if r["task"] == "delivery"]
+    assert len({r["participant"] for r in pick}) == 10
+    assert len({r["target_id"] for r in pick}) == 108
+    assert len({r["participant"] for r in deliv}) == 11
+    assert len({(r["start_id"], r["target_id"]) for r in deliv}) == 150
+    assert {r["repetition"] for r in rows} == {1, 2, 3}
