@@ -136,12 +136,15 @@ def write_comparison(runs: list[TrialComparison], out_dir: str | Path) -> dict[s
     written["json"] = out / "comparison.json"
     written["json"].write_text(json.dumps(comparison_summary(runs), indent=2,
                                           ensure_ascii=False) + "\n", encoding="utf-8")
-    # Fig. 10: pick-up then delivery, each on its own frames, as in the paper
-    names = list(runs[0].result.rula)
-    joined = {n: pd.concat([r.result.rula[n] for r in runs], ignore_index=True) for n in names}
-    boundary = len(runs[0].result.rula["human"]) if len(runs) > 1 else None
-    fig = plot_rula_series(joined, boundary_frame=boundary,
-                           title="Fig. 10. RULA scores: " + " then ".join(r.task for r in runs))
+    # Fig. 10: pick-up then delivery, each on its normalised time (pick-up 0–1, delivery 1–2)
+    names = list(runs[0].result.rula_normalised)
+    joined = {n: pd.concat([r.result.rula_normalised[n].assign(
+        x=i + np.linspace(0.0, 1.0, len(r.result.rula_normalised[n])))
+        for i, r in enumerate(runs)], ignore_index=True) for n in names}
+    fig = plot_rula_series(joined, boundary=1.0 if len(runs) > 1 else None,
+                           title="Fig. 10. RULA scores: " + " then ".join(r.task for r in runs),
+                           x_label=" | ".join(f"{r.task} {i}–{i + 1}" for i, r in
+                                              enumerate(runs)) + "  (normalised time)")
     written["fig10"] = save_figure(fig, out / "fig10_rula.png")
     for r in runs:
         fig = plot_joint_trajectories({m: p.t_s for m, p in r.plans.items()},

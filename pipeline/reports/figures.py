@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import statsmodels.api as sm
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
@@ -233,7 +234,8 @@ def plot_fitts(movements: pd.DataFrame, fitts: pd.DataFrame, default_width_m: fl
                ) -> Figure:
     """Fitts' law (eq. 8): T against log2(2A/W) per task, the fit and its 95 % interval.
 
-    The shaded interval spans the lines of every combination of the a and b interval ends.
+    The line is the ``fitts`` table's a + b·ID; the shaded band is the 95 % confidence band
+    of the least-squares line through the plotted trials (statsmodels OLS).
     """
     fig = Figure(figsize=(11, 4), layout="constrained")
     axes = fig.subplots(1, 2, sharey=True)
@@ -254,11 +256,13 @@ def plot_fitts(movements: pd.DataFrame, fitts: pd.DataFrame, default_width_m: fl
             label = (f"T = {float(r['a']):.3f} + {float(r['b']):.3f}·ID"
                      f"  (R² {float(r['r2']):.2f})")
             ax.plot(grid, float(r["a"]) + float(r["b"]) * grid, color="tab:blue", label=label)
-            ends = np.stack([a + b * grid for a in (float(r["a_lo"]), float(r["a_hi"]))
-                             for b in (float(r["b_lo"]), float(r["b_hi"]))])
-            if np.isfinite(ends).all():
-                ax.fill_between(grid, ends.min(axis=0), ends.max(axis=0), color="tab:blue",
-                                alpha=0.2, label="95 % interval of a, b")
+            if len(ident) > 2:
+                design = np.column_stack([np.ones_like(ident), ident])
+                ols = sm.OLS(rows["T_s"].to_numpy(dtype=float), design).fit()
+                band = ols.get_prediction(np.column_stack([np.ones_like(grid), grid]))
+                lo, hi = band.conf_int(alpha=0.05).T
+                ax.fill_between(grid, lo, hi, color="tab:blue", alpha=0.25,
+                                label="95 % confidence band of the line")
         ax.set_xlabel("index of difficulty log2(2A/W) (bit)")
         ax.set_ylabel("movement time T (s)")
         ax.legend(fontsize=8)
@@ -266,31 +270,34 @@ def plot_fitts(movements: pd.DataFrame, fitts: pd.DataFrame, default_width_m: fl
     return fig
 
 
-def plot_rula_series(series: dict[str, pd.DataFrame], boundary_frame: int | None = None,
-                     title: str = "Fig. 10. RULA scores over the handover") -> Figure:
-    """Paper Fig. 10: RULA upper arm, forearm, wrist and total over frames.
+def plot_rula_series(series: dict[str, pd.DataFrame], boundary: float | None = None,
+                     title: str = "Fig. 10. RULA scores over the handover",
+                     x_label: str = "frame") -> Figure:
+    """Paper Fig. 10: RULA upper arm, forearm, wrist and total over time.
 
     Parameters
     ----------
     series
         ``{"human": scores, "hmp": scores, "mtpe": scores}``, each with the RULA score
-        columns (:data:`pipeline.evaluation.rula.SCORE_COLUMNS`), one row per frame.
-    boundary_frame
+        columns (:data:`pipeline.evaluation.rula.SCORE_COLUMNS`), one row per sample, and an
+        optional ``x`` column (else the row number is used).
+    boundary
         Where the pick-up ends and the delivery begins (dotted vertical line), if both.
     """
     fig = Figure(figsize=(11, 7), layout="constrained")
     axes = fig.subplots(2, 2, sharex=True)
     for ax, (column, label) in zip(axes.ravel(), RULA_PANELS, strict=True):
         for name, scores in series.items():
-            ax.step(np.arange(len(scores)), scores[column], where="post",
-                    color=SERIES_COLOURS.get(name), label=SERIES_LABELS.get(name, name), lw=1.4)
-        if boundary_frame is not None:
-            ax.axvline(boundary_frame, color="0.5", ls=":")
+            x = scores["x"] if "x" in scores else np.arange(len(scores))
+            ax.step(x, scores[column], where="post", color=SERIES_COLOURS.get(name),
+                    label=SERIES_LABELS.get(name, name), lw=1.4)
+        if boundary is not None:
+            ax.axvline(boundary, color="0.5", ls=":")
         ax.set_title(label)
         ax.set_ylabel("RULA score")
         ax.yaxis.get_major_locator().set_params(integer=True)
     for ax in axes[1]:
-        ax.set_xlabel("frame")
+        ax.set_xlabel(x_label)
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(title)
     return fig

@@ -1,0 +1,257 @@
+"""``hamp report``: the figures, the comparison, the GIF and ``index.html`` of an analysis.
+
+Every part that cannot be made (a table missing, a task without trials, a plan the robot
+cannot execute) is left out with its reason written on the page; the rest is still made.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import duckdb
+import pandas as pd
+
+from pipeline import tables
+from pipeline.config import Config, load_config
+from pipeline.errors import HampError
+from pipeline.reports import figures
+from pipeline.reports.figures import save_figure
+from pipeline.reports.html import Section, render_index
+
+HANDOVER_SAMPLE = Path("data") / "motive-csv" / "kth-handover-sample"
+
+
+def default_handover_dir() -> Path:
+    """The shared KTH handover sample next to the project checkout (``../shared/data/...``)."""
+    return Path(__file__).resolve().parents[2].parent / "shared" / HANDOVER_SAMPLE
+
+
+def _numbers(frame: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
+    return frame.loc[:, [c for c in columns if c in frame.columns]].reset_index(drop=True)
+
+
+def analysis_sections(con: duckdb.DuckDBPyConnection, out: Path, config: Config
+                      ) -> list[Section]:
+    """Tables I–III, Fig. 3–6 and the Fitts fit, from the analysis tables."""
+    from pipeline.evaluation.data import read_table
+
+    t = {name: read_table(con, name) for name in (
+        tables.TRIALS, tables.MOVEMENTS, tables.HAMP_FREQUENCIES, tables.MPCSI_MEANS,
+        tables.DURATIONS, tables.R_PHI_BANDS, tables.R_PHI_SATURATION, tables.FITTS)}
+    sections: list[Section] = []
+
+    data = Section("Data")
+    trials, movements = t[tables.TRIALS], t[tables.MOVEMENTS]
+    if not trials.empty:
+        counts = trials.groupby(["task", "status"], dropna=False).size().rename("trials")
+        data.tables.append(("Trials read", counts.reset_index()))
+    if not movements.empty:
+        status = movements.groupby(["task", "status"], dropna=False).size().rename("movements")
+        data.tables.append(("Movement windows (SPEC §3)", status.reset_index()))
+    sections.append(data)
+
+    freq = t[tables.HAMP_FREQUENCIES]
+    hamp = Section("HAMPs (paper Tables I–III)")
+    if freq.empty:
+        hamp.notes.append(f"no table {tables.HAMP_FREQUENCIES}: run `hamp run` first")
+    for name in ("I", "II", "III"):
+        src = save_figure(figures.plot_hamp_table(freq, name), out / f"table_{name}.png")
+        hamp.figures.append((src.name, f"Table {name} as a bar chart of the top-5 HAMPs."))
+    sections.append(hamp)
+
+    means = t[tables.MPCSI_MEANS]
+    mpcsi = Section("HAMP selection by MPCSI (paper Fig. 3, eq. 2–6)")
+    if not means.empty and "selected" in means:
+        chosen = means[means["selected"].astype(bool)]
+        mpcsi.tables.append(("Selected HAMPs", _numbers(chosen, ["task", "phase", "hamp",
+                                                                 "frequency", "mean_mpcsi"])))
+    src = save_figure(figures.plot_mpcsi(means if not means.empty else pd.DataFrame(
+        columns=["task", "phase", "hamp", "mean_mpcsi", "selected"])), out / "fig3_mpcsi.png")
+    mpcsi.figures.append((src.name, "Fig. 3: mean MPCSI of the top HAMPs per phase; the "
+                                    "selected HAMPs have a black frame."))
+    sections.append(mpcsi)
+
+    durations, bands, sat = t[tables.DURATIONS], t[tables.R_PHI_BANDS], t[tables.R_PHI_SATURATION]
+    dur = Section("Durations of the primitive elements (paper Fig. 4–6, eq. 7)")
+    if durations.empty:
+        dur.notes.append(f"no table {tables.DURATIONS}: run `hamp run` first")
+        durations = pd.DataFrame(columns=["task", "participant", "r_phi", "r_p", "r_o",
+                                          "delta_phi_rad", "r_d", "r_d1", "r_d2", "r_phi1",
+                                          "r_phi2"])
+    else:
+        if "status" in durations:
+            durations = durations[durations["status"] == "ok"]
+        summary = durations.groupby("task")[["r_phi", "r_p", "r_o"]].median().reset_index()
+        dur.tables.append(("Median duration ratios", summary))
+    if not sat.empty:
+        dur.tables.append(("Saturation of R_Φ (segmented fit, 95 % bootstrap interval)",
+                           _numbers(sat, ["task", "scope", "status", "n", "saturation_r_d",
+                                          "saturation_r_d_lo", "saturation_r_d_hi",
+                                          "saturation_r_phi"])))
+    for fig, name, caption in (
+            (figures.plot_duration_ratios(durations), "fig4_duration_ratios.png",
+             "Fig. 4: R_Φ, R_P, R_O histograms."),
+            (figures.plot_r_phi_vs_delta_phi(durations), "fig5_r_phi_delta_phi.png",
+             "Fig. 5: R_Φ against ΔΦ, all trials and two participants."),
+            (figures.plot_r_phi_vs_r_d(durations, bands if not bands.empty else pd.DataFrame(
+                columns=list(tables.R_PHI_BANDS_COLUMNS)), sat), "fig6_r_phi_r_d.png",
+             "Fig. 6: R_Φ against R_d, whole movement and per phase, with the fitted band "
+             "(lo–hi quantiles, median) and the saturation R_d.")):
+        dur.figures.append((save_figure(fig, out / name).name, caption))
+    sections.append(dur)
+
+    fitts = t[tables.FITTS]
+    law = Section("Fitts' law (eq. 8)")
+    if fitts.empty:
+        law.notes.append(f"no table {tables.FITTS}: run `hamp run` first")
+        fitts = pd.DataFrame(columns=list(tables.FITTS_COLUMNS))
+    else:
+        law.tables.append(("T = a + b log2(2A/W)", _numbers(
+            fitts, ["task", "status", "a", "a_lo", "a_hi", "b", "b_lo", "b_hi", "r2", "n",
+                    "W_m"])))
+    moves = movements if not movements.empty else pd.DataFrame(
+        columns=["task", "status", "A_m", "T_s", "target_width_m"])
+    src = save_figure(figures.plot_fitts(moves, fitts, config.fitts.default_width_m),
+                      out / "fitts.png")
+    law.figures.append((src.name, "Movement time against the index of difficulty, the "
+                                  "least-squares line and its 95 % interval (paper: a = "
+                                  "0.3625 s, b = 0.1325 s/bit)."))
+    sections.append(law)
+    return sections
+
+
+def comparison_section(con: duckdb.DuckDBPyConnection, model_path: str, out: Path, seed: int,
+                       animation: bool) -> Section:
+    """Fig. 10, Fig. 12, the comparison numbers and the GIF."""
+    from pipeline.evaluation.cli import (
+        TASK_ORDER,
+        compare_trial,
+        comparison_summary,
+        default_trial,
+        write_comparison,
+    )
+    from pipeline.model.io import load_model
+
+    section = Section("Human arm against HMP and MTPE (paper §6, Fig. 10 and Fig. 12)")
+    section.paragraphs.append(
+        "The human start and target are mapped into the robot base frame: the body frame "
+        "(forward, left, up) at the shoulder becomes the base frame at joint 2, and the "
+        "wrist offset from the shoulder is scaled by robot arm length / human arm length; "
+        "the task is raised in steps of 5 cm when the iiwa cannot reach the human's low "
+        "start. Numbers are on normalised time τ = (t − t0)/T.")
+    try:
+        model = load_model(model_path)
+    except HampError as exc:
+        section.notes.append(f"no comparison: {exc}")
+        return section
+    runs = []
+    for task in TASK_ORDER:
+        try:
+            runs.append(compare_trial(con, model, default_trial(con, task, ""), seed, ""))
+        except HampError as exc:
+            section.notes.append(f"{task}: no comparison: {exc}")
+    if not runs:
+        return section
+    written = write_comparison(runs, out)
+    summary = comparison_summary(runs)
+    for run in runs:
+        info = summary[run.task]
+        missing = info["mapping"].get("not_planned") or {}
+        for method, reason in missing.items():
+            section.notes.append(f"{run.task}: {method} could not be planned: {reason}")
+        metrics = run.result.metrics.copy()
+        section.tables.append((
+            f"{run.task}: trial {run.trial_id}, scale k = {info['mapping']['scale_k']:.2f}, "
+            f"lift {info['mapping']['lift_m']:.2f} m, durations "
+            + ", ".join(f"{k} {v:.2f} s" for k, v in info["duration_s"].items()), metrics))
+    section.figures.append((written["fig10"].name, "Fig. 10: RULA scores of the human arm and "
+                                                   "the robot (upper arm, forearm, wrist, total)."))
+    for run in runs:
+        section.figures.append((written[f"fig12_{run.task}"].name,
+                                f"Fig. 12: the first four joints, {run.task}; the area between "
+                                "joints 1 and 3 is shaded."))
+    if animation and "hmp" in runs[-1].robots:
+        from pipeline.reports.animation import animate_arms
+
+        run = runs[-1]
+        gif = animate_arms(run.human, run.robots["hmp"], out / "arms.gif",
+                           title=f"{run.task}: human (left) and robot HMP plan (right)")
+        section.figures.append((gif.name, "Animation: the human trial and the same task "
+                                          "planned for the robot."))
+    return section
+
+
+def handover_section(handover_dir: Path, out: Path, config: Config) -> tuple[Section,
+                                                                              dict[str, Any]]:
+    """The real handover through the analysis, its figure and findings."""
+    from pipeline.reports.handover import (
+        compute_handover,
+        handover_summary,
+        plot_handover,
+        read_handover,
+    )
+
+    section = Section("A real handover (KTH Motive sample)")
+    if not handover_dir.is_dir():
+        section.notes.append(f"{handover_dir}: handover sample not found; section skipped")
+        return section, {}
+    result = compute_handover(read_handover(handover_dir, config), config)
+    summary = handover_summary(result)
+    rows = []
+    for role, s in summary.items():
+        rows.append({"person": role, "task": s["task"], "status": s["status"],
+                     "t0_s": s["t0_s"], "T_s": s["T_s"], "T1_s": s["T1_s"], "A_m": s["A_m"],
+                     "ΔΦ_deg": s["delta_phi_deg"],
+                     "HAMP phase 1": s["hamps"].get("1"), "HAMP phase 2": s["hamps"].get("2"),
+                     "HAMP whole": s["hamps"].get("whole"),
+                     "mean RULA total": s["rula_mean_in_reach"]["total"]})
+    section.paragraphs.append(
+        "Giver and taker go through the same stages as the trials: the reach is found "
+        "around the peak fingertip speed, its movement window fitted, split at the peak "
+        "speed, typed frame by frame and merged into a HAMP per phase; RULA is scored over "
+        "the whole recording (the grey band is the reach).")
+    section.tables.append(("What the analysis found", pd.DataFrame(rows)))
+    src = save_figure(plot_handover(result), out / "handover.png")
+    section.figures.append((src.name, "Speeds with the primitive segments and the phase "
+                                      "boundary (top); RULA over time (bottom)."))
+    (out / "handover.json").write_text(json.dumps(summary, indent=2, ensure_ascii=False) + "\n",
+                                       encoding="utf-8")
+    return section, summary
+
+
+def build_report(db: str, model: str, out_dir: str | Path, *, animation: bool = True,
+                 handover_dir: Path | None = None, config: Config | None = None,
+                 seed: int = 0) -> Path:
+    """Make every figure and ``index.html`` in ``out_dir``; returns the page's path."""
+    from pipeline.evaluation.data import connect
+
+    config = config or Config()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with connect(db) as con:
+        sections = analysis_sections(con, out, config)
+        sections.append(comparison_section(con, model, out, seed, animation))
+    section, _ = handover_section(handover_dir or default_handover_dir(), out, config)
+    sections.append(section)
+    intro = [f"Database {db}, model {model}. Figures follow the paper's numbering; "
+             "tables of the paper are drawn as bar charts."]
+    page = out / "index.html"
+    page.write_text(render_index("HAMP analysis report", intro, sections), encoding="utf-8")
+    return page
+
+
+def cli_main(args: argparse.Namespace) -> int:
+    """``hamp report``: args ``db``, ``model``, ``out``, ``no_animation`` (and ``handover``)."""
+    handover = getattr(args, "handover", None)
+    page = build_report(args.db, args.model, args.out, animation=not args.no_animation,
+                        handover_dir=Path(handover) if handover else None,
+                        config=load_config(getattr(args, "config", None)))
+    n_png = len(list(Path(args.out).glob("*.png")))
+    print(f"wrote {page} ({n_png} figures)")
+    return 0
+
+
+__all__ = ["build_report", "cli_main", "default_handover_dir"]
