@@ -61,6 +61,7 @@ class PrimitivesConfig:
     o_floor_radps: float = 0.05
     min_segment_s: float = 0.05  # shorter segments merge into a neighbour
     profile_correction: bool = True  # extend active runs to the cosine-bell / min-jerk profile
+    profile_fit: bool = True  # then refine each widened run by a least-squares profile fit
 
 
 @dataclass(frozen=True)

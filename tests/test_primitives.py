@@ -33,7 +33,7 @@ def hamp_of(segments: pd.DataFrame, trial: str, scope: str) -> str:
 
 # tolerance: SPEC §3 asks for element durations within 2 % of the generated ones
 @pytest.mark.parametrize(("filtered", "noise_m"), [(False, 0.0), (True, 0.0), (True, 0.0003)])
-@pytest.mark.parametrize(("T_s", "phi_frac"), [(0.8, 0.7), (1.1, 0.55), (0.6, 0.85)])
+@pytest.mark.parametrize(("T_s", "phi_frac"), [(0.8, 0.7), (1.1, 0.55), (0.6, 0.85), (0.6, 0.7)])
 def test_element_durations_recovered_within_2_percent(T_s, phi_frac, filtered, noise_m):
     frames = make_trial_frames(T_s=T_s, phi=(0.0, phi_frac, 0.6), o=(0.0, 1.0, 1.2),
                                filtered=filtered, noise_m=noise_m, seed=5)
@@ -52,6 +52,23 @@ def test_element_durations_recovered_within_2_percent(T_s, phi_frac, filtered, n
     assert hamp_of(res.segments, "t1", "whole") == "ΦPO-PO"
     assert hamp_of(res.segments, "t1", "1") == "ΦPO"
     assert hamp_of(res.segments, "t1", "2") == "ΦPO-PO"
+
+
+@pytest.mark.parametrize("phi_s", [0.42, 0.6, 0.9])
+def test_profile_fit_beats_widening_alone_on_filtered_noisy_bells(phi_s):
+    # the 6 Hz filter widens a short bell's tails; the fit uses its whole shape.
+    # tolerance: the fit within 1 %; widening alone is allowed up to 4 %
+    errors = {}
+    for fit in (True, False):
+        e = []
+        for seed in range(4):
+            frames = make_trial_frames(T_s=1.0, phi=(0.1, phi_s, 0.5), filtered=True,
+                                       noise_m=0.0005, seed=seed)
+            _, res = analyse(frames, profile_fit=fit)
+            e.append(abs(res.element_durations["T_phi_s"].iloc[0] / phi_s - 1))
+        errors[fit] = max(e)
+    assert errors[True] < 0.01
+    assert errors[False] < 0.04
 
 
 def test_without_profile_correction_the_bell_is_cut_short():

@@ -121,25 +121,52 @@ def _interp_stacked(query_s: FloatArray, query_codes: IntArray, tt: FloatArray, 
 
 # --- the window ------------------------------------------------------------------------
 
-def _fit_minimum_jerk(t_s: FloatArray, v_mps: FloatArray,
-                      start: tuple[float, float, float]) -> tuple[float, float, bool]:
-    """Least-squares fit of :func:`minimum_jerk_speed` to one trial's speed samples."""
+def _unit_profile(profile: str, x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Unit-area speed shape g(x) on [0, 1] and dg/dx, both 0 outside (x clipped)."""
+    if profile == "minimum_jerk":  # eq. 13: 30 x²(1 − x)²
+        return 30.0 * x**2 * (1.0 - x) ** 2, 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)
+    if profile == "cosine_bell":  # eq. 11–12: 1 − cos 2πx
+        return 1.0 - np.cos(2.0 * np.pi * x), 2.0 * np.pi * np.sin(2.0 * np.pi * x)
+    raise ValueError(f"unknown speed profile {profile!r}")
+
+
+def fit_speed_profile(t_s: FloatArray, speed: FloatArray, start: tuple[float, float, float],
+                      profile: str = "minimum_jerk") -> tuple[float, float, bool]:
+    """Least-squares fit of a speed profile (A/T)·g((t − t0)/T) to one run of samples.
+
+    Parameters
+    ----------
+    t_s, speed
+        Sample times (s) and speeds (m/s or rad/s), shape (N,), N >= 4.
+    start
+        Initial (t0, T, A): onset (s), duration (s), area under the speed (m or rad).
+    profile
+        ``"minimum_jerk"`` (eq. 13, g = 30x²(1 − x)²) or ``"cosine_bell"`` (eq. 11–12,
+        g = 1 − cos 2πx).
+
+    Returns
+    -------
+    tuple
+        Fitted t0 (s), T (s), and whether the fit converged to a finite, positive T.
+        (``scipy.optimize.least_squares``, Levenberg–Marquardt, analytic Jacobian.)
+    """
 
     def residuals(p: FloatArray) -> FloatArray:
-        return minimum_jerk_speed(t_s, p[0], p[1], p[2]) - v_mps
+        g, _ = _unit_profile(profile, np.clip((t_s - p[0]) / p[1], 0.0, 1.0))
+        return p[2] / p[1] * g - speed
 
     def jacobian(p: FloatArray) -> FloatArray:
         t0, T, A = p
-        tau = np.clip((t_s - t0) / T, 0.0, 1.0)
-        g = 30.0 * tau**2 * (1.0 - tau) ** 2
-        dg = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)  # dg/dτ, 0 outside [0, 1]
-        return np.stack([-A / T**2 * dg, -A / T**2 * (g + tau * dg), g / T], axis=1)
+        x = np.clip((t_s - t0) / T, 0.0, 1.0)
+        g, dg = _unit_profile(profile, x)
+        return np.stack([-A / T**2 * dg, -A / T**2 * (g + x * dg), g / T], axis=1)
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        result = least_squares(residuals, np.asarray(start), jac=jacobian, method="lm")
+        result = least_squares(residuals, np.asarray(start, dtype=np.float64), jac=jacobian,
+                               method="lm")
     t0, T, _ = result.x
-    ok = bool(result.success) and np.isfinite(result.x).all() and T > 0
+    ok = bool(result.success) and bool(np.isfinite(result.x).all()) and T > 0
     return float(t0), float(T), ok
 
 
@@ -249,7 +276,7 @@ def compute_movements(frames: pd.DataFrame, trials: pd.DataFrame,
             if sel.sum() < 4:
                 continue
             area = float(np.trapezoid(vs[sel], ts[sel]))
-            f0, fT, fit_ok = _fit_minimum_jerk(ts[sel], vs[sel], (t0[i], T[i], area))
+            f0, fT, fit_ok = fit_speed_profile(ts[sel], vs[sel], (t0[i], T[i], area))
             if fit_ok and 0.5 * T[i] < fT < 2.0 * T[i]:
                 t0[i], T[i] = f0, fT
                 method[i] = "fit"

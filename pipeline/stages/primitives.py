@@ -6,8 +6,11 @@ noise floor). A threshold cuts the slow ends off every profile, so with ``profil
 each active run [a, b] (sub-frame crossings) is widened to the whole profile it is part of:
 a cosine bell (Φ, O; eq. 11–12) is above k·peak for a fraction 1 − arccos(1 − 2k)/π of its
 duration, a minimum-jerk speed (P; eq. 13) for 1 − 2τ_k (see :mod:`.movements`), so the run
-grows by x_k·(b − a)/(1 − 2x_k) at each end, k = threshold/peak (capped at 0.5). Widened runs
-are clipped to the window and overlapping runs united. T_Φ, T_P, T_O are the lengths of the
+grows by x_k·(b − a)/(1 − 2x_k) at each end, k = threshold/peak (capped at 0.5). With
+``profile_fit`` each widened run that does not already cover the window is then refined by a
+least-squares fit of its profile (onset, duration, area; :func:`.movements.fit_speed_profile`),
+which the low-pass filter's widened tails bias less than the threshold. Runs are clipped to
+the window and overlapping runs united. T_Φ, T_P, T_O are the lengths of the
 united runs; T_Φ1, T_Φ2 ... their overlaps with phase 1 = [t0, t0 + T1) and 2 = [t0 + T1, t0 + T].
 
 Primitive types and segments. A frame's type lists its active elements in the order Φ, P, O
@@ -34,6 +37,7 @@ from pipeline.config import PrimitivesConfig
 from pipeline.stages import Stage
 from pipeline.stages.movements import (
     cosine_bell_cut_fraction,
+    fit_speed_profile,
     group_starts,
     minimum_jerk_cut_fraction,
     read_arm_frames,
@@ -69,6 +73,8 @@ TYPES: dict[str, dict[str, str]] = {
                                for c in tables.ELEMENT_DURATIONS_COLUMNS},
 }
 _MAX_CUT_K = 0.5  # threshold/peak above this is not widened further (x_k = 1/4 for a bell)
+_FIT_MARGIN = 0.25  # frames this fraction of a run's duration either side enter its fit
+_COVER_TOLERANCE = 0.01  # a widened run this close to both window ends is not fitted
 
 
 class Primitives(NamedTuple):
@@ -84,20 +90,53 @@ class _Element(NamedTuple):
     column: str
     floor: float
     cut_fraction: Callable[[FloatArray], FloatArray]
+    profile: str  # speed profile name for movements.fit_speed_profile
 
 
 def _elements(config: PrimitivesConfig) -> tuple[_Element, ...]:
     return (
-        _Element("phi", "phi_speed_radps", config.phi_floor_radps, cosine_bell_cut_fraction),
-        _Element("p", "p_speed_mps", config.p_floor_mps, minimum_jerk_cut_fraction),
-        _Element("o", "o_speed_radps", config.o_floor_radps, cosine_bell_cut_fraction),
+        _Element("phi", "phi_speed_radps", config.phi_floor_radps, cosine_bell_cut_fraction,
+                 "cosine_bell"),
+        _Element("p", "p_speed_mps", config.p_floor_mps, minimum_jerk_cut_fraction,
+                 "minimum_jerk"),
+        _Element("o", "o_speed_radps", config.o_floor_radps, cosine_bell_cut_fraction,
+                 "cosine_bell"),
     )
 
 
-def _active_intervals(t: FloatArray, speed: FloatArray, codes: IntArray, in_window: FloatArray,
-                      t0: FloatArray, t1: FloatArray, element: _Element,
-                      config: PrimitivesConfig, span: float) -> tuple[FloatArray, FloatArray,
-                                                                      IntArray]:
+def _fit_runs(tt: FloatArray, speed: FloatArray, span: float, rc: IntArray, on: FloatArray,
+              off: FloatArray, t0: FloatArray, t1: FloatArray,
+              profile: str) -> tuple[FloatArray, FloatArray]:
+    """Refine widened runs [on, off] by a least-squares fit of the element's profile.
+
+    Only runs whose widened interval does not already cover the window (to within 1 % of its
+    duration at either end) are fitted: the result is clipped to the window anyway. A fit is
+    kept when it converges, its duration is within [0.5, 2] of the widened one and its onset
+    moves by less than half of that.
+    """
+    on, off = on.copy(), off.copy()
+    length = off - on
+    tol = _COVER_TOLERANCE * (t1[rc] - t0[rc])
+    todo = np.flatnonzero(((on > t0[rc] + tol) | (off < t1[rc] - tol))
+                          & (off > t0[rc]) & (on < t1[rc]))
+    lo = np.searchsorted(tt, on - _FIT_MARGIN * length + rc * span)
+    hi = np.searchsorted(tt, off + _FIT_MARGIN * length + rc * span, side="right")
+    for r in todo:  # one small least-squares problem per active run
+        if hi[r] - lo[r] < 6:
+            continue
+        ts = tt[lo[r]:hi[r]] - rc[r] * span
+        vs = speed[lo[r]:hi[r]]
+        area = float(np.trapezoid(vs, ts))
+        f0, fT, ok = fit_speed_profile(ts, vs, (on[r], length[r], area), profile)
+        if ok and 0.5 * length[r] < fT < 2.0 * length[r] and abs(f0 - on[r]) < 0.5 * length[r]:
+            on[r], off[r] = f0, f0 + fT
+    return on, off
+
+
+def _active_intervals(t: FloatArray, tt: FloatArray, speed: FloatArray, codes: IntArray,
+                      in_window: NDArray[np.bool_], t0: FloatArray, t1: FloatArray,
+                      element: _Element, config: PrimitivesConfig,
+                      span: float) -> tuple[FloatArray, FloatArray, IntArray]:
     """United active intervals of one element: stacked start, stacked end, trial code."""
     n_trials = t0.size
     peak = np.zeros(n_trials)
@@ -126,6 +165,8 @@ def _active_intervals(t: FloatArray, speed: FloatArray, codes: IntArray, in_wind
         x = element.cut_fraction(k)
         grow = x * (tb - ta) / (1.0 - 2.0 * x)
         ta, tb = ta - grow, tb + grow
+        if config.profile_fit:
+            ta, tb = _fit_runs(tt, speed, span, rc, ta, tb, t0, t1, element.profile)
     ta = np.maximum(ta, t0[rc])
     tb = np.minimum(tb, t1[rc])
     keep = tb > ta
@@ -281,7 +322,8 @@ def compute_primitives(frames: pd.DataFrame, movements: pd.DataFrame,
     durations = pd.DataFrame({"trial_id": ids.to_numpy()})
     for weight, element in zip((4, 2, 1), _elements(config), strict=True):
         speed = np.nan_to_num(frames[element.column].to_numpy(np.float64), nan=0.0)
-        a, b, rc = _active_intervals(t, speed, codes, in_window, t0, t1, element, config, span)
+        a, b, rc = _active_intervals(t, tt, speed, codes, in_window, t0, t1, element, config,
+                                     span)
         j = np.searchsorted(a, tt, side="right") - 1
         on = (j >= 0) & (tt <= b[np.maximum(j, 0)]) & in_window if a.size else in_window & False
         active[element.name] = on
