@@ -92,6 +92,18 @@ def test_skeleton_has_motive_21_joints_and_winter_proportions():
         x = by[key].offset[0]
         assert x < 0 and abs(-x / body.stature_m / WINTER_RATIOS[ratio] - 1) < 0.12
     assert by["LHand"].offset[0] > 0
+    # rest-pose FK: shoulders at ±0.259 H / 2, height 0.818 H (Winter); root at 0.530 H
+    motion = np.zeros((1, 3 + 3 * 21))
+    motion[0, 1] = body.hip_height_m
+    pos, _, _ = forward_kinematics(joints, motion)
+    names = [j.name for j in joints]
+    right, left = pos[0, names.index("RUArm")], pos[0, names.index("LUArm")]
+    np.testing.assert_allclose(right, [-body.shoulder_half_width_m, body.shoulder_height_m, 0.0],
+                               atol=1e-6)
+    np.testing.assert_allclose(left, right * [-1, 1, 1], atol=1e-6)
+    forward = np.cross(left - right, [0.0, 1.0, 0.0])  # docs/architecture.md "Frames"
+    np.testing.assert_allclose(forward / np.linalg.norm(forward), [0.0, 0.0, 1.0], atol=1e-12)
+    assert pos[0, names.index("RToe")][1] > 0 and pos[0, names.index("Head")][1] < body.stature_m
 
 
 def test_fbx_and_centimetre_options():

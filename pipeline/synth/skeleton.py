@@ -125,8 +125,9 @@ def build_skeleton(body: Body, naming: str = "motive", unit: str = "m",
     ab_y = body.hip_height_m + 0.045 * h
     neck_y = 0.835 * h
     head_y = WINTER_RATIOS["chin_height"] * h
-    clav_root = np.array([-0.02 * h, body.shoulder_height_m - 0.008 * h - chest_y, 0.0])
-    clav = np.array([-(body.shoulder_half_width_m - 0.02 * h), 0.008 * h, 0.0])
+    # left side; the right side mirrors x (toward −X)
+    clav_root = np.array([0.02 * h, body.shoulder_height_m - 0.008 * h - chest_y, 0.0])
+    clav = np.array([body.shoulder_half_width_m - 0.02 * h, 0.008 * h, 0.0])
     toe_y = body.ankle_height_m
     spec: list[tuple[str, str, Sequence[float], Sequence[float] | None]] = [
         ("Hip", "", (0.0, 0.0, 0.0), None),
