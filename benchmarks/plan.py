@@ -1,0 +1,124 @@
+"""Benchmark: time per plan (240 samples, 7 joints) for hmp and mtpe, vs numerical IK.
+
+Run: ``.venv/bin/python benchmarks/plan.py [--repeats N]``. The planners are timed end to end
+(``plan_motion``: postures, HAMP decision, durations, profiles, analytic arm-angle IK at every
+sample, speed check). For comparison the same 240 flange poses are solved by numerical IK
+with the arm angle left free: pybullet's ``calculateInverseKinematics`` (damped least
+squares, C++) and ikpy (scipy optimisation), each warm-started from the previous sample.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+# benchmarks/pipeline.py would shadow the package when this file runs as a script
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
+
+import numpy as np  # noqa: E402
+
+from pipeline.planner import plan_motion  # noqa: E402
+from pipeline.planner.kinematics import forward_kinematics  # noqa: E402
+from pipeline.planner.paper_model import paper_model  # noqa: E402
+
+START, TARGET = (0.7, 0.0, 0.45), (0.6, 0.35, 0.75, 0.3574, -0.0958, 0.8924, 0.2391)
+N_SAMPLES = 240
+
+
+def timed(fn, repeats):
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), min(times), out
+
+
+def pybullet_ik(poses, q0):
+    import pybullet
+    import pybullet_data
+
+    client = pybullet.connect(pybullet.DIRECT)
+    robot = pybullet.loadURDF(f"{pybullet_data.getDataPath()}/kuka_iiwa/model.urdf",
+                              useFixedBase=True, physicsClientId=client)
+
+    def solve():
+        q = q0.copy()
+        out = np.empty((poses.shape[0], 7))
+        for i, pose in enumerate(poses):  # one numerical solve per sample
+            for j in range(7):
+                pybullet.resetJointState(robot, j, float(q[j]), physicsClientId=client)
+            link7 = pose[:3, 3] - 0.045 * pose[:3, 2]  # the URDF ends 0.045 m short
+            w, x, y, z = _quaternion(pose[:3, :3])
+            q = np.array(pybullet.calculateInverseKinematics(
+                robot, 6, link7.tolist(), [x, y, z, w], maxNumIterations=100,
+                residualThreshold=1e-6, physicsClientId=client))
+            out[i] = q
+        return out
+
+    return solve, lambda: pybullet.disconnect(client)
+
+
+def ikpy_ik(poses, q0):
+    import ikpy.chain
+    import pybullet_data
+
+    chain = ikpy.chain.Chain.from_urdf_file(
+        f"{pybullet_data.getDataPath()}/kuka_iiwa/model.urdf",
+        base_elements=["lbr_iiwa_link_0"], active_links_mask=[False] + [True] * 7)
+
+    def solve():
+        q = np.concatenate([[0.0], q0])
+        out = np.empty((poses.shape[0], 7))
+        for i, pose in enumerate(poses):
+            link7 = pose[:3, 3] - 0.045 * pose[:3, 2]
+            q = chain.inverse_kinematics(link7, pose[:3, :3], orientation_mode="all",
+                                         initial_position=q)
+            out[i] = q[1:]
+        return out
+
+    return solve
+
+
+def _quaternion(rot):
+    from scipy.spatial.transform import Rotation
+
+    x, y, z, w = Rotation.from_matrix(rot).as_quat()
+    return w, x, y, z
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--no-ikpy", action="store_true", help="skip the (slow) ikpy run")
+    args = parser.parse_args()
+    model = paper_model()
+    first = plan_motion(model, "delivery", START, TARGET)
+    rate_hz = (N_SAMPLES - 1) / first.info["duration_s"]
+    print(f"pose pair: {START} -> {TARGET}, rate {rate_hz:.2f} Hz")
+    for method in ("hmp", "mtpe"):
+        med, best, motion = timed(lambda m=method: plan_motion(model, "delivery", START, TARGET,
+                                                               method=m, rate_hz=rate_hz),
+                                  args.repeats)
+        print(f"{method:5s}: {motion.q_rad.shape[0]} samples x {motion.q_rad.shape[1]} joints, "
+              f"median {med * 1e3:.2f} ms, best {best * 1e3:.2f} ms per plan "
+              f"(stretch {motion.info['stretch_factor']:.3f})")
+    poses = forward_kinematics(motion.q_rad)
+    solve, close = pybullet_ik(poses, first.q_rad[0])
+    med, best, q = timed(solve, max(3, args.repeats // 10))
+    err = np.abs(forward_kinematics(q)[:, :3, 3] - poses[:, :3, 3]).max()
+    print(f"pybullet calculateInverseKinematics: median {med * 1e3:.2f} ms per {N_SAMPLES} "
+          f"poses (max position error {err * 1e3:.3f} mm, arm angle free)")
+    close()
+    if not args.no_ikpy:
+        med, best, q = timed(ikpy_ik(poses, first.q_rad[0]), 1)
+        err = np.abs(forward_kinematics(q)[:, :3, 3] - poses[:, :3, 3]).max()
+        print(f"ikpy inverse_kinematics: {med * 1e3:.1f} ms per {N_SAMPLES} poses "
+              f"(max position error {err * 1e3:.3f} mm, arm angle free)")
+
+
+if __name__ == "__main__":
+    main()
