@@ -1,0 +1,166 @@
+"""Report figures from hand-made tables, the HTML page, and ``hamp report`` end to end."""
+
+from __future__ import annotations
+
+import argparse
+import html as html_lib
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib.figure import Figure
+
+from pipeline.cli import main
+from pipeline.reports import figures
+from pipeline.reports.cli import cli_main
+from pipeline.reports.html import Section, render_index, table_html
+
+RNG = np.random.default_rng(0)
+
+
+def _png_ok(fig: Figure, path: Path) -> None:
+    out = figures.save_figure(fig, path)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert out.stat().st_size > 5_000  # a drawn figure, not an empty canvas
+
+
+@pytest.fixture
+def hamp_frequencies() -> pd.DataFrame:
+    rows = []
+    for task in ("pickup", "delivery"):
+        for scope in ("whole", "1", "2"):
+            for rank, (hamp, f) in enumerate((("ΦPO-PO", 0.5), ("ΦPO", 0.3), ("PO-ΦPO", 0.2)), 1):
+                rows.append({"task": task, "scope": scope, "hamp": hamp, "count": 10 * f,
+                             "frequency": f, "rank": rank})
+    return pd.DataFrame(rows)
+
+
+def test_hamp_tables_draw_the_top_rows_in_order(hamp_frequencies: pd.DataFrame,
+                                                tmp_path: Path) -> None:
+    for name in ("I", "II", "III"):
+        fig = figures.plot_hamp_table(hamp_frequencies, name, n=2)
+        ax = fig.axes[0]
+        labels = [t.get_text() for t in ax.get_yticklabels()]
+        assert labels == ["ΦPO-PO", "ΦPO"]  # top two by frequency, most frequent on top
+        widths = sorted(p.get_width() for p in ax.patches)
+        np.testing.assert_allclose(widths, [30.0, 50.0])  # percent
+        _png_ok(fig, tmp_path / f"table_{name}.png")
+
+
+def test_mpcsi_marks_the_selected_hamp(tmp_path: Path) -> None:
+    means = pd.DataFrame([
+        {"task": t, "phase": p, "hamp": h, "mean_mpcsi": v, "selected": h == "ΦPO"}
+        for t in ("pickup", "delivery") for p in ("1", "2")
+        for h, v in (("ΦPO", 0.95), ("PO-ΦPO", 0.9), ("P-ΦPO", 0.8))])
+    fig = figures.plot_mpcsi(means)
+    ax = fig.axes[0]
+    framed = [p.get_linewidth() for p in ax.patches]
+    assert framed[0] == pytest.approx(2.5) and all(w < 2.5 for w in framed[1:])
+    _png_ok(fig, tmp_path / "fig3.png")
+
+
+def _durations(n: int = 120) -> pd.DataFrame:
+    r_d = RNG.uniform(0.0, 2.5, n)
+    return pd.DataFrame({
+        "trial_id": [f"t{i}" for i in range(n)], "participant": RNG.choice(["P1", "P2"], n),
+        "task": RNG.choice(["pickup", "delivery"], n), "status": "ok",
+        "r_phi": np.minimum(0.5 + 0.25 * r_d, 0.92), "r_p": RNG.uniform(0.9, 1.0, n),
+        "r_o": RNG.uniform(0.9, 1.0, n), "r_phi1": RNG.uniform(0.8, 1.0, n),
+        "r_phi2": RNG.uniform(0.4, 0.8, n), "delta_phi_rad": RNG.uniform(0.0, 1.0, n),
+        "r_d": r_d, "r_d1": r_d, "r_d2": r_d})
+
+
+def test_duration_figures(tmp_path: Path) -> None:
+    durations = _durations()
+    bands = pd.DataFrame([{"task": t, "scope": s, "knot": k, "r_d": x, "lo": 0.45 + 0.25 * x,
+                           "median": 0.5 + 0.25 * x, "hi": 0.55 + 0.25 * x}
+                          for t in ("pickup", "delivery") for s in ("whole", "1", "2")
+                          for k, x in enumerate(np.linspace(0, 2.5, 6))])
+    saturation = pd.DataFrame([{"task": "pickup", "scope": "whole", "saturation_r_d": 1.68,
+                                "saturation_r_d_lo": 1.5, "saturation_r_d_hi": 1.9}])
+    fig = figures.plot_duration_ratios(durations)
+    assert len(fig.axes) == 2
+    _png_ok(fig, tmp_path / "fig4.png")
+    fig = figures.plot_r_phi_vs_delta_phi(durations)
+    titles = sorted(ax.get_title().split()[-1] for ax in fig.axes[2:])
+    assert titles == ["P1", "P2"]  # the two participants with most trials
+    _png_ok(fig, tmp_path / "fig5.png")
+    fig = figures.plot_r_phi_vs_r_d(durations, bands, saturation)
+    assert len(fig.axes) == 6
+    lines = [ln.get_xdata()[0] for ln in fig.axes[0].get_lines()
+             if ln.get_linestyle() == "--"]
+    assert lines == [pytest.approx(1.68)]
+    _png_ok(fig, tmp_path / "fig6.png")
+
+
+def test_fitts_line_and_band(tmp_path: Path) -> None:
+    a_m = RNG.uniform(0.1, 0.6, 80)
+    t_s = 0.36 + 0.13 * np.log2(2 * a_m / 0.02) + RNG.normal(0, 0.02, 80)
+    movements = pd.DataFrame({"task": "pickup", "status": "ok", "A_m": a_m, "T_s": t_s,
+                              "target_width_m": np.nan})
+    fitts = pd.DataFrame([{"task": "pickup", "a": 0.36, "b": 0.13, "a_lo": 0.3, "a_hi": 0.4,
+                           "b_lo": 0.12, "b_hi": 0.14, "r2": 0.9}])
+    fig = figures.plot_fitts(movements, fitts)
+    line = fig.axes[0].get_lines()[0]
+    x, y = line.get_xdata(), line.get_ydata()
+    np.testing.assert_allclose(y, 0.36 + 0.13 * np.asarray(x), rtol=1e-12)
+    _png_ok(fig, tmp_path / "fitts.png")
+
+
+def test_rula_and_joint_figures(tmp_path: Path) -> None:
+    scores = pd.DataFrame({"upper_arm": [1, 2, 3], "lower_arm": [1, 1, 2], "wrist": [2, 2, 3],
+                           "total": [4, 5, 8]})
+    fig = figures.plot_rula_series({"human": scores, "hmp": scores + 1}, boundary=1.0)
+    assert len(fig.axes) == 4
+    _png_ok(fig, tmp_path / "fig10.png")
+    t = np.linspace(0, 1, 50)
+    q = np.column_stack([np.sin(t * k) for k in range(1, 8)])
+    fig = figures.plot_joint_trajectories({"hmp": t, "mtpe": t}, {"hmp": q, "mtpe": -q})
+    assert len(fig.axes) == 2 and len(fig.axes[0].get_lines()) == 4
+    _png_ok(fig, tmp_path / "fig12.png")
+
+
+def test_html_page_escapes_and_lists_everything() -> None:
+    frame = pd.DataFrame({"task": ["pickup"], "a": [0.36251], "n": [12]})
+    page = render_index("T <1>", ["intro & more"], [
+        Section("Fitts", paragraphs=["p"], figures=[("fitts.png", "cap")],
+                tables=[("numbers", frame)], notes=["missing: x"])])
+    assert "T &lt;1&gt;" in page and "intro &amp; more" in page
+    assert '<img src="fitts.png"' in page and "missing: x" in page
+    assert "0.363" in table_html(frame)
+
+
+# --- end to end on a small generated data set -------------------------------------------
+
+@pytest.fixture(scope="module")
+def small_dataset(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("demo")
+    raw, db, model = root / "raw", root / "hamp.duckdb", root / "model.json"
+    assert main(["synth", "--out", str(raw), "--preset", "demo", "--seed", "3", "--no-progress",
+                 "--set", "pickup.n_participants=2", "--set", "delivery.n_participants=2",
+                 "--set", "pickup.target_ids=1,11,21,31,41,51,61,71,81,91,101",
+                 "--set", "delivery.target_ids=1,8,15"]) == 0
+    assert main(["run", "--raw", str(raw), "--db", str(db), "--model", str(model),
+                 "--workers", "1", "--no-progress"]) == 0
+    return {"root": root, "db": db, "model": model}
+
+
+def test_hamp_report_end_to_end(small_dataset: dict[str, Path], tmp_path: Path) -> None:
+    out = tmp_path / "reports"
+    args = argparse.Namespace(db=str(small_dataset["db"]), model=str(small_dataset["model"]),
+                              out=str(out), no_animation=True, handover=str(tmp_path / "none"))
+    assert cli_main(args) == 0
+    page = (out / "index.html").read_text(encoding="utf-8")
+    for name in ("table_I.png", "table_II.png", "table_III.png", "fig3_mpcsi.png",
+                 "fig4_duration_ratios.png", "fig5_r_phi_delta_phi.png", "fig6_r_phi_r_d.png",
+                 "fitts.png"):
+        assert (out / name).stat().st_size > 5_000, name
+        assert f'src="{name}"' in page, name
+    # every figure the page shows exists; missing parts are stated, not silently dropped
+    for src in re.findall(r'<img src="([^"]+)"', page):
+        assert (out / html_lib.unescape(src)).is_file(), src
+    assert "handover sample not found" in page
+    comparison = "fig10_rula.png" in page
+    assert comparison or "no comparison" in page
