@@ -103,7 +103,7 @@ def shoulder_wrist(pose: ArrayLike) -> tuple[FloatArray, FloatArray]:
     return s, w
 
 
-def elbow_joint_rad(x_sw: FloatArray, gc4: int) -> FloatArray:
+def elbow_joint_rad(x_sw: FloatArray, gc4: int | NDArray[np.int_]) -> FloatArray:
     """q4 from the shoulder–wrist vectors (N, 3); :class:`PlanningError` when out of reach."""
     dist = np.linalg.norm(x_sw, axis=-1)
     cos4 = (dist**2 - D_SE_M**2 - D_EW_M**2) / (2.0 * D_SE_M * D_EW_M)
@@ -130,25 +130,36 @@ def reference_shoulder_rotation(x_sw: FloatArray, q4: FloatArray) -> FloatArray:
     return _r03(q1, q2, np.zeros_like(q1))
 
 
-def arm_angle_coefficients(pose: ArrayLike, gc4: int) -> dict[str, FloatArray]:
+GcLike = tuple[int, int, int] | NDArray[np.int_]
+
+
+def _gc_rows(gc: GcLike, n: int) -> NDArray[np.int_]:
+    """Global configurations as an (n, 3) array of ±1 (one GC for all, or one per row)."""
+    rows = np.broadcast_to(np.asarray(gc, dtype=np.int_), (n, 3))
+    return np.asarray(rows, dtype=np.int_)
+
+
+def arm_angle_coefficients(pose: ArrayLike, gc: GcLike) -> dict[str, FloatArray]:
     """Shimizu's coefficient matrices of a flange pose: R_03 and R_47 as functions of ψ.
 
     Parameters
     ----------
     pose
         Flange poses in the base frame, shape (N, 4, 4) or (4, 4).
-    gc4
-        Sign of q4 (+1 or −1).
+    gc
+        Global configuration (sign q2, sign q4, sign q6), shape (3,) or one per pose (N, 3).
 
     Returns
     -------
     dict
-        ``As, Bs, Cs, Aw, Bw, Cw`` (N, 3, 3), ``q4`` (N,), ``u`` (N, 3) unit SW, ``S``, ``W``.
+        ``As, Bs, Cs, Aw, Bw, Cw`` (N, 3, 3), ``q4`` (N,), ``u`` (N, 3) unit SW, ``S``, ``W``
+        and ``gc`` (N, 3).
     """
     t = _as_poses(pose)
+    gcs = _gc_rows(gc, t.shape[0])
     s, w = shoulder_wrist(t)
     x_sw = w - s
-    q4 = elbow_joint_rad(x_sw, gc4)
+    q4 = elbow_joint_rad(x_sw, gcs[:, 1])
     u = x_sw / np.linalg.norm(x_sw, axis=-1, keepdims=True)
     r_ref = reference_shoulder_rotation(x_sw, q4)
     k = _skew(u)
@@ -159,14 +170,13 @@ def arm_angle_coefficients(pose: ArrayLike, gc4: int) -> dict[str, FloatArray]:
     r07 = t[:, :3, :3]
     a_w, b_w, c_w = (r34_t @ np.swapaxes(m, -1, -2) @ r07 for m in (a_s, b_s, c_s))
     return {"As": a_s, "Bs": b_s, "Cs": c_s, "Aw": a_w, "Bw": b_w, "Cw": c_w, "q4": q4,
-            "u": u, "S": s, "W": w}
+            "u": u, "S": s, "W": w, "gc": gcs.astype(np.float64)}
 
 
-def _joints_from_coefficients(coef: dict[str, FloatArray], psi: FloatArray,
-                              gc: tuple[int, int, int]) -> FloatArray:
+def _joints_from_coefficients(coef: dict[str, FloatArray], psi: FloatArray) -> FloatArray:
     """Joint vectors for ψ of shape (N,) or (N, M) (broadcast over poses N), → (..., 7)."""
-    gc2, _, gc6 = gc
     extra = (slice(None),) + (None,) * (psi.ndim - 1)
+    gc2, gc6 = coef["gc"][:, 0][extra], coef["gc"][:, 2][extra]
     sp, cp = np.sin(psi)[..., None, None], np.cos(psi)[..., None, None]
     r03 = coef["As"][extra] * sp + coef["Bs"][extra] * cp + coef["Cs"][extra]
     r47 = coef["Aw"][extra] * sp + coef["Bw"][extra] * cp + coef["Cw"][extra]
@@ -208,8 +218,8 @@ def inverse_kinematics(pose: ArrayLike, psi_rad: ArrayLike, gc: tuple[int, int, 
     """
     t = _as_poses(pose)
     psi = np.broadcast_to(np.asarray(psi_rad, dtype=np.float64), (t.shape[0],))
-    coef = arm_angle_coefficients(t, gc[1])
-    q = _joints_from_coefficients(coef, psi, gc)
+    coef = arm_angle_coefficients(t, gc)
+    q = _joints_from_coefficients(coef, psi)
     if check_limits:
         over = np.abs(q) > Q_LIMIT_RAD + 1e-12
         if over.any():
@@ -235,7 +245,7 @@ def arm_angle(q: ArrayLike) -> FloatArray:
     return np.asarray(np.arctan2(sin, cos), dtype=np.float64)
 
 
-def swivel_offset_rad(pose: ArrayLike, gc4: int) -> FloatArray:
+def swivel_offset_rad(pose: ArrayLike, gc4: int | NDArray[np.int_]) -> FloatArray:
     """Φ° = the SPEC §2 swivel angle of the reference-plane elbow, so that Φ = Φ° + ψ.
 
     Parameters
@@ -257,7 +267,8 @@ def swivel_offset_rad(pose: ArrayLike, gc4: int) -> FloatArray:
     return swivel_angle(s, e_ref, w, UP, unwrap=False)
 
 
-def arm_angle_from_swivel(phi_rad: ArrayLike, pose: ArrayLike, gc4: int) -> FloatArray:
+def arm_angle_from_swivel(phi_rad: ArrayLike, pose: ArrayLike, gc4: int | NDArray[np.int_]
+                          ) -> FloatArray:
     """ψ = Φ − Φ°(W), wrapped to (−π, π], for wanted human swivel angles Φ (N,)."""
     psi = np.asarray(phi_rad, dtype=np.float64) - swivel_offset_rad(pose, gc4)
     return np.asarray(np.angle(np.exp(1j * psi)), dtype=np.float64)
@@ -274,14 +285,13 @@ def joints_on_arm_angle_grid(pose: ArrayLike, psi_grid_rad: ArrayLike,
     """Joint vectors for every pose × every ψ of a grid: shape (N, M, 7)."""
     t = _as_poses(pose)
     grid = np.asarray(psi_grid_rad, dtype=np.float64)
-    coef = arm_angle_coefficients(t, gc[1])
+    coef = arm_angle_coefficients(t, gc)
     psi = np.broadcast_to(grid, (t.shape[0], grid.size))
-    return _joints_from_coefficients(coef, psi, gc)
+    return _joints_from_coefficients(coef, psi)
 
 
-def _feasible(coef: dict[str, FloatArray], psi: FloatArray, gc: tuple[int, int, int]
-              ) -> NDArray[np.bool_]:
-    q = _joints_from_coefficients(coef, psi, gc)
+def _feasible(coef: dict[str, FloatArray], psi: FloatArray) -> NDArray[np.bool_]:
+    q = _joints_from_coefficients(coef, psi)
     return np.all(np.abs(q) <= Q_LIMIT_RAD, axis=-1)
 
 
@@ -312,10 +322,10 @@ def feasible_arm_angle_intervals(pose: ArrayLike, gc: tuple[int, int, int],
         Per pose, an array (K, 2) of intervals (rad), K = 0 when the GC cannot reach it.
     """
     t = _as_poses(pose)
-    coef = arm_angle_coefficients(t, gc[1])
+    coef = arm_angle_coefficients(t, gc)
     step = 2.0 * np.pi / n_grid
     grid = -np.pi + step * np.arange(n_grid)
-    ok = _feasible(coef, np.broadcast_to(grid, (t.shape[0], n_grid)), gc)
+    ok = _feasible(coef, np.broadcast_to(grid, (t.shape[0], n_grid)))
     nxt = np.roll(ok, -1, axis=1)
     rise_i, rise_j = np.nonzero(~ok & nxt)  # infeasible at j, feasible at j+1: a start
     fall_i, fall_j = np.nonzero(ok & ~nxt)  # feasible at j, infeasible at j+1: an end
@@ -326,7 +336,7 @@ def feasible_arm_angle_intervals(pose: ArrayLike, gc: tuple[int, int, int],
         sub = {k: v[rows] for k, v in coef.items()}
         for _ in range(n_bisect):  # bisection steps, vectorised over every boundary
             mid = 0.5 * (lo + hi)
-            f = _feasible(sub, mid, gc)
+            f = _feasible(sub, mid)
             inside = f if rising else ~f
             hi = np.where(inside, mid, hi)
             lo = np.where(inside, lo, mid)
@@ -346,7 +356,7 @@ def feasible_arm_angle_intervals(pose: ArrayLike, gc: tuple[int, int, int],
     return out
 
 
-def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: tuple[int, int, int],
+def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLike,
                                   margin_rad: float = 0.0, n_grid: int = 360,
                                   n_bisect: int = 24) -> FloatArray:
     """Per pose, ψ itself when feasible, otherwise the nearest feasible arm angle.
@@ -363,7 +373,7 @@ def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: tuple
     psi_rad
         Wanted arm angles, shape (N,).
     gc
-        Global configuration.
+        Global configuration, (3,) or one per pose (N, 3).
     margin_rad, n_grid, n_bisect
         Inward margin, grid size and bisection steps.
 
@@ -375,15 +385,15 @@ def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: tuple
     """
     t = _as_poses(pose)
     psi = np.broadcast_to(np.asarray(psi_rad, dtype=np.float64), (t.shape[0],)).copy()
-    coef = arm_angle_coefficients(t, gc[1])
-    ok = _feasible(coef, psi, gc)
+    coef = arm_angle_coefficients(t, gc)
+    ok = _feasible(coef, psi)
     if ok.all():
         return psi
     bad = np.flatnonzero(~ok)
     sub = {k: v[bad] for k, v in coef.items()}
     step = 2.0 * np.pi / n_grid
     grid = -np.pi + step * np.arange(n_grid)
-    feasible = _feasible(sub, np.broadcast_to(grid, (bad.size, n_grid)), gc)
+    feasible = _feasible(sub, np.broadcast_to(grid, (bad.size, n_grid)))
     dist = np.angle(np.exp(1j * (grid[None, :] - psi[bad, None])))
     dist_masked = np.where(feasible, np.abs(dist), np.inf)
     j = np.argmin(dist_masked, axis=1)
@@ -395,9 +405,9 @@ def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: tuple
     outside = inside - direction * np.minimum(step, np.abs(d))
     for _ in range(n_bisect):  # bisection steps, vectorised over the projected poses
         mid = 0.5 * (inside + outside)
-        f = _feasible(sub, mid, gc)
+        f = _feasible(sub, mid)
         inside, outside = np.where(f, mid, inside), np.where(f, outside, mid)
     moved = inside + direction * margin_rad
-    result = np.where(_feasible(sub, moved, gc), moved, inside)
+    result = np.where(_feasible(sub, moved), moved, inside)
     psi[bad] = np.where(found, result, np.nan)
     return np.asarray(psi, dtype=np.float64)

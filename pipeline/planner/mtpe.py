@@ -87,12 +87,12 @@ def minimum_energy_arm_angle(pose: ArrayLike, gc: tuple[int, int, int], n_grid: 
         Shape (N,) each; NaN / +∞ where no ψ on the grid is feasible.
     """
     t = np.asarray(pose, dtype=np.float64).reshape(-1, 4, 4)
-    coef = arm_angle_coefficients(t, gc[1])
+    coef = arm_angle_coefficients(t, gc)
     step = 2.0 * np.pi / n_grid
     grid = -np.pi + step * np.arange(n_grid)
 
     def energy(psi: FloatArray) -> FloatArray:
-        q = _joints_from_coefficients(coef, psi, gc)
+        q = _joints_from_coefficients(coef, psi)
         e = potential_energy_j(q)
         return np.where(np.all(np.abs(q) <= Q_LIMIT_RAD, axis=-1), e, np.inf)
 

@@ -309,15 +309,19 @@ def static_posture_candidates(poses: FloatArray, phi_wanted_rad: FloatArray
         One entry per GC that reaches all three poses, sorted by the total move
         Σ|Φ_robot − Φ_wanted| (0 when the human-like postures are feasible).
     """
+    n_gc = len(GLOBAL_CONFIGURATIONS)
+    gcs = np.repeat(np.asarray(GLOBAL_CONFIGURATIONS), poses.shape[0], axis=0)
+    poses_all = np.tile(poses, (n_gc, 1, 1))  # every GC × every pose in one batch
+    wanted = np.tile(phi_wanted_rad, n_gc)
+    psi_wanted = arm_angle_from_swivel(wanted, poses_all, gcs[:, 1])
+    psi = project_to_feasible_arm_angle(poses_all, psi_wanted, gcs, FEASIBLE_MARGIN_RAD)
+    phi = (wanted + _wrap(psi - psi_wanted)).reshape(n_gc, -1)
     out = []
-    for gc in GLOBAL_CONFIGURATIONS:
-        psi_wanted = arm_angle_from_swivel(phi_wanted_rad, poses, gc[1])
-        psi = project_to_feasible_arm_angle(poses, psi_wanted, gc, FEASIBLE_MARGIN_RAD)
-        if not np.all(np.isfinite(psi)):
+    for k, gc in enumerate(GLOBAL_CONFIGURATIONS):
+        if not np.all(np.isfinite(phi[k])):
             continue
-        phi = phi_wanted_rad + _wrap(psi - psi_wanted)
-        cost = float(np.sum(np.abs(phi - phi_wanted_rad)))
-        out.append(_Postures(gc, (float(phi[0]), float(phi[1]), float(phi[2])), cost))
+        cost = float(np.sum(np.abs(phi[k] - phi_wanted_rad)))
+        out.append(_Postures(gc, (float(phi[k, 0]), float(phi[k, 1]), float(phi[k, 2])), cost))
     return sorted(out, key=lambda c: c.cost_rad)
 
 
