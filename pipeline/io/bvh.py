@@ -26,7 +26,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.errors import InputError
-from pipeline.kinematics.rotations import matrix_from_intrinsic_euler
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -104,7 +103,7 @@ class BvhRecording:
 
 
 def _decode(path: Path, data: bytes) -> str:
-    if not data.strip():
+    if not data or data.isspace():  # isspace stops at the first other byte
         raise InputError(str(path), "empty file")
     if b"\x00" in data:
         raise InputError(str(path), "binary data (NUL bytes), not BVH text")
@@ -112,7 +111,9 @@ def _decode(path: Path, data: bytes) -> str:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise InputError(str(path), f"not UTF-8 text (byte {exc.start})") from exc
-    return text.replace("\r\n", "\n").replace("\r", "\n")
+    if "\r" in text:
+        text = text.replace("\r\n", "\n").replace("\r", "\n")
+    return text
 
 
 def _scan_header(path: str, header: str) -> list[tuple[str, str, FloatArray]]:
@@ -213,7 +214,7 @@ def _skeleton_from_bvhio(path: str, offsets: list[tuple[str, str, FloatArray]]) 
 
 def _tokenise_motion(path: str, body: str, first_line: int, n_channels: int) -> FloatArray:
     """All frame lines as one (N, C) float64 array, by a single ``numpy.loadtxt`` call."""
-    if not body.strip():
+    if not body or body.isspace():
         return np.zeros((0, n_channels))
     try:
         values = np.loadtxt(io.StringIO(body), dtype=np.float64, comments=None, ndmin=2)
@@ -306,6 +307,19 @@ def _required_joints(skeleton: BvhSkeleton, joints: Sequence[int]) -> list[int]:
     return sorted(needed)
 
 
+def _turn_columns(r: FloatArray, axis: int, angles_rad: FloatArray) -> None:
+    """In place ``R ← R @ R_axis(θ)`` for stacked matrices in (3, 3, N) layout.
+
+    Right-multiplying by an elementary rotation mixes only the two columns ⟂ the axis, so
+    each channel costs four multiplications per frame instead of a full 3×3 product.
+    """
+    j, k = (axis + 1) % 3, (axis + 2) % 3
+    c, s = np.cos(angles_rad), np.sin(angles_rad)
+    col_j = r[:, j] * c + r[:, k] * s
+    r[:, k] = r[:, k] * c - r[:, j] * s
+    r[:, j] = col_j
+
+
 def forward_kinematics(
     recording: BvhRecording,
     joints: Sequence[int] | None = None,
@@ -316,7 +330,9 @@ def forward_kinematics(
     For each joint (parents first): ``R_local = Π R_axis(θ)`` over its rotation channels in
     file order (intrinsic), ``t_local`` = OFFSET with position channels replacing their
     components; ``R_world = R_parent_world @ R_local`` and
-    ``p_world = p_parent_world + R_parent_world @ t_local``.
+    ``p_world = p_parent_world + R_parent_world @ t_local``. Internally matrices are kept as
+    (3, 3, N) so that each rotation channel is applied to the parent's world rotation as a
+    column mix (:func:`_turn_columns`), vectorised over frames.
 
     Parameters
     ----------
@@ -334,29 +350,34 @@ def forward_kinematics(
     """
     skeleton = recording.skeleton
     values = recording.values if frames is None else recording.values[frames]
+    columns = np.ascontiguousarray(values.T)  # (C, N): one row per channel
     n = values.shape[0]
     wanted = list(range(len(skeleton.names))) if joints is None else [int(j) for j in joints]
-    world_p: dict[int, FloatArray] = {}
-    world_r: dict[int, FloatArray] = {}
+    world_p: dict[int, FloatArray] = {}  # (3, N)
+    world_r: dict[int, FloatArray] = {}  # (3, 3, N)
+    identity = np.eye(3)[:, :, None]
     for j in _required_joints(skeleton, wanted):
         chans = skeleton.channels[j]
         start = int(skeleton.channel_start[j])
-        rot_cols = [start + i for i, c in enumerate(chans) if c.endswith("rotation")]
-        axes = "".join(c[0] for c in chans if c.endswith("rotation"))
-        r_local = matrix_from_intrinsic_euler(axes, values[:, rot_cols])
-        t_local = np.broadcast_to(skeleton.offsets[j], (n, 3)).copy()
+        t_local = np.repeat(skeleton.offsets[j][:, None], n, axis=1)
         for i, c in enumerate(chans):
             if c.endswith("position"):
-                t_local[:, _AXIS[c[0]]] = values[:, start + i]
+                t_local[_AXIS[c[0]]] = columns[start + i]
         parent = int(skeleton.parents[j])
         if parent < 0:
-            world_p[j], world_r[j] = t_local, r_local
+            p = t_local
+            r = np.repeat(identity, n, axis=2)
         else:
             r_parent = world_r[parent]
-            world_p[j] = world_p[parent] + np.einsum("nij,nj->ni", r_parent, t_local)
-            world_r[j] = np.matmul(r_parent, r_local)
-    positions = np.stack([world_p[j] for j in wanted], axis=1)
-    rotations = np.stack([world_r[j] for j in wanted], axis=1)
+            p = world_p[parent] + (r_parent[:, 0] * t_local[0] + r_parent[:, 1] * t_local[1]
+                                   + r_parent[:, 2] * t_local[2])
+            r = r_parent.copy()
+        for i, c in enumerate(chans):
+            if c.endswith("rotation"):
+                _turn_columns(r, _AXIS[c[0]], np.radians(columns[start + i]))
+        world_p[j], world_r[j] = p, r
+    positions = np.stack([world_p[j].T for j in wanted], axis=1)
+    rotations = np.stack([np.moveaxis(world_r[j], 2, 0) for j in wanted], axis=1)
     return positions, rotations
 
 
