@@ -49,6 +49,7 @@ class MovementConfig:
     window_method: str = "fit"  # "fit" (minimum-jerk least squares) or "corrected" (analytic)
     fit_margin_fraction: float = 0.25  # frames this fraction of T either side enter the fit
     min_frames: int = 10  # fewer frames in a recording or movement window: "too_few_frames"
+    peak_window_frames: int = 11  # odd; frames of the parabola fitted around the peak speed
 
 
 @dataclass(frozen=True)
@@ -205,6 +206,8 @@ def validate_config(config: Config, source: str = "<config>") -> None:
         problems.append("[movement] fit_margin_fraction must be >= 0")
     if config.movement.min_frames < 3:
         problems.append("[movement] min_frames must be >= 3")
+    if config.movement.peak_window_frames < 3 or config.movement.peak_window_frames % 2 == 0:
+        problems.append("[movement] peak_window_frames must be odd and >= 3")
     if not 0 < config.primitives.active_fraction < 1:
         problems.append("[primitives] active_fraction must be in (0, 1)")
     if config.primitives.min_segment_s < 0:

@@ -215,3 +215,17 @@ def test_run_writes_the_movements_table():
     np.testing.assert_allclose([g[2] for g in got], [0.7, 1.1], rtol=0.02)
     cols = [c[0] for c in con.execute(f"DESCRIBE {tables.MOVEMENTS}").fetchall()]
     assert cols == list(tables.MOVEMENTS_COLUMNS)
+
+
+def test_peak_time_is_robust_to_noise():
+    # filtered 0.5 mm noise: t_peak within 3 % of T1 (~12 ms) of the planted peak t0 + T/2;
+    # the 11-frame parabola beats the 3-frame one on average
+    T_s = 0.8
+    errors: dict[int, list[float]] = {3: [], 11: []}
+    for seed in range(8):
+        frames = make_trial_frames(T_s=T_s, filtered=True, noise_m=0.0005, seed=seed)
+        for w in errors:
+            row = analyse(frames, peak_window_frames=w).iloc[0]
+            errors[w].append(abs(row["t_peak_s"] - (0.5 + T_s / 2)))
+    assert max(errors[11]) < 0.03 * T_s / 2
+    assert np.mean(errors[11]) < np.mean(errors[3])

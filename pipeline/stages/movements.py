@@ -9,7 +9,8 @@ the planner's own profile (eq. 13): the speed of a minimum-jerk reach of amplitu
 and ``window_method = "fit"`` fits (t0, T, A) to the measured speed by least squares
 (``scipy.optimize.least_squares``), started from the analytically corrected threshold window
 (``"corrected"``: the crossings of k·peak lie at τ_k = (1 − √(1 − √k)) / 2 and 1 − τ_k).
-Phase 1 ends at the peak fingertip speed (SPEC §3): T1 = t_peak − t0, T2 = T − T1.
+Phase 1 ends at the peak fingertip speed (SPEC §3): T1 = t_peak − t0, T2 = T − T1, with t_peak
+the vertex of a least-squares parabola through the measured speed around its fastest frame.
 
 Every trial gets a row; trials whose movement cannot be measured carry a status and a reason:
 ``too_few_frames``, ``no_movement`` (peak speed below the floor), ``no_peak`` (the speed is
@@ -27,6 +28,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
+from scipy.signal import savgol_coeffs
 
 from pipeline import tables
 from pipeline.config import MovementConfig
@@ -281,13 +283,18 @@ def compute_movements(frames: pd.DataFrame, trials: pd.DataFrame,
                 t0[i], T[i] = f0, fT
                 method[i] = "fit"
 
-    # parabolic sub-frame peak time
+    # sub-frame peak time: vertex of a least-squares parabola (Savitzky–Golay) over
+    # peak_window_frames frames centred on the fastest frame
     t_peak = nan.copy()
     ip = ipeak[ok]
-    y0, y1, y2 = v[ip - 1], v[ip], v[ip + 1]
-    den = y0 - 2.0 * y1 + y2
-    delta = np.where(den < 0, 0.5 * (y0 - y2) / np.where(den < 0, den, -1.0), 0.0)
-    t_peak[ok] = t[ip] + np.clip(delta, -0.5, 0.5) * (t[ip + 1] - t[ip])
+    half = config.peak_window_frames // 2
+    offsets = np.arange(-half, half + 1)
+    window = np.clip(ip[:, None] + offsets, starts[ok][:, None], ends[ok][:, None])
+    slope = v[window] @ savgol_coeffs(2 * half + 1, 2, deriv=1, use="dot")
+    curvature = v[window] @ savgol_coeffs(2 * half + 1, 2, deriv=2, use="dot")
+    shift = np.where(curvature < 0, -slope / np.where(curvature < 0, curvature, -1.0), 0.0)
+    frame_s = t[ip + 1] - t[ip]
+    t_peak[ok] = t[ip] + np.clip(shift, -half, half) * frame_s
 
     first_s = np.where(has, t[np.minimum(starts, max(n - 1, 0))] if n else 0.0, np.nan)
     last_s = np.where(has, t[np.minimum(ends, max(n - 1, 0))] if n else 0.0, np.nan)
