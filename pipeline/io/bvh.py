@@ -17,7 +17,7 @@ from __future__ import annotations
 import io
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -429,7 +429,7 @@ def format_bvh(skeleton: BvhSkeleton, frame_time_s: float, values: FloatArray,
 
 
 def make_skeleton(joints: Sequence[tuple[str, int, Sequence[float], Sequence[str]]],
-                  end_sites: dict[int, Sequence[float]] | None = None) -> BvhSkeleton:
+                  end_sites: Mapping[int, Sequence[float]] | None = None) -> BvhSkeleton:
     """A :class:`BvhSkeleton` from ``(name, parent, offset, channels)`` rows (parents first)."""
     channels = tuple(tuple(j[3]) for j in joints)
     counts = np.array([len(c) for c in channels], dtype=np.int64)

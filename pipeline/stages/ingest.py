@@ -289,7 +289,8 @@ def compute_arm_frames(recording: ArmRecording, config: Config, trial_id: str = 
         raise InputError(recording.path, str(exc)) from exc
     q_f = q_f / np.linalg.norm(q_f, axis=1, keepdims=True)
     data: dict[str, Any] = {
-        "trial_id": pd.Categorical.from_codes(np.zeros(n, dtype=np.int8), [trial_id]),
+        "trial_id": pd.Categorical.from_codes(np.zeros(n, dtype=np.int8),
+                                              categories=pd.Index([trial_id])),
         "frame": np.arange(n, dtype=np.int32),
         "t_s": np.arange(n) * dt,
     }
