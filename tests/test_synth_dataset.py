@@ -10,14 +10,15 @@ from pathlib import Path
 import bvhio
 import numpy as np
 import pytest
+import statsmodels.api as sm
 
 from pipeline.cli import main as hamp_main
 from pipeline.errors import ConfigError
 from pipeline.kinematics.swivel import swivel_angle
 from pipeline.synth.bvh_writer import BvhJoint
 from pipeline.synth.dataset import generate_dataset
-from pipeline.synth.generate import compute_participant
-from pipeline.synth.motion import cosine_bell_fraction, minimum_jerk_fraction
+from pipeline.synth.generate import compute_participant, draw_task_effects
+from pipeline.synth.motion import cosine_bell_fraction, minimum_jerk_fraction, saturating_ratio
 from pipeline.synth.presets import apply_overrides, preset
 from pipeline.synth.skeleton import forward_kinematics, joint_index
 from pipeline.synth.truth import MANIFEST_HEADER
@@ -239,3 +240,30 @@ def test_paper_preset_has_the_papers_counts(tmp_path):
     assert len({r["participant"] for r in deliv}) == 11
     assert len({(r["start_id"], r["target_id"]) for r in deliv}) == 150
     assert {r["repetition"] for r in rows} == {1, 2, 3}
+
+
+def test_planted_laws_are_recoverable_from_the_truth_rows():
+    """Fitts (eq. 8) by least squares and the R_Φ1 relation residuals give the planted values."""
+    exact = apply_overrides(preset("demo"),
+                            ["pickup.duration_sd_s=0", "pickup.participant_a_sd_s=0"])
+    d0 = compute_participant(exact, "pickup", 0, 3)
+    np.testing.assert_allclose(d0.trials["T_s"], exact.pickup.fitts_a_s
+                               + exact.pickup.fitts_b_s_per_bit * d0.trials["fitts_id_bits"],
+                               atol=1e-12)
+    params = preset("demo")
+    tp = params.pickup
+    effects = draw_task_effects(tp, "pickup", 3)
+    data = [compute_participant(params, "pickup", i, 3, effects) for i in range(tp.n_participants)]
+    ids = np.concatenate([d.trials["fitts_id_bits"] for d in data])
+    fit = sm.OLS(np.concatenate([d.trials["T_s"] for d in data]), sm.add_constant(ids)).fit()
+    (a, b), (se_a, se_b) = fit.params, fit.bse
+    assert abs(a - tp.fitts_a_s) < 4 * se_a and abs(b - tp.fitts_b_s_per_bit) < 4 * se_b
+    for i, d in enumerate(data):
+        tr = d.trials
+        regular = ~tr["phi_starts_with_o"] & (tr["r_phi1"] < 1.0) & (tr["r_phi1"] > 0.2)
+        residual = tr["r_phi1"][regular] - saturating_ratio(tr["r_d1"][regular],
+                                                            *tp.r_phi1.as_tuple())
+        if regular.sum() >= 10:  # unclipped trials: offset + trial noise, noise sd 0.03
+            assert abs(np.median(residual) - effects.r_phi_offset[i]) < 0.05
+        joint = tr["phi_starts_with_o"]
+        np.testing.assert_allclose(tr["phi_on_s"][joint], tr["o_on_s"][joint], atol=1e-12)

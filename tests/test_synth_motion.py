@@ -135,3 +135,11 @@ def test_hand_rotation_points_local_minus_x_along_the_hand():
     angle = (no_roll.inv() * rot).magnitude()
     np.testing.assert_allclose(angle, [0.3, 0.5], atol=1e-12)
     assert isinstance(rot, Rotation)
+
+
+def test_fixed_phase_1_ratio_overrides_the_relation_and_stays_consistent():
+    rel = (0.5, 0.95, 1.8)
+    r1, r2, rd1 = solve_phase_ratios(np.array([0.8, 0.8]), rel, rel, np.zeros(2), np.zeros(2),
+                                     fixed_1=np.array([0.7, np.nan]))
+    assert r1[0] == 0.7 and r1[1] == pytest.approx(saturating_ratio(rd1[1], *rel), abs=1e-9)
+    np.testing.assert_allclose(rd1, 2 * 0.8 * cosine_bell_fraction(r1 / (r1 + r2)), atol=1e-12)

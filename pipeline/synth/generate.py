@@ -253,18 +253,21 @@ def compute_participant(params: SynthParams, task: str, index: int, seed: int,
     p_m = float(amplitude.max())
     r_d = (delta_phi / phi_m) / (amplitude / p_m)
     offset = float(effects.r_phi_offset[index])
+    o_late = rng.random(n) < tp.o_late_probability
+    o_delay = o_late * rng.uniform(*tp.o_late_fraction, n)  # fraction of T1
+    phi_with_o = o_late & (rng.random(n) < tp.phi_with_late_o_probability)
     r_phi1, r_phi2, r_d1 = solve_phase_ratios(
         r_d, tp.r_phi1.as_tuple(), tp.r_phi2.as_tuple(),
         offset + rng.normal(0.0, tp.r_phi_trial_sd, n),
-        offset + rng.normal(0.0, tp.r_phi_trial_sd, n))
+        offset + rng.normal(0.0, tp.r_phi_trial_sd, n),
+        fixed_1=np.where(phi_with_o, 1.0 - o_delay, np.nan))
     r_d2 = 2.0 * r_d - r_d1
     t0 = rng.uniform(*params.rest_before_s, n)
     rest_after = rng.uniform(*params.rest_after_s, n)
     t1 = duration / 2.0  # minimum-jerk speed peak
     phi_on = t0 + (1.0 - r_phi1) * t1
     phi_off = t0 + t1 + r_phi2 * t1
-    o_late = rng.random(n) < tp.o_late_probability
-    o_on = t0 + o_late * rng.uniform(*tp.o_late_fraction, n) * t1
+    o_on = t0 + o_delay * t1
     o_off = t0 + duration - rng.uniform(*tp.o_end_fraction, n) * duration
     share1 = cosine_bell_fraction(r_phi1 / (r_phi1 + r_phi2))
 
@@ -341,7 +344,7 @@ def compute_participant(params: SynthParams, task: str, index: int, seed: int,
         "phi_on_s": phi_on, "phi_off_s": phi_off, "o_on_s": o_on, "o_off_s": o_off,
         "T_phi_s": phi_off - phi_on, "T_o_s": o_off - o_on,
         "phi_peak_speed_radps": 2.0 * delta_phi / (phi_off - phi_on),
-        "o_late": o_late,
+        "o_late": o_late, "phi_starts_with_o": phi_with_o,
         "hamp_whole": np.asarray(hamps["whole"]), "hamp_1": np.asarray(hamps["1"]),
         "hamp_2": np.asarray(hamps["2"]),
     }

@@ -46,6 +46,7 @@ def solve_phase_ratios(
     offset_1: ArrayLike,
     offset_2: ArrayLike,
     bounds: tuple[float, float] = (0.2, 1.0),
+    fixed_1: ArrayLike | None = None,
     iterations: int = 60,
 ) -> tuple[Array, Array, Array]:
     """Per-phase Φ ratios consistent with the R_d they produce (vectorised bisection).
@@ -67,6 +68,9 @@ def solve_phase_ratios(
         Individual scatter (participant + trial) added to the relation, shape (n,).
     bounds
         Clip range of R_Φ1 and R_Φ2.
+    fixed_1
+        Optional R_Φ1 per trial that replaces relation 1 where finite (NaN elsewhere), e.g.
+        a Φ window that starts together with a late hand rotation.
 
     Returns
     -------
@@ -76,9 +80,12 @@ def solve_phase_ratios(
     rd = np.asarray(r_d, dtype=np.float64)
     o1 = np.broadcast_to(np.asarray(offset_1, dtype=np.float64), rd.shape)
     o2 = np.broadcast_to(np.asarray(offset_2, dtype=np.float64), rd.shape)
+    fixed = (np.full(rd.shape, np.nan) if fixed_1 is None
+             else np.broadcast_to(np.asarray(fixed_1, dtype=np.float64), rd.shape))
 
     def ratios(rd1: Array) -> tuple[Array, Array]:
         r1 = np.clip(saturating_ratio(rd1, *relation_1) + o1, *bounds)
+        r1 = np.where(np.isfinite(fixed), fixed, r1)
         r2 = np.clip(saturating_ratio(2.0 * rd - rd1, *relation_2) + o2, *bounds)
         return r1, r2
 

@@ -38,10 +38,10 @@ class SwivelModel:
     frame. Negative Φ = right elbow out (SPEC §2 sign: + turns the elbow toward the body).
     """
 
-    intercept_deg: float = -45.0
+    intercept_deg: float = -50.0
     forward_deg: float = 0.0
-    left_deg: float = -25.0
-    up_deg: float = -35.0
+    left_deg: float = -20.0
+    up_deg: float = -30.0
     habit_sd_deg: float = 4.0  # per participant, added to the intercept
     noise_sd_deg: float = 2.5  # per posture
     limits_deg: tuple[float, float] = (-80.0, -5.0)  # safety clip (rarely reached)
@@ -62,6 +62,7 @@ class TaskParams:
     r_phi1: Relation
     r_phi2: Relation
     o_late_probability: float  # share of trials whose hand rotation starts late
+    phi_with_late_o_probability: float  # of those, share whose Φ starts with O (P-ΦPO)
     target_width_m: float = 0.02  # W of eq. 8 (the paper's 20 mm)
     participant_a_sd_s: float = 0.02  # individual Fitts intercepts (centred on fitts_a_s)
     duration_sd_s: float = 0.035  # per-trial deviation from Fitts' law
@@ -85,8 +86,8 @@ def _grid(fwd: tuple[float, ...], left: tuple[float, ...], up: tuple[float, ...]
 PICKUP_TARGETS = _grid((0.32, 0.42, 0.52), (-0.25, -0.15, -0.05, 0.05, 0.15, 0.25),
                        (-0.35, -0.25, -0.15, -0.05, 0.05, 0.15))
 PICKUP_REST = ((0.0, 0.0, 0.0),)  # placeholder: the rest posture is built from the wrist
-DELIVERY_STARTS = _grid((0.35,), (-0.15, -0.05, 0.05, 0.15, 0.25), (-0.35, -0.25))
-DELIVERY_TARGETS = _grid((0.45,), (-0.10, 0.0, 0.10, 0.20, 0.30), (-0.15, -0.05, 0.05))
+DELIVERY_STARTS = _grid((0.30, 0.40), (-0.15, -0.05, 0.05, 0.15, 0.25), (-0.30,))
+DELIVERY_TARGETS = _grid((0.35, 0.45, 0.55), (-0.10, 0.0, 0.10, 0.20, 0.30), (-0.15,))
 
 
 @dataclass(frozen=True)
@@ -121,7 +122,7 @@ def _pickup(n_participants: int, repetitions: int, target_ids: tuple[int, ...]) 
         fitts_a_s=0.3625, fitts_b_s_per_bit=0.1325,
         r_phi1=Relation(r0=0.85, r_sat=1.0, r_d_sat=1.0),
         r_phi2=Relation(r0=0.35, r_sat=0.80, r_d_sat=0.6),
-        o_late_probability=0.30)
+        o_late_probability=0.30, phi_with_late_o_probability=0.45)
 
 
 def _delivery(n_participants: int, repetitions: int, start_ids: tuple[int, ...],
@@ -132,8 +133,8 @@ def _delivery(n_participants: int, repetitions: int, start_ids: tuple[int, ...],
         fitts_a_s=0.345, fitts_b_s_per_bit=0.140,
         r_phi1=Relation(r0=0.45, r_sat=0.95, r_d_sat=1.8),
         r_phi2=Relation(r0=0.45, r_sat=0.93, r_d_sat=1.6),
-        o_late_probability=0.15,
-        swivel=SwivelModel(intercept_deg=-30.0, forward_deg=0.0, left_deg=-5.0, up_deg=-50.0))
+        o_late_probability=0.15, phi_with_late_o_probability=0.30,
+        swivel=SwivelModel(intercept_deg=-45.0, forward_deg=0.0, left_deg=-5.0, up_deg=-70.0))
 
 
 def preset(name: str) -> SynthParams:
@@ -233,7 +234,8 @@ def validate_params(params: SynthParams) -> None:
             rel: Relation = getattr(tp, rel_name)
             if not (0 < rel.r0 <= 1 and 0 < rel.r_sat <= 1 and rel.r_d_sat > 0):
                 problems.append(f"{task}.{rel_name}: need 0 < r0, r_sat <= 1 and r_d_sat > 0")
-        if not 0 <= tp.o_late_probability <= 1:
-            problems.append(f"{task}.o_late_probability must be in [0, 1]")
+        for name in ("o_late_probability", "phi_with_late_o_probability"):
+            if not 0 <= getattr(tp, name) <= 1:
+                problems.append(f"{task}.{name} must be in [0, 1]")
     if problems:
         raise ConfigError("invalid synth parameters:\n  " + "\n  ".join(problems))

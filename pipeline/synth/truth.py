@@ -24,7 +24,9 @@ from pipeline.synth.presets import SynthParams, TaskParams
 MANIFEST_HEADER: tuple[str, ...] = (
     "path", "participant", "task", "start_id", "target_id", "repetition", "target_width_m")
 HAMP_SCOPES: tuple[str, ...] = ("whole", "1", "2")
-RELATION_FORM = "r0 + (r_sat - r0) * min(r_d / r_d_sat, 1), clipped to [0.2, 1]"
+RELATION_FORM = ("r0 + (r_sat - r0) * min(r_d / r_d_sat, 1) + participant offset + trial "
+                 "noise, clipped to [0.2, 1]; phase 1 of trials with phi_starts_with_o: "
+                 "1 - (O delay) / T1 instead")
 SWIVEL_FORM = ("phi_deg = intercept_deg + forward_deg*w_f + left_deg*w_l + up_deg*w_u "
                "(+ participant habit + noise), (w_f, w_l, w_u) = (W - S) / (upper_arm + "
                "forearm) in the body frame (forward, left, up); SPEC section 2 sign")
@@ -35,7 +37,7 @@ TRUTH_KEYS: tuple[str, ...] = (  # per-trial keys, in this order, after path/par
     "delta_phi1_rad", "delta_phi2_rad", "delta_p_m", "delta_p1_m", "delta_p2_m",
     "r_d", "r_d1", "r_d2", "r_phi", "r_phi1", "r_phi2", "r_o", "r_p",
     "phi_on_s", "phi_off_s", "o_on_s", "o_off_s", "T_phi_s", "T_o_s",
-    "phi_peak_speed_radps", "o_late", "hamp_whole", "hamp_1", "hamp_2")
+    "phi_peak_speed_radps", "o_late", "phi_starts_with_o", "hamp_whole", "hamp_1", "hamp_2")
 
 
 def json_value(value: Any) -> Any:
@@ -96,7 +98,8 @@ def task_truth(tp: TaskParams, rows: list[dict[str, Any]], task: str) -> dict[st
                             "whole": {"form": "(r_phi1 + r_phi2) / 2 (T1 = T2)"}},
         "r_o": {"form": "1 - delay/T - end/T; delay = U(o_late_fraction)*T1 with probability "
                         "o_late_probability else 0; end = U(o_end_fraction)*T",
-                "o_late_probability": tp.o_late_probability},
+                "o_late_probability": tp.o_late_probability,
+                "phi_with_late_o_probability": tp.phi_with_late_o_probability},
         "swivel_model": {"form": SWIVEL_FORM, **dataclasses.asdict(tp.swivel)},
         "hamp_frequencies": hamp_frequencies(rows, task),
         "n_trials": sum(1 for r in rows if r["task"] == task),
