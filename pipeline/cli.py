@@ -97,6 +97,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", default=DEFAULT_MODEL)
     p.add_argument("--out", default="reports")
     p.add_argument("--no-animation", action="store_true")
+    p.add_argument("--handover", default=None,
+                   help="Motive handover sample folder (default: ../shared/data/motive-csv/"
+                        "kth-handover-sample next to the project)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the comparison's plans")
     return parser
 
 

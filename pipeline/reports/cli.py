@@ -244,11 +244,12 @@ def build_report(db: str, model: str, out_dir: str | Path, *, animation: bool = 
 
 
 def cli_main(args: argparse.Namespace) -> int:
-    """``hamp report``: args ``db``, ``model``, ``out``, ``no_animation`` (and ``handover``)."""
+    """``hamp report``: ``db``, ``model``, ``out``, ``no_animation``, ``handover``, ``seed``."""
     handover = getattr(args, "handover", None)
     page = build_report(args.db, args.model, args.out, animation=not args.no_animation,
                         handover_dir=Path(handover) if handover else None,
-                        config=load_config(getattr(args, "config", None)))
+                        config=load_config(getattr(args, "config", None)),
+                        seed=int(getattr(args, "seed", 0)))
     n_png = len(list(Path(args.out).glob("*.png")))
     print(f"wrote {page} ({n_png} figures)")
     return 0
