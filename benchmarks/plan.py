@@ -96,8 +96,10 @@ def main() -> None:
     parser.add_argument("--no-ikpy", action="store_true", help="skip the (slow) ikpy run")
     args = parser.parse_args()
     model = paper_model()
-    first = plan_motion(model, "delivery", START, TARGET)
-    rate_hz = (N_SAMPLES - 1) / first.info["duration_s"]
+    rate_hz = 120.0
+    for _ in range(3):  # the rate that gives N_SAMPLES samples (the stretch depends on it)
+        first = plan_motion(model, "delivery", START, TARGET, rate_hz=rate_hz)
+        rate_hz *= (N_SAMPLES - 1) / (first.t_s.size - 1)
     print(f"pose pair: {START} -> {TARGET}, rate {rate_hz:.2f} Hz")
     for method in ("hmp", "mtpe"):
         med, best, motion = timed(lambda m=method: plan_motion(model, "delivery", START, TARGET,

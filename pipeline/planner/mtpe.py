@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pipeline.planner.ik import _joints_from_coefficients, arm_angle_coefficients
+from pipeline.planner.ik import GcLike, _joints_from_coefficients, arm_angle_coefficients
 from pipeline.planner.kinematics import DH_ALPHA_RAD, DH_D_M, Q_LIMIT_RAD
 
 FloatArray = NDArray[np.float64]
@@ -64,22 +64,28 @@ def potential_energy_j(q: ArrayLike) -> FloatArray:
     return np.asarray(GRAVITY_MPS2 * link_com_heights(q) @ LINK_MASS_KG, dtype=np.float64)
 
 
-def minimum_energy_arm_angle(pose: ArrayLike, gc: tuple[int, int, int], n_grid: int = 48,
-                             n_refine: int = 30) -> tuple[FloatArray, FloatArray]:
+def minimum_energy_arm_angle(pose: ArrayLike, gc: GcLike, n_grid: int = 48,
+                             n_refine: int = 14, psi_guess_rad: ArrayLike | None = None
+                             ) -> tuple[FloatArray, FloatArray]:
     """Per pose, the feasible arm angle ψ (rad) of least potential energy.
 
-    A uniform grid of ``n_grid`` ψ values finds the best feasible grid point; a golden-section
-    search in the grid cell either side refines it (infeasible ψ count as +∞), vectorised
-    over poses.
+    A uniform grid of ``n_grid`` ψ values finds the best feasible grid point (or
+    ``psi_guess_rad`` is taken instead, e.g. interpolated from a coarser path); then ψ ± h
+    are evaluated (h from half the grid step): a better neighbour is moved to with the same
+    h (this walks up to a limit when the least energy lies on the feasibility boundary),
+    otherwise the parabola's vertex is taken and h divided by 3. The best feasible value seen
+    is kept (infeasible ψ count as +∞). Vectorised over poses.
 
     Parameters
     ----------
     pose
         Flange poses (base frame), shape (N, 4, 4).
     gc
-        Global configuration (sign q2, sign q4, sign q6).
+        Global configuration (sign q2, sign q4, sign q6), (3,) or one per pose (N, 3).
     n_grid, n_refine
-        Grid size and golden-section steps.
+        Grid size and parabolic refinement steps.
+    psi_guess_rad
+        Optional starting arm angles (N,), replacing the grid search.
 
     Returns
     -------
@@ -96,26 +102,32 @@ def minimum_energy_arm_angle(pose: ArrayLike, gc: tuple[int, int, int], n_grid: 
         e = potential_energy_j(q)
         return np.where(np.all(np.abs(q) <= Q_LIMIT_RAD, axis=-1), e, np.inf)
 
-    e_grid = energy(np.broadcast_to(grid, (t.shape[0], n_grid)))
-    j = np.argmin(e_grid, axis=1)
-    best_psi = grid[j]
-    best_e = e_grid[np.arange(t.shape[0]), j]
-    lo, hi = best_psi - step, best_psi + step
-    ratio = (np.sqrt(5.0) - 1.0) / 2.0
-    x1, x2 = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
-    f1, f2 = energy(x1), energy(x2)
-    for _ in range(n_refine):  # golden-section steps, vectorised over poses
-        left = f1 < f2
-        hi = np.where(left, x2, hi)
-        lo = np.where(left, lo, x1)
-        x2n = np.where(left, x1, lo + ratio * (hi - lo))
-        x1n = np.where(left, hi - ratio * (hi - lo), x2)
-        fn = energy(np.where(left, x1n, x2n))
-        f1, f2 = np.where(left, fn, f2), np.where(left, f1, fn)
-        x1, x2 = x1n, x2n
-        for x, f in ((x1, f1), (x2, f2)):
-            better = f < best_e
-            best_psi = np.where(better, x, best_psi)
-            best_e = np.where(better, f, best_e)
+    rows = np.arange(t.shape[0])
+    if psi_guess_rad is None:
+        e_grid = energy(np.broadcast_to(grid, (t.shape[0], n_grid)))
+        j = np.argmin(e_grid, axis=1)
+        best_psi, best_e = grid[j], e_grid[rows, j]
+    else:
+        best_psi = np.asarray(psi_guess_rad, dtype=np.float64).copy()
+        best_e = energy(best_psi)
+    x, h = best_psi.copy(), np.full(t.shape[0], step / 2.0)
+    for _ in range(n_refine):  # pattern/parabolic steps, vectorised over poses
+        e = energy(x[:, None] + h[:, None] * np.array([-1.0, 0.0, 1.0]))
+        k = np.argmin(e, axis=1)
+        side = (k != 1) & (e[rows, k] < best_e)
+        best_psi = np.where(side, x + h * (k - 1.0), best_psi)
+        best_e = np.where(side, e[rows, k], best_e)
+        e_m, e_0, e_p = e[:, 0], e[:, 1], e[:, 2]
+        with np.errstate(invalid="ignore"):
+            curvature = e_m - 2.0 * e_0 + e_p
+            shift = np.where(np.isfinite(curvature) & (curvature > 0.0),
+                             0.5 * h * (e_m - e_p) / np.where(curvature > 0, curvature, 1.0),
+                             0.0)
+        # a better neighbour: move there, same h; centre best: parabola vertex, smaller h
+        x = np.where(side, best_psi, x + np.clip(shift, -h, h))
+        h = np.where(side, h, h / 3.0)
+    e_x = energy(x)
+    better = e_x < best_e
+    best_psi, best_e = np.where(better, x, best_psi), np.where(better, e_x, best_e)
     best_psi = np.where(np.isfinite(best_e), best_psi, np.nan)
     return np.asarray(best_psi, dtype=np.float64), np.asarray(best_e, dtype=np.float64)

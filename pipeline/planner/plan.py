@@ -61,7 +61,7 @@ MAX_JOINT_STEP_RAD = 0.2
 #: Φ counts as active above 5 % of its peak speed and above this floor (the pipeline's).
 PHI_ACTIVE_FLOOR_RADPS = 0.05
 #: Path samples on which the MTPE planner compares the global configurations.
-MTPE_SELECTION_SAMPLES = 24
+MTPE_SELECTION_SAMPLES = 40
 #: Distance kept from a joint limit when a static posture is moved into the feasible set.
 FEASIBLE_MARGIN_RAD = np.deg2rad(2.0)
 #: Body-frame names of the swivel model's inputs → base-frame axis (x fwd, y left, z up).
@@ -460,7 +460,7 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
 
     stretch = 1.0
     mtpe_gc: tuple[int, int, int] | None = None
-    for _ in range(4):  # at most a few re-timings after a joint-speed violation
+    for _ in range(6):  # at most a few re-timings after a joint-speed violation
         duration_s = max(round(duration_fitts_s * stretch * req.rate_hz), 2) / req.rate_hz
         t1_s = duration_s / 2.0
         timing = _Timing(duration_s, t1_s, t1_s * (1.0 - r_phi1),
@@ -471,7 +471,7 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
         speed_ratio = float(np.max(np.abs(qd) / QD_LIMIT_RADPS))
         if speed_ratio <= 1.0:
             break
-        stretch *= speed_ratio * 1.01
+        stretch *= speed_ratio * 1.03
         if stretch > MAX_STRETCH_FACTOR:
             raise PlanningError(f"the duration needs a {stretch:.1f}× time stretch to respect "
                                 f"the joint speed limits (more than {MAX_STRETCH_FACTOR}×)")
@@ -565,27 +565,39 @@ def _minimum_energy_joints(poses: FloatArray, dt_s: float,
     limits come first (near the shoulder singularity the least-energy ψ can swing q1 and q3
     very fast), then the least total energy; otherwise the GC needing the least stretch.
     """
-    stride = max(1, poses.shape[0] // MTPE_SELECTION_SAMPLES) if len(gcs) > 1 else 1
-    coarse = poses[::stride]
-    best: tuple[tuple[float, float], tuple[int, int, int]] | None = None
-    for gc in gcs:  # choose the GC on a subsample of the path, then solve it in full
-        psi, energy = minimum_energy_arm_angle(coarse, gc)
+    stride = max(1, poses.shape[0] // MTPE_SELECTION_SAMPLES)
+    coarse_index = np.unique(np.append(np.arange(0, poses.shape[0], stride),
+                                       poses.shape[0] - 1))
+    coarse = poses[coarse_index]
+    n_c = coarse.shape[0]
+    psi_all, energy_all = minimum_energy_arm_angle(  # every GC × the subsample in one batch
+        np.tile(coarse, (len(gcs), 1, 1)), np.repeat(np.asarray(gcs), n_c, axis=0))
+    ranked = []
+    for k, gc in enumerate(gcs):  # compare the GCs on the subsample, then solve in full
+        psi, energy = psi_all[k * n_c:(k + 1) * n_c], energy_all[k * n_c:(k + 1) * n_c]
         if not np.all(np.isfinite(energy)):
             continue
         q = inverse_kinematics(coarse, psi, gc, check_limits=True)
-        if q.shape[0] > 1 and float(np.abs(np.diff(q, axis=0)).max()) > (
-                MAX_JOINT_STEP_RAD * stride):
+        if n_c > 1 and float(np.abs(np.diff(q, axis=0)).max()) > MAX_JOINT_STEP_RAD * stride:
             continue
-        speed = np.abs(np.gradient(q, dt_s * stride, axis=0)) if q.shape[0] > 1 else q * 0
+        speed = (np.abs(np.diff(q, axis=0)) / (dt_s * np.diff(coarse_index)[:, None])
+                 if n_c > 1 else np.zeros((1, 7)))
         key = (max(float(np.max(speed / QD_LIMIT_RADPS)), 1.0), float(energy.mean()))
-        if best is None or key < best[0]:  # no stretch first, then least energy
-            best = (key, gc)
-    if best is not None:
-        gc = best[1]
-        psi, energy = minimum_energy_arm_angle(poses, gc)
-        if np.all(np.isfinite(energy)):
-            q = inverse_kinematics(poses, psi, gc, check_limits=True)
+        ranked.append((key, gc, psi))  # no stretch first, then least energy
+    fallback: tuple[float, FloatArray, tuple[int, int, int]] | None = None
+    for _, gc, psi_coarse in sorted(ranked, key=lambda r: r[0]):
+        guess = np.interp(np.arange(poses.shape[0]), coarse_index, np.unwrap(psi_coarse))
+        psi, energy = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess)
+        if not np.all(np.isfinite(energy)):
+            continue
+        q = inverse_kinematics(poses, psi, gc, check_limits=True)
+        ratio = float(np.max(np.abs(np.gradient(q, dt_s, axis=0)) / QD_LIMIT_RADPS))
+        if ratio <= MAX_STRETCH_FACTOR / 1.05:
             _check_continuous(q, gc)
             return q, gc
+        if fallback is None or ratio < fallback[0]:
+            fallback = (ratio, q, gc)
+    if fallback is not None:  # the re-timing will refuse it with the stretch it needs
+        return fallback[1], fallback[2]
     raise PlanningError("MTPE: no global configuration has a feasible, continuous "
                         "least-energy arm angle along the whole path")
