@@ -34,8 +34,9 @@ def _phase(selected: list[str], mpcsi: dict[str, float], band: dict[str, Any]
 
 def paper_model() -> dict[str, Any]:
     """The paper-number model (see the module docstring); valid against the schema."""
-    swivel = {"form": "linear in (W - S)/arm_length_m, body frame", "inputs":
-              ["forward", "left", "up"], "intercept_rad": -0.9,
+    swivel = {"form": "phi_rad = intercept + forward*x_f + left*x_l + up*x_u; "
+                      "x = (W - S)/arm_length_m", "inputs": ["x_f", "x_l", "x_u"],
+              "intercept_rad": -0.9,
               "coefficients_rad": [-0.3, 0.5, -0.6], "arm_length_m": 0.6,
               "rms_error_deg": 8.0, "heldout_rms_error_deg": 9.0, "n": 100}
     pickup = {

@@ -64,8 +64,9 @@ PHI_ACTIVE_FLOOR_RADPS = 0.05
 MTPE_SELECTION_SAMPLES = 40
 #: Distance kept from a joint limit when a static posture is moved into the feasible set.
 FEASIBLE_MARGIN_RAD = np.deg2rad(2.0)
-#: Body-frame names of the swivel model's inputs → base-frame axis (x fwd, y left, z up).
-SWIVEL_INPUT_AXES = {"forward": 0, "left": 1, "up": 2}
+#: Names of the swivel model's body-frame inputs (pipeline.stages.posture: x_f, x_l, x_u)
+#: → base-frame axis (x forward, y left, z up).
+SWIVEL_INPUT_AXES = {"x_f": 0, "x_l": 1, "x_u": 2, "forward": 0, "left": 1, "up": 2}
 
 
 @dataclass(frozen=True)
@@ -134,15 +135,12 @@ def human_like_swivel_rad(swivel_model: dict[str, Any], wrist_m: ArrayLike) -> F
     """Static human-like Φ (rad) at robot wrist positions (N, 3), base frame.
 
     The model's form: Φ = intercept_rad + Σ c_i x_i with x the wrist position relative to the
-    shoulder divided by the arm length, in the body frame (inputs named ``forward``,
-    ``left``, ``up``; the robot base frame's x, y, z). The robot's x uses its own shoulder
-    and arm length (d3 + d5).
+    shoulder divided by the arm length, in the body frame (inputs ``x_f, x_l, x_u`` =
+    forward, left, up, as ``pipeline.stages.posture`` exports them; the robot base frame's
+    x, y, z). The robot's x uses its own shoulder and arm length (d3 + d5).
     """
     inputs = swivel_model.get("inputs", [])
     coefficients = swivel_model.get("coefficients_rad", [])
-    if not str(swivel_model.get("form", "")).startswith("linear"):
-        raise ModelError(f"swivel_model form {swivel_model.get('form')!r} is not a linear form "
-                         "this planner knows")
     if len(inputs) != len(coefficients):
         raise ModelError(f"swivel_model has {len(inputs)} inputs but {len(coefficients)} "
                          "coefficients")
