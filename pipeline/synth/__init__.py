@@ -1,1 +1,29 @@
-"""Virtual participants with planted, known truth (``hamp synth``, issue 3)."""
+"""Virtual participants with planted, known truth (``hamp synth``, issue 3).
+
+``hamp synth --out DIR --preset demo|paper --seed N [--noise-mm X] [--set KEY=VALUE ...]``
+writes ``DIR/manifest.csv`` (SPEC §1), one Motive-style BVH per trial
+(``DIR/<participant>/<task>/…bvh``: 21 joints, Y up, facing +Z, 120 Hz) and
+``DIR/ground_truth.json`` (every planted parameter, the planted laws per task, the
+participants, one row per trial).
+
+Modules
+-------
+``presets``
+    Every planted parameter (:class:`~pipeline.synth.presets.SynthParams`), the ``demo`` and
+    ``paper`` presets and ``--set`` overrides.
+``skeleton``
+    Anthropometry (Winter 2009 ratios, GB/T 10000-1988 statures), the 21-joint skeleton
+    (Motive or FBX names, m or cm) and a vectorised BVH forward kinematics.
+``motion``
+    Minimum-jerk P (eq. 13), cosine-bell Φ and O (eq. 11–12), the per-trial solution of
+    the planted R_Φ(R_d) relations, planted HAMP labels, elbow IK from Φ (SPEC §2).
+``generate``
+    ``compute_participant``: one participant's trials, frames and joint angles (pure).
+``bvh_writer``
+    A general BVH writer (skeleton list + (N, C) motion + frame time), also for the robot.
+``truth``, ``dataset``, ``cli``
+    ``ground_truth.json`` / ``manifest.csv``, the process-pool writer, the command.
+
+The design and the planted defaults are described in ``docs/decisions.md`` (section
+"Virtual participants").
+"""
