@@ -159,21 +159,23 @@ def test_crash_mid_run_then_rerun_gives_the_same_tables(tmp_path, monkeypatch) -
     db = tmp_path / "crash.duckdb"
     con = duckdb.connect(str(db))
     calls = {"n": 0}
-    real_write = ingest.write_trial
+    real_write = ingest.write_trials
 
-    def crashing_write(c, row, frames):
+    def crashing_write(c, rows, frames, replace):
         calls["n"] += 1
         if calls["n"] == 2:  # die half-way through the second trial's transaction
             c.execute("BEGIN TRANSACTION")
             c.execute(f"DELETE FROM {TRIALS}")
+            c.execute(f"INSERT INTO {ARM_FRAMES} SELECT * FROM {ARM_FRAMES}")
             raise KeyboardInterrupt
-        real_write(c, row, frames)
+        real_write(c, rows, frames, replace)
 
-    monkeypatch.setattr(ingest, "write_trial", crashing_write)
+    monkeypatch.setattr(ingest, "WRITE_BATCH_TRIALS", 1)  # one trial per commit
+    monkeypatch.setattr(ingest, "write_trials", crashing_write)
     with pytest.raises(KeyboardInterrupt):
         run_ingest(root, con, Config(), workers=1, progress=False)
     con.close()
-    monkeypatch.setattr(ingest, "write_trial", real_write)
+    monkeypatch.setattr(ingest, "write_trials", real_write)
     con = duckdb.connect(str(db))
     assert con.execute(f"SELECT count(*) FROM {TRIALS}").fetchone()[0] == 1  # rolled back
     summary = run_ingest(root, con, Config(), workers=1, progress=False)

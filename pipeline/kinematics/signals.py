@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import butter, sosfiltfilt
@@ -10,6 +12,14 @@ from pipeline.config import FilterConfig
 from pipeline.kinematics.rotations import rotation_angle_between
 
 FloatArray = NDArray[np.float64]
+
+
+@lru_cache(maxsize=32)
+def _butter_sos(order: int, cutoff_hz: float, rate_hz: float) -> FloatArray:
+    """Second-order sections of a Butterworth low-pass (cached: designed once per setting)."""
+    sos = butter(order, cutoff_hz, btype="low", fs=rate_hz, output="sos")
+    sos.setflags(write=False)
+    return np.asarray(sos, dtype=np.float64)
 
 
 def lowpass_zero_lag(signal: FloatArray, frame_time_s: float, config: FilterConfig) -> FloatArray:
@@ -41,8 +51,7 @@ def lowpass_zero_lag(signal: FloatArray, frame_time_s: float, config: FilterConf
     if config.cutoff_hz >= nyquist_hz:
         raise ValueError(f"[filter] cutoff_hz {config.cutoff_hz:g} Hz is not below the Nyquist "
                          f"frequency {nyquist_hz:g} Hz of this recording")
-    sos = butter(config.order, config.cutoff_hz, btype="low", fs=1.0 / frame_time_s,
-                 output="sos")
+    sos = _butter_sos(config.order, config.cutoff_hz, 1.0 / frame_time_s).copy()
     # scipy's default pad length for sosfiltfilt
     default_pad = 3 * (2 * len(sos) + 1 - min(int((sos[:, 2] == 0).sum()),
                                               int((sos[:, 5] == 0).sum())))

@@ -5,8 +5,9 @@ in metres, the wrist's world rotation, unit, up axis, body forward) and
 :func:`compute_arm_frames` turns that into the per-frame table (hand orientation O as a
 sign-continuous quaternion, swivel angle Φ, and the speeds after a zero-lag low-pass).
 I/O edge: :func:`run_ingest` discovers the recordings of a dataset root, reads the changed
-ones in a process pool and writes each trial in its own transaction (delete its rows, insert
-the new ones), so a crash followed by a rerun leaves the same tables. A trial is unchanged
+ones in a process pool and writes whole trials in transactions (delete their rows, insert
+the new ones; several trials per commit, see ``WRITE_BATCH_FRAMES``), so a crash followed by
+a rerun leaves the same tables. A trial is unchanged
 when its ``ingest_hash`` (file bytes + manifest row + ingest-relevant config) is the same.
 """
 
@@ -60,6 +61,11 @@ from pipeline.tables import ARM_FRAMES, ARM_FRAMES_COLUMNS, RUN_CONFIG, TRIALS, 
 FloatArray = NDArray[np.float64]
 
 ZERO_LENGTH_FRACTION = 1e-6  # End Sites shorter than this × upper arm count as zero length
+# Whole trials are committed together in batches of at most this many frames / trials: each
+# DuckDB commit syncs its log (tens of ms), which would dominate many short trials; the
+# batch bounds the memory held beyond the file being read (~20 MB at 100,000 frames).
+WRITE_BATCH_FRAMES = 100_000
+WRITE_BATCH_TRIALS = 256
 
 _TRIALS_TYPES = {
     "trial_id": "VARCHAR PRIMARY KEY", "path": "VARCHAR", "sha256": "VARCHAR",
@@ -406,19 +412,29 @@ def create_tables(con: duckdb.DuckDBPyConnection) -> None:
                 "value VARCHAR)")
 
 
-def write_trial(con: duckdb.DuckDBPyConnection, row: dict[str, Any],
-                frames: pd.DataFrame | None) -> None:
-    """Replace one trial's rows in one transaction (delete, then insert)."""
-    trial = pd.DataFrame([row], columns=list(TRIALS_COLUMNS))
+def write_trials(con: duckdb.DuckDBPyConnection, rows: list[dict[str, Any]],
+                 frames: list[pd.DataFrame], replace: list[str]) -> None:
+    """Write whole trials in one transaction: delete the ``replace`` ids' rows, insert all.
+
+    Every trial is written completely or not at all (a crash rolls the transaction back), so
+    a rerun after a crash finds each trial either fully present or absent.
+    """
+    trials = pd.DataFrame(rows, columns=list(TRIALS_COLUMNS))
     con.execute("BEGIN TRANSACTION")
     try:
-        con.execute(f"DELETE FROM {ARM_FRAMES} WHERE trial_id = ?", [row["trial_id"]])
-        con.execute(f"DELETE FROM {TRIALS} WHERE trial_id = ?", [row["trial_id"]])
-        con.register("_ingest_trial", trial)
-        con.execute(f"INSERT INTO {TRIALS} SELECT * FROM _ingest_trial")
-        con.unregister("_ingest_trial")
-        if frames is not None and len(frames):
-            con.register("_ingest_frames", frames)
+        if replace:
+            ids = pd.DataFrame({"trial_id": replace})
+            con.register("_ingest_ids", ids)
+            for table in (ARM_FRAMES, TRIALS):
+                con.execute(f"DELETE FROM {table} WHERE trial_id IN "
+                            "(SELECT trial_id FROM _ingest_ids)")
+            con.unregister("_ingest_ids")
+        con.register("_ingest_trials", trials)
+        con.execute(f"INSERT INTO {TRIALS} SELECT * FROM _ingest_trials")
+        con.unregister("_ingest_trials")
+        if frames:
+            batch = pd.concat(frames, ignore_index=True) if len(frames) > 1 else frames[0]
+            con.register("_ingest_frames", batch)
             con.execute(f"INSERT INTO {ARM_FRAMES} SELECT * FROM _ingest_frames")
             con.unregister("_ingest_frames")
         con.execute("COMMIT")
@@ -443,7 +459,8 @@ def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Conf
 
     Unchanged trials (same ``ingest_hash``) are left alone; changed or new ones are read (in
     a process pool of ``workers``, default ``[ingest] workers``, 0 = CPUs) and each written in
-    its own transaction; trials no longer in the dataset are removed. The effective config
+    whole in a transaction shared with a bounded batch of other trials (never part of a trial);
+    trials no longer in the dataset are removed. The effective config
     is stored in ``run_config`` (key ``config``), with this run's summary (key ``ingest``).
 
     Raises
@@ -490,8 +507,26 @@ def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Conf
     n_workers = n_workers or (os.cpu_count() or 1)
     bar = tqdm(total=len(tasks), desc="ingest", unit="file", disable=not progress,
                file=sys.stderr)
+    pending_rows: list[dict[str, Any]] = []
+    pending_frames: list[pd.DataFrame] = []
+    n_pending = 0
+
+    def flush() -> None:
+        nonlocal n_pending
+        if pending_rows:
+            replace = [r["trial_id"] for r in pending_rows if r["trial_id"] in known]
+            write_trials(con, pending_rows, pending_frames, replace)
+        pending_rows.clear()
+        pending_frames.clear()
+        n_pending = 0
+
     for row, frames in _results(tasks, config, n_workers):
-        write_trial(con, row, frames)
+        pending_rows.append(row)
+        if frames is not None:
+            pending_frames.append(frames)
+            n_pending += len(frames)
+        if n_pending >= WRITE_BATCH_FRAMES or len(pending_rows) >= WRITE_BATCH_TRIALS:
+            flush()
         if row["status"] == "ok":
             summary.n_read += 1
             summary.n_frames += int(row["n_frames"])
@@ -499,6 +534,7 @@ def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Conf
             summary.n_skipped += 1
             summary.skipped.append((row["path"], row["error"]))
         bar.update(1)
+    flush()
     bar.close()
     current = {trial_id_of(e.path) for e in entries}
     stale = [t for t in known if t not in current]
