@@ -82,6 +82,7 @@ class BandsConfig:
     knot_quantile_range: tuple[float, float] = (0.02, 0.98)  # knots span these R_d quantiles
     n_bootstrap: int = 200  # resamples for the saturation R_d interval
     saturation_alpha: float = 0.05  # F-test level: a rise-then-plateau beats a constant
+    outlier_mad: float = 3.5  # saturation refit without residuals beyond this many robust SDs
     seed: int = 0  # bootstrap resampling
 
 

@@ -114,6 +114,7 @@ R_PHI_SATURATION_COLUMNS: tuple[str, ...] = (
     "task", "scope", "status", "reason", "n",
     "saturation_r_d", "saturation_r_d_lo", "saturation_r_d_hi",  # breakpoint, 95 % bootstrap
     "saturation_r_phi", "slope", "p_value",  # plateau level, rise per unit R_d, F-test
+    "n_outliers",  # trials left out of the refit (robust residual test)
 )
 FITTS = "fitts"
 FITTS_COLUMNS: tuple[str, ...] = (

@@ -118,6 +118,17 @@ def test_saturation_recovers_planted_breakpoint(breakpoint, plateau):
     assert abs(fit["slope"] - 0.3) < 0.05
 
 
+def test_saturation_ignores_a_gross_outlier():
+    """One trial with R_Φ = 0 at the lowest R_d (Φ not detected) has the leverage to tilt a
+    least-squares rise; the robust refit leaves it out and keeps the clean breakpoint."""
+    r_d, r_phi = _planted(200, 1.8, 0.95, 0.28, 0.04, seed=8)
+    clean = dur.fit_saturation(r_d, r_phi, BandsConfig(n_bootstrap=20), (0.3, 2.9))
+    dirty = dur.fit_saturation(np.append(r_d, 0.05), np.append(r_phi, 0.0),
+                               BandsConfig(n_bootstrap=20), (0.3, 2.9))
+    assert dirty["n_outliers"] >= 1
+    assert abs(dirty["saturation_r_d"] - clean["saturation_r_d"]) < 0.02
+
+
 def test_saturation_flat_and_still_rising():
     rng = np.random.default_rng(1)
     r_d = rng.uniform(0.2, 3.0, 400)

@@ -42,6 +42,9 @@ SCOPE_COLUMNS: dict[str, tuple[str, str]] = {
     "2": ("r_d2", "r_phi2"),
 }
 _GRID_SIZE = 241  # candidate breakpoints of the segmented fit
+# floor of the residual scale of the outlier test: R_Φ's own resolution, one 120 Hz frame in
+# a movement of about a second (noise-free data would otherwise flag every point off the grid)
+_MIN_RESIDUAL_SCALE = 0.01
 
 
 def _ratio(num: pd.Series, den: pd.Series) -> pd.Series:
@@ -137,8 +140,7 @@ def fit_band(r_d: NDArray[np.float64], r_phi: NDArray[np.float64], config: Bands
     knots = np.unique(np.quantile(r_d, np.linspace(q_lo, q_hi, config.n_knots)))
     if knots.size < 2:
         raise ValueError("R_d takes a single value: no band can be fitted")
-    x = np.clip(r_d, knots[0], knots[-1])  # the band is not extrapolated past the knots
-    exog = _hinge_basis(x, knots)
+    exog = _hinge_basis(r_d, knots)  # trials beyond the end knots inform the end segments
     at_knots = _hinge_basis(knots, knots)
     values = np.empty((len(config.quantiles), knots.size))
     model = QuantReg(r_phi, exog)
@@ -189,8 +191,11 @@ def fit_saturation(r_d: NDArray[np.float64], r_phi: NDArray[np.float64], config:
     """Saturation R_d: the breakpoint b of R_Φ = c + s·min(R_d − b, 0) (paper §4.2).
 
     The breakpoint is found by grid search over ``span`` (the band's knot range), each
-    candidate solved by least squares; its 95 % interval is the percentile interval of the
-    breakpoints of ``config.n_bootstrap`` resamples of the trials.
+    candidate solved by least squares. Trials whose residual exceeds ``config.outlier_mad``
+    robust standard deviations (1.4826·MAD, at least 0.01) of that first fit are left out
+    and the fit is repeated (one trial whose Φ was not detected has the leverage to move b
+    by 0.1). The 95 % interval is the percentile interval of the breakpoints of
+    ``config.n_bootstrap`` resamples of the remaining trials.
 
     Returns
     -------
@@ -200,12 +205,21 @@ def fit_saturation(r_d: NDArray[np.float64], r_phi: NDArray[np.float64], config:
         over the whole range and ``saturation_r_d`` is the range's lower end; ``no_plateau``
         when the best breakpoint is the range's upper end (R_Φ still rising, no saturation
         seen: ``saturation_r_d`` None). Plus ``reason``, ``saturation_r_d`` and its ``_lo``,
-        ``_hi``, ``saturation_r_phi`` (plateau c), ``slope`` (s) and ``p_value``.
+        ``_hi``, ``saturation_r_phi`` (plateau c), ``slope`` (s), ``p_value`` and
+        ``n_outliers``.
     """
     order = np.argsort(r_d, kind="stable")
     xs, ys = r_d[order], r_phi[order]
-    n = xs.size
     grid = np.linspace(span[0], span[1], _GRID_SIZE)
+    sse, slope, plateau = _segmented_sse(xs, ys, np.ones((1, xs.size)), grid)
+    j = int(np.argmin(sse[0]))
+    resid = ys - (plateau[0, j] + slope[0, j] * np.minimum(xs - grid[j], 0.0))
+    mad = float(np.median(np.abs(resid - np.median(resid))))
+    scale = max(1.4826 * mad, _MIN_RESIDUAL_SCALE)
+    keep = np.abs(resid - np.median(resid)) <= config.outlier_mad * scale
+    n_outliers = int(xs.size - keep.sum())
+    xs, ys = xs[keep], ys[keep]
+    n = xs.size
     rng = np.random.default_rng(config.seed)
     boot = rng.multinomial(n, np.full(n, 1.0 / n), size=config.n_bootstrap).astype(float)
     weights = np.vstack([np.ones((1, n)), boot])
@@ -223,7 +237,7 @@ def fit_saturation(r_d: NDArray[np.float64], r_phi: NDArray[np.float64], config:
         "status": "ok", "reason": None, "saturation_r_d": float(grid[best[0]]),
         "saturation_r_d_lo": None, "saturation_r_d_hi": None,
         "saturation_r_phi": float(plateau[0, best[0]]), "slope": float(slope[0, best[0]]),
-        "p_value": p_value,
+        "p_value": p_value, "n_outliers": n_outliers,
     }
     if p_value >= config.saturation_alpha or slope[0, best[0]] <= 0:
         result.update(status="flat", saturation_r_d=float(span[0]), slope=0.0,
@@ -288,7 +302,8 @@ def compute_r_phi_bands(durations: pd.DataFrame, config: BandsConfig
     saturation = pd.DataFrame(sat_rows, columns=list(tables.R_PHI_SATURATION_COLUMNS))
     return (typed(bands.loc[:, list(tables.R_PHI_BANDS_COLUMNS)], strings=("task", "scope"),
                   integers=("knot",)),
-            typed(saturation, strings=("task", "scope", "status", "reason"), integers=("n",)))
+            typed(saturation, strings=("task", "scope", "status", "reason"),
+                  integers=("n", "n_outliers")))
 
 
 def typed(frame: pd.DataFrame, strings: tuple[str, ...] = (), integers: tuple[str, ...] = ()
