@@ -2,7 +2,8 @@
 
 A stage is skipped when its inputs did not change since its last successful run: the input
 hash covers the content of every table it reads (row count, column names and types, and the
-order-free sum of DuckDB's row hashes), its config sections and the pipeline version. Runs
+order-free sum of DuckDB's row hashes), its config sections, the source of its module and the
+pipeline version. Runs
 are recorded in ``stage_runs``; ``--force`` reruns every stage. The effective config is
 stored in ``run_config`` (key ``config``), from where ``hamp export`` takes the provenance.
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import hashlib
+import inspect
 import json
 import time
 from collections.abc import Callable, Sequence
@@ -55,10 +57,18 @@ def table_fingerprint(con: duckdb.DuckDBPyConnection, name: str) -> str:
     return json.dumps([columns, int(count), str(total)])
 
 
+def _code_sha256(stage: Stage) -> str:
+    """sha256 of the source file of the stage's ``run`` (a changed stage module reruns)."""
+    source = inspect.getsourcefile(stage.run)
+    if source is None:  # pragma: no cover - built-in or generated callables
+        return ""
+    return hashlib.sha256(Path(source).read_bytes()).hexdigest()
+
+
 def stage_input_hash(stage: Stage, fingerprints: dict[str, str], config: Config) -> str:
-    """sha256 of a stage's name, the pipeline version, its inputs' and config's content."""
+    """sha256 of a stage's name, code, the pipeline version, its inputs' and config's content."""
     payload = {
-        "stage": stage.name, "pipeline_version": __version__,
+        "stage": stage.name, "pipeline_version": __version__, "code": _code_sha256(stage),
         "reads": {t: fingerprints[t] for t in stage.reads},
         "config": {s: config_json(config, s) for s in stage.config_sections},
     }
