@@ -208,3 +208,17 @@ def test_planned_comparison_with_the_paper_model() -> None:
     assert 0.0 <= row["rula_mad_total"] <= 8.0
     assert row["p_profile_distance"] < 0.05  # both follow a minimum-jerk path in P
     assert run.mapping["scale_k"] > 1.0
+
+
+def test_tilt_from_down_keeps_length_and_heading() -> None:
+    from pipeline.evaluation.compare import _tilt_from_down
+
+    offsets = np.array([[0.0, 0.0, -0.8], [0.1, 0.1, -0.5], [0.5, 0.0, 0.1]])
+    out = _tilt_from_down(offsets, np.radians(30.0))
+    np.testing.assert_allclose(np.linalg.norm(out, axis=1), np.linalg.norm(offsets, axis=1))
+    np.testing.assert_allclose(out[0], [0.8 * np.sin(np.radians(30)), 0.0,
+                                        -0.8 * np.cos(np.radians(30))], atol=1e-12)
+    from_down = np.degrees(np.arccos(-out[1, 2] / np.linalg.norm(out[1])))
+    assert from_down == pytest.approx(30.0)
+    assert np.arctan2(out[1, 1], out[1, 0]) == pytest.approx(np.pi / 4)  # heading kept
+    np.testing.assert_allclose(out[2], offsets[2])  # far from down: unchanged

@@ -217,15 +217,18 @@ def compute_comparison(human: ArmMotion, robots: dict[str, ArmMotion],
 def robot_poses_from_human(human: ArmMotion, robot_shoulder_m: FloatArray,
                            robot_arm_length_m: float, flange_offset_m: float,
                            neutral_wxyz: FloatArray, turn_with_hand: bool = True,
-                           lift_m: float = 0.0) -> tuple[FloatArray, FloatArray, float]:
+                           lift_m: float = 0.0, min_from_down_deg: float = 0.0
+                           ) -> tuple[FloatArray, FloatArray, float]:
     """Start and target flange poses (7,) = X, Y, Z, QW, QX, QY, QZ for a human movement.
 
     The human wrist relative to the shoulder, in the body frame (forward, left, up), scaled
     by k = robot arm length / human arm length (|SE| + |EW|, mean over the window), gives
     the robot wrist relative to its shoulder in the base frame (x, y, z), raised by
-    ``lift_m``. The flange starts in ``neutral_wxyz`` and, with ``turn_with_hand``, turns by
-    the hand's rotation from start to target (expressed in the base frame); the flange lies
-    ``flange_offset_m`` beyond the wrist along its z axis.
+    ``lift_m``; a shoulder–wrist direction closer than ``min_from_down_deg`` to straight
+    down is turned away from it (keeping its heading) to that angle. The flange starts in
+    ``neutral_wxyz`` and, with ``turn_with_hand``, turns by the hand's rotation from start
+    to target (expressed in the base frame); the flange lies ``flange_offset_m`` beyond the
+    wrist along its z axis.
 
     Returns
     -------
@@ -239,7 +242,9 @@ def robot_poses_from_human(human: ArmMotion, robot_shoulder_m: FloatArray,
                           + np.linalg.norm(human.w - human.e, axis=1)))
     k = robot_arm_length_m / arm_m
     ends = [0, len(human.t_s) - 1]
-    wrists = robot_shoulder_m + k * (human.w[ends] - human.s[ends]) @ body.T
+    offsets = k * (human.w[ends] - human.s[ends]) @ body.T
+    offsets = _tilt_from_down(offsets, np.radians(min_from_down_deg))
+    wrists = robot_shoulder_m + offsets
     wrists[:, 2] += lift_m
     neutral = Rotation.from_quat(neutral_wxyz, scalar_first=True)
     flange = [neutral, neutral]
@@ -255,20 +260,37 @@ def robot_poses_from_human(human: ArmMotion, robot_shoulder_m: FloatArray,
     return poses[0], poses[1], k
 
 
+def _tilt_from_down(offsets: FloatArray, min_rad: float) -> FloatArray:
+    """Turn vectors (N, 3) closer than ``min_rad`` to −z up to that angle.
+
+    Length and heading are kept; a vector pointing straight down turns towards +x.
+    """
+    length = np.linalg.norm(offsets, axis=1)
+    from_down = np.arccos(np.clip(-offsets[:, 2] / np.maximum(length, 1e-12), -1.0, 1.0))
+    heading = np.arctan2(offsets[:, 1], offsets[:, 0])
+    heading = np.where(np.hypot(offsets[:, 0], offsets[:, 1]) < 1e-9, 0.0, heading)
+    angle = np.maximum(from_down, min_rad)
+    turned = np.column_stack([np.sin(angle) * np.cos(heading), np.sin(angle) * np.sin(heading),
+                              -np.cos(angle)]) * length[:, None]
+    return np.where((from_down < min_rad)[:, None], turned, offsets)
+
+
+TILTS_DEG: tuple[float, ...] = (0.0, 30.0, 45.0, 60.0)
 LIFTS_M: tuple[float, ...] = tuple(np.round(np.arange(0.0, 0.41, 0.05), 2))
 
 
 def plan_like_human(human: ArmMotion, model: dict[str, Any], task: str, seed: int = 0,
-                    methods: tuple[str, ...] = METHODS, lifts_m: tuple[float, ...] = LIFTS_M
+                    methods: tuple[str, ...] = METHODS, lifts_m: tuple[float, ...] = LIFTS_M,
+                    tilts_deg: tuple[float, ...] = TILTS_DEG
                     ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Plan the human's start/target for the robot with each method.
 
-    The mapping of :func:`robot_poses_from_human` is tried with the flange turning like
-    the hand, then with a fixed flange orientation, each at the lifts ``lifts_m`` in turn
-    (the human's hanging or low starts are outside the iiwa's joint-2 range); the first
-    variant every method can plan is used and recorded in ``mapping``. When none is, the
-    first variant the first method (HMP) can plan is used and the other methods' failures
-    are listed in ``mapping["not_planned"]``.
+    The mapping of :func:`robot_poses_from_human` is tried as is and then, since the
+    human's hanging or low starts are outside the iiwa's joint-2 range, with the task
+    turned away from straight down (``tilts_deg``) and raised (``lifts_m``), the flange
+    turning like the hand or fixed; the first variant every method can plan is used and
+    recorded in ``mapping``. When none is, the first variant the first method (HMP) can
+    plan is used and the other methods' failures are listed in ``mapping["not_planned"]``.
 
     Returns
     -------
@@ -288,29 +310,32 @@ def plan_like_human(human: ArmMotion, model: dict[str, Any], task: str, seed: in
     rate_hz = 1.0 / float(np.median(np.diff(human.t_s)))
     failures: list[str] = []
     partial: tuple[dict[str, Any], dict[str, Any]] | None = None
-    for turn in (True, False):
-        for lift in lifts_m:
-            start, target, k = robot_poses_from_human(
-                human, np.array([0.0, 0.0, D_BS_M]), ARM_LENGTH_M, D_WF_M,
-                np.asarray(DEFAULT_ORIENTATION_WXYZ, dtype=np.float64), turn, lift)
-            plans: dict[str, Any] = {}
-            missing: dict[str, str] = {}
-            for method in methods:
-                try:
-                    plans[method] = plan_motion(model, task, start.tolist(), target.tolist(),
-                                                method=method, rate_hz=rate_hz, seed=seed)
-                except PlanningError as exc:
-                    missing[method] = str(exc)
-                    failures.append(f"{method}, turn_with_hand={turn}, lift {lift:.2f} m: {exc}")
-                    if method == methods[0]:
-                        break
-            mapping = {"start": start.tolist(), "target": target.tolist(), "scale_k": k,
-                       "lift_m": float(lift), "turn_with_hand": turn, "rate_hz": rate_hz,
-                       "n_failed_variants": len(failures), "not_planned": missing}
-            if not missing:
-                return plans, mapping
-            if partial is None and methods[0] in plans:
-                partial = (plans, mapping)
+    variants = [(tilt, lift, turn) for tilt in tilts_deg for lift in lifts_m
+                for turn in (True, False)]
+    for tilt, lift, turn in variants:
+        start, target, k = robot_poses_from_human(
+            human, np.array([0.0, 0.0, D_BS_M]), ARM_LENGTH_M, D_WF_M,
+            np.asarray(DEFAULT_ORIENTATION_WXYZ, dtype=np.float64), turn, lift, tilt)
+        plans: dict[str, Any] = {}
+        missing: dict[str, str] = {}
+        for method in methods:
+            try:
+                plans[method] = plan_motion(model, task, start.tolist(), target.tolist(),
+                                            method=method, rate_hz=rate_hz, seed=seed)
+            except PlanningError as exc:
+                missing[method] = str(exc)
+                failures.append(f"{method}, tilt {tilt:.0f}°, lift {lift:.2f} m, "
+                                f"turn_with_hand={turn}: {exc}")
+                if method == methods[0]:
+                    break
+        mapping = {"start": start.tolist(), "target": target.tolist(), "scale_k": k,
+                   "lift_m": float(lift), "min_from_down_deg": float(tilt),
+                   "turn_with_hand": turn, "rate_hz": rate_hz,
+                   "n_failed_variants": len(failures), "not_planned": missing}
+        if not missing:
+            return plans, mapping
+        if partial is None and methods[0] in plans:
+            partial = (plans, mapping)
     if partial is not None:
         return partial
     raise PlanningError("the human's start/target cannot be planned for the robot by "
