@@ -33,6 +33,8 @@ from pipeline.planner.profiles import (
 
 PICKUP = ((0.55, -0.35, 0.2), (0.7, 0.0, 0.45))
 DELIVERY = ((0.7, 0.0, 0.45), (0.6, 0.35, 0.75))
+# a pair whose human-like swivel change (26°) the iiwa follows unmodified
+WIDE_DELIVERY = ((0.48, 0.35, 0.36), (0.44, 0.1, 0.75))
 # the default orientation turned 30° about the base z axis: O changes during the motion
 TURNED = (0.3574, -0.0958, 0.8924, 0.2391)
 
@@ -123,12 +125,24 @@ def test_phi_window_is_placed_by_the_hamps(model):
 def test_saturated_whole_movement_gives_phi_po_everywhere(model):
     m = copy.deepcopy(model)
     m["tasks"]["delivery"]["phases"]["whole"]["r_phi_band"]["saturation_r_d"] = 0.0
-    motion = plan_motion(m, "delivery", DELIVERY[0], (*DELIVERY[1], *TURNED))
+    motion = plan_motion(m, "delivery", WIDE_DELIVERY[0], (*WIDE_DELIVERY[1], *TURNED))
     info = motion.info
     assert info["hamp_whole"] == "ΦPO"
     assert (info["hamp_1"], info["hamp_2"]) == ("ΦPO", "ΦPO")
     assert info["r_phi1"] == 1.0 and info["r_phi2"] == 1.0
     assert set(motion.primitive[1:-1]) == {"ΦPO"}
+
+
+def test_a_swivel_change_below_the_noise_floor_is_no_primitive(model):
+    m = copy.deepcopy(model)
+    swivel = m["tasks"]["delivery"]["swivel_model"]
+    swivel["coefficients_rad"] = [0.1 * c for c in swivel["coefficients_rad"]]
+    motion = plan_motion(m, "delivery", *DELIVERY)
+    info = motion.info
+    delta = abs(info["phi_static_rad"][2] - info["phi_static_rad"][0])
+    assert 2 * delta / info["phi_duration_s"] < 0.05  # peak Φ speed below the floor
+    assert (info["hamp_1"], info["hamp_2"]) == ("P", "P")
+    assert info["decided_hamp_1"] == "PO-ΦPO"  # the decision itself is unchanged
 
 
 HAMP_CASES = [

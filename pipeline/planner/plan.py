@@ -261,10 +261,17 @@ def _sample_times(duration_s: float, rate_hz: float) -> FloatArray:
     return np.arange(n + 1) / rate_hz
 
 
-def _primitive_labels(t_s: FloatArray, timing: _Timing, o_changes: bool) -> NDArray[np.str_]:
-    """Active elements per sample, in the order Φ, P, O (SPEC §4)."""
+def _primitive_labels(t_s: FloatArray, timing: _Timing, o_changes: bool, delta_phi_rad: float
+                      ) -> NDArray[np.str_]:
+    """Active elements per sample, in the order Φ, P, O (SPEC §4).
+
+    Φ is active inside its bell window, unless the bell's peak speed 2|ΔΦ|/T_Φ stays below
+    ``PHI_ACTIVE_FLOOR_RADPS`` (the pipeline's noise floor): such a Φ is not a primitive.
+    """
+    visible = timing.phi_duration_s > 0 and (
+        2.0 * abs(delta_phi_rad) / timing.phi_duration_s >= PHI_ACTIVE_FLOOR_RADPS)
     phi_on = (t_s >= timing.phi_onset_s - 1e-9) & (
-        t_s <= timing.phi_onset_s + timing.phi_duration_s + 1e-9) & (timing.phi_duration_s > 0)
+        t_s <= timing.phi_onset_s + timing.phi_duration_s + 1e-9) & visible
     labels = np.where(phi_on, PHI, "")
     labels = np.char.add(labels, "P")
     if o_changes:
@@ -481,7 +488,7 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
     phase = np.where(t_s < timing.t1_s - 1e-9, 1, 2)
     o_changes = bool(abs(float(np.dot(req.o0, req.of))) < 1.0 - 1e-12)
     if req.method == "hmp":
-        labels = _primitive_labels(t_s, timing, o_changes)
+        labels = _primitive_labels(t_s, timing, o_changes, phif - phi0)
     else:
         phi_speed = np.abs(np.gradient(phi_robot, t_s))
         active = phi_speed > max(0.05 * float(phi_speed.max()), PHI_ACTIVE_FLOOR_RADPS)
