@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import bvhio
@@ -58,6 +59,9 @@ def test_write_bvh_round_trips_through_bvhio(tmp_path):
     path = tmp_path / "chain.bvh"
     write_bvh(path, CHAIN, motion, 1 / 120)
     assert [p.name for p in tmp_path.iterdir()] == ["chain.bvh"]  # no temporary left behind
+    mask = os.umask(0)
+    os.umask(mask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~mask  # as open() would, not mkstemp's 0600
     got = _read_positions(path, ["Root", "Upper", "Lower"])
     pos, _, _ = forward_kinematics(CHAIN, np.round(motion, 6))
     np.testing.assert_allclose(got, pos, atol=1e-5)  # bvhio computes in float32

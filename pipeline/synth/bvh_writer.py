@@ -130,6 +130,13 @@ def format_bvh(joints: Sequence[BvhJoint], motion: NDArray[np.float64], frame_ti
     return format_hierarchy(joints, precision) + format_motion(motion, frame_time_s, precision)
 
 
+def _file_mode() -> int:
+    """Permissions of a new file under the current umask (mkstemp alone gives 0600)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def write_text_atomic(path: str | Path, text: str) -> None:
     """Write a text file via a temporary file in the same folder and a rename."""
     path = Path(path)
@@ -138,6 +145,7 @@ def write_text_atomic(path: str | Path, text: str) -> None:
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
             handle.write(text)
+        os.chmod(tmp, _file_mode())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
