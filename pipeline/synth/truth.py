@@ -30,6 +30,18 @@ RELATION_FORM = ("r0 + (r_sat - r0) * min(r_d / r_d_sat, 1) + participant offset
 SWIVEL_FORM = ("phi_deg = intercept_deg + forward_deg*w_f + left_deg*w_l + up_deg*w_u "
                "(+ participant habit + noise), (w_f, w_l, w_u) = (W - S) / (upper_arm + "
                "forearm) in the body frame (forward, left, up); SPEC section 2 sign")
+PLANTED_FORMS: dict[str, str] = {
+    "r_phi1, r_phi2 (per task: r_phi1, r_phi2 = Relation)": RELATION_FORM,
+    "swivel (per task: swivel)": SWIVEL_FORM,
+    "fitts": "T = fitts_a_s + participant offset + fitts_b_s_per_bit*log2(2A/target_width_m) "
+             "+ N(0, duration_sd_s), A = |Pf - P0|",
+    "fingertip": "P0 + (Pf - P0)*(10 tau^3 - 15 tau^4 + 6 tau^5), tau = (t - t0)/T (eq. 13)",
+    "phi": "phi0 + (phif - phi0)*(x - sin(2 pi x)/(2 pi)), x = (t - phi_on)/(phi_off - phi_on)"
+           ", phi_on = t0 + (1 - r_phi1)*T1, phi_off = t0 + T1 + r_phi2*T2 (eq. 11)",
+    "hand": "O0*exp(g(x)*log(O0^-1 Of)), x = (t - o_on)/(o_off - o_on), g as for phi (eq. 12)",
+    "noise": "N(0, noise_mm/1000/(d_j*sqrt(3))) rad on the RUArm, RFArm, RHand rotation "
+             "channels, d_j = joint-to-fingertip distance",
+}
 TRUTH_KEYS: tuple[str, ...] = (  # per-trial keys, in this order, after path/participant/task
     "start_id", "target_id", "repetition", "target_width_m", "n_frames",
     "t0_s", "T_s", "T1_s", "T2_s", "A_m", "fitts_id_bits", "P0_m", "Pf_m", "W0_m", "Wf_m",
@@ -113,7 +125,7 @@ def ground_truth(params: SynthParams, preset_name: str, seed: int,
     return {
         "generator": {"name": "hamp synth", "version": __version__, "preset": preset_name,
                       "seed": seed, "n_trials": len(rows)},
-        "planted": json_value(dataclasses.asdict(params)),
+        "planted": {**json_value(dataclasses.asdict(params)), "forms": PLANTED_FORMS},
         "tasks": {task: task_truth(getattr(params, task), rows, task)
                   for task in ("pickup", "delivery")},
         "participants": participants,
