@@ -18,8 +18,9 @@ import json
 import os
 import sys
 import time
+from collections import deque
 from collections.abc import Iterator
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -398,8 +399,9 @@ def _process(task: _Task, config: Config) -> tuple[dict[str, Any], pd.DataFrame 
     return row, frames
 
 
-def _process_star(args: tuple[_Task, Config]) -> tuple[dict[str, Any], pd.DataFrame | None]:
-    return _process(*args)
+def _process_chunk(tasks: list[_Task], config: Config
+                   ) -> list[tuple[dict[str, Any], pd.DataFrame | None]]:
+    return [_process(task, config) for task in tasks]
 
 
 def create_tables(con: duckdb.DuckDBPyConnection) -> None:
@@ -445,12 +447,25 @@ def write_trials(con: duckdb.DuckDBPyConnection, rows: list[dict[str, Any]],
 
 def _results(tasks: list[_Task], config: Config, workers: int
              ) -> Iterator[tuple[dict[str, Any], pd.DataFrame | None]]:
+    """Per-task results in task order, serially or from a process pool.
+
+    With a pool at most ``2 × workers`` chunks are in flight, so memory stays bounded by a
+    few files whatever the size of the data set.
+    """
     if workers <= 1 or len(tasks) <= 1:
         for task in tasks:
             yield _process(task, config)
         return
+    size = max(1, min(16, len(tasks) // (4 * workers)))  # fewer round trips per file
+    chunks = [tasks[i:i + size] for i in range(0, len(tasks), size)]
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        yield from pool.map(_process_star, [(t, config) for t in tasks], chunksize=1)
+        in_flight: deque[Future[list[tuple[dict[str, Any], pd.DataFrame | None]]]] = deque()
+        for chunk in chunks:
+            in_flight.append(pool.submit(_process_chunk, chunk, config))
+            if len(in_flight) >= 2 * workers:
+                yield from in_flight.popleft().result()
+        while in_flight:
+            yield from in_flight.popleft().result()
 
 
 def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Config, *,
