@@ -11,13 +11,15 @@ import bvhio
 import numpy as np
 import pytest
 import statsmodels.api as sm
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pipeline.cli import main as hamp_main
 from pipeline.errors import ConfigError
 from pipeline.kinematics.swivel import swivel_angle
 from pipeline.synth.bvh_writer import BvhJoint
 from pipeline.synth.dataset import generate_dataset
-from pipeline.synth.generate import compute_participant, draw_task_effects
+from pipeline.synth.generate import TASKS, compute_participant, draw_task_effects
 from pipeline.synth.motion import cosine_bell_fraction, minimum_jerk_fraction, saturating_ratio
 from pipeline.synth.presets import apply_overrides, preset
 from pipeline.synth.skeleton import forward_kinematics, joint_index
@@ -267,3 +269,25 @@ def test_planted_laws_are_recoverable_from_the_truth_rows():
             assert abs(np.median(residual) - effects.r_phi_offset[i]) < 0.05
         joint = tr["phi_starts_with_o"]
         np.testing.assert_allclose(tr["phi_on_s"][joint], tr["o_on_s"][joint], atol=1e-12)
+
+
+@settings(max_examples=8, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), task=st.sampled_from(TASKS))
+def test_any_seed_gives_windows_inside_the_movement_and_a_reachable_arm(seed, task):
+    data = compute_participant(_small(), task, 0, seed)
+    tr = data.trials
+    t0, t_end, t1 = tr["t0_s"], tr["t0_s"] + tr["T_s"], tr["T1_s"]
+    eps = 1e-12
+    for on, off in (("phi_on_s", "phi_off_s"), ("o_on_s", "o_off_s")):
+        assert np.all(tr[on] >= t0 - eps) and np.all(tr[off] <= t_end + eps)
+        assert np.all(tr[off] > tr[on])
+    np.testing.assert_allclose(t1, tr["T_s"] / 2, atol=eps)
+    np.testing.assert_allclose(tr["r_phi1"], 1 - (tr["phi_on_s"] - t0) / t1, atol=1e-9)
+    np.testing.assert_allclose(tr["r_phi2"], (tr["phi_off_s"] - t0 - t1) / tr["T2_s"], atol=1e-9)
+    np.testing.assert_allclose(tr["r_o"], (tr["o_off_s"] - tr["o_on_s"]) / tr["T_s"], atol=1e-9)
+    assert np.all((tr["n_frames"] - 1) / 120.0 >= t_end)  # rest after the movement
+    geo = data.geometry
+    reach = np.linalg.norm(data.frames["W_m"] - geo.shoulder_m, axis=1) / geo.arm_m
+    assert reach.min() > 0.15 and reach.max() < 0.985
+    phi_deg = np.degrees(np.r_[tr["phi0_rad"], tr["phif_rad"]])
+    assert np.all((phi_deg >= -80.0) & (phi_deg <= -5.0))  # right elbow out (SPEC §2 sign)
