@@ -30,6 +30,7 @@ from pipeline.errors import ModelError, PlanningError
 from pipeline.model.io import SCHEMA_VERSION
 from pipeline.planner.ik import (
     GLOBAL_CONFIGURATIONS,
+    arm_angle,
     arm_angle_from_swivel,
     elbow_joint_rad,
     inverse_kinematics,
@@ -464,14 +465,15 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
                             f"({duration_fitts_s:.3f} s) for A = {a_human_m:.3f} m")
 
     stretch = 1.0
-    mtpe_gc: tuple[int, int, int] | None = None
+    mtpe_previous: tuple[tuple[int, int, int], FloatArray, FloatArray] | None = None
     for _ in range(6):  # at most a few re-timings after a joint-speed violation
         duration_s = max(round(duration_fitts_s * stretch * req.rate_hz), 2) / req.rate_hz
         t1_s = duration_s / 2.0
         timing = _Timing(duration_s, t1_s, t1_s * (1.0 - r_phi1),
                          t1_s * r_phi1 + (duration_s - t1_s) * r_phi2)
-        t_s, q, gc, p_path, o_path = _sample_motion(req, timing, postures, mtpe_gc)
-        mtpe_gc = gc  # re-timings keep the configuration
+        t_s, q, gc, p_path, o_path = _sample_motion(req, timing, postures, mtpe_previous)
+        if req.method == "mtpe":  # re-timings keep the configuration and start from this ψ
+            mtpe_previous = (gc, t_s / timing.duration_s, np.unwrap(arm_angle(q)))
         qd = np.gradient(q, 1.0 / req.rate_hz, axis=0)
         speed_ratio = float(np.max(np.abs(qd) / QD_LIMIT_RADPS))
         if speed_ratio <= 1.0:
@@ -528,8 +530,13 @@ _Sampled = tuple[FloatArray, FloatArray, tuple[int, int, int], FloatArray, Float
 
 
 def _sample_motion(req: _Request, timing: _Timing, postures: _Postures | None,
-                   mtpe_gc: tuple[int, int, int] | None = None) -> _Sampled:
-    """Profiles (eq. 11–13) sampled at the rate, and the joints by the arm-angle IK."""
+                   mtpe_previous: tuple[tuple[int, int, int], FloatArray, FloatArray] | None
+                   = None) -> _Sampled:
+    """Profiles (eq. 11–13) sampled at the rate, and the joints by the arm-angle IK.
+
+    For MTPE, ``mtpe_previous`` = (GC, progress t/T, ψ) of an earlier timing of the same
+    path: the re-timed path keeps that GC and starts its search from that ψ.
+    """
     t_s = _sample_times(timing.duration_s, req.rate_hz)
     p_path = minimum_jerk_position(t_s, req.p0, req.pf, timing.duration_s)
     o_path = orientation_profile(t_s, req.o0, req.of, timing.duration_s)
@@ -545,9 +552,15 @@ def _sample_motion(req: _Request, timing: _Timing, postures: _Postures | None,
             i = int(np.flatnonzero(~np.isfinite(psi))[0])
             raise PlanningError(f"GC {gc}: no arm angle is feasible at sample {i}")
         q = inverse_kinematics(poses, psi, gc)
+    elif mtpe_previous is not None:
+        gc, progress, psi_previous = mtpe_previous
+        guess = np.interp(t_s / timing.duration_s, progress, psi_previous)
+        psi, _ = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess, n_refine=10)
+        if not np.all(np.isfinite(psi)):
+            raise PlanningError(f"MTPE: GC {gc} has no feasible arm angle after re-timing")
+        q = inverse_kinematics(poses, psi, gc)
     else:
-        q, gc = _minimum_energy_joints(poses, 1.0 / req.rate_hz,
-                                       [mtpe_gc] if mtpe_gc else GLOBAL_CONFIGURATIONS)
+        q, gc = _minimum_energy_joints(poses, 1.0 / req.rate_hz)
     if not np.all(np.isfinite(q)):
         raise PlanningError("the inverse kinematics returned non-finite joints")
     return t_s, q, gc, p_path, o_path
@@ -576,7 +589,8 @@ def _minimum_energy_joints(poses: FloatArray, dt_s: float,
     coarse = poses[coarse_index]
     n_c = coarse.shape[0]
     psi_all, energy_all = minimum_energy_arm_angle(  # every GC × the subsample in one batch
-        np.tile(coarse, (len(gcs), 1, 1)), np.repeat(np.asarray(gcs), n_c, axis=0))
+        np.tile(coarse, (len(gcs), 1, 1)), np.repeat(np.asarray(gcs), n_c, axis=0),
+        n_refine=6)
     ranked = []
     for k, gc in enumerate(gcs):  # compare the GCs on the subsample, then solve in full
         psi, energy = psi_all[k * n_c:(k + 1) * n_c], energy_all[k * n_c:(k + 1) * n_c]
@@ -592,7 +606,8 @@ def _minimum_energy_joints(poses: FloatArray, dt_s: float,
     fallback: tuple[float, FloatArray, tuple[int, int, int]] | None = None
     for _, gc, psi_coarse in sorted(ranked, key=lambda r: r[0]):
         guess = np.interp(np.arange(poses.shape[0]), coarse_index, np.unwrap(psi_coarse))
-        psi, energy = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess)
+        psi, energy = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess,
+                                               n_refine=10)
         if not np.all(np.isfinite(energy)):
             continue
         q = inverse_kinematics(poses, psi, gc, check_limits=True)
