@@ -62,7 +62,7 @@ MAX_JOINT_STEP_RAD = 0.2
 #: Φ counts as active above 5 % of its peak speed and above this floor (the pipeline's).
 PHI_ACTIVE_FLOOR_RADPS = 0.05
 #: Path samples on which the MTPE planner compares the global configurations.
-MTPE_SELECTION_SAMPLES = 40
+MTPE_SELECTION_SAMPLES = 16
 #: Distance kept from a joint limit when a static posture is moved into the feasible set.
 FEASIBLE_MARGIN_RAD = np.deg2rad(2.0)
 #: Names of the swivel model's body-frame inputs (pipeline.stages.posture: x_f, x_l, x_u)
