@@ -271,61 +271,15 @@ def compute_participant(params: SynthParams, task: str, index: int, seed: int,
     o_off = t0 + duration - rng.uniform(*tp.o_end_fraction, n) * duration
     share1 = cosine_bell_fraction(r_phi1 / (r_phi1 + r_phi2))
 
-    hamps = {scope: [] for scope in ("whole", "1", "2")}  # type: dict[str, list[str]]
-    for i in range(n):
-        windows = {"Φ": (phi_on[i], phi_off[i]), "P": (t0[i], t0[i] + duration[i]),
-                   "O": (o_on[i], o_off[i])}
-        for scope, (a, b) in (("whole", (t0[i], t0[i] + duration[i])),
-                              ("1", (t0[i], t0[i] + t1[i])),
-                              ("2", (t0[i] + t1[i], t0[i] + duration[i]))):
-            hamps[scope].append(hamp_from_windows(a, b, windows, params.min_segment_s))
-
-    # --- frames of all trials at once ------------------------------------------------
-    rate = params.frame_rate_hz
-    n_frames = np.floor((t0 + duration + rest_after) * rate).astype(np.int64) + 1
-    k = np.repeat(np.arange(n), n_frames)
-    first = np.concatenate([[0], np.cumsum(n_frames)[:-1]])
-    t = (np.arange(k.size) - first[k]) / rate
-    f_t = f0[k] + (f1 - f0)[k] * minimum_jerk_fraction((t - t0[k]) / duration[k])[:, None]
-    phi_t = phi0[k] + (phif - phi0)[k] * cosine_bell_fraction(
-        (t - phi_on[k]) / (phi_off - phi_on)[k])
-    rel = (o0.inv() * of).as_rotvec()
-    o_t = o0[k] * Rotation.from_rotvec(
-        cosine_bell_fraction((t - o_on[k]) / (o_off - o_on)[k])[:, None] * rel[k])
-    w_t = f_t - o_t.apply(geo.hand_offset_m)
-    ratio = np.linalg.norm(w_t - s, axis=-1) / geo.arm_m
-    if ratio.max() >= 0.985 or ratio.min() <= 0.15:
-        bad = np.unique(k[(ratio >= 0.985) | (ratio <= 0.15)])
-        raise ConfigError(f"{pid} {task}: wrist path leaves the arm's workspace in trials "
-                          f"{bad.tolist()[:5]} (|SW|/(L1+L2) in [{ratio.min():.3f}, "
-                          f"{ratio.max():.3f}])")
-    e_t = elbow_position(s, w_t, phi_t, geo.upper_arm_m, geo.forearm_m, UP)
-    upper, fore = hinge_frames(np.broadcast_to(s, e_t.shape), e_t, w_t)
-    locals_ = {"RUArm": upper, "RFArm": upper.inv() * fore, "RHand": fore.inv() * o_t}
-
-    # --- channel values --------------------------------------------------------------
-    unit_scale = UNIT_SCALE[params.unit]
-    slices = channel_slices(joints)
-    n_channels = sum(len(j.channels) for j in joints)
-    motion = np.zeros((k.size, n_channels))
-    root = joints[0]
-    motion[:, slices[root.name].start + 1] = geo.root_m[1] * unit_scale
-    left_arm = slices[joints[joint_index(joints, "LUArm")].name]
-    motion[:, left_arm.start] = -80.0  # left arm hanging at the side (Zrotation)
-    lever = {"RUArm": reach, "RFArm": geo.forearm_m + geo.hand_m, "RHand": geo.hand_m}
-    noise_m = params.noise_mm / 1000.0
-    for key in RIGHT_ARM:
-        sl = slices[joints[joint_index(joints, key)].name]
-        angles = locals_[key].as_euler("ZXY", degrees=True)
-        if noise_m > 0:
-            sd_deg = np.degrees(noise_m / (lever[key] * np.sqrt(3.0)))
-            angles = angles + rng.normal(0.0, sd_deg, angles.shape)
-        motion[:, sl] = angles
+    hamps = planted_hamps(t0, duration, (phi_on, phi_off), (o_on, o_off), params.min_segment_s)
+    n_frames = np.floor((t0 + duration + rest_after) * params.frame_rate_hz).astype(np.int64) + 1
+    timing = {"t0": t0, "T": duration, "phi_on": phi_on, "phi_off": phi_off, "o_on": o_on,
+              "o_off": o_off}
+    frames, k, local_rotations = compute_arm_frames(
+        geo, timing, n_frames, params.frame_rate_hz, (f0, f1), (phi0, phif), (o0, of),
+        f"{pid} {task}")
+    motion = channel_values(joints, geo, local_rotations, params.noise_mm, params.unit, rng)
     motions = np.split(motion, np.cumsum(n_frames)[:-1])
-
-    phi_check = swivel_angle(np.broadcast_to(s, e_t.shape), e_t, w_t, UP, unwrap=False)
-    if not np.allclose(phi_check, phi_t, atol=1e-9):
-        raise AssertionError(f"{pid} {task}: IK does not reproduce the planted swivel angle")
 
     trials: dict[str, Any] = {
         "participant": np.full(n, pid), "task": np.full(n, task),
@@ -345,13 +299,113 @@ def compute_participant(params: SynthParams, task: str, index: int, seed: int,
         "T_phi_s": phi_off - phi_on, "T_o_s": o_off - o_on,
         "phi_peak_speed_radps": 2.0 * delta_phi / (phi_off - phi_on),
         "o_late": o_late, "phi_starts_with_o": phi_with_o,
-        "hamp_whole": np.asarray(hamps["whole"]), "hamp_1": np.asarray(hamps["1"]),
-        "hamp_2": np.asarray(hamps["2"]),
+        "hamp_whole": hamps["whole"], "hamp_1": hamps["1"], "hamp_2": hamps["2"],
     }
-    frames = {"t_s": t, "S_m": np.broadcast_to(s, e_t.shape), "E_m": e_t, "W_m": w_t,
-              "F_m": f_t, "O_wxyz": _wxyz(o_t), "phi_rad": phi_t}
     return ParticipantData(participant=pid, task=task, body=body, skeleton=joints, geometry=geo,
                            trials=trials, motions=motions, frames=frames, frame_trial=k)
+
+
+def planted_hamps(t0: Array, duration: Array, phi_window: tuple[Array, Array],
+                  o_window: tuple[Array, Array], min_segment_s: float
+                  ) -> dict[str, NDArray[np.str_]]:
+    """Planted HAMP per trial for the whole movement and each phase (T1 = T/2).
+
+    P is active over [t0, t0 + T]; Φ and O over their windows (on, off); see
+    :func:`pipeline.synth.motion.hamp_from_windows` for the merging rule.
+    """
+    labels: dict[str, list[str]] = {"whole": [], "1": [], "2": []}
+    for i in range(t0.size):
+        start, peak, end = t0[i], t0[i] + duration[i] / 2.0, t0[i] + duration[i]
+        windows = {"Φ": (phi_window[0][i], phi_window[1][i]), "P": (start, end),
+                   "O": (o_window[0][i], o_window[1][i])}
+        for scope, (a, b) in (("whole", (start, end)), ("1", (start, peak)), ("2", (peak, end))):
+            labels[scope].append(hamp_from_windows(a, b, windows, min_segment_s))
+    return {scope: np.asarray(v, dtype=np.str_) for scope, v in labels.items()}
+
+
+def compute_arm_frames(
+    geo: ArmGeometry, timing: dict[str, Array], n_frames: NDArray[np.int64], rate_hz: float,
+    fingertip: tuple[Array, Array], phi: tuple[Array, Array], hand: tuple[Rotation, Rotation],
+    where: str,
+) -> tuple[dict[str, Array], NDArray[np.int64], dict[str, Rotation]]:
+    """Every frame of every trial at once: P (eq. 13), Φ (eq. 11), O (eq. 12), then the arm.
+
+    Parameters
+    ----------
+    geo
+        The participant's arm (fixed S, lengths, hand End Site offset).
+    timing
+        Per-trial arrays ``t0``, ``T``, ``phi_on``, ``phi_off``, ``o_on``, ``o_off`` (s).
+    n_frames
+        Frames per trial; frame j of a trial is at t = j / rate_hz.
+    fingertip, phi, hand
+        Start and target fingertip (n, 3), swivel angle (n,) and hand orientation (n,).
+    where
+        Names the participant in errors.
+
+    Returns
+    -------
+    frames
+        ``t_s``, ``S_m``, ``E_m``, ``W_m``, ``F_m`` (M, 3), ``O_wxyz`` (M, 4), ``phi_rad``.
+    frame_trial
+        Trial index of each of the M frames.
+    local_rotations
+        BVH local rotations of RUArm, RFArm, RHand (trunk and clavicle unrotated).
+    """
+    k = np.repeat(np.arange(n_frames.size), n_frames)
+    first = np.concatenate([[0], np.cumsum(n_frames)[:-1]])
+    t = (np.arange(k.size) - first[k]) / rate_hz
+    f0, f1 = fingertip
+    f_t = f0[k] + (f1 - f0)[k] * minimum_jerk_fraction(
+        (t - timing["t0"][k]) / timing["T"][k])[:, None]
+    phi_t = phi[0][k] + (phi[1] - phi[0])[k] * cosine_bell_fraction(
+        (t - timing["phi_on"][k]) / (timing["phi_off"] - timing["phi_on"])[k])
+    o0, of = hand
+    rel = (o0.inv() * of).as_rotvec()
+    o_t = o0[k] * Rotation.from_rotvec(cosine_bell_fraction(
+        (t - timing["o_on"][k]) / (timing["o_off"] - timing["o_on"])[k])[:, None] * rel[k])
+    w_t = f_t - o_t.apply(geo.hand_offset_m)
+    s = np.broadcast_to(geo.shoulder_m, w_t.shape)
+    ratio = np.linalg.norm(w_t - s, axis=-1) / geo.arm_m
+    outside = (ratio >= 0.985) | (ratio <= 0.15)
+    if outside.any():
+        raise ConfigError(f"{where}: wrist path leaves the arm's workspace in trials "
+                          f"{np.unique(k[outside]).tolist()[:5]} (|SW|/(L1+L2) in "
+                          f"[{ratio.min():.3f}, {ratio.max():.3f}])")
+    e_t = elbow_position(s, w_t, phi_t, geo.upper_arm_m, geo.forearm_m, UP)
+    if not np.allclose(swivel_angle(s, e_t, w_t, UP, unwrap=False), phi_t, atol=1e-9):
+        raise AssertionError(f"{where}: IK does not reproduce the planted swivel angle")
+    upper, fore = hinge_frames(s, e_t, w_t)
+    local_rotations = {"RUArm": upper, "RFArm": upper.inv() * fore, "RHand": fore.inv() * o_t}
+    frames = {"t_s": t, "S_m": s, "E_m": e_t, "W_m": w_t, "F_m": f_t, "O_wxyz": _wxyz(o_t),
+              "phi_rad": phi_t}
+    return frames, k, local_rotations
+
+
+def channel_values(joints: list[BvhJoint], geo: ArmGeometry,
+                   local_rotations: dict[str, Rotation], noise_mm: float, unit: str,
+                   rng: np.random.Generator) -> Array:
+    """BVH channel values (M, C): static trunk and left arm, right arm from its rotations.
+
+    Right-arm angles are Euler ZXY (the channel order) in degrees, plus white noise of sd
+    noise_m / (d_j·√3) rad per channel, d_j the joint's distance to the fingertip.
+    """
+    n = len(local_rotations["RUArm"])
+    slices = channel_slices(joints)
+    motion = np.zeros((n, sum(len(j.channels) for j in joints)))
+    motion[:, slices[joints[0].name].start + 1] = geo.root_m[1] * UNIT_SCALE[unit]
+    left_arm = slices[joints[joint_index(joints, "LUArm")].name]
+    motion[:, left_arm.start] = -80.0  # left arm hanging at the side (Zrotation)
+    lever = {"RUArm": geo.arm_m + geo.hand_m, "RFArm": geo.forearm_m + geo.hand_m,
+             "RHand": geo.hand_m}
+    noise_m = noise_mm / 1000.0
+    for key in RIGHT_ARM:
+        angles = local_rotations[key].as_euler("ZXY", degrees=True)
+        if noise_m > 0:
+            sd_deg = np.degrees(noise_m / (lever[key] * np.sqrt(3.0)))
+            angles = angles + rng.normal(0.0, sd_deg, angles.shape)
+        motion[:, slices[joints[joint_index(joints, key)].name]] = angles
+    return motion
 
 
 def _wxyz(rot: Rotation) -> Array:
