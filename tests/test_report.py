@@ -84,8 +84,8 @@ def test_duration_figures(tmp_path: Path) -> None:
     assert len(fig.axes) == 2
     _png_ok(fig, tmp_path / "fig4.png")
     fig = figures.plot_r_phi_vs_delta_phi(durations)
-    titles = sorted(ax.get_title().split()[-1] for ax in fig.axes[2:])
-    assert titles == ["P1", "P2"]  # the two participants with most trials
+    legend = sorted(t.get_text() for t in fig.axes[2].get_legend().get_texts())
+    assert legend == ["participant P1", "participant P2"]  # the two with most trials
     _png_ok(fig, tmp_path / "fig5.png")
     fig = figures.plot_r_phi_vs_r_d(durations, bands, saturation)
     assert len(fig.axes) == 6

@@ -7,7 +7,6 @@ reads files or keeps global state. ``save_figure`` writes a PNG.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -147,39 +146,34 @@ def plot_duration_ratios(durations: pd.DataFrame) -> Figure:
     return fig
 
 
-def plot_r_phi_vs_delta_phi(durations: pd.DataFrame, participants: Sequence[str] = ()
-                            ) -> Figure:
-    """Paper Fig. 5: R_Φ against ΔΦ, all trials (a, b) and two participants (c, d).
+def plot_r_phi_vs_delta_phi(durations: pd.DataFrame, n_participants: int = 2) -> Figure:
+    """Paper Fig. 5: R_Φ against ΔΦ, all trials (a, b) and single participants (c, d).
 
-    ``participants`` picks the two shown in (c, d); by default the two with most trials.
+    (c, d) overlay, per task, the ``n_participants`` participants with most trials, so the
+    individual differences the paper points out (§4.1) show side by side.
     """
     fig = Figure(figsize=(11, 7), layout="constrained")
     axes = fig.subplots(2, 2)
     ok = durations[np.isfinite(durations["r_phi"].to_numpy(dtype=float))]
     for col, task in enumerate(TASKS):
         rows = ok[ok["task"] == task]
-        ax = axes[0, col]
-        ax.set_title(f"({'ab'[col]}) {TASK_TITLES[task]}, all participants")
+        top, bottom = axes[0, col], axes[1, col]
+        top.set_title(f"({'ab'[col]}) {TASK_TITLES[task]}, all participants")
+        bottom.set_title(f"({'cd'[col]}) {TASK_TITLES[task]}, single participants")
         if rows.empty:
-            _no_data(ax, "trials")
-        else:
-            ax.scatter(np.degrees(rows["delta_phi_rad"].to_numpy(dtype=float)),
-                       rows["r_phi"], s=6, alpha=0.4, color="tab:blue")
-        ax.set_xlabel("ΔΦ (deg)")
-        ax.set_ylabel("R_Φ")
-    chosen = list(participants) or ok["participant"].value_counts().index[:2].tolist()
-    for col, who in enumerate(chosen[:2]):
-        ax = axes[1, col]
-        ax.set_title(f"({'cd'[col]}) participant {who}")
-        for task, marker in zip(TASKS, ("o", "^"), strict=True):
-            rows = ok[(ok["participant"] == who) & (ok["task"] == task)]
-            ax.scatter(np.degrees(rows["delta_phi_rad"].to_numpy(dtype=float)), rows["r_phi"],
-                       s=10, alpha=0.6, marker=marker, label=TASK_TITLES[task])
-        ax.set_xlabel("ΔΦ (deg)")
-        ax.set_ylabel("R_Φ")
-        ax.legend()
-    for col in range(len(chosen[:2]), 2):
-        _no_data(axes[1, col], "participant")
+            _no_data(top, "trials")
+            _no_data(bottom, "trials")
+            continue
+        top.scatter(np.degrees(rows["delta_phi_rad"].to_numpy(dtype=float)), rows["r_phi"],
+                    s=6, alpha=0.4, color="tab:blue")
+        for who in rows["participant"].value_counts().index[:n_participants]:
+            mine = rows[rows["participant"] == who]
+            bottom.scatter(np.degrees(mine["delta_phi_rad"].to_numpy(dtype=float)),
+                           mine["r_phi"], s=10, alpha=0.7, label=f"participant {who}")
+        bottom.legend(fontsize=8)
+        for ax in (top, bottom):
+            ax.set_xlabel("ΔΦ (deg)")
+            ax.set_ylabel("R_Φ")
     fig.suptitle("Fig. 5. R_Φ against the swivel-angle change ΔΦ")
     return fig
 
