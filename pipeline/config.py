@@ -80,6 +80,7 @@ class BandsConfig:
     n_knots: int = 12
     min_trials: int = 20  # fewer trials in a task/phase: the band is not fitted
     knot_quantile_range: tuple[float, float] = (0.02, 0.98)  # knots span these R_d quantiles
+    min_trials_per_knot: int = 30  # fewer knots than n_knots on small data sets
     n_bootstrap: int = 200  # resamples for the saturation R_d interval
     saturation_alpha: float = 0.05  # F-test level: a rise-then-plateau beats a constant
     outlier_mad: float = 3.5  # saturation refit without residuals beyond this many robust SDs

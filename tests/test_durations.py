@@ -170,7 +170,7 @@ def test_bands_per_task_and_scope_and_too_few_trials():
     assert list(bands.columns) == list(tables.R_PHI_BANDS_COLUMNS)
     assert list(sat.columns) == list(tables.R_PHI_SATURATION_COLUMNS)
     assert set(bands["task"]) == {"delivery"}
-    assert (bands.groupby("scope").size() == 12).all()
+    assert (bands.groupby("scope").size() == 10).all()  # 300 trials / 30 per knot
     sat = sat.set_index(["task", "scope"])
     np.testing.assert_allclose(sat.loc[("delivery", "1"), "saturation_r_d"], 1.8, atol=0.15)
     np.testing.assert_allclose(sat.loc[("delivery", "2"), "saturation_r_d"], 1.6, atol=0.15)

@@ -100,7 +100,7 @@ def test_model_has_the_spec_keys_and_validates(tmp_path):
         for scope, phase in entry["phases"].items():
             assert SPEC_PHASE_KEYS <= set(phase)
             assert SPEC_BAND_KEYS <= set(phase["r_phi_band"])
-            assert len(phase["r_phi_band"]["r_d"]) == 12
+            assert len(phase["r_phi_band"]["r_d"]) == 3  # 60 trials: the minimum of 3 knots
             assert phase["selected"] == (["ΦPO-PO"] if scope == "2" else ["ΦPO"])
             assert sum(phase["hamp_frequencies"].values()) == pytest.approx(1.0)
         sat = entry["phases"]["whole"]["r_phi_band"]["saturation_r_d"]

@@ -127,17 +127,21 @@ def fit_band(r_d: NDArray[np.float64], r_phi: NDArray[np.float64], config: Bands
     r_d, r_phi
         Shape (N,), finite.
     config
-        ``quantiles`` (lo, median, hi), ``n_knots``, ``knot_quantile_range``.
+        ``quantiles`` (lo, median, hi), ``n_knots``, ``min_trials_per_knot``,
+        ``knot_quantile_range``.
 
     Returns
     -------
     knots, values
-        Knots in R_d, shape (K,), at evenly spaced quantiles of ``r_d``; the fitted
+        Knots in R_d, shape (K,), at evenly spaced quantiles of ``r_d``, K = ``n_knots`` or
+        fewer so that there are at least ``min_trials_per_knot`` trials per knot (a median
+        on fewer trials wanders by more than the band's own width); the fitted
         quantiles of R_Φ at the knots, shape (3, K), non-crossing (sorted per knot, the
         rearrangement of Chernozhukov et al. 2010) and clipped to [0, 1].
     """
     q_lo, q_hi = config.knot_quantile_range
-    knots = np.unique(np.quantile(r_d, np.linspace(q_lo, q_hi, config.n_knots)))
+    n_knots = max(3, min(config.n_knots, r_d.size // config.min_trials_per_knot))
+    knots = np.unique(np.quantile(r_d, np.linspace(q_lo, q_hi, n_knots)))
     if knots.size < 2:
         raise ValueError("R_d takes a single value: no band can be fitted")
     exog = _hinge_basis(r_d, knots)  # trials beyond the end knots inform the end segments

@@ -1,0 +1,132 @@
+"""End to end: `hamp synth` → `hamp run` → model file, against the planted truth (item 10).
+
+One small data set (the demo design: 4 + 4 participants, 416 trials, zero marker noise) is
+generated and analysed once per session. Tolerances and why:
+
+- T within 2 % per trial: SPEC §3's own requirement of the movement window at zero noise.
+- Fitts a, b within 5 % of an OLS fit of the *planted* per-trial durations on the planted
+  index of difficulty: both fits see the same sampling noise, so the difference is the
+  pipeline's own error (T and A estimates), not the data set's.
+- The planted dominant HAMP of each phase is among the selected: the generator plants it
+  with a frequency of at least 0.5, MPCSI must find it.
+- R_Φ median within 0.05 of the planted relation at every knot: the participant offsets
+  (SD 0.03, four participants, each covering its own part of the R_d range) shift a local
+  median by up to ~0.03 and the per-trial scatter (SD 0.03) over ~30 trials per knot by
+  ~0.01; 0.05 leaves room for both (on the planted per-trial values of seeds 1–4 the same
+  fit misses by at most 0.046).
+- Saturation R_d within 0.15 of the planted one: the bootstrap 95 % interval on 200 trials
+  is about ±0.1 wide.
+- Swivel model terms within 5° of the planted ones: participant habit (SD 4°) and posture
+  noise (SD 2.5°) over 250–400 postures; held-out RMS below 7° (≈ 1.5 × √(4² + 2.5²)).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import duckdb
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipeline.cli import main as hamp
+from pipeline.model import load_model
+from pipeline.stages.ingest import trial_id_of
+
+PHASE_COLUMNS = {"1": "r_d1", "2": "r_d2"}
+
+
+@pytest.fixture(scope="session")
+def recovered(tmp_path_factory):
+    root = tmp_path_factory.mktemp("recovery")
+    raw, db, model = root / "raw", root / "hamp.duckdb", root / "model.json"
+    assert hamp(["synth", "--out", str(raw), "--preset", "demo", "--seed", "1",
+                 "--noise-mm", "0", "--no-progress"]) == 0
+    assert hamp(["run", "--raw", str(raw), "--db", str(db), "--model", str(model),
+                 "--no-progress"]) == 0
+    truth = json.loads((raw / "ground_truth.json").read_text(encoding="utf-8"))
+    trials = pd.DataFrame(truth["trials"])
+    trials["trial_id"] = trials["path"].map(trial_id_of)
+    return {"raw": raw, "db": db, "model_path": model, "model": load_model(model),
+            "truth": truth, "trials": trials}
+
+
+def _table(recovered, name: str) -> pd.DataFrame:
+    with duckdb.connect(str(recovered["db"]), read_only=True) as con:
+        return con.execute(f"SELECT * FROM {name}").df()
+
+
+def test_every_trial_analysed_and_T_within_2_percent(recovered):
+    mv = _table(recovered, "movements").merge(recovered["trials"], on="trial_id",
+                                              suffixes=("", "_true"))
+    assert len(mv) == len(recovered["trials"]) and (mv["status"] == "ok").all()
+    np.testing.assert_allclose(mv["T_s"], mv["T_s_true"], rtol=0.02)
+    np.testing.assert_allclose(mv["T1_s"], mv["T1_s_true"], rtol=0.02)
+    assert recovered["model"]["provenance"]["n_trials"] == len(mv)
+
+
+@pytest.mark.parametrize("task", ["pickup", "delivery"])
+def test_fitts_within_5_percent_of_ols_on_planted_durations(recovered, task):
+    t = recovered["trials"][recovered["trials"]["task"] == task]
+    b_true, a_true = np.polyfit(t["fitts_id_bits"], t["T_s"], 1)
+    fitts = recovered["model"]["tasks"][task]["fitts"]
+    assert fitts["n"] == len(t) and fitts["W_m"] == pytest.approx(0.02)
+    np.testing.assert_allclose([fitts["a"], fitts["b"]], [a_true, b_true], rtol=0.05)
+
+
+@pytest.mark.parametrize("task", ["pickup", "delivery"])
+@pytest.mark.parametrize("scope", ["whole", "1", "2"])
+def test_planted_dominant_hamp_selected(recovered, task, scope):
+    planted = recovered["truth"]["tasks"][task]["hamp_frequencies"][scope]
+    dominant = max(planted, key=planted.get)
+    phase = recovered["model"]["tasks"][task]["phases"][scope]
+    assert dominant in phase["selected"], (dominant, phase["selected"])
+    assert phase["hamp_frequencies"][dominant] == pytest.approx(planted[dominant], abs=0.05)
+
+
+def _planted_relation(relation: dict, r_d: np.ndarray) -> np.ndarray:
+    value = relation["r0"] + (relation["r_sat"] - relation["r0"]) * np.minimum(
+        np.maximum(r_d, 0) / relation["r_d_sat"], 1.0)
+    return np.clip(value, 0.2, 1.0)
+
+
+@pytest.mark.parametrize("task", ["pickup", "delivery"])
+@pytest.mark.parametrize("scope", ["1", "2"])
+def test_r_phi_band_median_and_saturation_match_the_planted_relation(recovered, task, scope):
+    relation = recovered["truth"]["tasks"][task]["r_phi_relations"][scope]
+    band = recovered["model"]["tasks"][task]["phases"][scope]["r_phi_band"]
+    knots = np.asarray(band["r_d"])
+    assert len(knots) == min(12, band["n"] // 30) and band["status"] == "ok"
+    np.testing.assert_allclose(band["median"], _planted_relation(relation, knots), atol=0.05)
+    assert np.all(np.asarray(band["lo"]) <= band["median"])
+    assert np.all(np.asarray(band["median"]) <= band["hi"])
+    assert knots[0] < relation["r_d_sat"] < knots[-1]
+    assert band["saturation_r_d"] == pytest.approx(relation["r_d_sat"], abs=0.15)
+
+
+@pytest.mark.parametrize("task", ["pickup", "delivery"])
+def test_swivel_model_and_ranges(recovered, task):
+    planted = recovered["truth"]["tasks"][task]["swivel_model"]
+    model = recovered["model"]["tasks"][task]
+    sw = model["swivel_model"]
+    fitted = np.degrees([sw["intercept_rad"], *sw["coefficients_rad"]])
+    expected = [planted["intercept_deg"], planted["forward_deg"], planted["left_deg"],
+                planted["up_deg"]]
+    np.testing.assert_allclose(fitted, expected, atol=5.0)
+    assert sw["heldout_rms_error_deg"] < 7.0
+    people = pd.DataFrame.from_dict(recovered["truth"]["participants"], orient="index")
+    people = people[people["task"] == task]
+    assert model["ranges"]["phi_M_rad"] == pytest.approx(people["phi_M_rad"].median(), rel=0.02)
+    assert model["ranges"]["p_M_m"] == pytest.approx(people["p_M_m"].median(), rel=0.02)
+    assert model["status"] == "ok" and model["reasons"] == []
+
+
+def test_rerun_skips_every_stage_and_keeps_the_model(recovered, capsys):
+    before = recovered["model"]["content_sha256"]
+    out_model = Path(recovered["model_path"]).with_name("model2.json")
+    assert hamp(["run", "--raw", str(recovered["raw"]), "--db", str(recovered["db"]),
+                 "--model", str(out_model), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert printed.count("skipped (inputs unchanged)") == 7
+    assert load_model(out_model)["content_sha256"] == before
