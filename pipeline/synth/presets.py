@@ -71,7 +71,8 @@ class TaskParams:
     o_late_fraction: tuple[float, float] = (0.15, 0.35)  # O delay, fraction of T1 (uniform)
     o_end_fraction: tuple[float, float] = (0.0, 0.02)  # O ends this fraction of T early
     swivel: SwivelModel = field(default_factory=SwivelModel)
-    hand_pitch_deg: tuple[float, float] = (15.0, 90.0)  # hand tilt down: far + (near - far)·...
+    # hand tilt below the S→F line (deg): far + (near − far)·clip(1 − |SF|/reach, 0, 1)
+    hand_pitch_deg: tuple[float, float] = (15.0, 90.0)
     hand_direction_sd_deg: float = 6.0
     hand_roll_sd_deg: float = 15.0
 
@@ -85,7 +86,9 @@ def _grid(fwd: tuple[float, ...], left: tuple[float, ...], up: tuple[float, ...]
 # pick-up: 6 lateral × 6 heights × 3 depths, 10 cm apart, in front of the right shoulder
 PICKUP_TARGETS = _grid((0.32, 0.42, 0.52), (-0.25, -0.15, -0.05, 0.05, 0.15, 0.25),
                        (-0.35, -0.25, -0.15, -0.05, 0.05, 0.15))
-PICKUP_REST = ((0.0, 0.0, 0.0),)  # placeholder: the rest posture is built from the wrist
+# pick-up starts from the rest posture (start_id 0, built from the wrist, SynthParams.rest_*);
+# its `starts` entry is not a fingertip point and is not used
+PICKUP_REST = ((0.0, 0.0, 0.0),)
 DELIVERY_STARTS = _grid((0.30, 0.40), (-0.15, -0.05, 0.05, 0.15, 0.25), (-0.30,))
 DELIVERY_TARGETS = _grid((0.35, 0.45, 0.55), (-0.10, 0.0, 0.10, 0.20, 0.30), (-0.15,))
 
