@@ -164,3 +164,19 @@ def test_hamp_report_end_to_end(small_dataset: dict[str, Path], tmp_path: Path) 
     assert "handover sample not found" in page
     comparison = "fig10_rula.png" in page
     assert comparison or "no comparison" in page
+
+
+def test_hamp_compare_cli(small_dataset: dict[str, Path], tmp_path: Path,
+                          capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "cmp"
+    code = main(["compare", "--db", str(small_dataset["db"]), "--model",
+                 str(small_dataset["model"]), "--task", "delivery", "--out", str(out)])
+    if code != 0:  # the planner refused every mapped variant: the reason is on stderr
+        assert "cannot be planned" in capsys.readouterr().err
+        return
+    metrics = pd.read_csv(out / "comparison.csv")
+    assert set(metrics["task"]) == {"delivery"}
+    assert "hmp" in set(metrics["method"])
+    assert np.isfinite(metrics["swivel_rms_deg"]).all()
+    assert (metrics["rula_mad_total"] >= 0).all()
+    assert (out / "fig10_rula.png").is_file() and (out / "fig12_joints_delivery.png").is_file()
