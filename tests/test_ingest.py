@@ -257,3 +257,41 @@ def test_hamp_ingest_command(tmp_path, capsys) -> None:
     assert "2 trials read" in capsys.readouterr().out
     with duckdb.connect(str(db)) as con:
         assert con.execute(f"SELECT count(*) FROM {TRIALS}").fetchone()[0] == 3
+
+
+def _motive_person(folder: Path, person: str, n: int = 60) -> None:
+    """Bone CSVs of a person facing +x (Z up), the right hand moving along +x at 0.3 m/s."""
+    folder.mkdir(parents=True, exist_ok=True)
+    t = np.arange(n) * DT
+    still = {"hip": (0, 0, 1.0), "head": (0, 0, 1.6), "RUArm": (0, -0.2, 1.4),
+             "RFArm": (0.05, -0.25, 1.13), "LUArm": (0, 0.2, 1.4)}
+    tracks = {b: np.tile(p, (n, 1)) for b, p in still.items()}
+    tracks["RHand"] = np.stack([0.25 + 0.3 * t, np.full(n, -0.25), np.full(n, 1.13)], axis=1)
+    for bone, xyz in tracks.items():
+        rows = np.hstack([xyz, np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))])  # q0..q3 = x y z w
+        text = "x,y,z,q0,q1,q2,q3\n" + "\n".join(",".join(f"{v:.9f}" for v in r) for r in rows)
+        (folder / f"{person}_{bone}_pose_saved.csv").write_text(text + "\n")
+
+
+def test_motive_csv_recordings_by_file_or_prefix(tmp_path) -> None:
+    root = tmp_path / "raw"
+    _motive_person(root / "h1", "giver")
+    _motive_person(root / "h1", "taker")
+    (root / "manifest.csv").write_text(HEADER + "h1/giver_RHand_pose_saved.csv,G1,delivery,"
+                                       "a,b,1,\nh1/taker,T1,pickup,a,b,1,\n")
+    con = duckdb.connect()
+    summary = run_ingest(root, con, Config(), workers=1, progress=False)
+    assert (summary.n_read, summary.n_skipped) == (2, 0)
+    trials = con.execute(f"SELECT * FROM {TRIALS} ORDER BY path").df()
+    assert trials.path.tolist() == ["h1/giver", "h1/taker"]
+    assert set(trials.source_format) == {"motive-csv"} and set(trials.up_axis) == {"+z"}
+    np.testing.assert_allclose(trials[["fwd_x", "fwd_y", "fwd_z"]].to_numpy(),
+                               [[1, 0, 0], [1, 0, 0]], atol=1e-12)
+    frames = con.execute(f"SELECT * FROM {ARM_FRAMES} WHERE frame BETWEEN 20 AND 40").df()
+    # a 0.5 s ramp rings by up to 1 % through the 6 Hz zero-lag filter
+    np.testing.assert_allclose(frames.p_speed_mps, 0.3, atol=3e-3)
+    np.testing.assert_allclose(frames.f_x - frames.w_x, -0.08, atol=1e-12)  # hand axis -x
+    # editing one bone file re-reads only that person
+    _motive_person(root / "h1", "taker", n=70)
+    again = run_ingest(root, con, Config(), workers=1, progress=False)
+    assert (again.n_read, again.n_unchanged) == (1, 1)
