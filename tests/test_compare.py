@@ -196,12 +196,20 @@ def test_cli_rula_of_a_trial_and_a_robot_csv(tmp_path: Path) -> None:
         cli_rula(argparse.Namespace(db=str(db), trial=None, robot_csv=None, out=None))
 
 
-def test_planned_comparison_with_the_paper_model() -> None:
-    """End to end with the planner and the paper-number model: HMP planned, numbers finite."""
+def test_planned_comparison_with_the_paper_model(tmp_path: Path) -> None:
+    """End to end with the planner and the paper-number model: HMP planned, numbers finite;
+    the plan's trajectory CSV (``hamp plan`` format) scores with ``hamp rula --robot-csv``."""
     from pipeline.evaluation.compare import compare_human_trial
+    from pipeline.planner.export import write_trajectory
     from pipeline.planner.paper_model import paper_model
 
     run = compare_human_trial(reach(), paper_model(), "delivery", seed=0)
+    csv = tmp_path / "plan.csv"
+    write_trajectory(run.plans["hmp"], csv)
+    out = tmp_path / "robot_rula.csv"
+    assert cli_rula(argparse.Namespace(db="", trial=None, robot_csv=str(csv), out=str(out))) == 0
+    scores = pd.read_csv(out)
+    np.testing.assert_array_equal(scores["total"], run.result.rula["hmp"]["total"])
     assert "hmp" in run.plans
     row = run.result.metrics.set_index("method").loc["hmp"]
     assert np.isfinite(row["swivel_rms_deg"])
@@ -222,3 +230,15 @@ def test_tilt_from_down_keeps_length_and_heading() -> None:
     assert from_down == pytest.approx(30.0)
     assert np.arctan2(out[1, 1], out[1, 0]) == pytest.approx(np.pi / 4)  # heading kept
     np.testing.assert_allclose(out[2], offsets[2])  # far from down: unchanged
+
+
+def test_robot_pointing_straight_up_scores_by_hand() -> None:
+    """iiwa at q = 0 (arm straight up): upper arm 180° → 4, straight elbow → 2, wrist in line
+    and untwisted → 1 and 1; Table A (4, 2, 1, 1) = 4; total 4 + 2 + 1 = 7."""
+    from pipeline.evaluation.rula import compute_rula
+
+    m = robot_motion_from_joints(np.array([0.0, 0.1]), np.zeros((2, 7)))
+    out = compute_rula(m.s, m.e, m.w, m.f, m.o_wxyz, m.trunk).iloc[1]
+    assert out["upper_arm_angle_deg"] == pytest.approx(180.0)
+    assert (out["upper_arm"], out["lower_arm"], out["wrist"], out["wrist_twist"]) == (4, 2, 1, 1)
+    assert (out["table_a"], out["total"]) == (4, 7)

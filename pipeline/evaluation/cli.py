@@ -14,7 +14,12 @@ import pandas as pd
 
 from pipeline import tables
 from pipeline.errors import InputError
-from pipeline.evaluation.compare import ArmMotion, TrialComparison, compare_human_trial
+from pipeline.evaluation.compare import (
+    ArmMotion,
+    TrialComparison,
+    compare_human_trial,
+    rula_series,
+)
 from pipeline.evaluation.data import (
     connect,
     has_table,
@@ -22,7 +27,6 @@ from pipeline.evaluation.data import (
     read_robot_csv,
     read_trial,
 )
-from pipeline.evaluation.rula import compute_rula
 from pipeline.reports.figures import plot_joint_trajectories, plot_rula_series, save_figure
 
 TASK_ORDER = ("pickup", "delivery")
@@ -30,8 +34,7 @@ TASK_ORDER = ("pickup", "delivery")
 
 def rula_frame(motion: ArmMotion) -> pd.DataFrame:
     """Per-frame RULA scores of a motion with ``frame`` and ``t_s`` in front."""
-    scores = compute_rula(motion.s, motion.e, motion.w, motion.f, motion.o_wxyz, motion.trunk)
-    scores.insert(0, "t_s", motion.t_s)
+    scores = rula_series(motion)
     scores.insert(0, "frame", np.arange(len(motion.t_s)))
     return scores
 
