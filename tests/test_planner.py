@@ -24,6 +24,7 @@ from pipeline.planner.plan import (
     band_interval,
     decide_hamp,
     human_like_swivel_rad,
+    phi_lasts_the_phase,
 )
 from pipeline.planner.profiles import (
     bell_progress,
@@ -124,7 +125,8 @@ def test_phi_window_is_placed_by_the_hamps(model):
 
 def test_saturated_whole_movement_gives_phi_po_everywhere(model):
     m = copy.deepcopy(model)
-    m["tasks"]["delivery"]["phases"]["whole"]["r_phi_band"]["saturation_r_d"] = 0.0
+    m["tasks"]["delivery"]["phases"]["whole"]["r_phi_band"].update(saturation_r_d=0.0,
+                                                                     saturation_r_phi=0.99)
     motion = plan_motion(m, "delivery", WIDE_DELIVERY[0], (*WIDE_DELIVERY[1], *TURNED))
     info = motion.info
     assert info["hamp_whole"] == "ΦPO"
@@ -146,22 +148,31 @@ def test_a_swivel_change_below_the_noise_floor_is_no_primitive(model):
 
 
 HAMP_CASES = [
-    # (saturation_r_d, selected, r_d, phase, expected)
-    (1.8, ["PO-ΦPO"], 1.9, "1", "ΦPO"),
-    (1.8, ["PO-ΦPO"], 1.7, "1", "PO-ΦPO"),
-    (1.0, ["PO-ΦPO"], 1.7, "1", "ΦPO"),  # the threshold is read from the model
-    (None, ["ΦPO"], 5.0, "1", "ΦPO"),
-    (None, ["ΦPO-PO"], 0.3, "2", "ΦPO-PO"),
-    (1.6, ["ΦPO", "ΦPO-PO"], 0.3, "2", "ΦPO-PO"),
-    (None, ["ΦPO-PO"], 0.3, "1", "PO-ΦPO"),  # not composable in phase 1: next by MPCSI
+    # (saturation_r_d, plateau R_Φ, selected, r_d, phase, T_k, expected); min segment 0.05 s
+    (1.8, 0.97, ["PO-ΦPO"], 1.9, "1", 0.5, "ΦPO"),  # saturated, Φ-free part 15 ms
+    (1.8, 0.97, ["PO-ΦPO"], 1.7, "1", 0.5, "PO-ΦPO"),
+    (1.0, 0.97, ["PO-ΦPO"], 1.7, "1", 0.5, "ΦPO"),  # the threshold is read from the model
+    (1.0, 0.97, ["PO-ΦPO"], 1.7, "1", 2.0, "PO-ΦPO"),  # 60 ms without Φ: not ΦPO
+    (0.6, 0.80, ["ΦPO-PO"], 0.9, "2", 0.5, "ΦPO-PO"),  # pick-up phase 2: plateau at 0.8
+    (None, None, ["ΦPO"], 5.0, "1", 0.5, "ΦPO"),
+    (None, None, ["ΦPO-PO"], 0.3, "2", 0.5, "ΦPO-PO"),
+    (1.6, 0.95, ["ΦPO", "ΦPO-PO"], 0.3, "2", 0.5, "ΦPO-PO"),
+    (None, None, ["ΦPO-PO"], 0.3, "1", 0.5, "PO-ΦPO"),  # not composable in phase 1
 ]
 
 
-@pytest.mark.parametrize("saturation, selected, r_d, phase, expected", HAMP_CASES)
-def test_decide_hamp(saturation, selected, r_d, phase, expected):
+@pytest.mark.parametrize("saturation, plateau, selected, r_d, phase, t_k, expected", HAMP_CASES)
+def test_decide_hamp(saturation, plateau, selected, r_d, phase, t_k, expected):
     phase_model = {"selected": selected, "mpcsi": {"PO-ΦPO": 0.4, "ΦPO-PO": 0.5, "ΦPO": 0.1},
-                   "r_phi_band": {"saturation_r_d": saturation}}
-    assert decide_hamp(phase_model, r_d, phase) == expected
+                   "r_phi_band": {"saturation_r_d": saturation, "saturation_r_phi": plateau}}
+    assert decide_hamp(phase_model, r_d, phase, t_k, 0.05) == expected
+
+
+def test_plateau_falls_back_to_the_band_median():
+    band = {"r_d": [0.0, 2.0], "lo": [0.5, 0.9], "median": [0.6, 0.99], "hi": [0.7, 1.0],
+            "saturation_r_d": 1.0, "saturation_r_phi": None}
+    assert phi_lasts_the_phase({"r_phi_band": band}, 2.0, 1.0, 0.05)  # 10 ms without Φ
+    assert not phi_lasts_the_phase({"r_phi_band": band}, 1.2, 1.0, 0.05)  # median 0.837
 
 
 def test_decide_hamp_refuses_a_phase_it_cannot_compose():

@@ -20,7 +20,8 @@ def _band(median: list[float], half_width: float, saturation: float | None) -> d
     return {"r_d": list(_KNOTS), "median": median,
             "lo": [max(m - half_width, 0.0) for m in median],
             "hi": [min(m + half_width, 1.0) for m in median],
-            "quantiles": [0.1, 0.5, 0.9], "saturation_r_d": saturation}
+            "quantiles": [0.1, 0.5, 0.9], "saturation_r_d": saturation,
+            "saturation_r_phi": None if saturation is None else median[-1]}
 
 
 def _phase(selected: list[str], mpcsi: dict[str, float], band: dict[str, Any]

@@ -61,6 +61,8 @@ MAX_STRETCH_FACTOR = 4.0
 MAX_JOINT_STEP_RAD = 0.2
 #: Φ counts as active above 5 % of its peak speed and above this floor (the pipeline's).
 PHI_ACTIVE_FLOOR_RADPS = 0.05
+#: The analysis' shortest segment when the model's provenance does not give it (s).
+DEFAULT_MIN_SEGMENT_S = 0.05
 #: Path samples on which the MTPE planner compares the global configurations.
 MTPE_SELECTION_SAMPLES = 16
 #: Distance kept from a joint limit when a static posture is moved into the feasible set.
@@ -178,23 +180,54 @@ def _phi_placement_ok(hamp: str, phase: str) -> bool:
     return tokens == wanted
 
 
-def decide_hamp(phase_model: dict[str, Any], r_d: float, phase: str) -> str:
+def phi_lasts_the_phase(phase_model: dict[str, Any], r_d: float, phase_duration_s: float,
+                        min_segment_s: float) -> bool:
+    """Whether R_d has reached the band's saturation with R_Φ so close to 1 that Φ spans it.
+
+    Fig. 8's test ``R_d ≥ saturation_r_d``, read as the paper does ("the duration of the
+    primitive Φ is close to the total duration"): the plateau R_Φ (``saturation_r_phi``, else
+    the band median at R_d) must leave a Φ-free part (1 − R_Φ)·T_k shorter than the
+    analysis' shortest segment ``min_segment_s``, which the analysis would merge into ΦPO.
+    A plateau at ≈ 0.8 (the paper's pick-up phase 2) is saturated but not ΦPO.
+    """
+    band = phase_model["r_phi_band"]
+    saturation = band.get("saturation_r_d")
+    if saturation is None or r_d < float(saturation):
+        return False
+    plateau = band.get("saturation_r_phi")
+    if plateau is None:
+        plateau = float(np.interp(r_d, band["r_d"], band["median"]))
+    return (1.0 - float(plateau)) * phase_duration_s < min_segment_s
+
+
+def decide_hamp(phase_model: dict[str, Any], r_d: float, phase: str,
+                phase_duration_s: float = 0.0,
+                min_segment_s: float = DEFAULT_MIN_SEGMENT_S) -> str:
     """HAMP of one phase (paper Fig. 8).
 
-    ``ΦPO`` when R_d reaches the band's ``saturation_r_d`` (R_Φ has saturated near 1);
-    otherwise the first of the phase's ``selected`` HAMPs that places Φ on the
-    phase-boundary side — phase 1 ``PO-ΦPO`` (Φ starts late), phase 2 ``ΦPO-PO`` (Φ stops
-    early) — so that Φ forms one window across the phases; else ``ΦPO`` when it is selected;
-    else the first such HAMP among the others by mean MPCSI.
+    ``ΦPO`` when :func:`phi_lasts_the_phase`; otherwise the first of the phase's
+    ``selected`` HAMPs that places Φ on the phase-boundary side — phase 1 ``PO-ΦPO`` (Φ
+    starts late), phase 2 ``ΦPO-PO`` (Φ stops early) — so that Φ forms one window across the
+    phases; else ``ΦPO`` when it is selected; else the first such HAMP among the others by
+    mean MPCSI.
+
+    Parameters
+    ----------
+    phase_model
+        ``tasks.<task>.phases.<phase>`` of the model.
+    r_d
+        R_dk of the phase (eq. 7).
+    phase
+        ``"1"`` or ``"2"``.
+    phase_duration_s, min_segment_s
+        T_k and the analysis' shortest segment (model provenance ``[primitives]``).
 
     Raises
     ------
     ModelError
         When the phase offers no HAMP the planner can compose.
     """
-    band = phase_model["r_phi_band"]
-    saturation = band.get("saturation_r_d")
-    if saturation is not None and r_d >= float(saturation):
+    if phi_lasts_the_phase(phase_model, r_d, phase_duration_s, min_segment_s):
         return FULL
     mpcsi: dict[str, float] = phase_model.get("mpcsi", {})
     selected = list(phase_model.get("selected", []))
@@ -336,9 +369,11 @@ def _draw_ratio(rng: np.random.Generator, band: dict[str, Any], r_d: float) -> f
     return float(np.clip(rng.uniform(lo, hi), 0.0, 1.0))
 
 
-def _saturated(phase_model: dict[str, Any], r_d: float) -> bool:
-    saturation = phase_model["r_phi_band"].get("saturation_r_d")
-    return saturation is not None and r_d >= float(saturation)
+def _min_segment_s(model: dict[str, Any]) -> float:
+    """The analysis' ``[primitives] min_segment_s`` from the model's provenance (or 0.05 s)."""
+    config = model.get("provenance", {}).get("config", {})
+    value = config.get("primitives", {}).get("min_segment_s", DEFAULT_MIN_SEGMENT_S)
+    return float(value)
 
 
 @dataclass(frozen=True)
@@ -355,6 +390,7 @@ class _Request:
     scale: float
     delta_p_m: float
     phi_wanted_rad: FloatArray
+    min_segment_s: float
 
 
 def plan_motion(model: dict[str, Any], task: str, start: Sequence[float],
@@ -410,7 +446,8 @@ def plan_motion(model: dict[str, Any], task: str, start: Sequence[float],
     _, wrists = shoulder_wrist(poses)
     request = _Request(entry, task, method, float(rate_hz), int(seed), p0, pf, o0, of,
                        float(entry["swivel_model"]["arm_length_m"]) / ARM_LENGTH_M,
-                       delta_p_m, human_like_swivel_rad(entry["swivel_model"], wrists))
+                       delta_p_m, human_like_swivel_rad(entry["swivel_model"], wrists),
+                       _min_segment_s(model))
     candidates = static_posture_candidates(poses, request.phi_wanted_rad)
     if method == "mtpe":
         return _plan(request, candidates[0] if candidates else None)
@@ -444,25 +481,25 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
     r_d2 = r_d_of(phif - phi_mid, a_human_m / 2.0)
     hamp_whole = hamp_1 = hamp_2 = None
     r_phi1 = r_phi2 = 1.0
-    if postures is not None:  # Fig. 8
-        hamp_whole = FULL if _saturated(phases["whole"], r_d) else None
-        if hamp_whole == FULL:
-            hamp_1 = hamp_2 = FULL
-        else:
-            hamp_1 = decide_hamp(phases["1"], r_d1, "1")
-            hamp_2 = decide_hamp(phases["2"], r_d2, "2")
-        rng = np.random.default_rng(req.seed)  # eq. 9–10
-        if hamp_1 != FULL:
-            r_phi1 = _draw_ratio(rng, phases["1"]["r_phi_band"], r_d1)
-        if hamp_2 != FULL:
-            r_phi2 = _draw_ratio(rng, phases["2"]["r_phi_band"], r_d2)
-
     fitts = entry["fitts"]  # eq. 8
     duration_fitts_s = float(fitts["a"]) + float(fitts["b"]) * float(
         np.log2(2.0 * a_human_m / float(fitts["W_m"])))
     if not duration_fitts_s > 0:
         raise PlanningError(f"Fitts' law gives a non-positive duration "
                             f"({duration_fitts_s:.3f} s) for A = {a_human_m:.3f} m")
+    if postures is not None:  # Fig. 8
+        min_segment_s = req.min_segment_s
+        if phi_lasts_the_phase(phases["whole"], r_d, duration_fitts_s, min_segment_s):
+            hamp_whole = hamp_1 = hamp_2 = FULL
+        else:
+            half_s = duration_fitts_s / 2.0
+            hamp_1 = decide_hamp(phases["1"], r_d1, "1", half_s, min_segment_s)
+            hamp_2 = decide_hamp(phases["2"], r_d2, "2", half_s, min_segment_s)
+        rng = np.random.default_rng(req.seed)  # eq. 9–10
+        if hamp_1 != FULL:
+            r_phi1 = _draw_ratio(rng, phases["1"]["r_phi_band"], r_d1)
+        if hamp_2 != FULL:
+            r_phi2 = _draw_ratio(rng, phases["2"]["r_phi_band"], r_d2)
 
     stretch = 1.0
     mtpe_previous: tuple[tuple[int, int, int], FloatArray, FloatArray] | None = None
