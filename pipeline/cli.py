@@ -82,6 +82,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--db", default=DEFAULT_DB)
     p.add_argument("--trial", default=None, help="trial_id in the database")
     p.add_argument("--robot-csv", default=None, help="a trajectory CSV written by hamp plan")
+    p.add_argument("--robot-down", default="0,0,-1", help="robot mounting: base-frame down")
+    p.add_argument("--robot-forward", default="1,0,0", help="robot mounting: base-frame forward")
     p.add_argument("--out", default=None, help="CSV of scores (default: stdout)")
 
     p = sub.add_parser("compare", help="human trial vs both planners: RULA, joints, Φ and P")

@@ -242,3 +242,25 @@ def test_robot_pointing_straight_up_scores_by_hand() -> None:
     assert out["upper_arm_angle_deg"] == pytest.approx(180.0)
     assert (out["upper_arm"], out["lower_arm"], out["wrist"], out["wrist_twist"]) == (4, 2, 1, 1)
     assert (out["table_a"], out["total"]) == (4, 7)
+
+
+def test_cli_rula_robot_mounting(tmp_path: Path) -> None:
+    """q = 0 on a ceiling-mounted robot (down = +z): the arm hangs, upper arm 0° → 1."""
+    frame = pd.DataFrame(np.zeros((3, 7)), columns=[f"q{i}" for i in range(1, 8)])
+    frame.insert(0, "t_s", np.arange(3) / 120.0)
+    csv = tmp_path / "plan.csv"
+    frame.to_csv(csv, index=False)
+    out = tmp_path / "rula.csv"
+
+    def run(down: str) -> pd.DataFrame:
+        args = argparse.Namespace(db="", trial=None, robot_csv=str(csv), out=str(out),
+                                  robot_down=down, robot_forward="1,0,0")
+        assert cli_rula(args) == 0
+        return pd.read_csv(out)
+
+    assert set(run("0,0,-1")["upper_arm"]) == {4}
+    assert set(run("0,0,1")["upper_arm"]) == {1}
+    with pytest.raises(InputError, match="--robot-down"):
+        run("0,0")
+    with pytest.raises(InputError, match="parallel"):
+        run("1,0,0")

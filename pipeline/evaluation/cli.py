@@ -27,6 +27,7 @@ from pipeline.evaluation.data import (
     read_robot_csv,
     read_trial,
 )
+from pipeline.evaluation.rula import robot_trunk_frame
 from pipeline.reports.figures import plot_joint_trajectories, plot_rula_series, save_figure
 
 TASK_ORDER = ("pickup", "delivery")
@@ -47,12 +48,34 @@ def _write_csv(frame: pd.DataFrame, out: str | None) -> None:
     frame.to_csv(out, index=False, float_format="%.6g")
 
 
+def _vector(text: str, name: str) -> tuple[float, float, float]:
+    """Three comma-separated numbers, e.g. ``0,0,-1``."""
+    try:
+        values = [float(v) for v in str(text).split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 3 or not np.all(np.isfinite(values)) or not np.any(values):
+        raise InputError("", f"{name}: expected three numbers X,Y,Z (not all zero), got {text!r}")
+    return values[0], values[1], values[2]
+
+
 def cli_rula(args: argparse.Namespace) -> int:
-    """``hamp rula``: per-frame RULA of a human trial (``--trial``) or a robot CSV."""
+    """``hamp rula``: per-frame RULA of a human trial (``--trial``) or a robot CSV.
+
+    The robot's trunk frame is its mounting: ``--robot-down`` and ``--robot-forward`` in the
+    base frame (default z up, x forward).
+    """
     if (args.trial is None) == (args.robot_csv is None):
         raise InputError("", "give exactly one of --trial ID or --robot-csv FILE")
     if args.robot_csv is not None:
-        motion = read_robot_csv(args.robot_csv)
+        down = _vector(getattr(args, "robot_down", "0,0,-1"), "--robot-down")
+        forward = _vector(getattr(args, "robot_forward", "1,0,0"), "--robot-forward")
+        try:
+            trunk = robot_trunk_frame(down, forward)
+            trunk.axes()
+        except ValueError as exc:
+            raise InputError("", f"robot mounting: {exc}") from None
+        motion = read_robot_csv(args.robot_csv, trunk)
     else:
         with connect(args.db) as con:
             motion = human_motion(*read_trial(con, args.trial, args.db))
