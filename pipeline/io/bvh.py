@@ -14,7 +14,6 @@ OFFSET component (bvhio's reading); rotation channels compose intrinsically in f
 
 from __future__ import annotations
 
-import io
 import math
 import re
 from collections.abc import Mapping, Sequence
@@ -34,7 +33,6 @@ CHANNEL_NAMES = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation"
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
 _MOTION_LINE = re.compile(r"^[ \t]*MOTION[ \t]*$", re.MULTILINE)
 _FRAMES_LINE = re.compile(r"\A\s*Frames:\s*(\S+)[ \t]*\n\s*Frame\s+Time:\s*(\S+)[ \t]*(?:\n|\Z)")
-_LOADTXT_ROW = re.compile(r"at row (\d+)")
 
 
 @dataclass(frozen=True)
@@ -212,25 +210,38 @@ def _skeleton_from_bvhio(path: str, offsets: list[tuple[str, str, FloatArray]]) 
                        channels=tuple(channels), channel_start=start, end_sites=end_sites)
 
 
+def _first_bad_line(lines: list[str], first_line: int, n_channels: int) -> str:
+    """Describe the first malformed frame line (only called once loadtxt has failed)."""
+    for k, line in enumerate(lines):
+        tokens = line.split()
+        if not tokens:
+            continue
+        if len(tokens) != n_channels:
+            return (f"line {first_line + k}: expected {n_channels} values (from the CHANNELS "
+                    f"lines), found {len(tokens)}")
+        for col, token in enumerate(tokens, start=1):
+            try:
+                float(token)
+            except ValueError:
+                return f"line {first_line + k}: value {col} is not a number: {token[:20]!r}"
+    return "MOTION data cannot be read as numbers"
+
+
 def _tokenise_motion(path: str, body: str, first_line: int, n_channels: int) -> FloatArray:
-    """All frame lines as one (N, C) float64 array, by a single ``numpy.loadtxt`` call."""
+    """All frame lines as one (N, C) float64 array, by a single ``numpy.loadtxt`` call.
+
+    ``first_line`` is the file line number of the body's first line (for messages).
+    """
     if not body or body.isspace():
         return np.zeros((0, n_channels))
+    lines = body.split("\n")  # a list of lines parses ~30 % faster than a StringIO
     try:
-        values = np.loadtxt(io.StringIO(body), dtype=np.float64, comments=None, ndmin=2)
+        values = np.loadtxt(lines, dtype=np.float64, comments=None, ndmin=2)
     except ValueError as exc:
-        message = str(exc).split(";")[0]
-        match = _LOADTXT_ROW.search(message)
-        where = ""
-        if match:
-            row = int(match.group(1))
-            # loadtxt counts rows 1-based over all lines of the body, blank ones included
-            where = f"line {first_line + row - 1}: "
-            message = _LOADTXT_ROW.sub("", message).strip().rstrip(",.")
-        raise InputError(path, f"{where}MOTION data: {message}") from exc
+        raise InputError(path, _first_bad_line(lines, first_line, n_channels)) from exc
     if values.shape[1] != n_channels:
-        raise InputError(path, f"MOTION data: expected {n_channels} values per frame "
-                         f"(from the CHANNELS lines), found {values.shape[1]}")
+        raise InputError(path, f"expected {n_channels} values per frame (from the CHANNELS "
+                         f"lines), found {values.shape[1]} on every frame line")
     return values
 
 
