@@ -95,7 +95,8 @@ def analysis_sections(con: duckdb.DuckDBPyConnection, out: Path, config: Config
             (figures.plot_duration_ratios(durations), "fig4_duration_ratios.png",
              "Fig. 4: R_Φ, R_P, R_O histograms."),
             (figures.plot_r_phi_vs_delta_phi(durations), "fig5_r_phi_delta_phi.png",
-             "Fig. 5: R_Φ against ΔΦ, all trials and two participants."),
+             "Fig. 5: R_Φ against ΔΦ, all trials and, per task, the two participants with "
+             "most trials."),
             (figures.plot_r_phi_vs_r_d(durations, bands if not bands.empty else pd.DataFrame(
                 columns=list(tables.R_PHI_BANDS_COLUMNS)), sat), "fig6_r_phi_r_d.png",
              "Fig. 6: R_Φ against R_d, whole movement and per phase, with the fitted band "
@@ -140,8 +141,11 @@ def comparison_section(con: duckdb.DuckDBPyConnection, model_path: str, out: Pat
         "The human start and target are mapped into the robot base frame: the body frame "
         "(forward, left, up) at the shoulder becomes the base frame at joint 2, and the "
         "wrist offset from the shoulder is scaled by robot arm length / human arm length; "
-        "the task is raised in steps of 5 cm when the iiwa cannot reach the human's low "
-        "start. Numbers are on normalised time τ = (t − t0)/T.")
+        "when the iiwa cannot reach the human's hanging or low start (joint 2 stops at "
+        "120°), a shoulder–wrist line near straight down is turned 30–60° away from it and "
+        "the task raised in 5 cm steps (the variant used is given with each table). Numbers "
+        "are on normalised time τ = (t − t0)/T. The human trial is the default one of "
+        "`hamp compare` (last participant id); the model was fitted with it included.")
     try:
         model = load_model(model_path)
     except HampError as exc:
@@ -165,6 +169,7 @@ def comparison_section(con: duckdb.DuckDBPyConnection, model_path: str, out: Pat
         metrics = run.result.metrics.copy()
         section.tables.append((
             f"{run.task}: trial {run.trial_id}, scale k = {info['mapping']['scale_k']:.2f}, "
+            f"turned ≥ {info['mapping']['min_from_down_deg']:.0f}° from straight down, "
             f"lift {info['mapping']['lift_m']:.2f} m, durations "
             + ", ".join(f"{k} {v:.2f} s" for k, v in info["duration_s"].items()), metrics))
     section.figures.append((written["fig10"].name, "Fig. 10: RULA scores of the human arm and "
