@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pipeline.planner import plan_motion
-from pipeline.planner.ik import global_configuration, inverse_kinematics
+from pipeline.planner.ik import arm_angle, global_configuration, inverse_kinematics
 from pipeline.planner.kinematics import Q_LIMIT_RAD, forward_kinematics, link_frames
 from pipeline.planner.mtpe import (
     LINK_COM_M,
@@ -14,6 +14,7 @@ from pipeline.planner.mtpe import (
     link_com_heights,
     minimum_energy_arm_angle,
     potential_energy_j,
+    track_local_minimum,
 )
 from pipeline.planner.paper_model import paper_model
 
@@ -69,13 +70,34 @@ def test_least_energy_arm_angle_beats_a_dense_grid():
     assert potential_energy_j(q_best)[0] == pytest.approx(energy[0], abs=1e-9)
 
 
-def test_mtpe_plan_has_no_more_energy_than_the_human_like_plan():
+def test_mtpe_plan_sits_in_a_local_energy_minimum_at_every_sample():
     model = paper_model()
     start, target = (0.7, 0.0, 0.45), (0.6, 0.35, 0.75)
     hmp = plan_motion(model, "delivery", start, target, method="hmp")
     mtpe = plan_motion(model, "delivery", start, target, method="mtpe")
     np.testing.assert_allclose(mtpe.p_m, hmp.p_m, atol=1e-12)  # the same flange path
     assert mtpe.info["duration_s"] == hmp.info["duration_s"]
-    e_hmp, e_mtpe = potential_energy_j(hmp.q_rad), potential_energy_j(mtpe.q_rad)
-    assert np.all(e_mtpe <= e_hmp + 1e-6)
     assert mtpe.info["r_phi1"] is None
+    gc = tuple(mtpe.info["global_configuration"])
+    poses = forward_kinematics(mtpe.q_rad)
+    psi = arm_angle(mtpe.q_rad)
+    e0 = potential_energy_j(mtpe.q_rad)
+    for delta in (-1e-3, 1e-3):  # neighbours: higher energy or beyond a joint limit
+        q = inverse_kinematics(poses, psi + delta, gc, check_limits=False)
+        inside = np.all(np.abs(q) <= Q_LIMIT_RAD, axis=1)
+        assert np.all(potential_energy_j(q)[inside] >= e0[inside] - 1e-7)
+    assert potential_energy_j(mtpe.q_rad).mean() <= potential_energy_j(hmp.q_rad).mean()
+
+
+def test_track_local_minimum_follows_a_basin_instead_of_jumping():
+    grid = np.linspace(-np.pi, np.pi, 72, endpoint=False)
+    # two basins at ψ = −1 and ψ = +1 whose depths cross half-way along the path
+    depth = np.linspace(-0.5, 0.5, 9)[:, None]
+    energy = -np.exp(-(grid[None] - 1.0) ** 2 / 0.1) * (1 - depth) - np.exp(
+        -(grid[None] + 1.0) ** 2 / 0.1) * (1 + depth)
+    index = track_local_minimum(energy)
+    assert np.all(np.abs(grid[index] - grid[index[0]]) < 0.1)  # stays in its basin
+    assert np.argmin(energy[0]) == index[0]
+    assert np.argmin(energy[-1]) != index[-1]  # the global minimum moved to the other basin
+    energy[4, :] = np.inf
+    assert track_local_minimum(energy)[4] == -1

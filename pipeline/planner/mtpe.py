@@ -131,3 +131,58 @@ def minimum_energy_arm_angle(pose: ArrayLike, gc: GcLike, n_grid: int = 48,
     best_psi, best_e = np.where(better, x, best_psi), np.where(better, e_x, best_e)
     best_psi = np.where(np.isfinite(best_e), best_psi, np.nan)
     return np.asarray(best_psi, dtype=np.float64), np.asarray(best_e, dtype=np.float64)
+
+
+def energy_on_arm_angle_grid(pose: ArrayLike, gc: GcLike, n_grid: int = 72
+                             ) -> tuple[FloatArray, FloatArray]:
+    """Potential energy (J) of every pose × every ψ of a uniform grid over [−π, π).
+
+    Returns
+    -------
+    grid_rad, energy_j
+        Shapes (M,) and (N, M); +∞ where a joint leaves its limits.
+    """
+    t = np.asarray(pose, dtype=np.float64).reshape(-1, 4, 4)
+    coef = arm_angle_coefficients(t, gc)
+    grid = -np.pi + 2.0 * np.pi / n_grid * np.arange(n_grid)
+    q = _joints_from_coefficients(coef, np.broadcast_to(grid, (t.shape[0], n_grid)))
+    e = potential_energy_j(q)
+    energy = np.where(np.all(np.abs(q) <= Q_LIMIT_RAD, axis=-1), e, np.inf)
+    return np.asarray(grid, dtype=np.float64), np.asarray(energy, dtype=np.float64)
+
+
+def track_local_minimum(energy_j: FloatArray) -> NDArray[np.intp]:
+    """Grid index of the least-energy ψ followed continuously along a path.
+
+    The first pose takes its global minimum; each later pose the local minimum (a finite
+    grid value not above its two neighbours) nearest, around the circle, to the previous
+    one. A per-sample global minimum jumps between basins whose energies cross (the iiwa's
+    energy is nearly flat in ψ); the followed one only jumps when its basin disappears.
+    Loops over the (few) poses of a coarse subsample, vectorised over the grid.
+
+    Parameters
+    ----------
+    energy_j
+        Energies on a ψ grid, shape (N, M), +∞ where infeasible.
+
+    Returns
+    -------
+    ndarray
+        Indices (N,) into the grid, −1 where a pose has no feasible ψ.
+    """
+    n, m = energy_j.shape
+    finite = np.isfinite(energy_j)
+    local = finite & (energy_j <= np.roll(energy_j, 1, axis=1)) & (
+        energy_j <= np.roll(energy_j, -1, axis=1))
+    out = np.full(n, -1, dtype=np.intp)
+    previous = int(np.argmin(energy_j[0])) if finite[0].any() else -1
+    out[0] = previous
+    for i in range(1, n):  # over the coarse poses only
+        candidates = np.flatnonzero(local[i])
+        if candidates.size == 0 or previous < 0:
+            previous = int(np.argmin(energy_j[i])) if finite[i].any() else -1
+        else:
+            gap = np.abs((candidates - previous + m // 2) % m - m // 2)
+            previous = int(candidates[np.argmin(gap)])
+        out[i] = previous
+    return out

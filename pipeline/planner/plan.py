@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy import ndimage
 
 from pipeline.errors import ModelError, PlanningError
 from pipeline.model.io import SCHEMA_VERSION
@@ -39,7 +40,11 @@ from pipeline.planner.ik import (
     swivel_from_joints,
 )
 from pipeline.planner.kinematics import ARM_LENGTH_M, D_BS_M, QD_LIMIT_RADPS
-from pipeline.planner.mtpe import minimum_energy_arm_angle
+from pipeline.planner.mtpe import (
+    energy_on_arm_angle_grid,
+    minimum_energy_arm_angle,
+    track_local_minimum,
+)
 from pipeline.planner.profiles import (
     minimum_jerk_position,
     orientation_profile,
@@ -57,6 +62,9 @@ DEFAULT_ORIENTATION_WXYZ = (float(np.cos(3 * np.pi / 8)), 0.0, float(np.sin(3 * 
                             0.0)
 #: Largest uniform time stretch accepted before the plan is refused.
 MAX_STRETCH_FACTOR = 4.0
+#: The same for the MTPE baseline, whose least-energy arm angle can swing fast where the
+#: energy is nearly flat in ψ (a slower baseline is still a valid comparison).
+MAX_STRETCH_FACTOR_MTPE = 12.0
 #: Largest joint step (rad) between consecutive samples before the IK is called discontinuous.
 MAX_JOINT_STEP_RAD = 0.2
 #: Φ counts as active above 5 % of its peak speed and above this floor (the pipeline's).
@@ -425,7 +433,7 @@ def plan_motion(model: dict[str, Any], task: str, start: Sequence[float],
         Unknown major schema version, task absent or marked insufficient, unusable band.
     PlanningError
         Unreachable start/target, no feasible arm angle, a joint-speed stretch beyond
-        ``MAX_STRETCH_FACTOR``.
+        ``MAX_STRETCH_FACTOR`` (``MAX_STRETCH_FACTOR_MTPE`` for MTPE).
     """
     if method not in ("hmp", "mtpe"):
         raise PlanningError(f"method must be 'hmp' or 'mtpe', got {method!r}")
@@ -502,6 +510,7 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
             r_phi2 = _draw_ratio(rng, phases["2"]["r_phi_band"], r_d2)
 
     stretch = 1.0
+    max_stretch = MAX_STRETCH_FACTOR_MTPE if req.method == "mtpe" else MAX_STRETCH_FACTOR
     mtpe_previous: tuple[tuple[int, int, int], FloatArray, FloatArray] | None = None
     for _ in range(6):  # at most a few re-timings after a joint-speed violation
         duration_s = max(round(duration_fitts_s * stretch * req.rate_hz), 2) / req.rate_hz
@@ -516,9 +525,9 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
         if speed_ratio <= 1.0:
             break
         stretch *= speed_ratio * 1.03
-        if stretch > MAX_STRETCH_FACTOR:
+        if stretch > max_stretch:
             raise PlanningError(f"the duration needs a {stretch:.1f}× time stretch to respect "
-                                f"the joint speed limits (more than {MAX_STRETCH_FACTOR}×)")
+                                f"the joint speed limits (more than {max_stretch}×)")
     else:
         raise PlanningError("joint speed limits still exceeded after re-timing")
     _check_continuous(q, gc)
@@ -531,6 +540,10 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
     else:
         phi_speed = np.abs(np.gradient(phi_robot, t_s))
         active = phi_speed > max(0.05 * float(phi_speed.max()), PHI_ACTIVE_FLOOR_RADPS)
+        # runs shorter than the analysis' shortest segment are merged, as the analysis does
+        width = max(round(req.min_segment_s * req.rate_hz), 1)
+        structure = np.ones(width, dtype=bool)
+        active = ndimage.binary_closing(ndimage.binary_opening(active, structure), structure)
         labels = np.char.add(np.where(active, PHI, ""), "PO" if o_changes else "P")
 
     def finite_or_none(x: float) -> float | None:
@@ -614,30 +627,33 @@ def _check_continuous(q: FloatArray, gc: tuple[int, int, int]) -> None:
 def _minimum_energy_joints(poses: FloatArray, dt_s: float,
                            gcs: Sequence[tuple[int, int, int]] = GLOBAL_CONFIGURATIONS
                            ) -> tuple[FloatArray, tuple[int, int, int]]:
-    """MTPE: per sample the least-energy feasible ψ, in the GC of least total energy.
+    """MTPE: per sample the least-energy feasible ψ, followed continuously, best GC.
 
-    Among the GCs whose least-energy joint path is continuous, those within the joint speed
-    limits come first (near the shoulder singularity the least-energy ψ can swing q1 and q3
-    very fast), then the least total energy; otherwise the GC needing the least stretch.
+    On a subsample of the path every GC's energy is evaluated on a ψ grid and its least-energy
+    ψ followed from the start's global minimum through the nearest local minima
+    (:func:`track_local_minimum`); GCs within the joint speed limits come first, then the
+    least mean energy. The winner's ψ, interpolated to every sample, is refined there by
+    :func:`minimum_energy_arm_angle` (a local search); a GC whose full path needs more than
+    ``MAX_STRETCH_FACTOR_MTPE`` is passed over for the next.
     """
     stride = max(1, poses.shape[0] // MTPE_SELECTION_SAMPLES)
     coarse_index = np.unique(np.append(np.arange(0, poses.shape[0], stride),
                                        poses.shape[0] - 1))
     coarse = poses[coarse_index]
     n_c = coarse.shape[0]
-    psi_all, energy_all = minimum_energy_arm_angle(  # every GC × the subsample in one batch
-        np.tile(coarse, (len(gcs), 1, 1)), np.repeat(np.asarray(gcs), n_c, axis=0),
-        n_refine=6)
+    grid, energy_all = energy_on_arm_angle_grid(  # every GC × the subsample in one batch
+        np.tile(coarse, (len(gcs), 1, 1)), np.repeat(np.asarray(gcs), n_c, axis=0))
     ranked = []
     for k, gc in enumerate(gcs):  # compare the GCs on the subsample, then solve in full
-        psi, energy = psi_all[k * n_c:(k + 1) * n_c], energy_all[k * n_c:(k + 1) * n_c]
-        if not np.all(np.isfinite(energy)):
+        energy_k = energy_all[k * n_c:(k + 1) * n_c]
+        index = track_local_minimum(energy_k)
+        if np.any(index < 0):
             continue
-        q = inverse_kinematics(coarse, psi, gc, check_limits=True)
-        if n_c > 1 and float(np.abs(np.diff(q, axis=0)).max()) > MAX_JOINT_STEP_RAD * stride:
-            continue
+        psi = grid[index]
+        q = inverse_kinematics(coarse, psi, gc, check_limits=False)
         speed = (np.abs(np.diff(q, axis=0)) / (dt_s * np.diff(coarse_index)[:, None])
                  if n_c > 1 else np.zeros((1, 7)))
+        energy = energy_k[np.arange(n_c), index]
         key = (max(float(np.max(speed / QD_LIMIT_RADPS)), 1.0), float(energy.mean()))
         ranked.append((key, gc, psi))  # no stretch first, then least energy
     fallback: tuple[float, FloatArray, tuple[int, int, int]] | None = None
@@ -649,7 +665,7 @@ def _minimum_energy_joints(poses: FloatArray, dt_s: float,
             continue
         q = inverse_kinematics(poses, psi, gc, check_limits=True)
         ratio = float(np.max(np.abs(np.gradient(q, dt_s, axis=0)) / QD_LIMIT_RADPS))
-        if ratio <= MAX_STRETCH_FACTOR / 1.05:
+        if ratio <= MAX_STRETCH_FACTOR_MTPE / 1.05:
             _check_continuous(q, gc)
             return q, gc
         if fallback is None or ratio < fallback[0]:
