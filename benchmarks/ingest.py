@@ -7,7 +7,7 @@ and on the same files:
 1. the whole ingest — parse + FK + Φ + speeds + DuckDB write (``run_ingest``, 1 worker);
 2. bvhio's own per-frame hierarchy evaluation (``readAsHierarchy`` + ``loadPose`` +
    ``PositionWorld`` of every joint) and bvhio's parse alone (``readAsBvh``), on one file;
-3. bare float tokenising of the MOTION blocks (``numpy.loadtxt``).
+3. bare float tokenising of the MOTION blocks (``numpy.loadtxt`` over the frame lines).
 
 Peak traced memory of a second ingest run is compared with the largest file.
 
@@ -17,7 +17,6 @@ Usage: ``python benchmarks/ingest.py [--files 6] [--frames 6000] [--bvhio-frames
 from __future__ import annotations
 
 import argparse
-import io
 import sys
 import tempfile
 import time
@@ -119,7 +118,8 @@ def main() -> None:
 
         def tokenise_once() -> None:
             for p in paths:
-                values = np.loadtxt(io.StringIO(motion_block(p.read_text())), comments=None)
+                lines = motion_block(p.read_text()).split("\n")
+                values = np.loadtxt(lines, comments=None)  # as the reader calls it
                 assert values.shape == (args.frames, 66)
 
         ingest_s = best_of(args.repeats, ingest_once)
