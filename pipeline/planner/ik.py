@@ -280,16 +280,6 @@ def swivel_from_joints(q: ArrayLike) -> FloatArray:
     return swivel_angle(pts["S"], pts["E"], pts["W"], UP)
 
 
-def joints_on_arm_angle_grid(pose: ArrayLike, psi_grid_rad: ArrayLike,
-                             gc: tuple[int, int, int]) -> FloatArray:
-    """Joint vectors for every pose × every ψ of a grid: shape (N, M, 7)."""
-    t = _as_poses(pose)
-    grid = np.asarray(psi_grid_rad, dtype=np.float64)
-    coef = arm_angle_coefficients(t, gc)
-    psi = np.broadcast_to(grid, (t.shape[0], grid.size))
-    return _joints_from_coefficients(coef, psi)
-
-
 def _feasible(coef: dict[str, FloatArray], psi: FloatArray) -> NDArray[np.bool_]:
     q = _joints_from_coefficients(coef, psi)
     return np.all(np.abs(q) <= Q_LIMIT_RAD, axis=-1)
