@@ -295,3 +295,14 @@ def test_motive_csv_recordings_by_file_or_prefix(tmp_path) -> None:
     _motive_person(root / "h1", "taker", n=70)
     again = run_ingest(root, con, Config(), workers=1, progress=False)
     assert (again.n_read, again.n_unchanged) == (1, 1)
+
+
+def test_tables_of_an_older_layout_are_rebuilt(tmp_path) -> None:
+    root = make_dataset(tmp_path / "raw", GOOD_ROWS)
+    con = duckdb.connect()
+    con.execute(f"CREATE TABLE {TRIALS} (trial_id VARCHAR, path VARCHAR, status VARCHAR)")
+    con.execute(f"INSERT INTO {TRIALS} VALUES ('x', 'old.bvh', 'ok')")
+    summary = run_ingest(root, con, Config(), workers=1, progress=False)
+    assert summary.n_read == 2
+    trials = con.execute(f"SELECT * FROM {TRIALS}").df()
+    assert list(trials.columns) == list(TRIALS_COLUMNS) and "old.bvh" not in set(trials.path)

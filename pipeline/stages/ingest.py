@@ -390,7 +390,7 @@ def _process(task: _Task, config: Config) -> tuple[dict[str, Any], pd.DataFrame 
         return _trial_row(task, status="skipped", error=reason), None
     notes = list(arm.notes)
     if task.entry.participant is None and task.entry.task is None:
-        notes.append("no manifest row: participant and task unknown")
+        notes.append("participant and task unknown (no manifest)")
     row = _trial_row(
         task, profile=arm.profile, unit_scale_m=arm.unit_scale_m, up_axis=arm.up_axis,
         fwd_x=float(arm.forward[0]), fwd_y=float(arm.forward[1]), fwd_z=float(arm.forward[2]),
@@ -405,7 +405,19 @@ def _process_chunk(tasks: list[_Task], config: Config
 
 
 def create_tables(con: duckdb.DuckDBPyConnection) -> None:
-    """Create ``trials``, ``arm_frames`` and ``run_config`` if they do not exist."""
+    """Create ``trials``, ``arm_frames`` and ``run_config`` if they do not exist.
+
+    Tables of an older layout (other columns) are dropped and recreated, so that the next
+    ingest re-reads every trial into the current columns.
+    """
+    for table, columns in ((TRIALS, TRIALS_COLUMNS), (ARM_FRAMES, ARM_FRAMES_COLUMNS)):
+        found = [c for (c,) in con.execute(
+            "SELECT column_name FROM information_schema.columns WHERE table_name = ? "
+            "ORDER BY ordinal_position", [table]).fetchall()]
+        if found and tuple(found) != columns:
+            con.execute(f"DROP TABLE IF EXISTS {TRIALS}")
+            con.execute(f"DROP TABLE IF EXISTS {ARM_FRAMES}")
+            break
     cols = ", ".join(f"{c} {_TRIALS_TYPES[c]}" for c in TRIALS_COLUMNS)
     con.execute(f"CREATE TABLE IF NOT EXISTS {TRIALS} ({cols})")
     cols = ", ".join(f"{c} {_ARM_TYPES[c]}" for c in ARM_FRAMES_COLUMNS)
