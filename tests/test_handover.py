@@ -30,6 +30,7 @@ PINNED = {
     "giver": (3.662, 0.903, 4.200, "PO-ΦPO", "ΦPO"),
     "taker": (1.748, 1.268, 2.389, "ΦPO", "ΦPO"),
 }
+GIVER_ELBOW_MIN_DEG = 8.3  # the giver's arm is almost straight at the exchange
 TIME_TOL_S = 0.05  # six frames at 120 Hz
 DURATION_RTOL = 0.05
 
@@ -72,8 +73,16 @@ def test_real_handover_findings(handover: dict) -> None:
         # the movement window lies inside the reach that was cut out for it
         assert found["reach_s"][0] <= found["t0_s"]
         assert found["t0_s"] + found["T_s"] <= found["reach_s"][1] + 1e-9
+        # the arm is near-straight / near-vertical at some point of each reach (Φ there is
+        # ill-conditioned; the report says so)
+        assert min(found["elbow_flexion_min_deg"], found["sw_from_vertical_min_deg"]) < 20.0
         # phases split at the peak fingertip speed (SPEC §3)
         assert found["T1_s"] == pytest.approx(found["t_peak_s"] - found["t0_s"], abs=1e-9)
+
+
+def test_giver_reaches_with_an_almost_straight_arm(handover: dict) -> None:
+    found = handover_summary(handover)["giver"]
+    assert found["elbow_flexion_min_deg"] == pytest.approx(GIVER_ELBOW_MIN_DEG, abs=2.0)
 
 
 def test_real_handover_rula_and_figure(handover: dict, tmp_path: Path) -> None:

@@ -212,7 +212,15 @@ def handover_section(handover_dir: Path, out: Path, config: Config) -> tuple[Sec
                      "ΔΦ_deg": s["delta_phi_deg"],
                      "HAMP phase 1": s["hamps"].get("1"), "HAMP phase 2": s["hamps"].get("2"),
                      "HAMP whole": s["hamps"].get("whole"),
-                     "mean RULA total": s["rula_mean_in_reach"]["total"]})
+                     "mean RULA total": s["rula_mean_in_reach"]["total"],
+                     "min elbow flexion (deg)": s["elbow_flexion_min_deg"],
+                     "min SW tilt from vertical (deg)": s["sw_from_vertical_min_deg"]})
+        if min(s["elbow_flexion_min_deg"], s["sw_from_vertical_min_deg"]) < 20.0:
+            section.notes.append(
+                f"{role}: during the reach the arm comes within "
+                f"{min(s['elbow_flexion_min_deg'], s['sw_from_vertical_min_deg']):.0f}° of "
+                "straight or of a vertical shoulder–wrist line, where the swivel angle is "
+                "ill-conditioned: its ΔΦ and Φ-speed there are not a reliable swivel motion.")
     section.paragraphs.append(
         "Giver and taker go through the same stages as the trials: the reach is found "
         "around the peak fingertip speed, its movement window fitted, split at the peak "

@@ -29,6 +29,7 @@ from pipeline.errors import InputError
 from pipeline.evaluation.compare import ArmMotion
 from pipeline.evaluation.data import human_motion
 from pipeline.evaluation.rula import compute_rula
+from pipeline.kinematics.swivel import up_vector
 from pipeline.reports.figures import RULA_PANELS
 
 ROLE_TASKS: dict[str, str] = {"giver": "delivery", "taker": "pickup"}
@@ -90,6 +91,7 @@ def read_handover(sample_dir: str | Path, config: Config
             raise InputError(str(root), f"no {role}_RHand_pose_saved.csv: not a handover sample")
         recording = read_recording(root / role, "motive-csv", config)
         frames = compute_arm_frames(recording, config, trial_id=role)
+        frames.attrs["up"] = up_vector(recording.up_axis)
         trial = {"trial_id": role, "participant": role, "task": ROLE_TASKS[role],
                  "target_width_m": None, "up_axis": recording.up_axis,
                  "fwd_x": float(recording.forward[0]), "fwd_y": float(recording.forward[1]),
@@ -135,6 +137,24 @@ def compute_handover(recordings: dict[str, tuple[dict[str, Any], pd.DataFrame]],
     return out
 
 
+def swivel_conditioning(frames: pd.DataFrame, up: NDArray[np.float64] | None
+                        ) -> dict[str, float]:
+    """How well Φ is defined over frames: the smallest elbow flexion and SW tilt (deg).
+
+    Φ (SPEC §2) is undefined for a straight arm and for a vertical shoulder–wrist line, and
+    changes fast near either; values under ~20° make ΔΦ of those frames unreliable.
+    """
+    s = frames[["s_x", "s_y", "s_z"]].to_numpy(dtype=np.float64)
+    e = frames[["e_x", "e_y", "e_z"]].to_numpy(dtype=np.float64)
+    w = frames[["w_x", "w_y", "w_z"]].to_numpy(dtype=np.float64)
+    up_ = np.array([0.0, 0.0, 1.0]) if up is None else np.asarray(up, dtype=np.float64)
+    upper, fore, sw = e - s, w - e, w - s
+    elbow = np.arctan2(np.linalg.norm(np.cross(upper, fore), axis=1), np.sum(upper * fore, 1))
+    vertical = np.abs(sw @ up_) / np.linalg.norm(sw, axis=1)
+    return {"elbow_flexion_min_deg": float(np.degrees(elbow.min())),
+            "sw_from_vertical_min_deg": float(np.degrees(np.arccos(vertical.max())))}
+
+
 def handover_summary(result: dict[str, HandoverRole]) -> dict[str, Any]:
     """JSON-able findings: reach, movement window, phases, HAMPs, mean RULA in the reach."""
     summary: dict[str, Any] = {}
@@ -146,6 +166,9 @@ def handover_summary(result: dict[str, HandoverRole]) -> dict[str, Any]:
             value = row.get(key)
             return None if value is None or not np.isfinite(float(value)) else float(value)
 
+        in_reach = ((r.frames["t_s"] >= r.reach_s[0]) & (r.frames["t_s"] <= r.reach_s[1])
+                    ).to_numpy()
+        conditioning = swivel_conditioning(r.frames[in_reach], r.frames.attrs.get("up"))
         summary[role] = {
             "task": r.task, "reach_s": list(r.reach_s), "status": m.get("status"),
             "reason": m.get("reason") if isinstance(m.get("reason"), str) else None,
@@ -155,6 +178,7 @@ def handover_summary(result: dict[str, HandoverRole]) -> dict[str, Any]:
             "delta_phi_deg": None if num("delta_phi_rad") is None
             else float(np.degrees(float(m["delta_phi_rad"]))),
             "hamps": r.hamps,
+            **conditioning,
             "rula_mean_in_reach": {c: float(inside[c].mean()) for c, _ in RULA_PANELS},
             "rula_max_in_reach": {c: int(inside[c].max()) for c, _ in RULA_PANELS},
         }
