@@ -77,6 +77,7 @@ class HandoverRole:
     segments: pd.DataFrame
     hamps: dict[str, str]  # scope -> HAMP
     rula: pd.DataFrame  # per frame, whole recording, with t_s
+    up: NDArray[np.float64]  # the recording's up direction (3,)
 
 
 def read_handover(sample_dir: str | Path, config: Config
@@ -91,7 +92,6 @@ def read_handover(sample_dir: str | Path, config: Config
             raise InputError(str(root), f"no {role}_RHand_pose_saved.csv: not a handover sample")
         recording = read_recording(root / role, "motive-csv", config)
         frames = compute_arm_frames(recording, config, trial_id=role)
-        frames.attrs["up"] = up_vector(recording.up_axis)
         trial = {"trial_id": role, "participant": role, "task": ROLE_TASKS[role],
                  "target_width_m": None, "up_axis": recording.up_axis,
                  "fwd_x": float(recording.forward[0]), "fwd_y": float(recording.forward[1]),
@@ -133,12 +133,11 @@ def compute_handover(recordings: dict[str, tuple[dict[str, Any], pd.DataFrame]],
             movement={str(k): v for k, v in movements.iloc[0].to_dict().items()},
             segments=primitives.segments,
             hamps={str(r["scope"]): str(r["hamp"]) for _, r in hamps.iterrows()},
-            rula=rula)
+            rula=rula, up=up_vector(str(trial["up_axis"])))
     return out
 
 
-def swivel_conditioning(frames: pd.DataFrame, up: NDArray[np.float64] | None
-                        ) -> dict[str, float]:
+def swivel_conditioning(frames: pd.DataFrame, up: NDArray[np.float64]) -> dict[str, float]:
     """How well Φ is defined over frames: the smallest elbow flexion and SW tilt (deg).
 
     Φ (SPEC §2) is undefined for a straight arm and for a vertical shoulder–wrist line, and
@@ -147,7 +146,7 @@ def swivel_conditioning(frames: pd.DataFrame, up: NDArray[np.float64] | None
     s = frames[["s_x", "s_y", "s_z"]].to_numpy(dtype=np.float64)
     e = frames[["e_x", "e_y", "e_z"]].to_numpy(dtype=np.float64)
     w = frames[["w_x", "w_y", "w_z"]].to_numpy(dtype=np.float64)
-    up_ = np.array([0.0, 0.0, 1.0]) if up is None else np.asarray(up, dtype=np.float64)
+    up_ = np.asarray(up, dtype=np.float64) / np.linalg.norm(up)
     upper, fore, sw = e - s, w - e, w - s
     elbow = np.arctan2(np.linalg.norm(np.cross(upper, fore), axis=1), np.sum(upper * fore, 1))
     vertical = np.abs(sw @ up_) / np.linalg.norm(sw, axis=1)
@@ -168,7 +167,7 @@ def handover_summary(result: dict[str, HandoverRole]) -> dict[str, Any]:
 
         in_reach = ((r.frames["t_s"] >= r.reach_s[0]) & (r.frames["t_s"] <= r.reach_s[1])
                     ).to_numpy()
-        conditioning = swivel_conditioning(r.frames[in_reach], r.frames.attrs.get("up"))
+        conditioning = swivel_conditioning(r.frames[in_reach], r.up)
         summary[role] = {
             "task": r.task, "reach_s": list(r.reach_s), "status": m.get("status"),
             "reason": m.get("reason") if isinstance(m.get("reason"), str) else None,
