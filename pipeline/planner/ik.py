@@ -348,7 +348,7 @@ def feasible_arm_angle_intervals(pose: ArrayLike, gc: tuple[int, int, int],
 
 def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLike,
                                   margin_rad: float = 0.0, n_grid: int = 360,
-                                  n_bisect: int = 24) -> FloatArray:
+                                  n_bisect: int = 16) -> FloatArray:
     """Per pose, ψ itself when feasible, otherwise the nearest feasible arm angle.
 
     The nearest feasible point of a ``n_grid`` ψ grid is found (wrapped distance), the
