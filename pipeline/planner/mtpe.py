@@ -65,16 +65,16 @@ def potential_energy_j(q: ArrayLike) -> FloatArray:
 
 
 def minimum_energy_arm_angle(pose: ArrayLike, gc: GcLike, n_grid: int = 48,
-                             n_refine: int = 14, psi_guess_rad: ArrayLike | None = None
+                             n_refine: int = 6, psi_guess_rad: ArrayLike | None = None
                              ) -> tuple[FloatArray, FloatArray]:
     """Per pose, the feasible arm angle ψ (rad) of least potential energy.
 
     A uniform grid of ``n_grid`` ψ values finds the best feasible grid point (or
-    ``psi_guess_rad`` is taken instead, e.g. interpolated from a coarser path); then ψ ± h
-    are evaluated (h from half the grid step): a better neighbour is moved to with the same
-    h (this walks up to a limit when the least energy lies on the feasibility boundary),
-    otherwise the parabola's vertex is taken and h divided by 3. The best feasible value seen
-    is kept (infeasible ψ count as +∞). Vectorised over poses.
+    ``psi_guess_rad`` is taken instead, e.g. interpolated from a coarser path). Each
+    refinement step then evaluates 9 points ψ + h·(−4 … 4) (h from a quarter of the grid
+    step), moves to the best feasible one and divides h by 4, so a minimum on a feasibility
+    boundary is approached too; a last parabola through the best point and its neighbours
+    gives the vertex when that is better. Infeasible ψ count as +∞. Vectorised over poses.
 
     Parameters
     ----------
@@ -83,7 +83,7 @@ def minimum_energy_arm_angle(pose: ArrayLike, gc: GcLike, n_grid: int = 48,
     gc
         Global configuration (sign q2, sign q4, sign q6), (3,) or one per pose (N, 3).
     n_grid, n_refine
-        Grid size and parabolic refinement steps.
+        Grid size and refinement steps (final spacing: grid step / 4**(n_refine + 1)).
     psi_guess_rad
         Optional starting arm angles (N,), replacing the grid search.
 
@@ -110,25 +110,25 @@ def minimum_energy_arm_angle(pose: ArrayLike, gc: GcLike, n_grid: int = 48,
     else:
         best_psi = np.asarray(psi_guess_rad, dtype=np.float64).copy()
         best_e = energy(best_psi)
-    x, h = best_psi.copy(), np.full(t.shape[0], step / 2.0)
-    for _ in range(n_refine):  # pattern/parabolic steps, vectorised over poses
-        e = energy(x[:, None] + h[:, None] * np.array([-1.0, 0.0, 1.0]))
+    offsets = np.arange(-4.0, 5.0)
+    h = step / 4.0
+    for _ in range(n_refine):  # pattern steps, vectorised over poses
+        candidates = best_psi[:, None] + h * offsets
+        e = energy(candidates)
         k = np.argmin(e, axis=1)
-        side = (k != 1) & (e[rows, k] < best_e)
-        best_psi = np.where(side, x + h * (k - 1.0), best_psi)
-        best_e = np.where(side, e[rows, k], best_e)
-        e_m, e_0, e_p = e[:, 0], e[:, 1], e[:, 2]
-        with np.errstate(invalid="ignore"):
-            curvature = e_m - 2.0 * e_0 + e_p
-            shift = np.where(np.isfinite(curvature) & (curvature > 0.0),
-                             0.5 * h * (e_m - e_p) / np.where(curvature > 0, curvature, 1.0),
-                             0.0)
-        # a better neighbour: move there, same h; centre best: parabola vertex, smaller h
-        x = np.where(side, best_psi, x + np.clip(shift, -h, h))
-        h = np.where(side, h, h / 3.0)
-    e_x = energy(x)
-    better = e_x < best_e
-    best_psi, best_e = np.where(better, x, best_psi), np.where(better, e_x, best_e)
+        better = e[rows, k] < best_e
+        best_psi = np.where(better, candidates[rows, k], best_psi)
+        best_e = np.where(better, e[rows, k], best_e)
+        h /= 4.0
+    e3 = energy(best_psi[:, None] + h * np.array([-1.0, 0.0, 1.0]))
+    with np.errstate(invalid="ignore"):
+        curvature = e3[:, 0] - 2.0 * e3[:, 1] + e3[:, 2]
+        shift = 0.5 * h * (e3[:, 0] - e3[:, 2]) / np.where(curvature > 0, curvature, 1.0)
+    vertex = best_psi + np.where(np.isfinite(curvature) & (curvature > 0),
+                                 np.clip(shift, -h, h), 0.0)
+    e_v = energy(vertex)
+    better = e_v < best_e
+    best_psi, best_e = np.where(better, vertex, best_psi), np.where(better, e_v, best_e)
     best_psi = np.where(np.isfinite(best_e), best_psi, np.nan)
     return np.asarray(best_psi, dtype=np.float64), np.asarray(best_e, dtype=np.float64)
 

@@ -605,7 +605,7 @@ def _sample_motion(req: _Request, timing: _Timing, postures: _Postures | None,
     elif mtpe_previous is not None:
         gc, progress, psi_previous = mtpe_previous
         guess = np.interp(t_s / timing.duration_s, progress, psi_previous)
-        psi, _ = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess, n_refine=10)
+        psi, _ = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess)
         if not np.all(np.isfinite(psi)):
             raise PlanningError(f"MTPE: GC {gc} has no feasible arm angle after re-timing")
         q = inverse_kinematics(poses, psi, gc)
@@ -659,8 +659,7 @@ def _minimum_energy_joints(poses: FloatArray, dt_s: float,
     fallback: tuple[float, FloatArray, tuple[int, int, int]] | None = None
     for _, gc, psi_coarse in sorted(ranked, key=lambda r: r[0]):
         guess = np.interp(np.arange(poses.shape[0]), coarse_index, np.unwrap(psi_coarse))
-        psi, energy = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess,
-                                               n_refine=10)
+        psi, energy = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess)
         if not np.all(np.isfinite(energy)):
             continue
         q = inverse_kinematics(poses, psi, gc, check_limits=True)
