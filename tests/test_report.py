@@ -180,3 +180,27 @@ def test_hamp_compare_cli(small_dataset: dict[str, Path], tmp_path: Path,
     assert np.isfinite(metrics["swivel_rms_deg"]).all()
     assert (metrics["rula_mad_total"] >= 0).all()
     assert (out / "fig10_rula.png").is_file() and (out / "fig12_joints_delivery.png").is_file()
+
+
+def test_animation_writes_a_gif_with_the_requested_frames(tmp_path: Path) -> None:
+    from PIL import Image
+
+    from pipeline.evaluation.compare import ArmMotion
+    from pipeline.evaluation.data import robot_motion_from_joints
+    from pipeline.evaluation.rula import TrunkFrame
+    from pipeline.reports.animation import animate_arms, body_frame_points
+
+    t = np.linspace(0.0, 1.0, 60)
+    s = np.tile([0.0, 1.4, 0.0], (60, 1))  # a y-up human facing +z
+    e = s + np.column_stack([0.05 * t, -0.28 + 0.1 * t, 0.05 + 0.1 * t])
+    w = e + np.column_stack([0.0 * t, 0.05 + 0.1 * t, np.full(60, 0.25)])
+    human = ArmMotion(t, s, e, w, w + np.array([0.0, 0.0, 0.15]), np.tile([1.0, 0, 0, 0], (60, 1)),
+                      np.zeros(60), TrunkFrame(up=(0.0, 1.0, 0.0), forward=(0.0, 0.0, 1.0)))
+    body = body_frame_points(human)
+    np.testing.assert_allclose(body["S"], 0.0, atol=1e-12)
+    np.testing.assert_allclose(body["F"][0] - body["W"][0], [0.15, 0.0, 0.0], atol=1e-12)
+    q = np.outer(np.linspace(0.0, 1.0, 40), [0.3, 0.5, 0.0, -1.0, 0.0, 0.4, 0.0])
+    robot = robot_motion_from_joints(np.linspace(0.0, 1.3, 40), q)
+    gif = animate_arms(human, robot, tmp_path / "arms.gif", n_frames=4)
+    with Image.open(gif) as image:
+        assert image.n_frames == 4

@@ -65,7 +65,7 @@ def animate_arms(human: ArmMotion, robot: ArmMotion, path: str | Path, fps: int 
     robot_points = {"S": robot.s, "E": robot.e, "W": robot.w, "F": robot.f}
     robot_chain = _chain(robot_points, frames_of(robot), base=True)
 
-    fig = Figure(figsize=(9, 4.6))
+    fig = Figure(figsize=(10, 5.2))
     FigureCanvasAgg(fig)
     panels = []
     for k, (chain, label, colour) in enumerate(
@@ -78,11 +78,12 @@ def animate_arms(human: ArmMotion, robot: ArmMotion, path: str | Path, fps: int 
         ax.set_ylim(centre[1] - half, centre[1] + half)
         ax.set_zlim(centre[2] - half, centre[2] + half)
         ax.set_box_aspect((1.0, 1.0, 1.0))
-        ax.set_xlabel("forward (m)")
-        ax.set_ylabel("left (m)")
-        ax.set_zlabel("up (m)")
+        ax.set_xlabel("forward (m)", fontsize=8)
+        ax.set_ylabel("left (m)", fontsize=8)
+        ax.set_zlabel("up (m)", fontsize=8)
+        ax.tick_params(labelsize=7)
         ax.set_title(label, fontsize=9)
-        ax.view_init(elev=15, azim=-60)
+        ax.view_init(elev=12, azim=-75)
         tip = chain[:, -1]
         ax.plot(tip[:, 0], tip[:, 1], tip[:, 2], color="0.6", lw=0.8)  # the fingertip path
         (line,) = ax.plot([], [], [], "-o", color=colour, lw=3, ms=4)
@@ -96,5 +97,5 @@ def animate_arms(human: ArmMotion, robot: ArmMotion, path: str | Path, fps: int 
         return [line for line, _ in panels]
 
     animation = FuncAnimation(fig, update, frames=n_frames, blit=False)
-    animation.save(str(path), writer=PillowWriter(fps=fps), dpi=60)
+    animation.save(str(path), writer=PillowWriter(fps=fps), dpi=80)
     return path
