@@ -7,7 +7,7 @@ resident set of `hamp run` and its worker processes together) under 2 GB.
 
 The data set is generated with `hamp synth` into DIR when DIR has no manifest.csv (that
 generation is timed separately: it is not part of the pipeline). The database and model go
-to a fresh temporary folder, so every stage runs.
+to a fresh temporary folder (or `--out`, after removing its database), so every stage runs.
 """
 
 from __future__ import annotations
@@ -76,6 +76,8 @@ def main() -> int:
     parser.add_argument("--preset", default="paper", choices=("paper", "demo"))
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--out", default=None,
+                        help="keep the database and model here (default: a temporary folder)")
     args = parser.parse_args()
 
     data = Path(args.data)
@@ -86,8 +88,11 @@ def main() -> int:
         print(f"hamp synth: {gen_s:.1f} s (not part of the pipeline timing)")
 
     with tempfile.TemporaryDirectory(prefix="hamp-bench-") as tmp:
-        cmd = [*HAMP, "run", "--raw", str(data), "--db", f"{tmp}/hamp.duckdb",
-               "--model", f"{tmp}/model.json", "--no-progress"]
+        out_dir = Path(args.out or tmp)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "hamp.duckdb").unlink(missing_ok=True)  # every stage must run
+        cmd = [*HAMP, "run", "--raw", str(data), "--db", str(out_dir / "hamp.duckdb"),
+               "--model", str(out_dir / "model.json"), "--no-progress"]
         if args.workers is not None:
             cmd += ["--workers", str(args.workers)]
         wall_s, peak_bytes, out = run_measured(cmd)

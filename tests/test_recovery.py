@@ -1,9 +1,11 @@
 """End to end: `hamp synth` → `hamp run` → model file, against the planted truth (item 10).
 
 One small data set (the demo design: 4 + 4 participants, 416 trials, zero marker noise) is
-generated and analysed once per session. Tolerances and why:
+generated and analysed once per session; the same checks run on the generator's default
+0.5 mm noise as a slow test (``-m slow``). Tolerances and why:
 
-- T within 2 % per trial: SPEC §3's own requirement of the movement window at zero noise.
+- T within 2 % per trial: SPEC §3's own requirement of the movement window at zero noise
+  (checked with noise too: the window is a fit of the whole speed profile).
 - Fitts a, b within 5 % of an OLS fit of the *planted* per-trial durations on the planted
   index of difficulty: both fits see the same sampling noise, so the difference is the
   pipeline's own error (T and A estimates), not the data set's.
@@ -37,12 +39,16 @@ from pipeline.stages.ingest import trial_id_of
 PHASE_COLUMNS = {"1": "r_d1", "2": "r_d2"}
 
 
-@pytest.fixture(scope="session")
-def recovered(tmp_path_factory):
-    root = tmp_path_factory.mktemp("recovery")
+@pytest.fixture(scope="session", params=[
+    pytest.param(0.0, id="noise-0mm"),
+    pytest.param(0.5, id="noise-0.5mm", marks=pytest.mark.slow),  # the generator's default
+])
+def recovered(request, tmp_path_factory):
+    noise_mm = request.param
+    root = tmp_path_factory.mktemp(f"recovery-{noise_mm}")
     raw, db, model = root / "raw", root / "hamp.duckdb", root / "model.json"
     assert hamp(["synth", "--out", str(raw), "--preset", "demo", "--seed", "1",
-                 "--noise-mm", "0", "--no-progress"]) == 0
+                 "--noise-mm", str(noise_mm), "--no-progress"]) == 0
     assert hamp(["run", "--raw", str(raw), "--db", str(db), "--model", str(model),
                  "--no-progress"]) == 0
     truth = json.loads((raw / "ground_truth.json").read_text(encoding="utf-8"))

@@ -45,6 +45,9 @@ _GRID_SIZE = 241  # candidate breakpoints of the segmented fit
 # floor of the residual scale of the outlier test: R_Φ's own resolution, one 120 Hz frame in
 # a movement of about a second (noise-free data would otherwise flag every point off the grid)
 _MIN_RESIDUAL_SCALE = 0.01
+# QuantReg's IRLS stopping tolerance: 1e-4 moves the knot values by < 0.002 (R_Φ's own
+# resolution is 0.01) against the default 1e-6, with 8x fewer iterations on 5,000 trials
+_QR_TOLERANCE = 1e-4
 
 
 def _ratio(num: pd.Series, den: pd.Series) -> pd.Series:
@@ -153,7 +156,7 @@ def fit_band(r_d: NDArray[np.float64], r_phi: NDArray[np.float64], config: Bands
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore", IterationLimitWarning)
         for i, q in enumerate(config.quantiles):
-            values[i] = at_knots @ model.fit(q=q, max_iter=2000).params
+            values[i] = at_knots @ model.fit(q=q, max_iter=2000, p_tol=_QR_TOLERANCE).params
     return knots, np.clip(np.sort(values, axis=0), 0.0, 1.0)
 
 
