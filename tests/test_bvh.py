@@ -17,7 +17,7 @@ from pipeline.io.bvh import (
     parse_bvh,
     read_bvh,
 )
-from pipeline.io.profiles import PROFILES, detect_profile, unit_scale_from_upper_arm
+from pipeline.io.profiles import detect_profile, unit_scale_from_upper_arm
 
 SHARED = Path(__file__).resolve().parents[2] / "shared"
 BVH_DIR = SHARED / "data" / "bvh"
@@ -146,4 +146,3 @@ def test_offsets_are_float64_from_text() -> None:
     rec = read_bvh(BVH_DIR / "optitrack" / "test_optitrack_frames0000-2199.bvh")
     # "OFFSET -0.299731 0.000000 0.000000" for RightForeArm, exactly as written
     assert rec.skeleton.offsets[rec.skeleton.index("RightForeArm")][0] == -0.299731
-    assert set(PROFILES)  # profiles importable alongside the reader

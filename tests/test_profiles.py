@@ -24,8 +24,12 @@ needs_shared = pytest.mark.skipif(not BVH_DIR.is_dir(),
 # file -> (profile, metres per unit, up axis, how F is found); read off SOURCES.md
 EXPECTED = {
     "optitrack/test_optitrack_frames0000-2199.bvh": ("fbx", 1.0, "+y", "end_site"),
-    "bandai/dataset-1_call_normal_001.bvh": ("bandai", 0.01, "+y", "end_site"),
-    "bandai/dataset-2_raise-up-right-hand_normal_001.bvh": ("bandai", 0.01, "+y", "wrist"),
+    **{f"bandai/dataset-1_{m}_normal_001.bvh": ("bandai", 0.01, "+y", "end_site")
+       for m in ("call", "guide", "respond")},
+    # dataset-2 Hand_R End Sites are 0 0 0: F = W, reported
+    **{f"bandai/dataset-2_raise-up-right-hand_normal_{k:03d}.bvh": ("bandai", 0.01, "+y", "wrist")
+       for k in range(1, 11)},
+    "bandai/dataset-2_wave-right-hand_normal_001.bvh": ("bandai", 0.01, "+y", "wrist"),
     "cmu/cmu_12_01_walk.bvh": ("cmu-mb", UNIT_SCALES_M["cmu"], "+y", "finger_chain"),
     "cmu/131_01.bvh": ("cmu-max", UNIT_SCALES_M["cmu"], "+y", "finger_chain"),
     "cmu/scaled_131_01.bvh": ("cmu-max", 1.0, "+y", "finger_chain"),
@@ -66,8 +70,7 @@ def test_profile_unit_up_and_tip_of_shared_files(rel) -> None:
 @needs_shared
 def test_every_shared_file_is_covered() -> None:
     files = {p.relative_to(BVH_DIR).as_posix() for p in BVH_DIR.rglob("*.bvh")}
-    bandai = {f for f in files if f.startswith("bandai/")}
-    assert files - bandai - set(EXPECTED) - set(NO_ARM) == set()
+    assert files == set(EXPECTED) | set(NO_ARM)
 
 
 @needs_shared
