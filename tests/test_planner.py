@@ -252,6 +252,22 @@ def test_bad_poses_are_refused(model, start, target, message):
         plan_motion(model, "pickup", start, target)
 
 
+def test_a_start_joint_vector_is_kept_exactly(model):
+    target = (*WIDE_DELIVERY[1], *TURNED)
+    first = plan_motion(model, "delivery", WIDE_DELIVERY[0], target)
+    q0 = first.q_rad[0] + np.array([0.0, 0.0, 0.05, 0.0, 0.0, 0.0, 0.1])  # another ψ, q7
+    motion = plan_motion(model, "delivery", None, target, start_joints_rad=q0)
+    assert_safe(motion)
+    np.testing.assert_allclose(motion.q_rad[0], q0, atol=1e-9)
+    np.testing.assert_allclose(motion.phi_rad[0], swivel_from_joints(q0)[0], atol=1e-12)
+    np.testing.assert_allclose(motion.p_m[-1], WIDE_DELIVERY[1], atol=1e-12)
+    with pytest.raises(PlanningError, match="joint 4"):
+        plan_motion(model, "delivery", None, WIDE_DELIVERY[1],
+                    start_joints_rad=[0, 0, 0, 2.2, 0, 0, 0])
+    with pytest.raises(PlanningError, match="start pose or start joints"):
+        plan_motion(model, "delivery", None, WIDE_DELIVERY[1])
+
+
 def test_bad_method_and_rate(model):
     with pytest.raises(PlanningError, match="method"):
         plan_motion(model, "pickup", *PICKUP, method="rrt")

@@ -50,6 +50,19 @@ def test_csv_and_sidecar(model_path, tmp_path, method):
                                atol=1e-8)
 
 
+def test_start_joint_vector(model_path, tmp_path):
+    first = tmp_path / "first.csv"
+    assert run_plan(model_path, first) == 0
+    q0 = pd.read_csv(first)[[f"q{i}" for i in range(1, 8)]].to_numpy()[0]
+    out = tmp_path / "from_joints.csv"
+    code = main(["plan", "--model", str(model_path), "--task", "pickup",
+                 "--start", "q=" + ",".join(f"{v:.12f}" for v in q0),
+                 "--target", "0.7,0.0,0.45,0.3574,-0.0958,0.8924,0.2391", "--out", str(out)])
+    assert code == 0
+    q = pd.read_csv(out)[[f"q{i}" for i in range(1, 8)]].to_numpy()
+    np.testing.assert_allclose(q[0], q0, atol=1e-9)
+
+
 def test_refusal_exits_non_zero_with_one_line(model_path, tmp_path, capsys):
     code = main(["plan", "--model", str(model_path), "--task", "pickup", "--start",
                  "0.55,-0.35,0.2", "--target", "1.6,0,0.4", "--out", str(tmp_path / "x.csv")])

@@ -1,4 +1,8 @@
-"""``hamp plan``: a human-like (or MTPE) iiwa trajectory from a model file."""
+"""``hamp plan``: a human-like (or MTPE) iiwa trajectory from a model file.
+
+``--start`` and ``--target`` are flange poses ``X,Y,Z[,QW,QX,QY,QZ]`` (base frame, metres);
+``--start q=Q1,Q2,...,Q7`` gives a start joint vector (radians) instead.
+"""
 
 from __future__ import annotations
 
@@ -22,12 +26,29 @@ def parse_pose_argument(text: str, name: str) -> list[float]:
     return values
 
 
+def parse_joints_argument(text: str, name: str) -> list[float]:
+    """``q=Q1,...,Q7`` (rad) → 7 floats; :class:`PlanningError` naming the argument."""
+    try:
+        values = [float(v) for v in text.removeprefix("q=").split(",")]
+    except ValueError:
+        raise PlanningError(f"--{name} {text!r}: expected q= and 7 comma-separated joint "
+                            "angles (rad)") from None
+    if len(values) != 7:
+        raise PlanningError(f"--{name} {text!r}: expected 7 joint angles, got {len(values)}")
+    return values
+
+
 def cli_main(args: argparse.Namespace) -> int:
     """Plan, write ``--out`` (CSV), its ``.json`` sidecar and optionally ``--bvh``."""
     model = load_model(args.model)
-    motion = plan_motion(model, args.task, parse_pose_argument(args.start, "start"),
+    start_pose, start_joints = None, None
+    if args.start.startswith("q="):
+        start_joints = parse_joints_argument(args.start, "start")
+    else:
+        start_pose = parse_pose_argument(args.start, "start")
+    motion = plan_motion(model, args.task, start_pose,
                          parse_pose_argument(args.target, "target"), method=args.method,
-                         rate_hz=args.rate, seed=args.seed)
+                         rate_hz=args.rate, seed=args.seed, start_joints_rad=start_joints)
     write_trajectory(motion, args.out)
     if args.bvh:
         write_robot_bvh(motion, args.bvh)

@@ -20,7 +20,7 @@ inputs (wrist − shoulder)/arm length are the same dimensionless numbers for bo
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -28,18 +28,26 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
 
 from pipeline.errors import ModelError, PlanningError
+from pipeline.kinematics.rotations import quaternion_from_matrix
 from pipeline.model.io import SCHEMA_VERSION
 from pipeline.planner.ik import (
     GLOBAL_CONFIGURATIONS,
     arm_angle,
     arm_angle_from_swivel,
     elbow_joint_rad,
+    global_configuration,
     inverse_kinematics,
     project_to_feasible_arm_angle,
     shoulder_wrist,
     swivel_from_joints,
 )
-from pipeline.planner.kinematics import ARM_LENGTH_M, D_BS_M, QD_LIMIT_RADPS
+from pipeline.planner.kinematics import (
+    ARM_LENGTH_M,
+    D_BS_M,
+    Q_LIMIT_RAD,
+    QD_LIMIT_RADPS,
+    forward_kinematics,
+)
 from pipeline.planner.mtpe import (
     energy_on_arm_angle_grid,
     minimum_energy_arm_angle,
@@ -280,6 +288,12 @@ def pose_matrices(p_m: FloatArray, o_wxyz: FloatArray) -> FloatArray:
     return t
 
 
+def quaternion_wxyz_from_matrix(rotation: FloatArray) -> list[float]:
+    """Unit quaternion w, x, y, z (w ≥ 0) of one rotation matrix (3, 3)."""
+    quat = quaternion_from_matrix(rotation[None])[0]
+    return [float(x) for x in (quat if quat[0] >= 0 else -quat)]
+
+
 def _check_reachable(pose: FloatArray, name: str) -> None:
     s, w = shoulder_wrist(pose)
     try:
@@ -401,9 +415,10 @@ class _Request:
     min_segment_s: float
 
 
-def plan_motion(model: dict[str, Any], task: str, start: Sequence[float],
+def plan_motion(model: dict[str, Any], task: str, start: Sequence[float] | None,
                 target: Sequence[float], method: str = "hmp", rate_hz: float = 120.0,
-                seed: int = 0) -> PlannedMotion:
+                seed: int = 0, *, start_joints_rad: ArrayLike | None = None
+                ) -> PlannedMotion:
     """Plan a human-like (or MTPE) iiwa joint trajectory from a model (paper §5–6).
 
     Parameters
@@ -414,7 +429,8 @@ def plan_motion(model: dict[str, Any], task: str, start: Sequence[float],
         ``"pickup"`` or ``"delivery"``.
     start, target
         Flange poses ``X, Y, Z[, QW, QX, QY, QZ]`` (base frame, m); without a quaternion
-        the flange points forward and down (``DEFAULT_ORIENTATION_WXYZ``).
+        the flange points forward and down (``DEFAULT_ORIENTATION_WXYZ``). ``start`` may be
+        None when ``start_joints_rad`` is given.
     method
         ``"hmp"`` (paper §5) or ``"mtpe"`` (§6: same P(t), O(t) and duration T; ψ of least
         potential energy at every sample).
@@ -422,6 +438,10 @@ def plan_motion(model: dict[str, Any], task: str, start: Sequence[float],
         Sample rate (Hz).
     seed
         Seed of the R_Φ draws (eq. 9–10).
+    start_joints_rad
+        A start joint vector (7,) instead of a start pose (SPEC §6): the HMP plan starts
+        exactly there, in its global configuration and with its swivel angle as Φ0; MTPE
+        takes only its flange pose (its joints follow the least-energy posture).
 
     Returns
     -------
@@ -440,6 +460,19 @@ def plan_motion(model: dict[str, Any], task: str, start: Sequence[float],
     if not rate_hz > 0:
         raise PlanningError(f"rate must be positive, got {rate_hz}")
     entry = task_model(model, task)
+    q_start = None
+    if start_joints_rad is not None:
+        q_start = np.asarray(start_joints_rad, dtype=np.float64).reshape(-1)
+        if q_start.size != 7 or not np.all(np.isfinite(q_start)):
+            raise PlanningError(f"start joints: expected 7 finite angles, got {q_start.size}")
+        if np.any(np.abs(q_start) > Q_LIMIT_RAD):
+            j = int(np.argmax(np.abs(q_start) - Q_LIMIT_RAD))
+            raise PlanningError(f"start joints: joint {j + 1} at "
+                                f"{np.rad2deg(q_start[j]):.1f}° is beyond its limit")
+        flange = forward_kinematics(q_start)
+        start = [*flange[:3, 3], *quaternion_wxyz_from_matrix(flange[:3, :3])]
+    elif start is None:
+        raise PlanningError("start: give a start pose or start joints")
     p0, o0 = parse_pose(start, "start")
     pf, of = parse_pose(target, "target")
     if float(np.dot(o0, of)) < 0.0:
@@ -456,7 +489,15 @@ def plan_motion(model: dict[str, Any], task: str, start: Sequence[float],
                        float(entry["swivel_model"]["arm_length_m"]) / ARM_LENGTH_M,
                        delta_p_m, human_like_swivel_rad(entry["swivel_model"], wrists),
                        _min_segment_s(model))
-    candidates = static_posture_candidates(poses, request.phi_wanted_rad)
+    if q_start is not None:  # the start posture is given: its GC and its Φ
+        phi_start = float(swivel_from_joints(q_start)[0])
+        request = replace(request, phi_wanted_rad=np.concatenate(
+            [[phi_start], request.phi_wanted_rad[1:]]))
+        gc_start = tuple(int(x) for x in global_configuration(q_start))
+        candidates = [c for c in static_posture_candidates(poses, request.phi_wanted_rad)
+                      if c.gc == gc_start]
+    else:
+        candidates = static_posture_candidates(poses, request.phi_wanted_rad)
     if method == "mtpe":
         return _plan(request, candidates[0] if candidates else None)
     if not candidates:
