@@ -6,8 +6,9 @@ cannot survive (empty or binary files, unbalanced braces, a missing MOTION / ``F
 ``Frame Time:`` header: bvhio loops forever at an unexpected end of file) so every bad file
 ends in one :class:`~pipeline.errors.InputError`. OFFSET values are re-read from the text
 in float64 (bvhio keeps them in float32). The MOTION block is tokenised by one
-``numpy.loadtxt`` call; forward kinematics then runs over all frames at once, one matrix
-product per joint (:func:`forward_kinematics`). Position channels *replace* the matching
+``numpy.loadtxt`` call; forward kinematics then runs over all frames at once, joint by
+joint, each rotation channel applied to every frame in one vectorised step
+(:func:`forward_kinematics`). Position channels *replace* the matching
 OFFSET component (bvhio's reading); rotation channels compose intrinsically in file order
 (see :mod:`pipeline.kinematics.rotations`).
 """
@@ -292,7 +293,9 @@ def parse_bvh(path: str | Path, data: bytes) -> BvhRecording:
         row, col = (int(v[0]) for v in np.nonzero(bad))
         joint = int(np.searchsorted(skeleton.channel_start, col, side="right") - 1)
         channel = skeleton.channels[joint][col - int(skeleton.channel_start[joint])]
-        raise InputError(name, f"frame {row} (line {first_data_line + row}): non-finite value "
+        frame_lines = [k for k, ln in enumerate(body.split("\n")) if ln.strip()]
+        line = first_data_line + frame_lines[row]
+        raise InputError(name, f"frame {row} (line {line}): non-finite value "
                          f"{values[row, col]} in {skeleton.names[joint]}.{channel}")
     return BvhRecording(path=name, skeleton=skeleton, frame_time_s=frame_time_s, values=values)
 
