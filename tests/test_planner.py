@@ -117,6 +117,7 @@ def test_phi_window_is_placed_by_the_hamps(model):
     assert info["phi_onset_s"] + info["phi_duration_s"] == pytest.approx(offset, abs=1e-12)
     phi0, phif = info["phi_static_rad"][0], info["phi_static_rad"][2]
     expected = phi0 + (phif - phi0) * bell_progress(motion.t_s, onset, offset - onset)
+    assert info["phi_projected_max_rad"] == 0.0  # the bell is feasible throughout
     np.testing.assert_allclose(motion.phi_rad, expected, atol=1e-9)
     labels = motion.primitive
     assert labels[0] == "P" and labels[-1] == "P"  # default orientation kept: no O
@@ -250,6 +251,21 @@ def test_bad_models_are_refused(model, mutate, error, message):
 def test_bad_poses_are_refused(model, start, target, message):
     with pytest.raises(PlanningError, match=message):
         plan_motion(model, "pickup", start, target)
+
+
+def test_infeasible_human_like_postures_are_moved_to_the_nearest_feasible_swivel(model):
+    """An elbow as low as the human model wants (Φ ≈ −20°) breaks q2's limit on the iiwa."""
+    m = copy.deepcopy(model)
+    m["tasks"]["pickup"]["swivel_model"].update(intercept_rad=-0.35)
+    motion = plan_motion(m, "pickup", *PICKUP)
+    assert_safe(motion)
+    info = motion.info
+    wanted, held = np.array(info["phi_human_like_rad"]), np.array(info["phi_static_rad"])
+    assert abs(held[0] - wanted[0]) > np.deg2rad(5)  # the start is moved ...
+    np.testing.assert_allclose(held[1:], wanted[1:], atol=1e-12)  # feasible ones are kept
+    margin = Q_LIMIT_RAD - np.abs(motion.q_rad[0])
+    assert 0.0 < margin.min() < np.deg2rad(2.5)  # ... to 2° of arm angle inside a limit
+    assert info["phi_start_rad"] == pytest.approx(held[0], abs=1e-9)
 
 
 def test_a_start_joint_vector_is_kept_exactly(model):

@@ -81,7 +81,8 @@ PHI_ACTIVE_FLOOR_RADPS = 0.05
 DEFAULT_MIN_SEGMENT_S = 0.05
 #: Path samples on which the MTPE planner compares the global configurations.
 MTPE_SELECTION_SAMPLES = 16
-#: Distance kept from a joint limit when a static posture is moved into the feasible set.
+#: Arm-angle distance kept from the feasible set's boundary (a joint limit) when a posture
+#: is moved into the feasible set.
 FEASIBLE_MARGIN_RAD = np.deg2rad(2.0)
 #: Names of the swivel model's body-frame inputs (pipeline.stages.posture: x_f, x_l, x_u)
 #: → base-frame axis (x forward, y left, z up).
@@ -558,7 +559,8 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
         t1_s = duration_s / 2.0
         timing = _Timing(duration_s, t1_s, t1_s * (1.0 - r_phi1),
                          t1_s * r_phi1 + (duration_s - t1_s) * r_phi2)
-        t_s, q, gc, p_path, o_path = _sample_motion(req, timing, postures, mtpe_previous)
+        t_s, q, gc, p_path, o_path, projected_rad = _sample_motion(req, timing, postures,
+                                                                   mtpe_previous)
         if req.method == "mtpe":  # re-timings keep the configuration and start from this ψ
             mtpe_previous = (gc, t_s / timing.duration_s, np.unwrap(arm_angle(q)))
         qd = np.gradient(q, 1.0 / req.rate_hz, axis=0)
@@ -608,6 +610,7 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
         "phi_start_rad": float(phi_robot[0]), "phi_target_rad": float(phi_robot[-1]),
         "phi_human_like_rad": [float(x) for x in req.phi_wanted_rad],
         "phi_static_rad": [finite_or_none(x) for x in (phi0, phi_mid, phif)],
+        "phi_projected_max_rad": projected_rad,
         "A_human_m": a_human_m, "human_scale": req.scale,
         "global_configuration": list(gc),
         "start": [*req.p0.tolist(), *req.o0.tolist()],
@@ -617,7 +620,7 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
                          phase=phase, primitive=labels, info=info)
 
 
-_Sampled = tuple[FloatArray, FloatArray, tuple[int, int, int], FloatArray, FloatArray]
+_Sampled = tuple[FloatArray, FloatArray, tuple[int, int, int], FloatArray, FloatArray, float]
 
 
 def _sample_motion(req: _Request, timing: _Timing, postures: _Postures | None,
@@ -632,6 +635,7 @@ def _sample_motion(req: _Request, timing: _Timing, postures: _Postures | None,
     p_path = minimum_jerk_position(t_s, req.p0, req.pf, timing.duration_s)
     o_path = orientation_profile(t_s, req.o0, req.of, timing.duration_s)
     poses = pose_matrices(p_path, o_path)
+    projected_rad = 0.0
     if req.method == "hmp":
         assert postures is not None
         gc = postures.gc
@@ -643,6 +647,7 @@ def _sample_motion(req: _Request, timing: _Timing, postures: _Postures | None,
             i = int(np.flatnonzero(~np.isfinite(psi))[0])
             raise PlanningError(f"GC {gc}: no arm angle is feasible at sample {i}")
         q = inverse_kinematics(poses, psi, gc)
+        projected_rad = float(np.max(np.abs(_wrap(psi - psi_wanted))))
     elif mtpe_previous is not None:
         gc, progress, psi_previous = mtpe_previous
         guess = np.interp(t_s / timing.duration_s, progress, psi_previous)
@@ -654,7 +659,7 @@ def _sample_motion(req: _Request, timing: _Timing, postures: _Postures | None,
         q, gc = _minimum_energy_joints(poses, 1.0 / req.rate_hz)
     if not np.all(np.isfinite(q)):
         raise PlanningError("the inverse kinematics returned non-finite joints")
-    return t_s, q, gc, p_path, o_path
+    return t_s, q, gc, p_path, o_path, projected_rad
 
 
 def _check_continuous(q: FloatArray, gc: tuple[int, int, int]) -> None:
