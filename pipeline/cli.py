@@ -70,7 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("plan", help="plan a human-like iiwa joint trajectory from a model file")
     p.add_argument("--model", default=DEFAULT_MODEL)
     p.add_argument("--task", choices=("pickup", "delivery"), required=True)
-    p.add_argument("--start", required=True, help="X,Y,Z[,QW,QX,QY,QZ] (base frame, m)")
+    p.add_argument("--start", required=True,
+                   help="X,Y,Z[,QW,QX,QY,QZ] (base frame, m), or q=Q1,...,Q7 (joints, rad)")
     p.add_argument("--target", required=True, help="X,Y,Z[,QW,QX,QY,QZ] (base frame, m)")
     p.add_argument("--method", choices=("hmp", "mtpe"), default="hmp")
     p.add_argument("--rate", type=float, default=120.0, help="samples per second")
