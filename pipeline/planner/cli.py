@@ -1,7 +1,9 @@
 """``hamp plan``: a human-like (or MTPE) iiwa trajectory from a model file.
 
 ``--start`` and ``--target`` are flange poses ``X,Y,Z[,QW,QX,QY,QZ]`` (base frame, metres);
-``--start q=Q1,Q2,...,Q7`` gives a start joint vector (radians) instead.
+``--start q=Q1,Q2,...,Q7`` gives a start joint vector (radians) instead. A value starting
+with a minus sign is written with ``=`` (``--target=-0.1,0.5,0.4``) so that argparse does
+not take it for an option.
 """
 
 from __future__ import annotations
