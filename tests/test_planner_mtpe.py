@@ -77,7 +77,8 @@ def test_mtpe_plan_sits_in_a_local_energy_minimum_at_every_sample():
     mtpe = plan_motion(model, "delivery", start, target, method="mtpe")
     np.testing.assert_allclose(mtpe.p_m, hmp.p_m, atol=1e-12)  # the same flange path
     assert mtpe.info["duration_s"] == hmp.info["duration_s"]
-    assert mtpe.info["r_phi1"] is None
+    assert mtpe.info["r_phi1"] is None and mtpe.info["decided_hamp_1"] is None
+    assert mtpe.info["T_phi1_s"] is None
     gc = tuple(mtpe.info["global_configuration"])
     poses = forward_kinematics(mtpe.q_rad)
     psi = arm_angle(mtpe.q_rad)

@@ -537,7 +537,7 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
     if not duration_fitts_s > 0:
         raise PlanningError(f"Fitts' law gives a non-positive duration "
                             f"({duration_fitts_s:.3f} s) for A = {a_human_m:.3f} m")
-    if postures is not None:  # Fig. 8
+    if postures is not None and req.method == "hmp":  # Fig. 8
         min_segment_s = req.min_segment_s
         if phi_lasts_the_phase(phases["whole"], r_d, duration_fitts_s, min_segment_s):
             hamp_whole = hamp_1 = hamp_2 = FULL
@@ -589,6 +589,8 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
         active = ndimage.binary_closing(ndimage.binary_opening(active, structure), structure)
         labels = np.char.add(np.where(active, PHI, ""), "PO" if o_changes else "P")
 
+    hmp = req.method == "hmp"
+
     def finite_or_none(x: float) -> float | None:
         return float(x) if np.isfinite(x) else None
 
@@ -601,11 +603,11 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
         "decided_hamp_1": hamp_1, "decided_hamp_2": hamp_2,
         "r_d": finite_or_none(r_d), "r_d1": finite_or_none(r_d1),
         "r_d2": finite_or_none(r_d2),
-        "r_phi1": r_phi1 if req.method == "hmp" else None,
-        "r_phi2": r_phi2 if req.method == "hmp" else None,
-        "T_phi1_s": r_phi1 * timing.t1_s,
-        "T_phi2_s": r_phi2 * (timing.duration_s - timing.t1_s),
-        "phi_onset_s": timing.phi_onset_s, "phi_duration_s": timing.phi_duration_s,
+        "r_phi1": r_phi1 if hmp else None, "r_phi2": r_phi2 if hmp else None,
+        "T_phi1_s": r_phi1 * timing.t1_s if hmp else None,
+        "T_phi2_s": r_phi2 * (timing.duration_s - timing.t1_s) if hmp else None,
+        "phi_onset_s": timing.phi_onset_s if hmp else None,
+        "phi_duration_s": timing.phi_duration_s if hmp else None,
         "stretch_factor": stretch, "max_joint_speed_ratio": speed_ratio,
         "phi_start_rad": float(phi_robot[0]), "phi_target_rad": float(phi_robot[-1]),
         "phi_human_like_rad": [float(x) for x in req.phi_wanted_rad],
