@@ -102,3 +102,22 @@ def test_track_local_minimum_follows_a_basin_instead_of_jumping():
     assert np.argmin(energy[-1]) != index[-1]  # the global minimum moved to the other basin
     energy[4, :] = np.inf
     assert track_local_minimum(energy)[4] == -1
+
+
+def test_closed_form_energy_equals_energy_of_the_ik_joints():
+    """Energy from R_03(ψ), R_47(ψ) directly = energy of the IK joints; +∞ beyond a limit."""
+    from pipeline.planner.ik import arm_angle_coefficients
+    from pipeline.planner.mtpe import _energy_at_arm_angles
+
+    rng = np.random.default_rng(11)
+    q = rng.uniform(-0.9, 0.9, (40, 7)) * Q_LIMIT_RAD
+    poses = forward_kinematics(q)
+    gcs = global_configuration(q)
+    psi = rng.uniform(-np.pi, np.pi, (40, 25))
+    got = _energy_at_arm_angles(arm_angle_coefficients(poses, gcs), psi)
+    for i in range(40):
+        sol = inverse_kinematics(np.repeat(poses[i:i + 1], 25, 0), psi[i],
+                                 tuple(int(x) for x in gcs[i]), check_limits=False)
+        ok = np.all(np.abs(sol) <= Q_LIMIT_RAD, axis=1)
+        np.testing.assert_allclose(got[i][ok], potential_energy_j(sol[ok]), atol=1e-9)
+        assert np.all(np.isinf(got[i][~ok]))

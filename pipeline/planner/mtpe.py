@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from pipeline.planner.ik import GcLike, _joints_from_coefficients, arm_angle_coefficients
+from pipeline.planner.ik import GcLike, arm_angle_coefficients
 from pipeline.planner.kinematics import DH_ALPHA_RAD, DH_D_M, Q_LIMIT_RAD
 
 FloatArray = NDArray[np.float64]
@@ -44,14 +44,18 @@ def link_com_heights(q: ArrayLike) -> FloatArray:
     Rx(α_i)``), which is all the energy needs; vectorised over any leading shape.
     """
     q_ = np.asarray(q, dtype=np.float64)
-    shape = q_.shape[:-1]
+    return _com_heights_from_cos_sin(np.cos(q_), np.sin(q_))
+
+
+def _com_heights_from_cos_sin(cos_q: FloatArray, sin_q: FloatArray) -> FloatArray:
+    shape = cos_q.shape[:-1]
     r0, r1, r2 = np.zeros(shape), np.zeros(shape), np.ones(shape)
     z_origin = np.zeros(shape)
-    heights = np.empty(q_.shape)
+    heights = np.empty(cos_q.shape)
     ca, sa = np.cos(DH_ALPHA_RAD), np.sin(DH_ALPHA_RAD)
     for i in range(7):  # over the 7 links, vectorised over samples
         z_origin = z_origin + DH_D_M[i] * r2
-        c, s = np.cos(q_[..., i]), np.sin(q_[..., i])
+        c, s = cos_q[..., i], sin_q[..., i]
         a, b = r0 * c + r1 * s, -r0 * s + r1 * c
         r0, r1, r2 = a, b * ca[i] + r2 * sa[i], -b * sa[i] + r2 * ca[i]
         com = LINK_COM_M[i]
@@ -62,6 +66,35 @@ def link_com_heights(q: ArrayLike) -> FloatArray:
 def potential_energy_j(q: ArrayLike) -> FloatArray:
     """Total gravitational potential energy (J) of the links, joint vectors (..., 7)."""
     return np.asarray(GRAVITY_MPS2 * link_com_heights(q) @ LINK_MASS_KG, dtype=np.float64)
+
+
+_COS_LIMIT = np.cos(Q_LIMIT_RAD)  # |q| ≤ limit ⟺ cos q ≥ cos(limit), every limit being < π
+
+
+def _energy_at_arm_angles(coef: dict[str, FloatArray], psi: FloatArray) -> FloatArray:
+    """Potential energy (J) at arm angles ψ (N,) or (N, M); +∞ where a joint leaves its limit.
+
+    The joints' cosines and sines come straight from Shimizu's R_03(ψ), R_47(ψ) (e.g.
+    cos q1 = GC2·R03[0,1]/|sin q2|), so no angle is computed: same values as
+    ``potential_energy_j(inverse_kinematics(...))`` at a fraction of the cost.
+    """
+    extra = (slice(None),) + (None,) * (psi.ndim - 1)
+    sp, cp = np.sin(psi)[..., None, None], np.cos(psi)[..., None, None]
+    r03 = coef["As"][extra] * sp + coef["Bs"][extra] * cp + coef["Cs"][extra]
+    r47 = coef["Aw"][extra] * sp + coef["Bw"][extra] * cp + coef["Cw"][extra]
+    gc2, gc6 = coef["gc"][:, 0][extra], coef["gc"][:, 2][extra]
+    c2 = np.clip(r03[..., 2, 1], -1.0, 1.0)
+    n2 = np.maximum(np.sqrt(1.0 - c2 * c2), 1e-12)
+    c6 = np.clip(r47[..., 2, 2], -1.0, 1.0)
+    n6 = np.maximum(np.sqrt(1.0 - c6 * c6), 1e-12)
+    q4 = np.broadcast_to(coef["q4"][extra], c2.shape)
+    cos_q = np.stack([gc2 * r03[..., 0, 1] / n2, c2, -gc2 * r03[..., 2, 0] / n2, np.cos(q4),
+                      gc6 * r47[..., 0, 2] / n6, c6, -gc6 * r47[..., 2, 0] / n6], axis=-1)
+    sin_q = np.stack([gc2 * r03[..., 1, 1] / n2, gc2 * n2, -gc2 * r03[..., 2, 2] / n2,
+                      np.sin(q4), gc6 * r47[..., 1, 2] / n6, gc6 * n6,
+                      gc6 * r47[..., 2, 1] / n6], axis=-1)
+    energy = GRAVITY_MPS2 * _com_heights_from_cos_sin(cos_q, sin_q) @ LINK_MASS_KG
+    return np.where(np.all(cos_q >= _COS_LIMIT, axis=-1), energy, np.inf)
 
 
 def minimum_energy_arm_angle(pose: ArrayLike, gc: GcLike, n_grid: int = 48,
@@ -98,9 +131,7 @@ def minimum_energy_arm_angle(pose: ArrayLike, gc: GcLike, n_grid: int = 48,
     grid = -np.pi + step * np.arange(n_grid)
 
     def energy(psi: FloatArray) -> FloatArray:
-        q = _joints_from_coefficients(coef, psi)
-        e = potential_energy_j(q)
-        return np.where(np.all(np.abs(q) <= Q_LIMIT_RAD, axis=-1), e, np.inf)
+        return _energy_at_arm_angles(coef, psi)
 
     rows = np.arange(t.shape[0])
     if psi_guess_rad is None:
@@ -145,9 +176,7 @@ def energy_on_arm_angle_grid(pose: ArrayLike, gc: GcLike, n_grid: int = 72
     t = np.asarray(pose, dtype=np.float64).reshape(-1, 4, 4)
     coef = arm_angle_coefficients(t, gc)
     grid = -np.pi + 2.0 * np.pi / n_grid * np.arange(n_grid)
-    q = _joints_from_coefficients(coef, np.broadcast_to(grid, (t.shape[0], n_grid)))
-    e = potential_energy_j(q)
-    energy = np.where(np.all(np.abs(q) <= Q_LIMIT_RAD, axis=-1), e, np.inf)
+    energy = _energy_at_arm_angles(coef, np.broadcast_to(grid, (t.shape[0], n_grid)))
     return np.asarray(grid, dtype=np.float64), np.asarray(energy, dtype=np.float64)
 
 
