@@ -79,20 +79,26 @@ def _energy_at_arm_angles(coef: dict[str, FloatArray], psi: FloatArray) -> Float
     ``potential_energy_j(inverse_kinematics(...))`` at a fraction of the cost.
     """
     extra = (slice(None),) + (None,) * (psi.ndim - 1)
-    sp, cp = np.sin(psi)[..., None, None], np.cos(psi)[..., None, None]
-    r03 = coef["As"][extra] * sp + coef["Bs"][extra] * cp + coef["Cs"][extra]
-    r47 = coef["Aw"][extra] * sp + coef["Bw"][extra] * cp + coef["Cw"][extra]
+    sp, cp = np.sin(psi)[..., None], np.cos(psi)[..., None]
+    # only the entries used: R03[0,1], [1,1], [2,0], [2,1], [2,2]; R47[0,2], [1,2], [2,0],
+    # [2,1], [2,2]
+    rows, cols = np.array([0, 1, 2, 2, 2]), np.array([1, 1, 0, 1, 2])
+    rows_w, cols_w = np.array([0, 1, 2, 2, 2]), np.array([2, 2, 0, 1, 2])
+    r03 = (coef["As"][:, rows, cols][extra] * sp + coef["Bs"][:, rows, cols][extra] * cp
+           + coef["Cs"][:, rows, cols][extra])
+    r47 = (coef["Aw"][:, rows_w, cols_w][extra] * sp + coef["Bw"][:, rows_w, cols_w][extra] * cp
+           + coef["Cw"][:, rows_w, cols_w][extra])
     gc2, gc6 = coef["gc"][:, 0][extra], coef["gc"][:, 2][extra]
-    c2 = np.clip(r03[..., 2, 1], -1.0, 1.0)
+    c2 = np.clip(r03[..., 3], -1.0, 1.0)
     n2 = np.maximum(np.sqrt(1.0 - c2 * c2), 1e-12)
-    c6 = np.clip(r47[..., 2, 2], -1.0, 1.0)
+    c6 = np.clip(r47[..., 4], -1.0, 1.0)
     n6 = np.maximum(np.sqrt(1.0 - c6 * c6), 1e-12)
     q4 = np.broadcast_to(coef["q4"][extra], c2.shape)
-    cos_q = np.stack([gc2 * r03[..., 0, 1] / n2, c2, -gc2 * r03[..., 2, 0] / n2, np.cos(q4),
-                      gc6 * r47[..., 0, 2] / n6, c6, -gc6 * r47[..., 2, 0] / n6], axis=-1)
-    sin_q = np.stack([gc2 * r03[..., 1, 1] / n2, gc2 * n2, -gc2 * r03[..., 2, 2] / n2,
-                      np.sin(q4), gc6 * r47[..., 1, 2] / n6, gc6 * n6,
-                      gc6 * r47[..., 2, 1] / n6], axis=-1)
+    cos_q = np.stack([gc2 * r03[..., 0] / n2, c2, -gc2 * r03[..., 2] / n2, np.cos(q4),
+                      gc6 * r47[..., 0] / n6, c6, -gc6 * r47[..., 2] / n6], axis=-1)
+    sin_q = np.stack([gc2 * r03[..., 1] / n2, gc2 * n2, -gc2 * r03[..., 4] / n2,
+                      np.sin(q4), gc6 * r47[..., 1] / n6, gc6 * n6,
+                      gc6 * r47[..., 3] / n6], axis=-1)
     energy = GRAVITY_MPS2 * _com_heights_from_cos_sin(cos_q, sin_q) @ LINK_MASS_KG
     return np.where(np.all(cos_q >= _COS_LIMIT, axis=-1), energy, np.inf)
 
