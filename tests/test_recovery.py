@@ -42,16 +42,31 @@ from pipeline.stages.ingest import trial_id_of
 PHASE_COLUMNS = {"1": "r_d1", "2": "r_d2"}
 
 
+@pytest.fixture(scope="session")
+def demo_data(tmp_path_factory):
+    """``demo_data(noise_mm)``: the demo set of seed 1 at that marker noise, made once."""
+    made: dict[float, Path] = {}
+
+    def make(noise_mm: float) -> Path:
+        if noise_mm not in made:
+            raw = tmp_path_factory.mktemp(f"demo-{noise_mm}") / "raw"
+            assert hamp(["synth", "--out", str(raw), "--preset", "demo", "--seed", "1",
+                         "--noise-mm", str(noise_mm), "--no-progress"]) == 0
+            made[noise_mm] = raw
+        return made[noise_mm]
+
+    return make
+
+
 @pytest.fixture(scope="session", params=[
     pytest.param(0.0, id="noise-0mm"),
     pytest.param(0.5, id="noise-0.5mm", marks=pytest.mark.slow),  # the generator's default
 ])
-def recovered(request, tmp_path_factory):
+def recovered(request, demo_data, tmp_path_factory):
     noise_mm = request.param
+    raw = demo_data(noise_mm)
     root = tmp_path_factory.mktemp(f"recovery-{noise_mm}")
-    raw, db, model = root / "raw", root / "hamp.duckdb", root / "model.json"
-    assert hamp(["synth", "--out", str(raw), "--preset", "demo", "--seed", "1",
-                 "--noise-mm", str(noise_mm), "--no-progress"]) == 0
+    db, model = root / "hamp.duckdb", root / "model.json"
     assert hamp(["run", "--raw", str(raw), "--db", str(db), "--model", str(model),
                  "--no-progress"]) == 0
     truth = json.loads((raw / "ground_truth.json").read_text(encoding="utf-8"))
@@ -153,3 +168,41 @@ def test_rerun_skips_every_stage_and_keeps_the_model(recovered, capsys):
     printed = capsys.readouterr().out
     assert printed.count("skipped (inputs unchanged)") == 7
     assert load_model(out_model)["content_sha256"] == before
+
+
+def test_bad_data_gets_statuses_and_the_model_says_what_it_could_not_fit(demo_data, tmp_path,
+                                                                          capsys):
+    """Item 11 end to end: a participant with a single trial (Φ_M undefined), a task with too
+    few trials to fit, and a file that cannot be read, in one data set."""
+    source = demo_data(0.0)
+    manifest = pd.read_csv(source / "manifest.csv", dtype=str)
+    pickup = manifest[manifest["task"] == "pickup"]
+    single = pickup[pickup["participant"] == "P01"].head(1)
+    keep = pd.concat([pickup[pickup["participant"] != "P01"], single,
+                      manifest[manifest["task"] == "delivery"].head(3)])
+    root = tmp_path / "raw"
+    root.mkdir()
+    for folder in {p.split("/")[0] for p in keep["path"]}:
+        (root / folder).symlink_to(source / folder)
+    (root / "broken.bvh").write_text("HIERARCHY\nROOT Hips\n{\n", encoding="utf-8")
+    broken = pd.DataFrame([{"path": "broken.bvh", "participant": "P09", "task": "pickup",
+                            "start_id": "0", "target_id": "1", "repetition": "1",
+                            "target_width_m": ""}])
+    pd.concat([keep, broken]).to_csv(root / "manifest.csv", index=False)
+    db, model_path = tmp_path / "hamp.duckdb", tmp_path / "model.json"
+    assert hamp(["run", "--raw", str(root), "--db", str(db), "--model", str(model_path),
+                 "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    model = load_model(model_path)
+    assert model["provenance"]["n_skipped"] == 1 and "1 skipped" in printed
+    with duckdb.connect(str(db), read_only=True) as con:
+        status = con.execute("SELECT status FROM durations WHERE participant = 'P01'"
+                             ).fetchall()
+    assert status == [("single_trial",)]
+    delivery = model["tasks"]["delivery"]
+    assert delivery["status"] == "insufficient_data" and delivery["fitts"]["a"] is None
+    assert any(r.startswith("fitts: 3 ok trials") for r in delivery["reasons"])
+    assert all(p["r_phi_band"]["saturation_r_d"] is None
+               for p in delivery["phases"].values())
+    assert "delivery: insufficient_data" in printed
+    assert model["tasks"]["pickup"]["status"] == "ok"
