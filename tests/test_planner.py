@@ -6,6 +6,8 @@ import copy
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from pipeline.errors import ModelError, PlanningError
 from pipeline.model.io import validate_model
@@ -307,3 +309,23 @@ def test_profiles_known_values():
     half = abs(np.dot(o[2], DEFAULT_ORIENTATION_WXYZ))
     full = abs(np.dot(o[-1], DEFAULT_ORIENTATION_WXYZ))
     assert 2 * np.arccos(half) == pytest.approx(np.arccos(full), rel=1e-9)
+
+
+workspace_point = st.tuples(st.floats(0.35, 0.8), st.floats(-0.45, 0.45), st.floats(0.1, 0.8))
+
+
+@settings(max_examples=30, deadline=None)
+@given(workspace_point, workspace_point, st.booleans(), st.sampled_from(["hmp", "mtpe"]),
+       st.integers(0, 1000))
+def test_any_plan_is_safe_or_refused(start, target, turned, method, seed):
+    """Property: for any start/target the planner returns a safe motion or a PlanningError."""
+    assume(np.linalg.norm(np.subtract(start, target)) > 0.05)
+    model = paper_model()
+    goal = (*target, *TURNED) if turned else target
+    try:
+        motion = plan_motion(model, "delivery", start, goal, method=method, seed=seed)
+    except PlanningError as exc:
+        assert str(exc)  # a reason is given
+        return
+    assert_safe(motion)
+    assert motion.info["stretch_factor"] >= 1.0
