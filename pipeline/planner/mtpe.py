@@ -104,7 +104,8 @@ def _energy_at_arm_angles(coef: dict[str, FloatArray], psi: FloatArray) -> Float
 
 
 def minimum_energy_arm_angle(pose: ArrayLike, gc: GcLike, n_grid: int = 48,
-                             n_refine: int = 6, psi_guess_rad: ArrayLike | None = None
+                             n_refine: int = 6, psi_guess_rad: ArrayLike | None = None,
+                             initial_step_rad: float | None = None
                              ) -> tuple[FloatArray, FloatArray]:
     """Per pose, the feasible arm angle ψ (rad) of least potential energy.
 
@@ -125,6 +126,9 @@ def minimum_energy_arm_angle(pose: ArrayLike, gc: GcLike, n_grid: int = 48,
         Grid size and refinement steps (final spacing: grid step / 4**(n_refine + 1)).
     psi_guess_rad
         Optional starting arm angles (N,), replacing the grid search.
+    initial_step_rad
+        First refinement spacing h (default a quarter of the grid step); smaller for a
+        guess known to be close.
 
     Returns
     -------
@@ -148,7 +152,7 @@ def minimum_energy_arm_angle(pose: ArrayLike, gc: GcLike, n_grid: int = 48,
         best_psi = np.asarray(psi_guess_rad, dtype=np.float64).copy()
         best_e = energy(best_psi)
     offsets = np.arange(-4.0, 5.0)
-    h = step / 4.0
+    h = step / 4.0 if initial_step_rad is None else float(initial_step_rad)
     for _ in range(n_refine):  # pattern steps, vectorised over poses
         candidates = best_psi[:, None] + h * offsets
         e = energy(candidates)
@@ -170,7 +174,7 @@ def minimum_energy_arm_angle(pose: ArrayLike, gc: GcLike, n_grid: int = 48,
     return np.asarray(best_psi, dtype=np.float64), np.asarray(best_e, dtype=np.float64)
 
 
-def energy_on_arm_angle_grid(pose: ArrayLike, gc: GcLike, n_grid: int = 72
+def energy_on_arm_angle_grid(pose: ArrayLike, gc: GcLike, n_grid: int = 48
                              ) -> tuple[FloatArray, FloatArray]:
     """Potential energy (J) of every pose × every ψ of a uniform grid over [−π, π).
 

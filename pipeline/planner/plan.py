@@ -653,7 +653,12 @@ def _sample_motion(req: _Request, timing: _Timing, postures: _Postures | None,
     elif mtpe_previous is not None:
         gc, progress, psi_previous = mtpe_previous
         guess = np.interp(t_s / timing.duration_s, progress, psi_previous)
-        psi, _ = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess)
+        # the same path re-timed: the interpolated optimum is already within ~1e-6 rad
+        psi, _ = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess, n_refine=3,
+                                          initial_step_rad=1e-4)
+        lost = ~np.isfinite(psi)  # a guess just outside a limit: the wider search
+        if lost.any():
+            psi[lost], _ = minimum_energy_arm_angle(poses[lost], gc, psi_guess_rad=guess[lost])
         if not np.all(np.isfinite(psi)):
             raise PlanningError(f"MTPE: GC {gc} has no feasible arm angle after re-timing")
         q = inverse_kinematics(poses, psi, gc)
