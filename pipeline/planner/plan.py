@@ -346,7 +346,7 @@ def _wrap(angle: FloatArray | float) -> FloatArray:
 
 
 @dataclass(frozen=True)
-class _Postures:
+class StaticPostures:
     """Static swivel angles at start, phase boundary and target in one global configuration."""
 
     gc: tuple[int, int, int]
@@ -355,7 +355,7 @@ class _Postures:
 
 
 def static_posture_candidates(poses: FloatArray, phi_wanted_rad: FloatArray
-                              ) -> list[_Postures]:
+                              ) -> list[StaticPostures]:
     """Per GC the feasible static swivel angles nearest to the human-like ones, best first.
 
     Parameters
@@ -383,7 +383,7 @@ def static_posture_candidates(poses: FloatArray, phi_wanted_rad: FloatArray
         if not np.all(np.isfinite(phi[k])):
             continue
         cost = float(np.sum(np.abs(phi[k] - phi_wanted_rad)))
-        out.append(_Postures(gc, (float(phi[k, 0]), float(phi[k, 1]), float(phi[k, 2])), cost))
+        out.append(StaticPostures(gc, (float(phi[k, 0]), float(phi[k, 1]), float(phi[k, 2])), cost))
     return sorted(out, key=lambda c: c.cost_rad)
 
 
@@ -514,7 +514,7 @@ def plan_motion(model: dict[str, Any], task: str, start: Sequence[float] | None,
                         + "; ".join(reasons[:3]))
 
 
-def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
+def _plan(req: _Request, postures: StaticPostures | None) -> PlannedMotion:
     """Steps 2–5 of the planner for one choice of static postures (GC and Φ values)."""
     entry, phases = req.entry, req.entry["phases"]
     a_human_m = req.delta_p_m * req.scale
@@ -625,7 +625,7 @@ def _plan(req: _Request, postures: _Postures | None) -> PlannedMotion:
 _Sampled = tuple[FloatArray, FloatArray, tuple[int, int, int], FloatArray, FloatArray, float]
 
 
-def _sample_motion(req: _Request, timing: _Timing, postures: _Postures | None,
+def _sample_motion(req: _Request, timing: _Timing, postures: StaticPostures | None,
                    mtpe_previous: tuple[tuple[int, int, int], FloatArray, FloatArray] | None
                    = None) -> _Sampled:
     """Profiles (eq. 11–13) sampled at the rate, and the joints by the arm-angle IK.
