@@ -178,6 +178,13 @@ def test_plateau_falls_back_to_the_band_median():
     assert not phi_lasts_the_phase({"r_phi_band": band}, 1.2, 1.0, 0.05)  # median 0.837
 
 
+def test_a_saturation_without_plateau_or_knots_is_a_model_error():
+    band = {"r_d": [], "lo": [], "median": [], "hi": [], "saturation_r_d": 1.0,
+            "saturation_r_phi": None}
+    with pytest.raises(ModelError, match="plateau"):
+        decide_hamp({"selected": ["ΦPO"], "mpcsi": {}, "r_phi_band": band}, 2.0, "1", 0.5)
+
+
 def test_decide_hamp_refuses_a_phase_it_cannot_compose():
     phase_model = {"selected": ["Φ-PO"], "mpcsi": {"Φ-PO": 1.0},
                    "r_phi_band": {"saturation_r_d": None}}

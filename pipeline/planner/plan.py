@@ -213,6 +213,9 @@ def phi_lasts_the_phase(phase_model: dict[str, Any], r_d: float, phase_duration_
         return False
     plateau = band.get("saturation_r_phi")
     if plateau is None:
+        if not band.get("r_d") or len(band.get("median", [])) != len(band["r_d"]):
+            raise ModelError("r_phi_band has a saturation_r_d but neither saturation_r_phi "
+                             "nor knots to read the plateau from")
         plateau = float(np.interp(r_d, band["r_d"], band["median"]))
     return (1.0 - float(plateau)) * phase_duration_s < min_segment_s
 
