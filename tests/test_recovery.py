@@ -18,7 +18,8 @@ generated and analysed once per session; the same checks run on the generator's 
   range) shift a local median by up to ~0.03 and the per-trial scatter (SD 0.03) over ~30
   trials per knot by ~0.01; 0.05 leaves room for both.
 - Saturation R_d within 0.15 of the planted one: the bootstrap 95 % interval on 200 trials
-  is about ±0.1 wide.
+  is about ±0.1 wide; and within 0.05 of the same fit on the planted per-trial values (the
+  pipeline's own error; on the paper preset the two differ by at most 0.012).
 - Swivel model terms within 5° of the planted ones: participant habit (SD 4°) and posture
   noise (SD 2.5°) over 250–400 postures; held-out RMS below 7° (≈ 1.5 × √(4² + 2.5²)).
 """
@@ -36,7 +37,7 @@ import pytest
 from pipeline.cli import main as hamp
 from pipeline.config import BandsConfig
 from pipeline.model import load_model
-from pipeline.stages.durations import fit_band
+from pipeline.stages.durations import fit_band, fit_saturation
 from pipeline.stages.ingest import trial_id_of
 
 PHASE_COLUMNS = {"1": "r_d1", "2": "r_d2"}
@@ -141,6 +142,9 @@ def test_r_phi_band_median_and_saturation_match_the_planted_relation(recovered, 
     assert np.all(np.asarray(band["median"]) <= band["hi"])
     assert knots[0] < relation["r_d_sat"] < knots[-1]
     assert band["saturation_r_d"] == pytest.approx(relation["r_d_sat"], abs=0.15)
+    ref_sat = fit_saturation(r_d, r_phi, BandsConfig(n_bootstrap=20), (ref_knots[0],
+                                                                      ref_knots[-1]))
+    assert band["saturation_r_d"] == pytest.approx(ref_sat["saturation_r_d"], abs=0.05)
 
 
 @pytest.mark.parametrize("task", ["pickup", "delivery"])
