@@ -140,3 +140,15 @@ def test_stored_config_is_canonical(con):
     store_run_config(con, Config(), raw_dir="/data")
     stored = dict(con.execute(f"SELECT key, value FROM {tables.RUN_CONFIG}").fetchall())
     assert stored["config"] == config_json(Config()) and stored["raw_dir"] == "/data"
+
+
+def test_hamp_run_on_a_missing_folder_is_a_clear_error(tmp_path, capsys):
+    from pipeline.cli import main
+
+    missing = tmp_path / "nowhere"
+    code = main(["run", "--raw", str(missing), "--db", str(tmp_path / "h.duckdb"),
+                 "--model", str(tmp_path / "model.json"), "--no-progress"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert str(missing) in err and "hamp run: error" in err
+    assert not (tmp_path / "model.json").exists()
