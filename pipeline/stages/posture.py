@@ -78,8 +78,8 @@ def posture_features(postures: pd.DataFrame) -> tuple[NDArray[np.float64], NDArr
     s = postures[["s_x", "s_y", "s_z"]].to_numpy(dtype=float)
     e = postures[["e_x", "e_y", "e_z"]].to_numpy(dtype=float)
     w = postures[["w_x", "w_y", "w_z"]].to_numpy(dtype=float)
-    up = np.stack([up_vector(a) for a in postures["up_axis"]]) if len(postures) else \
-        np.zeros((0, 3))
+    labels, which = np.unique(postures["up_axis"].to_numpy(dtype=str), return_inverse=True)
+    up = np.stack([up_vector(a) for a in labels])[which] if len(postures) else np.zeros((0, 3))
     fwd = postures[["fwd_x", "fwd_y", "fwd_z"]].to_numpy(dtype=float)
     left = np.cross(up, fwd)
     length = np.linalg.norm(e - s, axis=1) + np.linalg.norm(w - e, axis=1)
@@ -90,8 +90,8 @@ def posture_features(postures: pd.DataFrame) -> tuple[NDArray[np.float64], NDArr
         cos_tilt = np.abs(np.sum(sw * up, axis=1)) / np.linalg.norm(sw, axis=1)
     tilt = np.degrees(np.arccos(np.clip(cos_tilt, 0.0, 1.0)))
     phi = np.full(len(postures), np.nan)
-    for axis in np.unique(postures["up_axis"]):  # swivel_angle takes one up vector per call
-        rows = (postures["up_axis"] == axis).to_numpy()
+    for i, axis in enumerate(labels):  # swivel_angle takes one up vector per call
+        rows = which == i
         phi[rows] = swivel_angle(s[rows], e[rows], w[rows], up_vector(axis), unwrap=False)
     return x, phi, length, tilt
 
