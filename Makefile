@@ -31,7 +31,7 @@ pipeline: data
 	$(MAKE) report
 
 report: install
-	$(BIN)/hamp report --db $(DB) --model $(MODEL) --out reports
+	$(BIN)/hamp report --db $(DB) --model $(MODEL) --raw $(RAW) --out reports
 
 test: install
 	$(BIN)/python -m pytest

@@ -90,7 +90,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("compare", help="human trial vs both planners: RULA, joints, Φ and P")
     p.add_argument("--db", default=DEFAULT_DB)
     p.add_argument("--model", default=DEFAULT_MODEL)
-    p.add_argument("--trial", default=None, help="trial_id (default: a held-out trial)")
+    p.add_argument("--trial", default=None,
+                   help="trial_id in the database (default: a held-out trial of RAW/heldout)")
+    p.add_argument("--raw", default="data/raw",
+                   help="dataset root whose heldout/ folder holds the held-out participants")
     p.add_argument("--task", choices=("pickup", "delivery"), default=None)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="reports")
@@ -99,6 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--db", default=DEFAULT_DB)
     p.add_argument("--model", default=DEFAULT_MODEL)
     p.add_argument("--out", default="reports")
+    p.add_argument("--raw", default="data/raw",
+                   help="dataset root whose heldout/ folder holds the comparison's human trials")
     p.add_argument("--no-animation", action="store_true")
     p.add_argument("--handover", default=None,
                    help="Motive handover sample folder (default: ../shared/data/motive-csv/"

@@ -144,13 +144,14 @@ def small_dataset(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
                  "--set", "delivery.target_ids=1,8,15"]) == 0
     assert main(["run", "--raw", str(raw), "--db", str(db), "--model", str(model),
                  "--workers", "1", "--no-progress"]) == 0
-    return {"root": root, "db": db, "model": model}
+    return {"root": root, "raw": raw, "db": db, "model": model}
 
 
 def test_hamp_report_end_to_end(small_dataset: dict[str, Path], tmp_path: Path) -> None:
     out = tmp_path / "reports"
     args = argparse.Namespace(db=str(small_dataset["db"]), model=str(small_dataset["model"]),
-                              out=str(out), no_animation=True, handover=str(tmp_path / "none"))
+                              out=str(out), no_animation=True, handover=str(tmp_path / "none"),
+                              raw=str(small_dataset["raw"]))
     assert cli_main(args) == 0
     page = (out / "index.html").read_text(encoding="utf-8")
     for name in ("table_I.png", "table_II.png", "table_III.png", "fig3_mpcsi.png",
@@ -164,13 +165,34 @@ def test_hamp_report_end_to_end(small_dataset: dict[str, Path], tmp_path: Path) 
     assert "handover sample not found" in page
     comparison = "fig10_rula.png" in page
     assert comparison or "no comparison" in page
+    # the comparison's human trials are the held-out participants of RAW/heldout
+    assert "held-out participant P90" in page and "held-out participant D90" in page
+    assert "NOT held out" not in page
+    if comparison:
+        metrics = pd.read_csv(out / "comparison.csv")
+        assert set(metrics["participant"]) <= {"P90", "D90"} and metrics["held_out"].all()
+
+
+def test_hamp_report_says_when_the_human_trial_was_fitted(small_dataset: dict[str, Path],
+                                                          tmp_path: Path) -> None:
+    """No RAW/heldout folder: the report's comparison uses database trials and says so."""
+    from pipeline.evaluation.data import connect
+    from pipeline.reports.cli import comparison_section
+
+    with connect(small_dataset["db"]) as con:
+        section = comparison_section(con, str(small_dataset["model"]), tmp_path, 0, False,
+                                     raw_dir=tmp_path / "no_such_raw")
+    text = " ".join(section.paragraphs + section.notes + [t for t, _ in section.tables])
+    assert "NOT held out" in text and "fitted on" in text
+    assert "held-out participant" not in text
 
 
 def test_hamp_compare_cli(small_dataset: dict[str, Path], tmp_path: Path,
                           capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "cmp"
     code = main(["compare", "--db", str(small_dataset["db"]), "--model",
-                 str(small_dataset["model"]), "--task", "delivery", "--out", str(out)])
+                 str(small_dataset["model"]), "--raw", str(small_dataset["raw"]),
+                 "--task", "delivery", "--out", str(out)])
     if code != 0:  # the planner refused every mapped variant: the reason is on stderr
         assert "cannot be planned" in capsys.readouterr().err
         return

@@ -21,9 +21,9 @@ from pipeline.synth.bvh_writer import BvhJoint
 from pipeline.synth.dataset import generate_dataset
 from pipeline.synth.generate import TASKS, compute_participant, draw_task_effects
 from pipeline.synth.motion import cosine_bell_fraction, minimum_jerk_fraction, saturating_ratio
-from pipeline.synth.presets import apply_overrides, preset
+from pipeline.synth.presets import apply_overrides, heldout_params, preset
 from pipeline.synth.skeleton import forward_kinematics, joint_index
-from pipeline.synth.truth import MANIFEST_HEADER
+from pipeline.synth.truth import MANIFEST_HEADER, TRUTH_KEYS, format_ground_truth
 
 UP = np.array([0.0, 1.0, 0.0])
 SMALL = ["pickup.n_participants=1", "delivery.n_participants=2", "pickup.target_ids=1,20,36,73,108",
@@ -127,8 +127,12 @@ def test_manifest_and_truth_agree_with_the_files(clean_set):
         text = (out / m["path"]).read_text(encoding="utf-8")
         assert f"Frames: {r['n_frames']}\n" in text
         assert float(m["target_width_m"]) == r["target_width_m"] == 0.02
-    bvh_files = sorted(p.relative_to(out).as_posix() for p in out.rglob("*.bvh"))
+    bvh_files = sorted(p.relative_to(out).as_posix() for p in out.rglob("*.bvh")
+                       if not p.relative_to(out).as_posix().startswith("heldout/"))
     assert bvh_files == sorted(r["path"] for r in rows)
+    held = out / "heldout"
+    held_files = sorted(p.relative_to(held).as_posix() for p in held.rglob("*.bvh"))
+    assert held_files == sorted(r["path"] for r in truth["heldout"]["trials"])
     assert not list(out.rglob("*.tmp"))
 
 
@@ -165,6 +169,87 @@ def test_truth_has_the_keys_outside_checks_read(clean_set):
             "r_phi", "r_phi1", "r_phi2", "r_o", "hamp_whole", "hamp_1", "hamp_2"}
     assert all(need <= set(r) for r in truth["trials"])
     assert truth["planted"]["pickup"]["fitts_a_s"] == truth["tasks"]["pickup"]["fitts"]["a"]
+
+
+def _manifest(path: Path) -> list[dict[str, str]]:
+    with path.open(newline="", encoding="utf-8") as handle:
+        reader = csv.DictReader(handle)
+        assert tuple(reader.fieldnames or ()) == MANIFEST_HEADER  # SPEC §1 header
+        return list(reader)
+
+
+def test_heldout_participants_are_listed_apart_and_readable(clean_set):
+    """P90 / D90: in DIR/heldout/manifest.csv and ground_truth `heldout`, never in the main
+    manifest or `participants`; their files read back (bvhio, own FK) as planted."""
+    out, truth = clean_set
+    main_manifest = _manifest(out / "manifest.csv")
+    held_manifest = _manifest(out / "heldout" / "manifest.csv")
+    held = truth["heldout"]
+    assert held["root"] == "heldout" and held["manifest"] == "heldout/manifest.csv"
+    assert set(held["participants"]) == {"P90", "D90"}
+    assert {m["participant"] for m in held_manifest} == {"P90", "D90"}
+    assert not {m["participant"] for m in main_manifest} & {"P90", "D90"}
+    assert not set(truth["participants"]) & {"P90", "D90"}
+    assert not {r["participant"] for r in truth["trials"]} & {"P90", "D90"}
+    assert not {m["path"] for m in main_manifest} & {m["path"] for m in held_manifest}
+    # same fields as the main participants and trials; 6 pick-up and 6 delivery trials
+    main_info = next(iter(truth["participants"].values()))
+    assert all(set(info) == set(main_info) for info in held["participants"].values())
+    assert [m["path"] for m in held_manifest] == [r["path"] for r in held["trials"]]
+    assert all(list(r) == ["path", "participant", "task", *TRUTH_KEYS] for r in held["trials"])
+    assert [r["task"] for r in held["trials"]] == ["pickup"] * 6 + ["delivery"] * 6
+    assert held["n_trials"] == 12
+    for m, r in zip(held_manifest, held["trials"], strict=True):
+        assert (m["participant"], m["task"], int(m["start_id"]), int(m["target_id"])) == \
+            (r["participant"], r["task"], r["start_id"], r["target_id"])
+        assert f"Frames: {r['n_frames']}\n" in (out / "heldout" / m["path"]).read_text(
+            encoding="utf-8")
+    # readable: bvhio and the planted frames agree, as for the main set
+    params = heldout_params(_small("noise_mm=0"))
+    from pipeline.synth.dataset import heldout_effects
+
+    checked = 0
+    for task, pid in (("pickup", "P90"), ("delivery", "D90")):
+        tp = getattr(_small("noise_mm=0"), task)
+        data = compute_participant(params, task, 89, 5, heldout_effects(tp, task, 5, 89))
+        assert data.participant == pid
+        rows = [r for r in held["trials"] if r["participant"] == pid]
+        for i in (0, len(rows) - 1):
+            checked += _check_trial(out / "heldout", rows[i], data, i)
+    assert checked == 4
+
+
+def test_heldout_trials_follow_the_planted_laws(clean_set):
+    """Same population: Fitts' law within the planted scatter, R_d and ranges per SPEC §3."""
+    _out, truth = clean_set
+    held = truth["heldout"]
+    for pid, info in held["participants"].items():
+        rows = [r for r in held["trials"] if r["participant"] == pid]
+        fitts = truth["tasks"][rows[0]["task"]]["fitts"]
+        for r in rows:  # participant offset (sd 0.02 s) + trial noise (sd 0.035 s) < 0.25 s
+            assert abs(r["T_s"] - fitts["a"] - fitts["b"] * r["fitts_id_bits"]) < 0.25
+        assert info["phi_M_rad"] == pytest.approx(max(r["delta_phi_rad"] for r in rows))
+        assert info["p_M_m"] == pytest.approx(max(r["delta_p_m"] for r in rows))
+
+
+def test_heldout_leaves_the_main_set_byte_identical(tmp_path):
+    """With or without the held-out participants: the same main files, byte for byte, and
+    the same ground truth apart from the added `heldout` key."""
+    params = _small()
+    generate_dataset(tmp_path / "with", params, seed=7, preset_name="demo", workers=2)
+    generate_dataset(tmp_path / "without", params, seed=7, preset_name="demo", workers=1,
+                     heldout=False)
+    with_, without = _digest(tmp_path / "with"), _digest(tmp_path / "without")
+    assert not (tmp_path / "without" / "heldout").exists()
+    main_files = {k: v for k, v in with_.items() if not k.startswith("heldout/")}
+    assert main_files.keys() == without.keys()
+    assert {k: v for k, v in main_files.items() if k != "ground_truth.json"} == \
+        {k: v for k, v in without.items() if k != "ground_truth.json"}
+    truth = json.loads((tmp_path / "with" / "ground_truth.json").read_text(encoding="utf-8"))
+    assert list(truth)[-1] == "heldout"
+    del truth["heldout"]
+    assert format_ground_truth(truth) == (tmp_path / "without" / "ground_truth.json"
+                                          ).read_text(encoding="utf-8")
 
 
 def _digest(folder: Path) -> dict[str, str]:
@@ -211,7 +296,9 @@ def test_cli_writes_a_set_and_rejects_bad_overrides(tmp_path, capsys):
     assert hamp_main(args) == 0
     assert (tmp_path / "cli" / "manifest.csv").exists()
     assert not list((tmp_path / "cli").rglob("*.bvh"))
-    assert "13 trials" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "13 trials" in err and "held-out participants" in err and "12 trials" in err
+    assert (tmp_path / "cli" / "heldout" / "manifest.csv").exists()
     assert hamp_main([*args, "--set", "pickup.no_such=1"]) == 2
     assert "unknown parameter 'no_such'" in capsys.readouterr().err
     with pytest.raises(ConfigError, match="not a float"):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline import tables
-from pipeline.errors import InputError
+from pipeline.errors import HampError, InputError
 from pipeline.evaluation.compare import (
     ArmMotion,
     TrialComparison,
@@ -27,6 +28,7 @@ from pipeline.evaluation.data import (
     read_robot_csv,
     read_trial,
 )
+from pipeline.evaluation.heldout import HumanChoice, HumanTrials, first_ok_trial, given_trial
 from pipeline.evaluation.rula import robot_trunk_frame
 from pipeline.reports.figures import plot_joint_trajectories, plot_rula_series, save_figure
 
@@ -99,19 +101,15 @@ def movement_window(con: duckdb.DuckDBPyConnection, trial_id: str, source: str
 
 
 def default_trial(con: duckdb.DuckDBPyConnection, task: str, source: str) -> str:
-    """The comparison's default human trial of a task.
+    """The fallback human trial of a task in ``con`` (see :class:`HumanTrials`).
 
-    The participant whose id sorts last stands for the held-out virtual participant; its
-    first ok movement (by start, target, repetition, trial id) is taken.
+    The participant whose id sorts last, its first ok movement (by start, target,
+    repetition, trial id). On the analysed database this trial was part of the fitted data.
     """
-    row = con.execute(
-        f"SELECT t.trial_id FROM {tables.TRIALS} t JOIN {tables.MOVEMENTS} m USING (trial_id) "
-        "WHERE m.status = 'ok' AND t.task = ? "
-        "ORDER BY t.participant DESC, t.start_id, t.target_id, t.repetition, t.trial_id "
-        "LIMIT 1", [task]).fetchone()
-    if row is None:
+    found = first_ok_trial(con, task)
+    if found is None:
         raise InputError(source, f"no ok {task} movement in the database")
-    return str(row[0])
+    return found[0]
 
 
 def compare_trial(con: duckdb.DuckDBPyConnection, model: dict[str, Any], trial_id: str,
@@ -126,13 +124,19 @@ def compare_trial(con: duckdb.DuckDBPyConnection, model: dict[str, Any], trial_i
     return compare_human_trial(human, model, task, seed)
 
 
-def comparison_summary(runs: list[TrialComparison]) -> dict[str, Any]:
-    """JSON-able numbers of the comparisons (metrics per task and method, the mapping)."""
+def comparison_summary(runs: list[TrialComparison],
+                       humans: dict[str, HumanChoice] | None = None) -> dict[str, Any]:
+    """JSON-able numbers of the comparisons (metrics per task and method, the mapping).
+
+    ``humans`` (per task) says where each human trial came from and whether it was held out.
+    """
     out: dict[str, Any] = {}
     for run in runs:
         metrics = run.result.metrics.set_index("method")
+        human = (humans or {}).get(run.task)
         out[run.task] = {
             "trial_id": run.trial_id,
+            "human": None if human is None else human.as_dict(),
             "mapping": run.mapping,
             "duration_s": {"human": float(run.human.t_s[-1] - run.human.t_s[0]),
                            **{m: float(p.t_s[-1] - p.t_s[0]) for m, p in run.plans.items()}},
@@ -144,14 +148,24 @@ def comparison_summary(runs: list[TrialComparison]) -> dict[str, Any]:
     return out
 
 
-def write_comparison(runs: list[TrialComparison], out_dir: str | Path) -> dict[str, Path]:
-    """Write the comparison's CSVs, JSON and Fig. 10 / Fig. 12 PNGs into ``out_dir``."""
+def write_comparison(runs: list[TrialComparison], out_dir: str | Path,
+                     humans: dict[str, HumanChoice] | None = None) -> dict[str, Path]:
+    """Write the comparison's CSVs, JSON and Fig. 10 / Fig. 12 PNGs into ``out_dir``.
+
+    With ``humans`` the metrics CSV also has ``participant`` and ``held_out`` per row.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written: dict[str, Path] = {}
     runs = sorted(runs, key=lambda r: TASK_ORDER.index(r.task))
-    metrics = pd.concat([r.result.metrics.assign(task=r.task, trial_id=r.trial_id)
-                         for r in runs], ignore_index=True)
+    frames = []
+    for r in runs:
+        frame = r.result.metrics.assign(task=r.task, trial_id=r.trial_id)
+        if humans and r.task in humans:
+            frame = frame.assign(participant=humans[r.task].participant,
+                                 held_out=humans[r.task].held_out)
+        frames.append(frame)
+    metrics = pd.concat(frames, ignore_index=True)
     written["metrics"] = out / "comparison.csv"
     metrics.to_csv(written["metrics"], index=False, float_format="%.6g")
     series = pd.concat([pd.concat([frame.assign(series=name, task=r.task)
@@ -160,7 +174,7 @@ def write_comparison(runs: list[TrialComparison], out_dir: str | Path) -> dict[s
     written["rula"] = out / "comparison_rula.csv"
     series.to_csv(written["rula"], index=False, float_format="%.6g")
     written["json"] = out / "comparison.json"
-    written["json"].write_text(json.dumps(comparison_summary(runs), indent=2,
+    written["json"].write_text(json.dumps(comparison_summary(runs, humans), indent=2,
                                           ensure_ascii=False) + "\n", encoding="utf-8")
     # Fig. 10: pick-up then delivery, each on its normalised time (pick-up 0–1, delivery 1–2)
     names = list(runs[0].result.rula_normalised)
@@ -180,21 +194,54 @@ def write_comparison(runs: list[TrialComparison], out_dir: str | Path) -> dict[s
     return written
 
 
+def compare_default_trials(con: duckdb.DuckDBPyConnection, model: dict[str, Any],
+                           tasks: list[str], raw_dir: str | Path, seed: int, source: str,
+                           on_error: Callable[[str, HampError], None] | None = None
+                           ) -> tuple[list[TrialComparison], dict[str, HumanChoice]]:
+    """Compare one default human trial per task: held out (``raw_dir/heldout``) if possible.
+
+    ``on_error(task, exc)``, when given, receives a task's :class:`HampError` and the other
+    tasks go on; otherwise the error is raised.
+    """
+    runs: list[TrialComparison] = []
+    humans: dict[str, HumanChoice] = {}
+    with HumanTrials(con, raw_dir, source) as chooser:
+        for task in tasks:
+            try:
+                human_con, choice = chooser.choose(task)
+                humans[task] = choice
+                runs.append(compare_trial(human_con, model, choice.trial_id, seed,
+                                          choice.origin))
+            except HampError as exc:
+                if on_error is None:
+                    raise
+                on_error(task, exc)
+    return runs, humans
+
+
 def cli_compare(args: argparse.Namespace) -> int:
-    """``hamp compare``: a human trial (or one per task) against HMP and MTPE."""
+    """``hamp compare``: a human trial (or one per task) against HMP and MTPE.
+
+    Without ``--trial`` the human trial of each task is a held-out one from
+    ``RAW/heldout`` (``--raw``, default data/raw), else a trial of the database (then said
+    to be part of the fitted data).
+    """
     from pipeline.model.io import load_model
 
     model = load_model(args.model)
     with connect(args.db) as con:
         if args.trial is not None:
-            trial_ids = [args.trial]
+            choice = given_trial(con, args.trial, args.db)
+            runs = [compare_trial(con, model, args.trial, args.seed, args.db)]
+            humans = {runs[0].task: choice}
         else:
             tasks = [args.task] if args.task else list(TASK_ORDER)
-            trial_ids = [default_trial(con, t, args.db) for t in tasks]
-        runs = [compare_trial(con, model, tid, args.seed, args.db) for tid in trial_ids]
-    written = write_comparison(runs, args.out)
+            runs, humans = compare_default_trials(con, model, tasks,
+                                                  getattr(args, "raw", "data/raw"),
+                                                  args.seed, args.db)
+    written = write_comparison(runs, args.out, humans)
     for run in runs:
-        print(f"{run.task} trial {run.trial_id}:")
+        print(f"{run.task} trial {run.trial_id}: {humans[run.task].note}")
         print(run.result.metrics.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     print(f"wrote {', '.join(str(p) for p in written.values())}")
     return 0

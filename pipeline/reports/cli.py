@@ -125,13 +125,16 @@ def analysis_sections(con: duckdb.DuckDBPyConnection, out: Path, config: Config
 
 
 def comparison_section(con: duckdb.DuckDBPyConnection, model_path: str, out: Path, seed: int,
-                       animation: bool) -> Section:
-    """Fig. 10, Fig. 12, the comparison numbers and the GIF."""
+                       animation: bool, raw_dir: str | Path = "data/raw") -> Section:
+    """Fig. 10, Fig. 12, the comparison numbers and the GIF.
+
+    The human trials are those of ``hamp compare`` without ``--trial``: held out
+    (``raw_dir/heldout``) when that folder exists, else from the database (said so).
+    """
     from pipeline.evaluation.cli import (
         TASK_ORDER,
-        compare_trial,
+        compare_default_trials,
         comparison_summary,
-        default_trial,
         write_comparison,
     )
     from pipeline.model.io import load_model
@@ -144,31 +147,43 @@ def comparison_section(con: duckdb.DuckDBPyConnection, model_path: str, out: Pat
         "when the iiwa cannot reach the human's hanging or low start (joint 2 stops at "
         "120°), a shoulder–wrist line near straight down is turned 30–60° away from it and "
         "the task raised in 5 cm steps (the variant used is given with each table). Numbers "
-        "are on normalised time τ = (t − t0)/T. The human trial is the default one of "
-        "`hamp compare` (last participant id); the model was fitted with it included.")
+        "are on normalised time τ = (t − t0)/T. The human trials are the default ones of "
+        "`hamp compare`: a held-out virtual participant's (the data set's heldout/ folder, "
+        "ingested and windowed like the rest but never part of the fit) when there is one, "
+        "else a trial of the analysed database, which the model was fitted with.")
     try:
         model = load_model(model_path)
     except HampError as exc:
         section.notes.append(f"no comparison: {exc}")
         return section
-    runs = []
+
+    def task_failed(task: str, exc: HampError) -> None:
+        section.notes.append(f"{task}: no comparison: {exc}")
+
+    try:
+        runs, humans = compare_default_trials(con, model, list(TASK_ORDER), raw_dir, seed, "",
+                                              on_error=task_failed)
+    except HampError as exc:  # the held-out folder could not be read at all
+        section.notes.append(f"no comparison: {exc}")
+        return section
     for task in TASK_ORDER:
-        try:
-            runs.append(compare_trial(con, model, default_trial(con, task, ""), seed, ""))
-        except HampError as exc:
-            section.notes.append(f"{task}: no comparison: {exc}")
+        if task in humans:
+            section.paragraphs.append(f"{task}: trial {humans[task].trial_id}: "
+                                      f"{humans[task].note}.")
     if not runs:
         return section
-    written = write_comparison(runs, out)
-    summary = comparison_summary(runs)
+    written = write_comparison(runs, out, humans)
+    summary = comparison_summary(runs, humans)
     for run in runs:
         info = summary[run.task]
         missing = info["mapping"].get("not_planned") or {}
         for method, reason in missing.items():
             section.notes.append(f"{run.task}: {method} could not be planned: {reason}")
         metrics = run.result.metrics.copy()
+        held = "held out" if humans[run.task].held_out else "NOT held out (fitted data)"
         section.tables.append((
-            f"{run.task}: trial {run.trial_id}, scale k = {info['mapping']['scale_k']:.2f}, "
+            f"{run.task}: trial {run.trial_id} ({held}), "
+            f"scale k = {info['mapping']['scale_k']:.2f}, "
             f"turned ≥ {info['mapping']['min_from_down_deg']:.0f}° from straight down, "
             f"lift {info['mapping']['lift_m']:.2f} m, durations "
             + ", ".join(f"{k} {v:.2f} s" for k, v in info["duration_s"].items()), metrics))
@@ -237,8 +252,12 @@ def handover_section(handover_dir: Path, out: Path, config: Config) -> tuple[Sec
 
 def build_report(db: str, model: str, out_dir: str | Path, *, animation: bool = True,
                  handover_dir: Path | None = None, config: Config | None = None,
-                 seed: int = 0) -> Path:
-    """Make every figure and ``index.html`` in ``out_dir``; returns the page's path."""
+                 seed: int = 0, raw_dir: str | Path = "data/raw") -> Path:
+    """Make every figure and ``index.html`` in ``out_dir``; returns the page's path.
+
+    ``raw_dir`` is the data set's root: its ``heldout/`` folder gives the comparison's
+    human trials.
+    """
     from pipeline.evaluation.data import connect
 
     config = config or Config()
@@ -246,7 +265,7 @@ def build_report(db: str, model: str, out_dir: str | Path, *, animation: bool = 
     out.mkdir(parents=True, exist_ok=True)
     with connect(db) as con:
         sections = analysis_sections(con, out, config)
-        sections.append(comparison_section(con, model, out, seed, animation))
+        sections.append(comparison_section(con, model, out, seed, animation, raw_dir))
     section, _ = handover_section(handover_dir or default_handover_dir(), out, config)
     sections.append(section)
     intro = [f"Database {db}, model {model}. Figures follow the paper's numbering; "
@@ -257,12 +276,16 @@ def build_report(db: str, model: str, out_dir: str | Path, *, animation: bool = 
 
 
 def cli_main(args: argparse.Namespace) -> int:
-    """``hamp report``: ``db``, ``model``, ``out``, ``no_animation``, ``handover``, ``seed``."""
+    """``hamp report``: args ``db``, ``model``, ``out``, ``raw``, ``no_animation``, ``handover``.
+
+    Also ``seed`` (of the comparison's plans) and ``config`` when present.
+    """
     handover = getattr(args, "handover", None)
     page = build_report(args.db, args.model, args.out, animation=not args.no_animation,
                         handover_dir=Path(handover) if handover else None,
                         config=load_config(getattr(args, "config", None)),
-                        seed=int(getattr(args, "seed", 0)))
+                        seed=int(getattr(args, "seed", 0)),
+                        raw_dir=getattr(args, "raw", "data/raw"))
     n_png = len(list(Path(args.out).glob("*.png")))
     print(f"wrote {page} ({n_png} figures)")
     return 0

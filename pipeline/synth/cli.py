@@ -7,7 +7,7 @@ import dataclasses
 import sys
 
 from pipeline.synth.dataset import generate_dataset
-from pipeline.synth.presets import SynthParams, apply_overrides, preset
+from pipeline.synth.presets import HELDOUT_DIR, SynthParams, apply_overrides, preset
 
 
 def params_from_args(args: argparse.Namespace) -> SynthParams:
@@ -39,8 +39,13 @@ def cli_main(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
     counts = ", ".join(f"{task} {n}" for task, n in summary.n_trials.items())
+    held = ", ".join(f"{task} {n}" for task, n in summary.n_heldout.items())
     print(f"hamp synth: {summary.out_dir}: {sum(summary.n_trials.values())} trials ({counts}), "
           f"{summary.n_files} files, {summary.bytes_written / 1e6:.1f} MB in "
           f"{summary.duration_s:.1f} s (preset {args.preset}, seed {args.seed}, "
           f"noise {params.noise_mm} mm)", file=sys.stderr)
+    if held:
+        print(f"hamp synth: held-out participants (not in manifest.csv): "
+              f"{summary.out_dir / HELDOUT_DIR}: {sum(summary.n_heldout.values())} trials "
+              f"({held})", file=sys.stderr)
     return 0

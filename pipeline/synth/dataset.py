@@ -3,6 +3,12 @@
 Participants are generated in a process pool (each job seeds its own generator, so the
 result does not depend on the pool); every file is written via a temporary file and a
 rename, the manifest and the ground truth last.
+
+Besides the main set, one held-out participant per task (``P90``, ``D90``: same generator,
+same planted population, a handful of trials) is written into ``DIR/heldout/`` with its own
+``manifest.csv``; ``DIR/manifest.csv`` does not name it, so the analysis never sees it, and
+``ground_truth.json`` lists it under ``heldout``. The main set's files are the same bytes
+with or without it (its generators are seeded apart).
 """
 
 from __future__ import annotations
@@ -11,14 +17,34 @@ import os
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from pipeline.synth.bvh_writer import format_bvh, write_text_atomic
-from pipeline.synth.generate import TASKS, compute_participant, participant_id
-from pipeline.synth.presets import SynthParams
-from pipeline.synth.truth import format_ground_truth, format_manifest, ground_truth, trial_rows
+from pipeline.synth.generate import (
+    TASK_CODES,
+    TASKS,
+    TaskEffects,
+    compute_participant,
+    participant_id,
+)
+from pipeline.synth.presets import (
+    HELDOUT_DIR,
+    SynthParams,
+    TaskParams,
+    heldout_index,
+    heldout_params,
+)
+from pipeline.synth.truth import (
+    format_ground_truth,
+    format_manifest,
+    ground_truth,
+    heldout_truth,
+    trial_rows,
+)
 
 
 @dataclass(frozen=True)
@@ -30,6 +56,7 @@ class DatasetSummary:
     n_files: int
     bytes_written: int
     duration_s: float
+    n_heldout: dict[str, int] = field(default_factory=dict)  # trials in DIR/heldout per task
 
 
 def trial_path(participant: str, task: str, start_id: int, target_id: int,
@@ -39,10 +66,32 @@ def trial_path(participant: str, task: str, start_id: int, target_id: int,
             f"_r{repetition}.bvh")
 
 
+def heldout_effects(tp: TaskParams, task: str, seed: int, index: int) -> TaskEffects:
+    """Participant effects of a held-out participant: one new draw from the population.
+
+    Arrays of length ``index + 1`` (only the last entry is used). Its generator is seeded by
+    (seed, task, 0, index + 1), apart from the main set's (seed, task, 0), and its Fitts
+    offset is not centred (a new person, not one of a centred group).
+    """
+    rng = np.random.default_rng([seed, TASK_CODES[task], 0, index + 1])
+    values = rng.normal(0.0, [tp.participant_a_sd_s, tp.r_phi_participant_sd,
+                              tp.swivel.habit_sd_deg])
+    n = index + 1
+    return TaskEffects(fitts_a_offset_s=np.full(n, values[0]),
+                       r_phi_offset=np.full(n, values[1]),
+                       swivel_habit_deg=np.full(n, values[2]))
+
+
 def _participant_job(params: SynthParams, task: str, index: int, seed: int, out_dir: str,
-                     write_files: bool) -> tuple[str, str, dict[str, Any], list[dict[str, Any]],
-                                                 int]:
-    data = compute_participant(params, task, index, seed)
+                     write_files: bool, heldout: bool = False
+                     ) -> tuple[str, str, dict[str, Any], list[dict[str, Any]], int]:
+    if heldout:  # own design and effects, files under DIR/heldout
+        effects = heldout_effects(getattr(params, task), task, seed, index)
+        params = heldout_params(params)
+        out_dir = str(Path(out_dir) / HELDOUT_DIR)
+        data = compute_participant(params, task, index, seed, effects)
+    else:
+        data = compute_participant(params, task, index, seed)
     tr = data.trials
     paths = [trial_path(data.participant, task, int(s), int(t), int(r))
              for s, t, r in zip(tr["start_id"], tr["target_id"], tr["repetition"], strict=True)]
@@ -72,7 +121,8 @@ def _participant_job(params: SynthParams, task: str, index: int, seed: int, out_
 
 def generate_dataset(out_dir: str | Path, params: SynthParams, seed: int, preset_name: str,
                      write_bvh: bool = True, workers: int | None = None,
-                     progress: Callable[[int, int], None] | None = None) -> DatasetSummary:
+                     progress: Callable[[int, int], None] | None = None,
+                     heldout: bool = True) -> DatasetSummary:
     """Generate every participant and write the data set under ``out_dir``.
 
     Parameters
@@ -91,41 +141,58 @@ def generate_dataset(out_dir: str | Path, params: SynthParams, seed: int, preset
         Process-pool size (default: CPUs; 1 = in this process).
     progress
         Called as ``progress(done, total)`` after each participant.
+    heldout
+        Also write the held-out participants (``DIR/heldout/``, ``ground_truth.heldout``).
     """
     start = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    jobs = [(task, i) for task in TASKS for i in range(getattr(params, task).n_participants)]
+    jobs = [(task, i, False) for task in TASKS
+            for i in range(getattr(params, task).n_participants)]
+    if heldout:
+        jobs += [(task, heldout_index(getattr(params, task)), True) for task in TASKS]
     workers = min(workers or os.cpu_count() or 1, len(jobs))
-    results: dict[tuple[str, int], Any] = {}
+    results: dict[tuple[str, int, bool], Any] = {}
     if workers <= 1:
-        for n_done, (task, i) in enumerate(jobs, start=1):
-            results[(task, i)] = _participant_job(params, task, i, seed, str(out), write_bvh)
+        for n_done, job in enumerate(jobs, start=1):
+            results[job] = _participant_job(params, job[0], job[1], seed, str(out), write_bvh,
+                                            job[2])
             if progress:
                 progress(n_done, len(jobs))
     else:
         with ProcessPoolExecutor(max_workers=workers) as pool:
             futures = {job: pool.submit(_participant_job, params, job[0], job[1], seed, str(out),
-                                        write_bvh) for job in jobs}
+                                        write_bvh, job[2]) for job in jobs}
             for n_done, job in enumerate(jobs, start=1):
                 results[job] = futures[job].result()
                 if progress:
                     progress(n_done, len(jobs))
     participants: dict[str, dict[str, Any]] = {}
     rows: list[dict[str, Any]] = []
+    held_participants: dict[str, dict[str, Any]] = {}
+    held_rows: list[dict[str, Any]] = []
     written = 0
     for job in jobs:
         task, pid, info, task_rows, n_bytes = results[job]
         assert pid == participant_id(task, job[1])
-        participants[pid] = info
-        rows.extend(task_rows)
+        (held_participants if job[2] else participants)[pid] = info
+        (held_rows if job[2] else rows).extend(task_rows)
         written += n_bytes
     manifest = format_manifest(rows)
-    truth = format_ground_truth(ground_truth(params, preset_name, seed, participants, rows))
+    held: dict[str, Any] | None = None
+    if heldout:
+        held = heldout_truth(heldout_params(params), held_participants, held_rows)
+        held_manifest = format_manifest(held_rows)
+        write_text_atomic(out / HELDOUT_DIR / "manifest.csv", held_manifest)
+        written += len(held_manifest)
+    truth = format_ground_truth(ground_truth(params, preset_name, seed, participants, rows,
+                                             heldout=held))
     write_text_atomic(out / "manifest.csv", manifest)
     write_text_atomic(out / "ground_truth.json", truth)
     written += len(manifest) + len(truth.encode("utf-8"))
     counts = {task: sum(1 for r in rows if r["task"] == task) for task in TASKS}
-    return DatasetSummary(out_dir=out, n_trials=counts,
-                          n_files=(len(rows) if write_bvh else 0) + 2, bytes_written=written,
-                          duration_s=time.perf_counter() - start)
+    held_counts = {task: sum(1 for r in held_rows if r["task"] == task) for task in TASKS
+                   } if heldout else {}
+    n_files = ((len(rows) + len(held_rows) if write_bvh else 0) + 2 + (1 if heldout else 0))
+    return DatasetSummary(out_dir=out, n_trials=counts, n_files=n_files, bytes_written=written,
+                          duration_s=time.perf_counter() - start, n_heldout=held_counts)

@@ -242,3 +242,38 @@ def validate_params(params: SynthParams) -> None:
                 problems.append(f"{task}.{name} must be in [0, 1]")
     if problems:
         raise ConfigError("invalid synth parameters:\n  " + "\n  ".join(problems))
+
+
+# --- the held-out virtual participant (issue 6: the "human" of `hamp compare`) -----------
+HELDOUT_DIR = "heldout"  # DIR/heldout/: its own manifest.csv, not in DIR/manifest.csv
+HELDOUT_INDEX = 89  # 0-based: P90 / D90, outside any preset's participants
+HELDOUT_TRIALS = {"pickup": (1, 6), "delivery": (3, 2)}  # (starts, targets) per task
+
+
+def heldout_index(tp: TaskParams) -> int:
+    """0-based index of a task's held-out participant (P90 / D90 unless the set is larger)."""
+    return max(HELDOUT_INDEX, tp.n_participants)
+
+
+def _evenly(ids: tuple[int, ...], k: int) -> tuple[int, ...]:
+    """``k`` ids spread evenly over ``ids`` (first and last included), in order."""
+    picks = sorted({round(i * (len(ids) - 1) / max(k - 1, 1)) for i in range(min(k, len(ids)))})
+    return tuple(ids[i] for i in picks)
+
+
+def heldout_params(params: SynthParams) -> SynthParams:
+    """The design of the held-out participants: a handful of points of the task's grids.
+
+    Same planted laws and population as ``params``; per task one repetition of
+    ``HELDOUT_TRIALS`` (starts × targets) spread evenly over the whole grids (whatever
+    subsample the set uses): 6 pick-up (rest → 6 targets) and 6 delivery trials (3 starts ×
+    2 targets).
+    """
+    tasks: dict[str, TaskParams] = {}
+    for task, (n_starts, n_targets) in HELDOUT_TRIALS.items():
+        tp: TaskParams = getattr(params, task)
+        starts = (0,) if task == "pickup" else tuple(range(1, len(tp.starts) + 1))
+        tasks[task] = dataclasses.replace(
+            tp, repetitions=1, start_ids=_evenly(starts, n_starts),
+            target_ids=_evenly(tuple(range(1, len(tp.targets) + 1)), n_targets))
+    return dataclasses.replace(params, pickup=tasks["pickup"], delivery=tasks["delivery"])

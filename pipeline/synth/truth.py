@@ -2,7 +2,8 @@
 
 The ground truth holds every planted parameter (``planted``), the planted laws per task in
 evaluable form (``tasks.<task>``: Fitts a, b; R_Φ(R_d) relations; swivel model; the HAMP
-frequencies the windows produce), the participants (body, Φ_M, P_M) and one row per trial.
+frequencies the windows produce), the participants (body, Φ_M, P_M) and one row per trial;
+``heldout`` the same for the held-out participants of ``DIR/heldout/`` (paths relative to it).
 Floats are rounded to 9 decimals so the same data always give the same bytes.
 """
 
@@ -19,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from pipeline import __version__
-from pipeline.synth.presets import SynthParams, TaskParams
+from pipeline.synth.presets import HELDOUT_DIR, SynthParams, TaskParams
 
 MANIFEST_HEADER: tuple[str, ...] = (
     "path", "participant", "task", "start_id", "target_id", "repetition", "target_width_m")
@@ -118,11 +119,34 @@ def task_truth(tp: TaskParams, rows: list[dict[str, Any]], task: str) -> dict[st
     }
 
 
-def ground_truth(params: SynthParams, preset_name: str, seed: int,
-                 participants: dict[str, dict[str, Any]], rows: list[dict[str, Any]]
-                 ) -> dict[str, Any]:
-    """The whole ``ground_truth.json`` document."""
+def heldout_truth(params: SynthParams, participants: dict[str, dict[str, Any]],
+                  rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The ``heldout`` entry: the held-out participants, their design and trials.
+
+    ``params`` is the held-out design (``presets.heldout_params``); trial paths are relative
+    to ``root`` (``DIR/heldout``), whose ``manifest.csv`` names them.
+    """
+    design = {task: {"start_ids": list(getattr(params, task).start_ids),
+                     "target_ids": list(getattr(params, task).target_ids),
+                     "repetitions": getattr(params, task).repetitions}
+              for task in ("pickup", "delivery")}
     return {
+        "root": HELDOUT_DIR,
+        "manifest": f"{HELDOUT_DIR}/manifest.csv",
+        "note": "not in manifest.csv: never analysed; same generator and planted population "
+                "(participant effects drawn anew), for `hamp compare`",
+        "design": design,
+        "n_trials": len(rows),
+        "participants": participants,
+        "trials": rows,
+    }
+
+
+def ground_truth(params: SynthParams, preset_name: str, seed: int,
+                 participants: dict[str, dict[str, Any]], rows: list[dict[str, Any]],
+                 heldout: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The whole ``ground_truth.json`` document (``heldout`` last, when given)."""
+    truth = {
         "generator": {"name": "hamp synth", "version": __version__, "preset": preset_name,
                       "seed": seed, "n_trials": len(rows)},
         "planted": {**json_value(dataclasses.asdict(params)), "forms": PLANTED_FORMS},
@@ -131,6 +155,9 @@ def ground_truth(params: SynthParams, preset_name: str, seed: int,
         "participants": participants,
         "trials": rows,
     }
+    if heldout is not None:
+        truth["heldout"] = heldout
+    return truth
 
 
 def format_ground_truth(truth: dict[str, Any]) -> str:
