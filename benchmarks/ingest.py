@@ -7,7 +7,8 @@ and on the same files:
 1. the whole ingest — parse + FK + Φ + speeds + DuckDB write (``run_ingest``, 1 worker);
 2. bvhio's own per-frame hierarchy evaluation (``readAsHierarchy`` + ``loadPose`` +
    ``PositionWorld`` of every joint) and bvhio's parse alone (``readAsBvh``), on one file;
-3. bare float tokenising of the MOTION blocks (``numpy.loadtxt`` over the frame lines).
+3. bare float tokenising of the MOTION blocks (``numpy.loadtxt`` over the frame lines, the
+   reader's call: ``delimiter=" "`` for these single-space lines).
 
 Peak traced memory of a second ingest run is compared with the largest file.
 
@@ -119,7 +120,7 @@ def main() -> None:
         def tokenise_once() -> None:
             for p in paths:
                 lines = motion_block(p.read_text()).split("\n")
-                values = np.loadtxt(lines, comments=None)  # as the reader calls it
+                values = np.loadtxt(lines, comments=None, delimiter=" ")  # as the reader
                 assert values.shape == (args.frames, 66)
 
         ingest_s = best_of(args.repeats, ingest_once)

@@ -124,6 +124,35 @@ def test_mixed_line_endings_and_blank_lines(tmp_path: Path) -> None:
     np.testing.assert_array_equal(a.skeleton.offsets, b.skeleton.offsets)
 
 
+FRAME_LAYOUTS = [  # (name, how a frame line is rewritten): all read as the same values
+    ("single spaces", lambda line: line),
+    ("tabs", lambda line: line.replace(" ", "\t")),
+    ("double spaces", lambda line: line.replace(" ", "  ")),
+    ("trailing space", lambda line: line + " "),
+    ("leading blanks", lambda line: " \t" + line),
+    ("exponent notation", lambda line: " ".join(f"{float(v):.9e}" for v in line.split())),
+]
+
+
+@pytest.mark.parametrize(("layout", "rewrite"), FRAME_LAYOUTS, ids=[c[0] for c in FRAME_LAYOUTS])
+@pytest.mark.parametrize("only_some_lines", [False, True])
+def test_frame_line_layouts_read_the_same(tmp_path: Path, layout, rewrite,
+                                          only_some_lines: bool) -> None:
+    """The single-space fast path and the any-whitespace path give bit-identical values."""
+    rng = np.random.default_rng(5)
+    values = np.round(rng.uniform(-180, 180, size=(9, 12)), 6)
+    text = format_bvh(_arm_skeleton(), 1 / 120, values)
+    start = text.index("\n", text.index("Frame Time:")) + 1
+    lines = text[start:].rstrip("\n").split("\n")
+    assert len(lines) == 9
+    picked = range(5, 9) if only_some_lines else range(len(lines))  # late lines: fallback
+    lines = [rewrite(ln) if k in picked else ln for k, ln in enumerate(lines)]
+    other = text[:start] + "\n".join(lines) + "\n"
+    expected = _parse(tmp_path, text, "a.bvh").values
+    np.testing.assert_array_equal(_parse(tmp_path, other, "b.bvh").values, expected)
+    np.testing.assert_allclose(expected, values, rtol=0, atol=5e-7)
+
+
 @settings(max_examples=25, deadline=None)
 @given(arrays(np.float64, (4, 12), elements=st.floats(-179, 179)),
        st.floats(0.001, 0.1))

@@ -306,3 +306,74 @@ def test_tables_of_an_older_layout_are_rebuilt(tmp_path) -> None:
     assert summary.n_read == 2
     trials = con.execute(f"SELECT * FROM {TRIALS}").df()
     assert list(trials.columns) == list(TRIALS_COLUMNS) and "old.bvh" not in set(trials.path)
+
+
+def test_frames_table_equals_compute_arm_frames(tmp_path) -> None:
+    """The numpy-column write path stores exactly the DataFrame of compute_arm_frames."""
+    root = make_dataset(tmp_path / "raw", GOOD_ROWS)
+    con = duckdb.connect()
+    run_ingest(root, con, Config(), workers=1, progress=False)
+    for rel in ("p01/a.bvh", "p01/b.bvh"):
+        trial_id = ingest.trial_id_of(rel)
+        arm = ingest.read_recording(root / rel, "bvh", Config())
+        expected = compute_arm_frames(arm, Config(), trial_id)
+        stored = con.execute(f"SELECT * FROM {ARM_FRAMES} WHERE trial_id = ? ORDER BY frame",
+                             [trial_id]).df()
+        assert list(stored.columns) == list(ARM_FRAMES_COLUMNS)
+        assert (stored.trial_id == trial_id).all()
+        np.testing.assert_array_equal(stored.frame.to_numpy(), expected.frame.to_numpy())
+        for column in ARM_FRAMES_COLUMNS[2:]:  # bit for bit (NaN where Φ is undefined)
+            np.testing.assert_array_equal(stored[column].to_numpy(),
+                                          expected[column].to_numpy(), err_msg=column)
+
+
+def test_arm_frame_columns_are_the_dataframe_columns() -> None:
+    n = 30
+    t = np.arange(n) * DT
+    arm = ArmRecording(path="x", source_format="bvh", profile="motive", unit_scale_m=1.0,
+                       up_axis="+y", forward=np.array([0, 0, 1.0]), frame_time_s=DT,
+                       shoulder=np.zeros((n, 3)),
+                       elbow=np.stack([0.1 * np.sin(t), -0.1 * np.cos(t), np.full(n, 0.25)], 1),
+                       wrist=np.tile([0.0, 0.0, 0.5], (n, 1)),
+                       fingertip=np.tile([0.0, 0.1, 0.5], (n, 1)),
+                       wrist_rotation=np.tile(np.eye(3), (n, 1, 1)), tip_source="end_site")
+    columns = ingest.arm_frame_columns(arm, Config())
+    frame = compute_arm_frames(arm, Config(), "tid")
+    assert list(columns) == list(ARM_FRAMES_COLUMNS[1:])
+    assert columns["frame"].dtype == np.int32 and frame.trial_id.eq("tid").all()
+    for name, values in columns.items():
+        np.testing.assert_array_equal(frame[name].to_numpy(), values, err_msg=name)
+
+
+def test_each_file_is_read_once_and_unchanged_files_are_not_parsed(tmp_path, monkeypatch
+                                                                   ) -> None:
+    root = make_dataset(tmp_path / "raw", GOOD_ROWS)
+    reads: list[str] = []
+    parses: list[str] = []
+    real_read, real_parse = Path.read_bytes, ingest.parse_bvh
+
+    def counting_read(self: Path) -> bytes:
+        reads.append(self.name)
+        return real_read(self)
+
+    def counting_parse(path, data):
+        parses.append(Path(path).name)
+        return real_parse(path, data)
+
+    monkeypatch.setattr(Path, "read_bytes", counting_read)
+    monkeypatch.setattr(ingest, "parse_bvh", counting_parse)
+    con = duckdb.connect()
+    run_ingest(root, con, Config(), workers=1, progress=False)
+    assert sorted(reads) == sorted(parses) == ["a.bvh", "b.bvh", "bad.bvh"]
+    reads.clear()
+    parses.clear()
+    assert run_ingest(root, con, Config(), workers=1, progress=False).n_unchanged == 3
+    assert sorted(reads) == ["a.bvh", "b.bvh", "bad.bvh"] and parses == []  # hashed only
+
+
+def test_duckdb_threads_setting_is_restored(tmp_path) -> None:
+    root = make_dataset(tmp_path / "raw", GOOD_ROWS)
+    con = duckdb.connect()
+    con.execute("SET threads = 3")
+    run_ingest(root, con, Config(), workers=1, progress=False)
+    assert con.execute("SELECT current_setting('threads')").fetchone()[0] == 3

@@ -6,8 +6,10 @@ cannot survive (empty or binary files, unbalanced braces, a missing MOTION / ``F
 ``Frame Time:`` header: bvhio loops forever at an unexpected end of file) so every bad file
 ends in one :class:`~pipeline.errors.InputError`. OFFSET values are re-read from the text
 in float64 (bvhio keeps them in float32). The MOTION block is tokenised by one
-``numpy.loadtxt`` call; forward kinematics then runs over all frames at once, joint by
-joint, each rotation channel applied to every frame in one vectorised step
+``numpy.loadtxt`` call (with ``delimiter=" "`` first, about 25 % faster on the usual
+single-space frame lines, and with any whitespace when that fails; the values are the same,
+see :func:`_tokenise_motion`); forward kinematics then runs over all frames at once, joint
+by joint, each rotation channel applied to every frame in one vectorised step
 (:func:`forward_kinematics`). Position channels *replace* the matching
 OFFSET component (bvhio's reading); rotation channels compose intrinsically in file order
 (see :mod:`pipeline.kinematics.rotations`).
@@ -20,6 +22,7 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import bvhio
 import numpy as np
@@ -33,7 +36,7 @@ IntArray = NDArray[np.int64]
 CHANNEL_NAMES = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
 _MOTION_LINE = re.compile(r"^[ \t]*MOTION[ \t]*$", re.MULTILINE)
-_FRAMES_LINE = re.compile(r"\A\s*Frames:\s*(\S+)[ \t]*\n\s*Frame\s+Time:\s*(\S+)[ \t]*(?:\n|\Z)")
+_FRAMES_LINE = re.compile(r"\s*Frames:\s*(\S+)[ \t]*\n\s*Frame\s+Time:\s*(\S+)[ \t]*(?:\n|\Z)")
 
 
 @dataclass(frozen=True)
@@ -228,18 +231,28 @@ def _first_bad_line(lines: list[str], first_line: int, n_channels: int) -> str:
     return "MOTION data cannot be read as numbers"
 
 
-def _tokenise_motion(path: str, body: str, first_line: int, n_channels: int) -> FloatArray:
-    """All frame lines as one (N, C) float64 array, by a single ``numpy.loadtxt`` call.
+def _tokenise_motion(path: str, lines: list[str], first_line: int, n_channels: int
+                     ) -> FloatArray:
+    """All frame lines as one (N, C) float64 array, by one ``numpy.loadtxt`` call.
 
-    ``first_line`` is the file line number of the body's first line (for messages).
+    Frame lines whose values are separated by single spaces (no leading, trailing or
+    doubled blanks, no tabs) are read with ``delimiter=" "``, about 25 % faster than
+    splitting on any whitespace. loadtxt strips the blanks around a field and rejects an
+    empty one, so when that call succeeds every field is one whitespace-free token and the
+    array is the one the whitespace call gives; any other layout (or bad data) makes it
+    fail, and the whitespace call reads the lines or reports the first bad one.
+    ``lines`` are the frame lines (a list parses ~30 % faster than a StringIO);
+    ``first_line`` is the file line number of the first of them (for messages).
     """
-    if not body or body.isspace():
+    if not any(line.strip() for line in lines):
         return np.zeros((0, n_channels))
-    lines = body.split("\n")  # a list of lines parses ~30 % faster than a StringIO
     try:
-        values = np.loadtxt(lines, dtype=np.float64, comments=None, ndmin=2)
-    except ValueError as exc:
-        raise InputError(path, _first_bad_line(lines, first_line, n_channels)) from exc
+        values = np.loadtxt(lines, dtype=np.float64, comments=None, ndmin=2, delimiter=" ")
+    except ValueError:
+        try:
+            values = np.loadtxt(lines, dtype=np.float64, comments=None, ndmin=2)
+        except ValueError as exc:
+            raise InputError(path, _first_bad_line(lines, first_line, n_channels)) from exc
     if values.shape[1] != n_channels:
         raise InputError(path, f"expected {n_channels} values per frame (from the CHANNELS "
                          f"lines), found {values.shape[1]} on every frame line")
@@ -265,8 +278,7 @@ def parse_bvh(path: str | Path, data: bytes) -> BvhRecording:
         raise InputError(name, "no MOTION line (truncated file or not BVH)")
     header = text[: motion.start()]
     offsets = _scan_header(name, header)
-    rest = text[motion.end() + 1:]
-    counts = _FRAMES_LINE.match(rest)
+    counts = _FRAMES_LINE.match(text, motion.end() + 1)
     if counts is None:
         raise InputError(name, "MOTION must be followed by 'Frames: N' and 'Frame Time: T'")
     motion_line = header.count("\n") + 1
@@ -281,19 +293,20 @@ def parse_bvh(path: str | Path, data: bytes) -> BvhRecording:
     if n_declared <= 0:
         raise InputError(name, f"zero frames (Frames: {n_declared})")
     skeleton = _skeleton_from_bvhio(name, offsets)
-    body = rest[counts.end():]
     first_data_line = motion_line + 1 + counts.group(0).count("\n")
-    values = _tokenise_motion(name, body, first_data_line, skeleton.n_channels)
+    # the frame lines, split from the whole text (a copy of the MOTION block costs more)
+    lines = text.split("\n")[first_data_line - 1:] if counts.group(0).endswith("\n") else []
+    values = _tokenise_motion(name, lines, first_data_line, skeleton.n_channels)
     if values.shape[0] != n_declared:
         kind = "truncated MOTION" if values.shape[0] < n_declared else "extra frame lines"
         raise InputError(name, f"Frames: {n_declared} but {values.shape[0]} frame lines "
                          f"({kind})")
-    bad = ~np.isfinite(values)
-    if bad.any():
+    if not np.isfinite(values).all():
+        bad = ~np.isfinite(values)
         row, col = (int(v[0]) for v in np.nonzero(bad))
         joint = int(np.searchsorted(skeleton.channel_start, col, side="right") - 1)
         channel = skeleton.channels[joint][col - int(skeleton.channel_start[joint])]
-        frame_lines = [k for k, ln in enumerate(body.split("\n")) if ln.strip()]
+        frame_lines = [k for k, ln in enumerate(lines) if ln.strip()]
         line = first_data_line + frame_lines[row]
         raise InputError(name, f"frame {row} (line {line}): non-finite value "
                          f"{values[row, col]} in {skeleton.names[joint]}.{channel}")
@@ -321,16 +334,18 @@ def _required_joints(skeleton: BvhSkeleton, joints: Sequence[int]) -> list[int]:
     return sorted(needed)
 
 
-def _turn_columns(r: FloatArray, axis: int, angles_rad: FloatArray) -> None:
+def _turn_columns(r: FloatArray, axis: int, cos: FloatArray, sin: FloatArray) -> None:
     """In place ``R ← R @ R_axis(θ)`` for stacked matrices in (3, 3, N) layout.
 
-    Right-multiplying by an elementary rotation mixes only the two columns ⟂ the axis, so
-    each channel costs four multiplications per frame instead of a full 3×3 product.
+    ``cos``, ``sin`` are cos θ and sin θ, shape (N,). Right-multiplying by an elementary
+    rotation mixes only the two columns ⟂ the axis, so each channel costs four
+    multiplications per frame instead of a full 3×3 product.
     """
     j, k = (axis + 1) % 3, (axis + 2) % 3
-    c, s = np.cos(angles_rad), np.sin(angles_rad)
-    col_j = r[:, j] * c + r[:, k] * s
-    r[:, k] = r[:, k] * c - r[:, j] * s
+    col_j = r[:, j] * cos
+    col_j += r[:, k] * sin
+    r[:, k] *= cos
+    r[:, k] -= r[:, j] * sin
     r[:, j] = col_j
 
 
@@ -346,7 +361,9 @@ def forward_kinematics(
     components; ``R_world = R_parent_world @ R_local`` and
     ``p_world = p_parent_world + R_parent_world @ t_local``. Internally matrices are kept as
     (3, 3, N) so that each rotation channel is applied to the parent's world rotation as a
-    column mix (:func:`_turn_columns`), vectorised over frames.
+    column mix (:func:`_turn_columns`), vectorised over frames. Only the channels of the
+    evaluated joints are touched; the cosines and sines of all their rotation channels come
+    from one ``numpy.cos`` / ``numpy.sin`` call each (the trigonometry is most of the cost).
 
     Parameters
     ----------
@@ -364,31 +381,40 @@ def forward_kinematics(
     """
     skeleton = recording.skeleton
     values = recording.values if frames is None else recording.values[frames]
-    columns = np.ascontiguousarray(values.T)  # (C, N): one row per channel
     n = values.shape[0]
     wanted = list(range(len(skeleton.names))) if joints is None else [int(j) for j in joints]
+    chain = _required_joints(skeleton, wanted)
+    rotation_columns = [int(skeleton.channel_start[j]) + i for j in chain
+                        for i, c in enumerate(skeleton.channels[j]) if c.endswith("rotation")]
+    angles_rad = np.radians(np.ascontiguousarray(values[:, rotation_columns].T))  # (R, N)
+    cos, sin = np.cos(angles_rad), np.sin(angles_rad)
     world_p: dict[int, FloatArray] = {}  # (3, N)
     world_r: dict[int, FloatArray] = {}  # (3, 3, N)
     identity = np.eye(3)[:, :, None]
-    for j in _required_joints(skeleton, wanted):
+    row = 0  # next row of cos / sin
+    for j in chain:
         chans = skeleton.channels[j]
         start = int(skeleton.channel_start[j])
-        t_local = np.repeat(skeleton.offsets[j][:, None], n, axis=1)
+        # OFFSET components stay scalars (broadcast) unless a position channel replaces them
+        t_local: list[Any] = [float(v) for v in skeleton.offsets[j]]
         for i, c in enumerate(chans):
             if c.endswith("position"):
-                t_local[_AXIS[c[0]]] = columns[start + i]
+                t_local[_AXIS[c[0]]] = values[:, start + i]
         parent = int(skeleton.parents[j])
         if parent < 0:
-            p = t_local
+            p = np.empty((3, n))
+            for axis, t in enumerate(t_local):
+                p[axis] = t
             r = np.repeat(identity, n, axis=2)
         else:
             r_parent = world_r[parent]
             p = world_p[parent] + (r_parent[:, 0] * t_local[0] + r_parent[:, 1] * t_local[1]
                                    + r_parent[:, 2] * t_local[2])
             r = r_parent.copy()
-        for i, c in enumerate(chans):
+        for c in chans:
             if c.endswith("rotation"):
-                _turn_columns(r, _AXIS[c[0]], np.radians(columns[start + i]))
+                _turn_columns(r, _AXIS[c[0]], cos[row], sin[row])
+                row += 1
         world_p[j], world_r[j] = p, r
     positions = np.stack([world_p[j].T for j in wanted], axis=1)
     rotations = np.stack([np.moveaxis(world_r[j], 2, 0) for j in wanted], axis=1)

@@ -21,6 +21,7 @@ import time
 from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,7 +36,13 @@ from pipeline import __version__
 from pipeline.config import Config, config_json, load_config
 from pipeline.errors import ConfigError, InputError
 from pipeline.io import motive_csv
-from pipeline.io.bvh import BvhRecording, end_site_positions, forward_kinematics, read_bvh
+from pipeline.io.bvh import (
+    BvhRecording,
+    end_site_positions,
+    forward_kinematics,
+    parse_bvh,
+    read_bvh,
+)
 from pipeline.io.manifest import RecordingEntry, discover_recordings
 from pipeline.io.profiles import (
     PROFILES,
@@ -176,13 +183,16 @@ def _fingertip(rec: BvhRecording, profile: SkeletonProfile, wrist: int, upper_ar
                             "F = W (no fingertip)")
 
 
-def _bvh_arm(path: str, config: Config) -> ArmRecording:
-    rec = read_bvh(path)
+def _bvh_arm(path: str, config: Config, data: bytes | None = None) -> ArmRecording:
+    rec = read_bvh(path) if data is None else parse_bvh(path, data)
     sk = rec.skeleton
     profile = detect_profile(path, sk.names, sk.parents, config.ingest.profile)
     s, e, w = (sk.index(n) for n in (profile.shoulder, profile.elbow, profile.wrist))
-    pose0, _ = forward_kinematics(rec, frames=slice(0, 1))
-    p0 = pose0[0]
+    # frame 0 of the joints that fix unit, up axis and forward (not the whole skeleton)
+    first = [s, e] + [sk.index(n) for n in (profile.head, profile.pelvis, profile.left_shoulder)
+                      if n in sk.names]
+    pose0, _ = forward_kinematics(rec, joints=first, frames=slice(0, 1))
+    p0 = dict(zip(first, pose0[0], strict=True))
     upper_arm = float(np.linalg.norm(p0[e] - p0[s]))
     unit = config.ingest.unit if config.ingest.unit != "auto" else profile.unit
     _, scale = unit_scale_from_upper_arm(path, upper_arm, unit)
@@ -236,7 +246,8 @@ def _motive_arm(prefix: str, config: Config) -> ArmRecording:
                "local -x axis",))
 
 
-def read_recording(path: str | Path, source_format: str, config: Config) -> ArmRecording:
+def read_recording(path: str | Path, source_format: str, config: Config,
+                   data: bytes | None = None) -> ArmRecording:
     """Read one recording into an :class:`ArmRecording` (pure apart from reading the file).
 
     Parameters
@@ -247,6 +258,9 @@ def read_recording(path: str | Path, source_format: str, config: Config) -> ArmR
         ``"bvh"`` or ``"motive-csv"``.
     config
         ``[ingest]`` gives profile, unit, up axis and the Motive hand length.
+    data
+        The BVH file's bytes when the caller has read them already (the file is then not
+        read again, apart from bvhio's parse of the hierarchy); ignored for Motive CSV.
 
     Raises
     ------
@@ -255,7 +269,7 @@ def read_recording(path: str | Path, source_format: str, config: Config) -> ArmR
     """
     name = str(path)
     if source_format == "bvh":
-        return _bvh_arm(name, config)
+        return _bvh_arm(name, config, data)
     if source_format == "motive-csv":
         return _motive_arm(name, config)
     raise InputError(name, f"unknown source format {source_format!r}")
@@ -263,7 +277,30 @@ def read_recording(path: str | Path, source_format: str, config: Config) -> ArmR
 
 def compute_arm_frames(recording: ArmRecording, config: Config, trial_id: str = ""
                        ) -> pd.DataFrame:
-    """The ``arm_frames`` rows of one recording (SPEC §2).
+    """The ``arm_frames`` rows of one recording (SPEC §2), as a DataFrame.
+
+    The values are :func:`arm_frame_columns`; ``trial_id`` fills the first column.
+
+    Returns
+    -------
+    DataFrame
+        Columns :data:`pipeline.tables.ARM_FRAMES_COLUMNS`, one row per frame.
+
+    Raises
+    ------
+    InputError
+        When the filter cutoff is not below the recording's Nyquist frequency.
+    """
+    columns = arm_frame_columns(recording, config)
+    n = recording.n_frames
+    data: dict[str, Any] = {
+        "trial_id": pd.Categorical.from_codes(np.zeros(n, dtype=np.int8),
+                                              categories=pd.Index([trial_id]))} | columns
+    return pd.DataFrame(data, columns=list(ARM_FRAMES_COLUMNS))
+
+
+def arm_frame_columns(recording: ArmRecording, config: Config) -> dict[str, NDArray[Any]]:
+    """The ``arm_frames`` values of one recording (SPEC §2), one NumPy column per field.
 
     Positions are stored as read; Φ is ``swivel_angle(S, E, W, up)`` unwrapped (NaN where the
     arm is straight or SW vertical). Speeds come from low-passed signals
@@ -273,8 +310,9 @@ def compute_arm_frames(recording: ArmRecording, config: Config, trial_id: str = 
 
     Returns
     -------
-    DataFrame
-        Columns :data:`pipeline.tables.ARM_FRAMES_COLUMNS`, one row per frame.
+    dict
+        The columns of :data:`pipeline.tables.ARM_FRAMES_COLUMNS` after ``trial_id``, in
+        that order, each of shape (N,): ``frame`` int32, the others float64.
 
     Raises
     ------
@@ -295,9 +333,7 @@ def compute_arm_frames(recording: ArmRecording, config: Config, trial_id: str = 
     except ValueError as exc:
         raise InputError(recording.path, str(exc)) from exc
     q_f = q_f / np.linalg.norm(q_f, axis=1, keepdims=True)
-    data: dict[str, Any] = {
-        "trial_id": pd.Categorical.from_codes(np.zeros(n, dtype=np.int8),
-                                              categories=pd.Index([trial_id])),
+    data: dict[str, NDArray[Any]] = {
         "frame": np.arange(n, dtype=np.int32),
         "t_s": np.arange(n) * dt,
     }
@@ -311,7 +347,7 @@ def compute_arm_frames(recording: ArmRecording, config: Config, trial_id: str = 
     data["p_speed_mps"] = linear_speed(p_f, dt)
     data["phi_speed_radps"] = scalar_speed(phi_f, dt)
     data["o_speed_radps"] = angular_speed(q_f, dt)
-    return pd.DataFrame(data, columns=list(ARM_FRAMES_COLUMNS))
+    return data
 
 
 # --- I/O edge ------------------------------------------------------------------------------
@@ -321,8 +357,31 @@ class _Task:
     entry: RecordingEntry
     absolute: str
     trial_id: str
-    sha256: str
-    ingest_hash: str
+    hash_salt: str  # manifest row | ingest settings | version: hashed with the file's sha256
+    known_hash: str | None  # the ingest_hash stored for this trial, None when new
+
+
+@dataclass(frozen=True)
+class TrialFrames:
+    """The ``arm_frames`` rows of one trial: its id and its :func:`arm_frame_columns`."""
+
+    trial_id: str
+    columns: dict[str, NDArray[Any]]
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames (rows)."""
+        return int(self.columns["frame"].shape[0])
+
+
+@dataclass(frozen=True)
+class _Outcome:
+    """What processing one task gave; ``row`` is None when the trial is unchanged."""
+
+    trial_id: str
+    path: str
+    row: dict[str, Any] | None
+    frames: TrialFrames | None
 
 
 @dataclass
@@ -353,54 +412,72 @@ def trial_id_of(rel_path: str) -> str:
     return hashlib.sha256(rel_path.encode("utf-8")).hexdigest()[:16]
 
 
-def _file_sha256(entry: RecordingEntry, absolute: Path) -> str:
+def _read_and_hash(task: _Task) -> tuple[bytes | None, str]:
+    """The file's bytes (None for Motive CSV or an unreadable file) and its sha256.
+
+    The bytes are read once: hashed here and handed to the BVH reader.
+    """
+    entry = task.entry
+    if entry.error is not None:
+        return None, ""
     if entry.source_format == "motive-csv":
-        return motive_csv.motive_sha256(absolute)
+        return None, motive_csv.motive_sha256(Path(task.absolute))
     try:
-        return hashlib.sha256(absolute.read_bytes()).hexdigest()
+        data = Path(task.absolute).read_bytes()
     except OSError:
-        return ""
+        return None, ""  # the reader reports the file as unreadable
+    return data, hashlib.sha256(data).hexdigest()
 
 
 def _ingest_config_json(config: Config) -> str:
     return config_json(config, "ingest") + config_json(config, "filter")
 
 
-def _trial_row(task: _Task, **values: Any) -> dict[str, Any]:
+def _trial_row(task: _Task, sha256: str, ingest_hash: str, **values: Any) -> dict[str, Any]:
     e = task.entry
     row: dict[str, Any] = dict.fromkeys(TRIALS_COLUMNS)
-    row.update(trial_id=task.trial_id, path=e.path, sha256=task.sha256,
+    row.update(trial_id=task.trial_id, path=e.path, sha256=sha256,
                participant=e.participant, task=e.task, start_id=e.start_id,
                target_id=e.target_id, repetition=e.repetition,
                target_width_m=e.target_width_m, source_format=e.source_format,
-               ingest_hash=task.ingest_hash)
+               ingest_hash=ingest_hash)
     row.update(values)
     return row
 
 
-def _process(task: _Task, config: Config) -> tuple[dict[str, Any], pd.DataFrame | None]:
-    """Read one recording: (trials row, arm_frames rows or None when skipped)."""
+def _process(task: _Task, config: Config) -> _Outcome:
+    """Hash one recording and, unless unchanged, read it: its trials row and frames.
+
+    ``frames`` is None when the trial is skipped; ``row`` is None when its ``ingest_hash``
+    equals the stored one (nothing is parsed then).
+    """
+    data, sha = _read_and_hash(task)
+    ingest_hash = hashlib.sha256(f"{sha}|{task.hash_salt}".encode()).hexdigest()
+    if ingest_hash == task.known_hash:
+        return _Outcome(task.trial_id, task.entry.path, None, None)
     if task.entry.error is not None:
-        return _trial_row(task, status="skipped", error=task.entry.error), None
+        row = _trial_row(task, sha, ingest_hash, status="skipped", error=task.entry.error)
+        return _Outcome(task.trial_id, task.entry.path, row, None)
     try:
-        arm = read_recording(task.absolute, task.entry.source_format, config)
-        frames = compute_arm_frames(arm, config, task.trial_id)
+        arm = read_recording(task.absolute, task.entry.source_format, config, data)
+        del data  # only the arrays from here on
+        columns = arm_frame_columns(arm, config)
     except InputError as exc:
         reason = exc.reason if exc.path == task.absolute else str(exc)
-        return _trial_row(task, status="skipped", error=reason), None
+        row = _trial_row(task, sha, ingest_hash, status="skipped", error=reason)
+        return _Outcome(task.trial_id, task.entry.path, row, None)
     notes = list(arm.notes)
     if task.entry.participant is None and task.entry.task is None:
         notes.append("participant and task unknown (no manifest)")
     row = _trial_row(
-        task, profile=arm.profile, unit_scale_m=arm.unit_scale_m, up_axis=arm.up_axis,
-        fwd_x=float(arm.forward[0]), fwd_y=float(arm.forward[1]), fwd_z=float(arm.forward[2]),
-        n_frames=arm.n_frames, frame_time_s=arm.frame_time_s, status="ok",
-        tip_source=arm.tip_source, notes="; ".join(notes) or None)
-    return row, frames
+        task, sha, ingest_hash, profile=arm.profile, unit_scale_m=arm.unit_scale_m,
+        up_axis=arm.up_axis, fwd_x=float(arm.forward[0]), fwd_y=float(arm.forward[1]),
+        fwd_z=float(arm.forward[2]), n_frames=arm.n_frames, frame_time_s=arm.frame_time_s,
+        status="ok", tip_source=arm.tip_source, notes="; ".join(notes) or None)
+    return _Outcome(task.trial_id, task.entry.path, row, TrialFrames(task.trial_id, columns))
 
 
-def _process_chunk(tasks: list[_Task], config: Config
-                   ) -> list[tuple[dict[str, Any], pd.DataFrame | None]]:
+def _process_chunk(tasks: list[_Task], config: Config) -> list[_Outcome]:
     return [_process(task, config) for task in tasks]
 
 
@@ -408,30 +485,45 @@ def create_tables(con: duckdb.DuckDBPyConnection) -> None:
     """Create ``trials``, ``arm_frames`` and ``run_config`` if they do not exist.
 
     Tables of an older layout (other columns) are dropped and recreated, so that the next
-    ingest re-reads every trial into the current columns.
+    ingest re-reads every trial into the current columns. All of it is one transaction (one
+    commit to sync instead of one per statement).
     """
-    for table, columns in ((TRIALS, TRIALS_COLUMNS), (ARM_FRAMES, ARM_FRAMES_COLUMNS)):
-        found = [c for (c,) in con.execute(
-            "SELECT column_name FROM information_schema.columns WHERE table_name = ? "
-            "ORDER BY ordinal_position", [table]).fetchall()]
-        if found and tuple(found) != columns:
-            con.execute(f"DROP TABLE IF EXISTS {TRIALS}")
-            con.execute(f"DROP TABLE IF EXISTS {ARM_FRAMES}")
-            break
-    cols = ", ".join(f"{c} {_TRIALS_TYPES[c]}" for c in TRIALS_COLUMNS)
-    con.execute(f"CREATE TABLE IF NOT EXISTS {TRIALS} ({cols})")
-    cols = ", ".join(f"{c} {_ARM_TYPES[c]}" for c in ARM_FRAMES_COLUMNS)
-    con.execute(f"CREATE TABLE IF NOT EXISTS {ARM_FRAMES} ({cols})")
-    con.execute(f"CREATE TABLE IF NOT EXISTS {RUN_CONFIG} (key VARCHAR PRIMARY KEY, "
-                "value VARCHAR)")
+    con.execute("BEGIN TRANSACTION")
+    try:
+        # duckdb_tables() and a LIMIT 0 query: information_schema.columns costs ~15 ms to
+        # bind on a fresh connection
+        existing = {name for (name,) in con.execute(
+            "SELECT table_name FROM duckdb_tables() WHERE database_name = current_database() "
+            "AND schema_name = current_schema() AND table_name IN (?, ?)",
+            [TRIALS, ARM_FRAMES]).fetchall()}
+        for table, columns in ((TRIALS, TRIALS_COLUMNS), (ARM_FRAMES, ARM_FRAMES_COLUMNS)):
+            if table not in existing:
+                continue
+            found = tuple(d[0] for d in con.execute(f"SELECT * FROM {table} LIMIT 0").description)
+            if found != columns:
+                con.execute(f"DROP TABLE IF EXISTS {TRIALS}")
+                con.execute(f"DROP TABLE IF EXISTS {ARM_FRAMES}")
+                break
+        cols = ", ".join(f"{c} {_TRIALS_TYPES[c]}" for c in TRIALS_COLUMNS)
+        con.execute(f"CREATE TABLE IF NOT EXISTS {TRIALS} ({cols})")
+        cols = ", ".join(f"{c} {_ARM_TYPES[c]}" for c in ARM_FRAMES_COLUMNS)
+        con.execute(f"CREATE TABLE IF NOT EXISTS {ARM_FRAMES} ({cols})")
+        con.execute(f"CREATE TABLE IF NOT EXISTS {RUN_CONFIG} (key VARCHAR PRIMARY KEY, "
+                    "value VARCHAR)")
+        con.execute("COMMIT")
+    except BaseException:
+        con.execute("ROLLBACK")
+        raise
 
 
 def write_trials(con: duckdb.DuckDBPyConnection, rows: list[dict[str, Any]],
-                 frames: list[pd.DataFrame], replace: list[str]) -> None:
+                 frames: list[TrialFrames], replace: list[str]) -> None:
     """Write whole trials in one transaction: delete the ``replace`` ids' rows, insert all.
 
     Every trial is written completely or not at all (a crash rolls the transaction back), so
-    a rerun after a crash finds each trial either fully present or absent.
+    a rerun after a crash finds each trial either fully present or absent. The frames go
+    to DuckDB as plain NumPy columns (one array per column for the whole batch); trial ids
+    are a list parameter indexed by a per-row int32, not a string or categorical column.
     """
     trials = pd.DataFrame(rows, columns=list(TRIALS_COLUMNS))
     con.execute("BEGIN TRANSACTION")
@@ -447,9 +539,15 @@ def write_trials(con: duckdb.DuckDBPyConnection, rows: list[dict[str, Any]],
         con.execute(f"INSERT INTO {TRIALS} SELECT * FROM _ingest_trials")
         con.unregister("_ingest_trials")
         if frames:
-            batch = pd.concat(frames, ignore_index=True) if len(frames) > 1 else frames[0]
+            counts = [f.n_frames for f in frames]
+            batch = {"trial_index": np.repeat(np.arange(1, len(frames) + 1, dtype=np.int32),
+                                              counts)}
+            for c in ARM_FRAMES_COLUMNS[1:]:
+                batch[c] = np.concatenate([f.columns[c] for f in frames])  # contiguous
             con.register("_ingest_frames", batch)
-            con.execute(f"INSERT INTO {ARM_FRAMES} SELECT * FROM _ingest_frames")
+            con.execute(f"INSERT INTO {ARM_FRAMES} SELECT (?::VARCHAR[])[trial_index], "
+                        f"{', '.join(ARM_FRAMES_COLUMNS[1:])} FROM _ingest_frames",
+                        [[f.trial_id for f in frames]])
             con.unregister("_ingest_frames")
         con.execute("COMMIT")
     except BaseException:
@@ -457,9 +555,8 @@ def write_trials(con: duckdb.DuckDBPyConnection, rows: list[dict[str, Any]],
         raise
 
 
-def _results(tasks: list[_Task], config: Config, workers: int
-             ) -> Iterator[tuple[dict[str, Any], pd.DataFrame | None]]:
-    """Per-task results in task order, serially or from a process pool.
+def _results(tasks: list[_Task], config: Config, workers: int) -> Iterator[_Outcome]:
+    """Per-task outcomes in task order, serially or from a process pool.
 
     With a pool at most ``2 × workers`` chunks are in flight, so memory stays bounded by a
     few files whatever the size of the data set.
@@ -471,7 +568,7 @@ def _results(tasks: list[_Task], config: Config, workers: int
     size = max(1, min(16, len(tasks) // (4 * workers)))  # fewer round trips per file
     chunks = [tasks[i:i + size] for i in range(0, len(tasks), size)]
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        in_flight: deque[Future[list[tuple[dict[str, Any], pd.DataFrame | None]]]] = deque()
+        in_flight: deque[Future[list[_Outcome]]] = deque()
         for chunk in chunks:
             in_flight.append(pool.submit(_process_chunk, chunk, config))
             if len(in_flight) >= 2 * workers:
@@ -480,14 +577,30 @@ def _results(tasks: list[_Task], config: Config, workers: int
             yield from in_flight.popleft().result()
 
 
+@contextmanager
+def _duckdb_threads(con: duckdb.DuckDBPyConnection, threads: int) -> Iterator[None]:
+    """Run the block with DuckDB's ``threads`` setting at ``threads``, then restore it."""
+    before = con.execute("SELECT current_setting('threads')").fetchone()
+    con.execute("SET threads = ?", [threads])
+    try:
+        yield
+    finally:
+        if before is not None:
+            con.execute("SET threads = ?", [int(before[0])])
+
+
 def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Config, *,
                workers: int | None = None, progress: bool = True) -> IngestSummary:
     """Ingest every recording of ``raw_dir`` into ``trials`` and ``arm_frames``.
 
-    Unchanged trials (same ``ingest_hash``) are left alone; changed or new ones are read (in
-    a process pool of ``workers``, default ``[ingest] workers``, 0 = CPUs) and each written in
-    whole in a transaction shared with a bounded batch of other trials (never part of a trial);
-    trials no longer in the dataset are removed. The effective config
+    Every file is read once: its sha256 (with the manifest row and the ingest-relevant
+    config, the ``ingest_hash``) decides whether the trial is unchanged, and a changed or new
+    one is parsed from the same bytes (in a process pool of ``workers``, default ``[ingest]
+    workers``, 0 = CPUs). Each is written in whole in a transaction shared with a bounded
+    batch of other trials (never part of a trial); trials no longer in the dataset are
+    removed. DuckDB runs on one thread meanwhile: its appends are smaller than a row group
+    and gain nothing from more, while its thread scheduling costs (measured: the write and
+    the checkpoint at close ~1.5x faster on a busy 2-core machine). The effective config
     is stored in ``run_config`` (key ``config``), with this run's summary (key ``ingest``).
 
     Raises
@@ -512,30 +625,19 @@ def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Conf
     settings = _ingest_config_json(config)
     tasks: list[_Task] = []
     for entry in entries:
-        absolute = root / entry.path
-        sha = _file_sha256(entry, absolute) if entry.error is None else ""
         meta = json.dumps([entry.path, entry.source_format, entry.participant, entry.task,
                            entry.start_id, entry.target_id, entry.repetition,
                            entry.target_width_m, entry.error])
-        ingest_hash = hashlib.sha256(f"{sha}|{meta}|{settings}|{__version__}".encode()
-                                     ).hexdigest()
         trial_id = trial_id_of(entry.path)
-        task = _Task(entry=entry, absolute=str(absolute), trial_id=trial_id, sha256=sha,
-                     ingest_hash=ingest_hash)
-        if known.get(trial_id) == ingest_hash:
-            summary.n_unchanged += 1
-            status = con.execute(f"SELECT status, error FROM {TRIALS} WHERE trial_id = ?",
-                                 [trial_id]).fetchone()
-            if status is not None and status[0] == "skipped":
-                summary.skipped.append((entry.path, f"{status[1]} (unchanged)"))
-            continue
-        tasks.append(task)
+        tasks.append(_Task(entry=entry, absolute=str(root / entry.path), trial_id=trial_id,
+                           hash_salt=f"{meta}|{settings}|{__version__}",
+                           known_hash=known.get(trial_id)))
     n_workers = config.ingest.workers if workers is None else workers
     n_workers = n_workers or (os.cpu_count() or 1)
     bar = tqdm(total=len(tasks), desc="ingest", unit="file", disable=not progress,
                file=sys.stderr)
     pending_rows: list[dict[str, Any]] = []
-    pending_frames: list[pd.DataFrame] = []
+    pending_frames: list[TrialFrames] = []
     n_pending = 0
 
     def flush() -> None:
@@ -547,30 +649,39 @@ def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Conf
         pending_frames.clear()
         n_pending = 0
 
-    for row, frames in _results(tasks, config, n_workers):
-        pending_rows.append(row)
-        if frames is not None:
-            pending_frames.append(frames)
-            n_pending += len(frames)
-        if n_pending >= WRITE_BATCH_FRAMES or len(pending_rows) >= WRITE_BATCH_TRIALS:
-            flush()
-        if row["status"] == "ok":
-            summary.n_read += 1
-            summary.n_frames += int(row["n_frames"])
-        else:
-            summary.n_skipped += 1
-            summary.skipped.append((row["path"], row["error"]))
-        bar.update(1)
-    flush()
-    bar.close()
-    current = {trial_id_of(e.path) for e in entries}
-    stale = [t for t in known if t not in current]
-    if stale:
-        con.execute("BEGIN TRANSACTION")
-        for trial_id in stale:
-            con.execute(f"DELETE FROM {ARM_FRAMES} WHERE trial_id = ?", [trial_id])
-            con.execute(f"DELETE FROM {TRIALS} WHERE trial_id = ?", [trial_id])
-        con.execute("COMMIT")
+    with _duckdb_threads(con, 1):
+        for outcome in _results(tasks, config, n_workers):
+            bar.update(1)
+            row = outcome.row
+            if row is None:
+                summary.n_unchanged += 1
+                status = con.execute(f"SELECT status, error FROM {TRIALS} WHERE trial_id = ?",
+                                     [outcome.trial_id]).fetchone()
+                if status is not None and status[0] == "skipped":
+                    summary.skipped.append((outcome.path, f"{status[1]} (unchanged)"))
+                continue
+            pending_rows.append(row)
+            if outcome.frames is not None:
+                pending_frames.append(outcome.frames)
+                n_pending += outcome.frames.n_frames
+            if n_pending >= WRITE_BATCH_FRAMES or len(pending_rows) >= WRITE_BATCH_TRIALS:
+                flush()
+            if row["status"] == "ok":
+                summary.n_read += 1
+                summary.n_frames += int(row["n_frames"])
+            else:
+                summary.n_skipped += 1
+                summary.skipped.append((row["path"], row["error"]))
+        flush()
+        bar.close()
+        current = {t.trial_id for t in tasks}
+        stale = [t for t in known if t not in current]
+        if stale:
+            con.execute("BEGIN TRANSACTION")
+            for trial_id in stale:
+                con.execute(f"DELETE FROM {ARM_FRAMES} WHERE trial_id = ?", [trial_id])
+                con.execute(f"DELETE FROM {TRIALS} WHERE trial_id = ?", [trial_id])
+            con.execute("COMMIT")
     summary.n_removed = len(stale)
     summary.duration_s = time.perf_counter() - started
     record = {"read": summary.n_read, "skipped": summary.n_skipped,
