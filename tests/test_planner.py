@@ -273,7 +273,7 @@ def test_infeasible_human_like_postures_are_moved_to_the_nearest_feasible_swivel
     assert abs(held[0] - wanted[0]) > np.deg2rad(5)  # the start is moved ...
     np.testing.assert_allclose(held[1:], wanted[1:], atol=1e-12)  # feasible ones are kept
     margin = Q_LIMIT_RAD - np.abs(motion.q_rad[0])
-    assert 0.0 < margin.min() < np.deg2rad(2.5)  # ... to 2° of arm angle inside a limit
+    assert 0.0 < margin.min() < np.deg2rad(2.5)  # ... to just inside a limit
     assert info["phi_start_rad"] == pytest.approx(held[0], abs=1e-9)
 
 

@@ -53,6 +53,10 @@ UP = np.array([0.0, 0.0, 1.0])
 
 _EPS = 1e-12
 
+#: A joint this close to its limit marks a feasible arm angle that may lie within the
+#: projection margin of the feasible set's boundary (:func:`project_to_feasible_arm_angle`).
+NEAR_LIMIT_RAD = np.deg2rad(10.0)
+
 
 def global_configuration(q: ArrayLike) -> NDArray[np.int_]:
     """GC = (sign q2, sign q4, sign q6) of joint vectors (..., 7); zero counts as +1."""
@@ -348,13 +352,22 @@ def feasible_arm_angle_intervals(pose: ArrayLike, gc: tuple[int, int, int],
 
 def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLike,
                                   margin_rad: float = 0.0, n_grid: int = 360,
-                                  n_bisect: int = 16) -> FloatArray:
-    """Per pose, ψ itself when feasible, otherwise the nearest feasible arm angle.
+                                  n_bisect: int = 16,
+                                  direction: ArrayLike | None = None) -> FloatArray:
+    """Per pose, the nearest arm angle of the feasible set shrunk by ``margin_rad``.
 
-    The nearest feasible point of a ``n_grid`` ψ grid is found (wrapped distance), the
-    feasibility boundary between it and its neighbour towards the wanted ψ is refined by
-    bisection, and the result moved ``margin_rad`` into the feasible set when that stays
-    feasible. Vectorised over poses.
+    ψ itself where it lies at least ``margin_rad`` inside the feasible set; otherwise the
+    point ``margin_rad`` inside the nearest feasibility boundary (the boundary itself where
+    the interval is narrower than that). Moving a just-infeasible ψ and a just-feasible ψ
+    both to that point makes the result a *continuous* function of the wanted ψ: a path
+    that leaves and re-enters the feasible set has no jump (a margin applied to infeasible
+    values only would jump by the margin where the path re-enters). Vectorised over poses.
+
+    The nearest boundary of an infeasible ψ: the nearest feasible point of a ``n_grid`` ψ
+    grid (wrapped distance), then bisection between it and its neighbour towards ψ. Of a
+    feasible ψ with a joint within ``NEAR_LIMIT_RAD`` of its limit: ψ ± ``margin_rad`` are
+    tested, and a boundary between ψ and an infeasible one is found by bisection (a gap
+    narrower than the margin beside ψ can be missed).
 
     Parameters
     ----------
@@ -366,6 +379,9 @@ def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLik
         Global configuration, (3,) or one per pose (N, 3).
     margin_rad, n_grid, n_bisect
         Inward margin, grid size and bisection steps.
+    direction
+        Optional, per pose: +1 / −1 searches an infeasible ψ's boundary only upwards /
+        downwards (0: the nearest either way); see :func:`project_path_to_feasible_arm_angle`.
 
     Returns
     -------
@@ -376,7 +392,37 @@ def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLik
     t = _as_poses(pose)
     psi = np.broadcast_to(np.asarray(psi_rad, dtype=np.float64), (t.shape[0],)).copy()
     coef = arm_angle_coefficients(t, gc)
-    ok = _feasible(coef, psi)
+    slack = np.min(Q_LIMIT_RAD - np.abs(_joints_from_coefficients(coef, psi)), axis=-1)
+    ok = slack >= 0.0
+
+    def bisect(sub: dict[str, FloatArray], inside: FloatArray, outside: FloatArray
+               ) -> FloatArray:
+        for _ in range(n_bisect):  # vectorised over the poses in ``sub``
+            mid = 0.5 * (inside + outside)
+            f = _feasible(sub, mid)
+            inside, outside = np.where(f, mid, inside), np.where(f, outside, mid)
+        return inside
+
+    def shrink(sub: dict[str, FloatArray], boundary: FloatArray, inward: FloatArray
+               ) -> FloatArray:
+        moved = boundary + inward * margin_rad
+        return np.where(_feasible(sub, moved), moved, boundary)
+
+    # feasible, but closer than the margin to a boundary: only where a joint is within
+    # NEAR_LIMIT_RAD of its limit (0.25° of ψ moves a joint by less, away from singularities)
+    near_limit = ok & (slack < NEAR_LIMIT_RAD)
+    if margin_rad > 0.0 and near_limit.any():
+        good = np.flatnonzero(near_limit)
+        sub = {k: v[good] for k, v in coef.items()}
+        below = _feasible(sub, psi[good] - margin_rad)
+        above = _feasible(sub, psi[good] + margin_rad)
+        near = below != above  # one side infeasible (both: an interval narrower than 2 m)
+        if near.any():
+            rows = good[near]
+            sub_n = {k: v[near] for k, v in sub.items()}
+            outward = np.where(above[near], -1.0, 1.0)  # towards the infeasible side
+            boundary = bisect(sub_n, psi[rows], psi[rows] + outward * margin_rad)
+            psi[rows] = shrink(sub_n, boundary, -outward)
     if ok.all():
         return psi
     bad = np.flatnonzero(~ok)
@@ -385,19 +431,62 @@ def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLik
     grid = -np.pi + step * np.arange(n_grid)
     feasible = _feasible(sub, np.broadcast_to(grid, (bad.size, n_grid)))
     dist = np.angle(np.exp(1j * (grid[None, :] - psi[bad, None])))
+    if direction is not None:  # a forced search direction: distances up or down, < 2π
+        forced = np.broadcast_to(np.asarray(direction, dtype=np.float64),
+                                 (t.shape[0],))[bad, None]
+        up = np.mod(grid[None, :] - psi[bad, None], 2.0 * np.pi)
+        dist = np.where(forced > 0, up, np.where(forced < 0, up - 2.0 * np.pi, dist))
     dist_masked = np.where(feasible, np.abs(dist), np.inf)
     j = np.argmin(dist_masked, axis=1)
     rows = np.arange(bad.size)
     d = dist[rows, j]
     found = np.isfinite(dist_masked[rows, j])
-    direction = np.sign(d)  # from the wanted ψ towards the feasible point
+    inward = np.sign(d)  # from the wanted ψ towards the feasible point
     inside = psi[bad] + d  # feasible, continuous with the wanted ψ
-    outside = inside - direction * np.minimum(step, np.abs(d))
-    for _ in range(n_bisect):  # bisection steps, vectorised over the projected poses
-        mid = 0.5 * (inside + outside)
-        f = _feasible(sub, mid)
-        inside, outside = np.where(f, mid, inside), np.where(f, outside, mid)
-    moved = inside + direction * margin_rad
-    result = np.where(_feasible(sub, moved), moved, inside)
-    psi[bad] = np.where(found, result, np.nan)
+    outside = inside - inward * np.minimum(step, np.abs(d))
+    boundary = bisect(sub, inside, outside)
+    psi[bad] = np.where(found, shrink(sub, boundary, inward), np.nan)
     return np.asarray(psi, dtype=np.float64)
+
+
+def project_path_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLike,
+                                       margin_rad: float = 0.0) -> FloatArray:
+    """:func:`project_to_feasible_arm_angle` along a path, without hopping between intervals.
+
+    Sample by sample the nearest boundary can switch from the interval the path left to the
+    one across the infeasible gap (where the wanted ψ passes the gap's middle): a jump of the
+    joints. Within each run of consecutive moved samples the side of the run's first sample
+    (the boundary the path crossed) is kept. A path whose wanted ψ crosses a whole gap still
+    jumps where it re-enters (the joint-step check refuses it).
+
+    Parameters
+    ----------
+    pose
+        Flange poses along the path, shape (N, 4, 4).
+    psi_rad
+        Wanted arm angles, shape (N,).
+    gc
+        Global configuration.
+    margin_rad
+        Inward margin.
+
+    Returns
+    -------
+    ndarray
+        Arm angles (rad), shape (N,); NaN where no arm angle is feasible.
+    """
+    psi = np.asarray(psi_rad, dtype=np.float64).ravel()
+    out = project_to_feasible_arm_angle(pose, psi, gc, margin_rad)
+    side = np.sign(np.nan_to_num(out - psi))
+    moved = side != 0
+    if not moved.any():
+        return out
+    starts = np.flatnonzero(moved & ~np.concatenate([[False], moved[:-1]]))
+    run = np.cumsum(np.isin(np.arange(psi.size), starts)) - 1  # run index of every sample
+    wanted_side = np.where(moved, side[starts][np.maximum(run, 0)], 0.0)
+    hop = moved & (side != wanted_side)
+    if hop.any():
+        rows = np.flatnonzero(hop)
+        out[rows] = project_to_feasible_arm_angle(_as_poses(pose)[rows], psi[rows], gc,
+                                                  margin_rad, direction=wanted_side[rows])
+    return out

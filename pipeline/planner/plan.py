@@ -37,6 +37,7 @@ from pipeline.planner.ik import (
     elbow_joint_rad,
     global_configuration,
     inverse_kinematics,
+    project_path_to_feasible_arm_angle,
     project_to_feasible_arm_angle,
     shoulder_wrist,
     swivel_from_joints,
@@ -81,9 +82,11 @@ PHI_ACTIVE_FLOOR_RADPS = 0.05
 DEFAULT_MIN_SEGMENT_S = 0.05
 #: Path samples on which the MTPE planner compares the global configurations.
 MTPE_SELECTION_SAMPLES = 16
-#: Arm-angle distance kept from the feasible set's boundary (a joint limit) when a posture
-#: is moved into the feasible set.
-FEASIBLE_MARGIN_RAD = np.deg2rad(2.0)
+#: Arm-angle distance kept from the feasible set's boundary (a joint limit): a wanted ψ
+#: closer to a boundary than this, or beyond it, is moved to this distance inside
+#: (:func:`pipeline.planner.ik.project_to_feasible_arm_angle`, continuous in the wanted ψ).
+#: Small, so that a static posture the robot cannot hold is moved no further than needed.
+FEASIBLE_MARGIN_RAD = np.deg2rad(0.25)
 #: Names of the swivel model's body-frame inputs (pipeline.stages.posture: x_f, x_l, x_u)
 #: → base-frame axis (x forward, y left, z up).
 SWIVEL_INPUT_AXES = {"x_f": 0, "x_l": 1, "x_u": 2, "forward": 0, "left": 1, "up": 2}
@@ -350,14 +353,26 @@ def _wrap(angle: FloatArray | float) -> FloatArray:
 
 @dataclass(frozen=True)
 class StaticPostures:
-    """Static swivel angles at start, phase boundary and target in one global configuration."""
+    """Static swivel angles at start, phase boundary and target in one global configuration.
+
+    ``cost_rad`` = |ΔΦ| at start + target (what the plan holds there), ``mid_cost_rad`` the
+    same at the phase boundary (a tie-break: it only enters R_d1, R_d2); ΔΦ = the static Φ
+    minus the human-like one, 0 where the human-like Φ is feasible.
+    """
 
     gc: tuple[int, int, int]
     phi_rad: tuple[float, float, float]
     cost_rad: float
+    mid_cost_rad: float = 0.0
+
+    @property
+    def key(self) -> tuple[float, float]:
+        """Sort key: start + target first (to 1e-6 rad, so that ties fall to the middle)."""
+        return (round(self.cost_rad, 6), self.mid_cost_rad)
 
 
-def static_posture_candidates(poses: FloatArray, phi_wanted_rad: FloatArray
+def static_posture_candidates(poses: FloatArray, phi_wanted_rad: FloatArray,
+                              margin_rad: float = FEASIBLE_MARGIN_RAD
                               ) -> list[StaticPostures]:
     """Per GC the feasible static swivel angles nearest to the human-like ones, best first.
 
@@ -367,27 +382,32 @@ def static_posture_candidates(poses: FloatArray, phi_wanted_rad: FloatArray
         Flange poses at start, phase boundary and target, shape (3, 4, 4).
     phi_wanted_rad
         The human-like static Φ at those poses, shape (3,).
+    margin_rad
+        Arm-angle margin kept inside the feasible set (``FEASIBLE_MARGIN_RAD``).
 
     Returns
     -------
     list
-        One entry per GC that reaches all three poses, sorted by the total move
-        Σ|Φ_robot − Φ_wanted| (0 when the human-like postures are feasible).
+        One entry per GC that reaches all three poses, sorted by the move at start and
+        target Σ|Φ_robot − Φ_wanted| (0 when the human-like postures are feasible), then by
+        the move at the phase boundary: the first is the GC closest to the human at start
+        and target (within ``margin_rad`` of the least move any GC allows).
     """
     n_gc = len(GLOBAL_CONFIGURATIONS)
     gcs = np.repeat(np.asarray(GLOBAL_CONFIGURATIONS), poses.shape[0], axis=0)
     poses_all = np.tile(poses, (n_gc, 1, 1))  # every GC × every pose in one batch
     wanted = np.tile(phi_wanted_rad, n_gc)
     psi_wanted = arm_angle_from_swivel(wanted, poses_all, gcs[:, 1])
-    psi = project_to_feasible_arm_angle(poses_all, psi_wanted, gcs, FEASIBLE_MARGIN_RAD)
+    psi = project_to_feasible_arm_angle(poses_all, psi_wanted, gcs, margin_rad)
     phi = (wanted + _wrap(psi - psi_wanted)).reshape(n_gc, -1)
     out = []
     for k, gc in enumerate(GLOBAL_CONFIGURATIONS):
         if not np.all(np.isfinite(phi[k])):
             continue
-        cost = float(np.sum(np.abs(phi[k] - phi_wanted_rad)))
-        out.append(StaticPostures(gc, (float(phi[k, 0]), float(phi[k, 1]), float(phi[k, 2])), cost))
-    return sorted(out, key=lambda c: c.cost_rad)
+        move = np.abs(phi[k] - phi_wanted_rad)
+        out.append(StaticPostures(gc, (float(phi[k, 0]), float(phi[k, 1]), float(phi[k, 2])),
+                                  float(move[0] + move[-1]), float(move[1:-1].sum())))
+    return sorted(out, key=lambda c: c.key)
 
 
 def _draw_ratio(rng: np.random.Generator, band: dict[str, Any], r_d: float) -> float:
@@ -417,6 +437,7 @@ class _Request:
     delta_p_m: float
     phi_wanted_rad: FloatArray
     min_segment_s: float
+    margin_rad: float = float(FEASIBLE_MARGIN_RAD)
 
 
 def plan_motion(model: dict[str, Any], task: str, start: Sequence[float] | None,
@@ -489,32 +510,123 @@ def plan_motion(model: dict[str, Any], task: str, start: Sequence[float] | None,
     if delta_p_m <= 1e-6:
         raise PlanningError("start and target positions coincide: nothing to plan")
     _, wrists = shoulder_wrist(poses)
+    margin_rad = 0.0 if q_start is not None else float(FEASIBLE_MARGIN_RAD)
     request = _Request(entry, task, method, float(rate_hz), int(seed), p0, pf, o0, of,
                        float(entry["swivel_model"]["arm_length_m"]) / ARM_LENGTH_M,
                        delta_p_m, human_like_swivel_rad(entry["swivel_model"], wrists),
-                       _min_segment_s(model))
+                       _min_segment_s(model), margin_rad)
     if q_start is not None:  # the start posture is given: its GC and its Φ
         phi_start = float(swivel_from_joints(q_start)[0])
         request = replace(request, phi_wanted_rad=np.concatenate(
             [[phi_start], request.phi_wanted_rad[1:]]))
+    every_gc = static_posture_candidates(poses, request.phi_wanted_rad, margin_rad)
+    candidates = every_gc
+    if q_start is not None:
         gc_start = tuple(int(x) for x in global_configuration(q_start))
-        candidates = [c for c in static_posture_candidates(poses, request.phi_wanted_rad)
-                      if c.gc == gc_start]
-    else:
-        candidates = static_posture_candidates(poses, request.phi_wanted_rad)
+        candidates = [c for c in every_gc if c.gc == gc_start]
     if method == "mtpe":
-        return _plan(request, candidates[0] if candidates else None)
+        motion = _plan(request, candidates[0] if candidates else None)
+        motion.info.update(_static_report(request, poses, every_gc,
+                                          candidates[0] if candidates else None, []))
+        return motion
     if not candidates:
         raise PlanningError("no global configuration reaches start, phase boundary and "
                             "target within the joint limits")
-    reasons = []
+    rejected: list[str] = []
+    best: tuple[PlannedMotion, StaticPostures] | None = None
     for candidate in candidates:
+        if best is not None and candidate.key[0] > best[1].key[0]:
+            break  # only GCs as close to the human at start and target compete on the path
         try:
-            return _plan(request, candidate)
+            motion = _plan_either_way_round(request, candidate)
         except PlanningError as exc:
-            reasons.append(f"GC {candidate.gc}: {exc}")
-    raise PlanningError("no global configuration gives a feasible plan: "
-                        + "; ".join(reasons[:3]))
+            rejected.append(f"GC {candidate.gc}: {exc}")
+            continue
+        if best is None or (motion.info["phi_projected_max_rad"]
+                            < best[0].info["phi_projected_max_rad"]):
+            best = (motion, candidate)
+        if best[0].info["phi_projected_max_rad"] == 0.0:
+            break  # the planned Φ profile is followed exactly
+    if best is None:
+        raise PlanningError("no global configuration gives a feasible plan: "
+                            + "; ".join(rejected[:3]))
+    motion, chosen = best
+    motion.info.update(_static_report(request, poses, every_gc, chosen, rejected))
+    return motion
+
+
+def _static_report(req: _Request, poses: FloatArray, every_gc: list[StaticPostures],
+                   chosen: StaticPostures | None, rejected: list[str]) -> dict[str, Any]:
+    """Sidecar fields saying how far the plan's static postures are from the human-like ones.
+
+    Per pose (start, phase boundary, target): ``phi_static_error_rad`` = static Φ − human-like
+    Φ of the plan's GC; ``phi_least_error_rad`` = the least |error| any GC allows there;
+    ``phi_human_like_feasible`` = whether the human-like Φ itself is held (within the margin);
+    ``phi_limited_by`` = for a moved posture, the joint that sits at its limit there
+    (``"q2"``...). ``global_configuration_rank`` = the GC's place among the GCs ordered by
+    the move at start and target (0 = the least); ``global_configurations_rejected`` = the
+    better-ranked GCs whose plan failed, with the reason.
+    """
+    wanted = req.phi_wanted_rad
+    tol = req.margin_rad + 1e-6
+    if every_gc:
+        least = np.min([np.abs(_wrap(np.asarray(c.phi_rad) - wanted)) for c in every_gc],
+                       axis=0)
+    else:
+        least = np.full(3, np.nan)
+    report: dict[str, Any] = {
+        "phi_least_error_rad": [float(x) if np.isfinite(x) else None for x in least],
+        "phi_human_like_feasible": [bool(x <= tol) for x in least],
+        "global_configurations_rejected": rejected,
+    }
+    if chosen is None:
+        return {**report, "phi_static_error_rad": None, "phi_limited_by": None,
+                "global_configuration_rank": None}
+    error = _wrap(np.asarray(chosen.phi_rad) - wanted)
+    limited: list[str | None] = [None, None, None]
+    moved = np.flatnonzero(np.abs(error) > tol)
+    if moved.size:  # the joint nearest its limit in each moved posture
+        psi = arm_angle_from_swivel(np.asarray(chosen.phi_rad)[moved], poses[moved],
+                                    chosen.gc[1])
+        q = inverse_kinematics(poses[moved], psi, chosen.gc, check_limits=False)
+        for k, row in zip(moved, q, strict=True):
+            limited[k] = f"q{int(np.argmin(Q_LIMIT_RAD - np.abs(row))) + 1}"
+    keys = [c.gc for c in every_gc]
+    return {**report, "phi_static_error_rad": [float(x) for x in error],
+            "phi_limited_by": limited,
+            "global_configuration_rank": keys.index(chosen.gc) if chosen.gc in keys else None}
+
+
+def _plan_either_way_round(req: _Request, postures: StaticPostures) -> PlannedMotion:
+    """:func:`_plan`, and the other way round from Φ0 to Φf when that one is not followed.
+
+    Φ is an angle: the bell from Φ0 to Φf (|Φf − Φ0| < 2π) and the one to Φf ∓ 2π reach the
+    same target posture, turning the elbow the other way round the shoulder–wrist line.
+    Where the first crosses the infeasible arm angles (the plan fails, or its Φ is moved off
+    the bell) the second is planned too and the better kept: feasible, then the least
+    projection, then the first.
+    """
+    try:
+        first: PlannedMotion | None = _plan(req, postures)
+        error: PlanningError | None = None
+    except PlanningError as exc:
+        first, error = None, exc
+    if first is not None and first.info["phi_projected_max_rad"] == 0.0:
+        return first
+    phi0, phi_mid, phif = postures.phi_rad
+    turn = 2.0 * np.pi * (1.0 if phif < phi0 else -1.0)
+    other = replace(postures, phi_rad=(phi0, phi_mid, phif + turn))
+    try:
+        second = _plan(req, other)
+    except PlanningError:
+        if first is None:
+            assert error is not None
+            raise error from None
+        return first
+    if first is None or (second.info["phi_projected_max_rad"]
+                         < first.info["phi_projected_max_rad"]):
+        return second
+    return first
 
 
 def _plan(req: _Request, postures: StaticPostures | None) -> PlannedMotion:
@@ -647,7 +759,7 @@ def _sample_motion(req: _Request, timing: _Timing, postures: StaticPostures | No
         phi = swivel_profile(t_s, postures.phi_rad[0], postures.phi_rad[2],
                              timing.phi_onset_s, timing.phi_duration_s)
         psi_wanted = arm_angle_from_swivel(phi, poses, gc[1])
-        psi = project_to_feasible_arm_angle(poses, psi_wanted, gc, FEASIBLE_MARGIN_RAD)
+        psi = project_path_to_feasible_arm_angle(poses, psi_wanted, gc, req.margin_rad)
         if not np.all(np.isfinite(psi)):
             i = int(np.flatnonzero(~np.isfinite(psi))[0])
             raise PlanningError(f"GC {gc}: no arm angle is feasible at sample {i}")
