@@ -20,12 +20,18 @@ from pipeline.kinematics.swivel import swivel_angle
 from pipeline.synth.bvh_writer import BvhJoint
 from pipeline.synth.dataset import generate_dataset
 from pipeline.synth.generate import TASKS, compute_participant, draw_task_effects
-from pipeline.synth.motion import cosine_bell_fraction, minimum_jerk_fraction, saturating_ratio
+from pipeline.synth.motion import (
+    cosine_bell_fraction,
+    hamp_from_windows,
+    minimum_jerk_fraction,
+    saturating_ratio,
+)
 from pipeline.synth.presets import apply_overrides, heldout_params, preset
 from pipeline.synth.skeleton import forward_kinematics, joint_index
 from pipeline.synth.truth import MANIFEST_HEADER, TRUTH_KEYS, format_ground_truth
 
 UP = np.array([0.0, 1.0, 0.0])
+DOMINANT_SCOPES = {"pickup": ("whole", "1", "2"), "delivery": ("1", "2")}
 SMALL = ["pickup.n_participants=1", "delivery.n_participants=2", "pickup.target_ids=1,20,36,73,108",
          "delivery.start_ids=1,10", "delivery.target_ids=3,13"]
 
@@ -329,6 +335,12 @@ def test_paper_preset_has_the_papers_counts(tmp_path):
     assert len({r["participant"] for r in deliv}) == 11
     assert len({(r["start_id"], r["target_id"]) for r in deliv}) == 150
     assert {r["repetition"] for r in rows} == {1, 2, 3}
+    for task, scopes in DOMINANT_SCOPES.items():  # the dominant HAMP keeps at least half
+        for scope in scopes:
+            freqs = truth["tasks"][task]["hamp_frequencies"][scope]
+            assert max(freqs.values()) >= 0.5, (task, scope, freqs)
+    phase2 = truth["tasks"]["pickup"]["hamp_frequencies"]["2"]
+    assert len(phase2) >= 5 and phase2["ΦPO-PO"] < 0.9, phase2
 
 
 def test_planted_laws_are_recoverable_from_the_truth_rows():
@@ -378,3 +390,93 @@ def test_any_seed_gives_windows_inside_the_movement_and_a_reachable_arm(seed, ta
     assert reach.min() > 0.15 and reach.max() < 0.985
     phi_deg = np.degrees(np.r_[tr["phi0_rad"], tr["phif_rad"]])
     assert np.all((phi_deg >= -80.0) & (phi_deg <= -5.0))  # right elbow out (SPEC §2 sign)
+
+
+def _task_trials(params, task: str, seed: int) -> dict[str, np.ndarray]:
+    tp = getattr(params, task)
+    effects = draw_task_effects(tp, task, seed)
+    data = [compute_participant(params, task, i, seed, effects).trials
+            for i in range(tp.n_participants)]
+    return {k: np.concatenate([d[k] for d in data]) for k in data[0]}
+
+
+def _frequencies(labels: np.ndarray) -> dict[str, float]:
+    names, counts = np.unique(labels, return_counts=True)
+    return dict(zip(names.tolist(), (counts / counts.sum()).tolist(), strict=True))
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_pickup_phase_2_has_a_planted_mix_with_a_dominant_pattern(seed):
+    """Issue 3: not 100 % ΦPO-PO in pick-up phase 2; the dominant pattern of each phase of
+    both tasks, and of the whole pick-up movement, keeps at least half (demo, 3 seeds;
+    the whole delivery movement is a mix of the phases' patterns, ≈ 40 % PO-ΦPO-PO)."""
+    params = preset("demo")
+    for task, scopes in DOMINANT_SCOPES.items():
+        tr = _task_trials(params, task, seed)
+        for scope in scopes:
+            freqs = _frequencies(tr[f"hamp_{scope}"])
+            assert max(freqs.values()) >= 0.5, (task, scope, freqs)
+    phase2 = _frequencies(_task_trials(params, "pickup", seed)["hamp_2"])
+    assert 0.5 <= phase2["ΦPO-PO"] <= 0.9, phase2
+    assert len(phase2) >= 4 and {"ΦPO-P", "ΦPO"} <= set(phase2), phase2
+    assert sum(v for k, v in phase2.items() if k.endswith("-P")) >= 0.05, phase2
+
+
+def test_less_common_patterns_follow_their_flags_and_windows():
+    """o_ends_early: a late O that ends 7–12 % of T before P (R_O < 1 by more than
+    min_segment_s); phi_lasts_to_end: a late-O trial whose Φ does not start with O and
+    ends with P (R_Φ2 = 1); labels are those of the windows, the frames hold the windows."""
+    params = preset("demo")
+    tp = params.pickup
+    data = [compute_participant(params, "pickup", i, 1) for i in range(tp.n_participants)]
+    tr = {k: np.concatenate([d.trials[k] for d in data]) for k in data[0].trials}
+    t_end = tr["t0_s"] + tr["T_s"]
+    early, to_end = tr["o_ends_early"], tr["phi_lasts_to_end"]
+    assert early.any() and to_end.any()
+    assert not (early & ~tr["o_late"]).any()
+    assert not (to_end & (~tr["o_late"] | tr["phi_starts_with_o"])).any()
+    o_gap = t_end - tr["o_off_s"]
+    lo, hi = tp.o_early_fraction
+    assert np.all((o_gap[early] >= lo * tr["T_s"][early] - 1e-12)
+                  & (o_gap[early] <= hi * tr["T_s"][early] + 1e-12))
+    assert np.all(o_gap[early] > params.min_segment_s)
+    assert np.all(o_gap[~early] <= tp.o_end_fraction[1] * tr["T_s"][~early] + 1e-12)
+    np.testing.assert_array_equal(tr["r_phi2"][to_end], 1.0)
+    np.testing.assert_allclose(tr["phi_off_s"][to_end], t_end[to_end], atol=1e-12)
+    assert set(tr["hamp_2"][to_end]) <= {"ΦPO", "ΦPO-ΦP"}
+    assert all(h.endswith("-P") for h in tr["hamp_2"][early & ~to_end])
+    assert set(tr["hamp_2"][~early & ~to_end]) == {"ΦPO-PO"}
+    for i in range(tr["t0_s"].size):  # the labels are those of the recorded windows
+        windows = {"Φ": (tr["phi_on_s"][i], tr["phi_off_s"][i]), "P": (tr["t0_s"][i], t_end[i]),
+                   "O": (tr["o_on_s"][i], tr["o_off_s"][i])}
+        peak = tr["t0_s"][i] + tr["T1_s"][i]
+        for scope, (a, b) in (("whole", (tr["t0_s"][i], t_end[i])), ("1", (tr["t0_s"][i], peak)),
+                              ("2", (peak, t_end[i]))):
+            assert tr[f"hamp_{scope}"][i] == hamp_from_windows(a, b, windows,
+                                                               params.min_segment_s)
+    d = data[int(np.argmax([x.trials["o_ends_early"].any() for x in data]))]
+    j = int(np.flatnonzero(d.trials["o_ends_early"])[0])
+    mask = d.frame_trial == j
+    t, o = d.frames["t_s"][mask], d.frames["O_wxyz"][mask]
+    after = t >= d.trials["o_off_s"][j]
+    np.testing.assert_allclose(o[after], np.broadcast_to(d.trials["Of_wxyz"][j], o[after].shape),
+                               atol=1e-12)  # the hand holds still before P ends
+    assert (t[after] < d.trials["t0_s"][j] + d.trials["T_s"][j]).sum() >= 6
+
+
+def test_pattern_probabilities_change_only_the_flagged_trials():
+    """The pattern draws have their own generator: with both probabilities 0 every other
+    trial is the same, and the delivery task (probabilities 0) is untouched."""
+    params = preset("demo")
+    plain = apply_overrides(params, ["pickup.o_early_probability=0",
+                                     "pickup.phi_to_end_probability=0"])
+    a, b = compute_participant(params, "pickup", 1, 4), compute_participant(plain, "pickup", 1, 4)
+    flagged = a.trials["o_ends_early"] | a.trials["phi_lasts_to_end"]
+    assert flagged.any() and not (b.trials["o_ends_early"] | b.trials["phi_lasts_to_end"]).any()
+    for key in ("T_s", "t0_s", "phi0_rad", "phif_rad", "r_d", "r_phi1", "r_phi2", "o_off_s",
+                "hamp_whole", "hamp_1", "hamp_2"):
+        np.testing.assert_array_equal(a.trials[key][~flagged], b.trials[key][~flagged])
+    assert not np.array_equal(a.trials["o_off_s"], b.trials["o_off_s"])
+    for i in np.flatnonzero(~flagged):
+        np.testing.assert_array_equal(a.motions[i], b.motions[i])
+    assert params.delivery.o_early_probability == params.delivery.phi_to_end_probability == 0

@@ -71,6 +71,12 @@ def test_solved_ratios_obey_the_planted_relation_and_eq_7(r_d, o1, o2, r0, r_sat
     ((0.03, 1.0), (0.0, 1.0), (0.0, 1.0), "ΦPO"),  # a 30 ms PO is below 50 ms: merged
     ((0.03, 0.5), (0.0, 1.0), (0.5, 1.0), "PO"),  # phase 2 of a window that ended at T1
     ((0.2, 0.7), (0.0, 1.0), (0.5, 1.0), "ΦPO-PO"),
+    # phase 2 of the less common planted patterns (O ends early, Φ lasts to the end)
+    ((0.2, 0.8), (0.0, 0.9), (0.5, 1.0), "ΦPO-PO-P"),
+    ((0.2, 0.85), (0.0, 0.88), (0.5, 1.0), "ΦPO-P"),  # a 30 ms PO joins the longer ΦPO
+    ((0.2, 0.8), (0.0, 0.7), (0.5, 1.0), "ΦPO-ΦP-P"),
+    ((0.2, 1.0), (0.0, 0.9), (0.5, 1.0), "ΦPO-ΦP"),
+    ((0.2, 1.0), (0.0, 1.0), (0.5, 1.0), "ΦPO"),
 ])
 def test_hamp_from_windows_table(phi, o, span, expected):
     windows = {"Φ": phi, "P": (0.0, 1.0), "O": o}
@@ -143,3 +149,19 @@ def test_fixed_phase_1_ratio_overrides_the_relation_and_stays_consistent():
                                      fixed_1=np.array([0.7, np.nan]))
     assert r1[0] == 0.7 and r1[1] == pytest.approx(saturating_ratio(rd1[1], *rel), abs=1e-9)
     np.testing.assert_allclose(rd1, 2 * 0.8 * cosine_bell_fraction(r1 / (r1 + r2)), atol=1e-12)
+
+
+def test_fixed_phase_2_ratio_overrides_the_relation_and_stays_consistent():
+    """A Φ window that lasts to the end of the movement: R_Φ2 = 1, R_Φ1 still planted."""
+    rel = (0.35, 0.8, 0.6)
+    r_d = np.array([0.3, 0.3, 1.2])
+    r1, r2, rd1 = solve_phase_ratios(r_d, rel, rel, np.zeros(3), np.zeros(3),
+                                     fixed_2=np.array([1.0, np.nan, 1.0]))
+    np.testing.assert_array_equal(r2[[0, 2]], 1.0)
+    assert r2[1] == pytest.approx(saturating_ratio(2 * 0.3 - rd1[1], *rel), abs=1e-9)
+    np.testing.assert_allclose(r1, saturating_ratio(rd1, *rel), atol=1e-9)
+    np.testing.assert_allclose(rd1, 2 * r_d * cosine_bell_fraction(r1 / (r1 + r2)), atol=1e-12)
+    both = solve_phase_ratios(r_d, rel, rel, np.zeros(3), np.zeros(3),
+                              fixed_1=np.full(3, 0.7), fixed_2=np.ones(3))
+    np.testing.assert_array_equal(both[0], 0.7)
+    np.testing.assert_array_equal(both[1], 1.0)

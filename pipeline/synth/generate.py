@@ -256,11 +256,13 @@ def compute_participant(params: SynthParams, task: str, index: int, seed: int,
     o_late = rng.random(n) < tp.o_late_probability
     o_delay = o_late * rng.uniform(*tp.o_late_fraction, n)  # fraction of T1
     phi_with_o = o_late & (rng.random(n) < tp.phi_with_late_o_probability)
+    pattern = pattern_draws(tp, seed, task, index, o_late, phi_with_o)
     r_phi1, r_phi2, r_d1 = solve_phase_ratios(
         r_d, tp.r_phi1.as_tuple(), tp.r_phi2.as_tuple(),
         offset + rng.normal(0.0, tp.r_phi_trial_sd, n),
         offset + rng.normal(0.0, tp.r_phi_trial_sd, n),
-        fixed_1=np.where(phi_with_o, 1.0 - o_delay, np.nan))
+        fixed_1=np.where(phi_with_o, 1.0 - o_delay, np.nan),
+        fixed_2=np.where(pattern["phi_lasts_to_end"], 1.0, np.nan))
     r_d2 = 2.0 * r_d - r_d1
     t0 = rng.uniform(*params.rest_before_s, n)
     rest_after = rng.uniform(*params.rest_after_s, n)
@@ -268,7 +270,9 @@ def compute_participant(params: SynthParams, task: str, index: int, seed: int,
     phi_on = t0 + (1.0 - r_phi1) * t1
     phi_off = t0 + t1 + r_phi2 * t1
     o_on = t0 + o_delay * t1
-    o_off = t0 + duration - rng.uniform(*tp.o_end_fraction, n) * duration
+    o_end = np.where(pattern["o_ends_early"], pattern["o_early_end"],
+                     rng.uniform(*tp.o_end_fraction, n))  # fraction of T
+    o_off = t0 + duration - o_end * duration
     share1 = cosine_bell_fraction(r_phi1 / (r_phi1 + r_phi2))
 
     hamps = planted_hamps(t0, duration, (phi_on, phi_off), (o_on, o_off), params.min_segment_s)
@@ -299,10 +303,36 @@ def compute_participant(params: SynthParams, task: str, index: int, seed: int,
         "T_phi_s": phi_off - phi_on, "T_o_s": o_off - o_on,
         "phi_peak_speed_radps": 2.0 * delta_phi / (phi_off - phi_on),
         "o_late": o_late, "phi_starts_with_o": phi_with_o,
+        "o_ends_early": pattern["o_ends_early"], "phi_lasts_to_end": pattern["phi_lasts_to_end"],
         "hamp_whole": hamps["whole"], "hamp_1": hamps["1"], "hamp_2": hamps["2"],
     }
     return ParticipantData(participant=pid, task=task, body=body, skeleton=joints, geometry=geo,
                            trials=trials, motions=motions, frames=frames, frame_trial=k)
+
+
+def pattern_draws(tp: TaskParams, seed: int, task: str, index: int, o_late: NDArray[np.bool_],
+                  phi_with_o: NDArray[np.bool_]) -> dict[str, NDArray[Any]]:
+    """Per-trial draws of the less common phase-2 patterns (one Φ window, no new law).
+
+    ``o_ends_early``: a late hand rotation that is also short — with probability
+    ``o_early_probability`` among the ``o_late`` trials O ends ``o_early_end`` (a share of T
+    drawn from ``o_early_fraction``) before P instead of the usual 0–2 % (phase 2
+    ΦPO-PO-P, or ΦPO-P / ΦPO-ΦP-P when O ends near or before Φ). ``phi_lasts_to_end``:
+    planted outliers of the R_Φ2 relation — with probability ``phi_to_end_probability``
+    among the ``o_late`` trials whose Φ does not start with O (phase 1 ΦP-ΦPO) the Φ
+    window ends with P, R_Φ2 = 1 (phase 2 ΦPO, or ΦPO-ΦP with ``o_ends_early``). Both only
+    on trials whose phase 1 is already not the dominant ΦPO, so the whole movement's
+    dominant ΦPO-PO keeps its share; R_Φ1 there still follows its relation (x ≈ 1/2), so
+    the outliers spread over R_d2 instead of crowding its top. Own generator, seeded by
+    (seed, task, index + 1, 1): every other draw of a participant, and every file of a
+    task whose probabilities are 0, stays as it was.
+    """
+    rng = np.random.default_rng([seed, TASK_CODES[task], index + 1, 1])
+    n = o_late.size
+    return {"o_ends_early": o_late & (rng.random(n) < tp.o_early_probability),
+            "o_early_end": rng.uniform(*tp.o_early_fraction, n),
+            "phi_lasts_to_end": (o_late & ~phi_with_o
+                                 & (rng.random(n) < tp.phi_to_end_probability))}
 
 
 def planted_hamps(t0: Array, duration: Array, phi_window: tuple[Array, Array],

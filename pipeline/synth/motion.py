@@ -48,6 +48,7 @@ def solve_phase_ratios(
     bounds: tuple[float, float] = (0.2, 1.0),
     fixed_1: ArrayLike | None = None,
     iterations: int = 60,
+    fixed_2: ArrayLike | None = None,
 ) -> tuple[Array, Array, Array]:
     """Per-phase Φ ratios consistent with the R_d they produce (vectorised bisection).
 
@@ -71,6 +72,10 @@ def solve_phase_ratios(
     fixed_1
         Optional R_Φ1 per trial that replaces relation 1 where finite (NaN elsewhere), e.g.
         a Φ window that starts together with a late hand rotation.
+    iterations
+        Bisection steps.
+    fixed_2
+        The same for R_Φ2, e.g. 1 for a Φ window that lasts to the end of the movement.
 
     Returns
     -------
@@ -80,13 +85,15 @@ def solve_phase_ratios(
     rd = np.asarray(r_d, dtype=np.float64)
     o1 = np.broadcast_to(np.asarray(offset_1, dtype=np.float64), rd.shape)
     o2 = np.broadcast_to(np.asarray(offset_2, dtype=np.float64), rd.shape)
-    fixed = (np.full(rd.shape, np.nan) if fixed_1 is None
-             else np.broadcast_to(np.asarray(fixed_1, dtype=np.float64), rd.shape))
+    fixed, fixed2 = (np.full(rd.shape, np.nan) if f is None
+                     else np.broadcast_to(np.asarray(f, dtype=np.float64), rd.shape)
+                     for f in (fixed_1, fixed_2))
 
     def ratios(rd1: Array) -> tuple[Array, Array]:
         r1 = np.clip(saturating_ratio(rd1, *relation_1) + o1, *bounds)
         r1 = np.where(np.isfinite(fixed), fixed, r1)
         r2 = np.clip(saturating_ratio(2.0 * rd - rd1, *relation_2) + o2, *bounds)
+        r2 = np.where(np.isfinite(fixed2), fixed2, r2)
         return r1, r2
 
     lo = np.zeros_like(rd)

@@ -70,6 +70,13 @@ class TaskParams:
     r_phi_trial_sd: float = 0.03  # per-trial scatter of R_Φ1, R_Φ2
     o_late_fraction: tuple[float, float] = (0.15, 0.35)  # O delay, fraction of T1 (uniform)
     o_end_fraction: tuple[float, float] = (0.0, 0.02)  # O ends this fraction of T early
+    # less common phase-2 patterns (one Φ window; docs/decisions.md), flagged per trial:
+    # of the late-O trials, share whose O also ends noticeably before P (`o_ends_early`)
+    o_early_probability: float = 0.0
+    o_early_fraction: tuple[float, float] = (0.07, 0.12)  # then O ends this share of T early
+    # of the late-O trials whose Φ does not start with O, share whose Φ lasts to P's end
+    # (R_Φ2 = 1: planted outliers of the R_Φ2 relation, `phi_lasts_to_end`)
+    phi_to_end_probability: float = 0.0
     swivel: SwivelModel = field(default_factory=SwivelModel)
     # hand tilt below the S→F line (deg): far + (near − far)·clip(1 − |SF|/reach, 0, 1)
     hand_pitch_deg: tuple[float, float] = (15.0, 90.0)
@@ -125,7 +132,8 @@ def _pickup(n_participants: int, repetitions: int, target_ids: tuple[int, ...]) 
         fitts_a_s=0.3625, fitts_b_s_per_bit=0.1325,
         r_phi1=Relation(r0=0.85, r_sat=1.0, r_d_sat=1.0),
         r_phi2=Relation(r0=0.35, r_sat=0.80, r_d_sat=0.6),
-        o_late_probability=0.30, phi_with_late_o_probability=0.45)
+        o_late_probability=0.30, phi_with_late_o_probability=0.45,
+        o_early_probability=0.50, phi_to_end_probability=0.30)
 
 
 def _delivery(n_participants: int, repetitions: int, start_ids: tuple[int, ...],
@@ -237,9 +245,16 @@ def validate_params(params: SynthParams) -> None:
             rel: Relation = getattr(tp, rel_name)
             if not (0 < rel.r0 <= 1 and 0 < rel.r_sat <= 1 and rel.r_d_sat > 0):
                 problems.append(f"{task}.{rel_name}: need 0 < r0, r_sat <= 1 and r_d_sat > 0")
-        for name in ("o_late_probability", "phi_with_late_o_probability"):
+        for name in ("o_late_probability", "phi_with_late_o_probability",
+                     "o_early_probability", "phi_to_end_probability"):
             if not 0 <= getattr(tp, name) <= 1:
                 problems.append(f"{task}.{name} must be in [0, 1]")
+        for name, top in (("o_late_fraction", 1.0), ("o_end_fraction", 0.5),
+                          ("o_early_fraction", 0.5)):  # O must end after it starts
+            lo, hi = getattr(tp, name)
+            if not 0 <= lo <= hi < top:
+                problems.append(f"{task}.{name} must satisfy 0 <= low <= high < {top}, "
+                                f"got {(lo, hi)}")
     if problems:
         raise ConfigError("invalid synth parameters:\n  " + "\n  ".join(problems))
 

@@ -27,7 +27,9 @@ MANIFEST_HEADER: tuple[str, ...] = (
 HAMP_SCOPES: tuple[str, ...] = ("whole", "1", "2")
 RELATION_FORM = ("r0 + (r_sat - r0) * min(r_d / r_d_sat, 1) + participant offset + trial "
                  "noise, clipped to [0.2, 1]; phase 1 of trials with phi_starts_with_o: "
-                 "1 - (O delay) / T1 instead")
+                 "1 - (O delay) / T1 instead; phase 2 of trials with phi_lasts_to_end "
+                 "(planted outliers: o_late trials without phi_starts_with_o, with "
+                 "probability phi_to_end_probability): 1 instead")
 SWIVEL_FORM = ("phi_deg = intercept_deg + forward_deg*w_f + left_deg*w_l + up_deg*w_u "
                "(+ participant habit + noise), (w_f, w_l, w_u) = (W - S) / (upper_arm + "
                "forearm) in the body frame (forward, left, up); SPEC section 2 sign")
@@ -50,7 +52,8 @@ TRUTH_KEYS: tuple[str, ...] = (  # per-trial keys, in this order, after path/par
     "delta_phi1_rad", "delta_phi2_rad", "delta_p_m", "delta_p1_m", "delta_p2_m",
     "r_d", "r_d1", "r_d2", "r_phi", "r_phi1", "r_phi2", "r_o", "r_p",
     "phi_on_s", "phi_off_s", "o_on_s", "o_off_s", "T_phi_s", "T_o_s",
-    "phi_peak_speed_radps", "o_late", "phi_starts_with_o", "hamp_whole", "hamp_1", "hamp_2")
+    "phi_peak_speed_radps", "o_late", "phi_starts_with_o", "o_ends_early", "phi_lasts_to_end",
+    "hamp_whole", "hamp_1", "hamp_2")
 
 
 def json_value(value: Any) -> Any:
@@ -110,9 +113,30 @@ def task_truth(tp: TaskParams, rows: list[dict[str, Any]], task: str) -> dict[st
         "r_phi_relations": {"1": _relation(tp, "r_phi1"), "2": _relation(tp, "r_phi2"),
                             "whole": {"form": "(r_phi1 + r_phi2) / 2 (T1 = T2)"}},
         "r_o": {"form": "1 - delay/T - end/T; delay = U(o_late_fraction)*T1 with probability "
-                        "o_late_probability else 0; end = U(o_end_fraction)*T",
+                        "o_late_probability else 0; end = U(o_early_fraction)*T for "
+                        "o_ends_early trials (o_late ones, with probability "
+                        "o_early_probability) else U(o_end_fraction)*T",
                 "o_late_probability": tp.o_late_probability,
-                "phi_with_late_o_probability": tp.phi_with_late_o_probability},
+                "phi_with_late_o_probability": tp.phi_with_late_o_probability,
+                "o_early_probability": tp.o_early_probability,
+                "o_early_fraction": list(tp.o_early_fraction)},
+        "patterns": {
+            "note": "per-trial flags of the planted mechanisms behind the less common HAMPs "
+                    "(one Φ window; labels from the ideal windows, segments < min_segment_s "
+                    "merged)",
+            "o_late": {"probability": tp.o_late_probability,
+                       "makes": "ΦP-ΦPO (phase 1)"},
+            "phi_starts_with_o": {"probability_given_o_late": tp.phi_with_late_o_probability,
+                                  "makes": "P-ΦPO (phase 1)"},
+            "o_ends_early": {"probability_given_o_late": tp.o_early_probability,
+                             "early_fraction_of_T": list(tp.o_early_fraction),
+                             "makes": "ΦPO-PO-P, or ΦPO-P / ΦPO-ΦP-P when O ends near or "
+                                      "before Φ (phase 2)"},
+            "phi_lasts_to_end": {"probability_given_o_late_not_phi_starts_with_o":
+                                 tp.phi_to_end_probability,
+                                 "makes": "ΦPO, or ΦPO-ΦP with o_ends_early (phase 2); "
+                                          "r_phi2 = 1 (planted outliers of its relation)"},
+        },
         "swivel_model": {"form": SWIVEL_FORM, **dataclasses.asdict(tp.swivel)},
         "hamp_frequencies": hamp_frequencies(rows, task),
         "n_trials": sum(1 for r in rows if r["task"] == task),
