@@ -371,9 +371,21 @@ def test_each_file_is_read_once_and_unchanged_files_are_not_parsed(tmp_path, mon
     assert sorted(reads) == ["a.bvh", "b.bvh", "bad.bvh"] and parses == []  # hashed only
 
 
-def test_duckdb_threads_setting_is_restored(tmp_path) -> None:
+def test_duckdb_settings_are_restored_and_the_wal_is_not_left_behind(tmp_path) -> None:
     root = make_dataset(tmp_path / "raw", GOOD_ROWS)
-    con = duckdb.connect()
+    db = tmp_path / "hamp.duckdb"
+    con = duckdb.connect(str(db))
     con.execute("SET threads = 3")
+    con.execute("SET checkpoint_threshold = '32MB'")
     run_ingest(root, con, Config(), workers=1, progress=False)
     assert con.execute("SELECT current_setting('threads')").fetchone()[0] == 3
+    assert con.execute("SELECT current_setting('checkpoint_threshold')").fetchone()[0] == \
+        "30.5 MiB"
+    wal = Path(str(db) + ".wal")
+    assert not wal.exists() or wal.stat().st_size < 10_000  # the frames went to the file
+    con.close()
+    reference = duckdb.connect()
+    run_ingest(root, reference, Config(), workers=1, progress=False)
+    with duckdb.connect(str(db)) as reopened:
+        for a, b in zip(tables(reference), tables(reopened), strict=True):
+            pd.testing.assert_frame_equal(a, b)

@@ -17,9 +17,10 @@ import hashlib
 import json
 import os
 import sys
+import threading
 import time
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -326,10 +327,14 @@ def arm_frame_columns(recording: ArmRecording, config: Config) -> dict[str, NDAr
     phi = swivel_angle(recording.shoulder, recording.elbow, recording.wrist, up)
     phi = np.atleast_1d(phi)
     try:
-        p_f = lowpass_zero_lag(recording.fingertip, dt, config.filter)
-        phi_f = lowpass_zero_lag(fill_gaps(phi), dt, config.filter) if np.isfinite(phi).any() \
-            else phi
-        q_f = lowpass_zero_lag(q, dt, config.filter)
+        # F, O and Φ filtered as the columns of one array (one filter call, column by
+        # column the same values as three calls)
+        signals = [recording.fingertip, q]
+        if np.isfinite(phi).any():
+            signals.append(fill_gaps(phi)[:, None])
+        filtered = lowpass_zero_lag(np.hstack(signals), dt, config.filter)
+        p_f, q_f = filtered[:, :3], filtered[:, 3:7]
+        phi_f = filtered[:, 7] if filtered.shape[1] > 7 else phi
     except ValueError as exc:
         raise InputError(recording.path, str(exc)) from exc
     q_f = q_f / np.linalg.norm(q_f, axis=1, keepdims=True)
@@ -412,21 +417,47 @@ def trial_id_of(rel_path: str) -> str:
     return hashlib.sha256(rel_path.encode("utf-8")).hexdigest()[:16]
 
 
-def _read_and_hash(task: _Task) -> tuple[bytes | None, str]:
-    """The file's bytes (None for Motive CSV or an unreadable file) and its sha256.
+def _recording_bytes(task: _Task) -> bytes | None:
+    """The bytes of a one-file recording, or None.
 
-    The bytes are read once: hashed here and handed to the BVH reader.
+    None for a Motive CSV prefix, a manifest error or an unreadable file (which the reader
+    then reports).
     """
-    entry = task.entry
-    if entry.error is not None:
-        return None, ""
-    if entry.source_format == "motive-csv":
-        return None, motive_csv.motive_sha256(Path(task.absolute))
+    if task.entry.error is not None or task.entry.source_format == "motive-csv":
+        return None
     try:
-        data = Path(task.absolute).read_bytes()
+        return Path(task.absolute).read_bytes()
     except OSError:
-        return None, ""  # the reader reports the file as unreadable
-    return data, hashlib.sha256(data).hexdigest()
+        return None
+
+
+def _sha256_of(task: _Task, data: bytes | None) -> str:
+    """The recording's sha256 ("" for a manifest error or an unreadable file)."""
+    if task.entry.error is not None:
+        return ""
+    if task.entry.source_format == "motive-csv":
+        return motive_csv.motive_sha256(Path(task.absolute))
+    return "" if data is None else hashlib.sha256(data).hexdigest()
+
+
+class _HashThread(threading.Thread):
+    """sha256 of bytes on a helper thread (hashlib releases the GIL), overlapping the parse."""
+
+    def __init__(self, data: bytes) -> None:
+        super().__init__(name="ingest-sha256", daemon=True)
+        self._data: bytes | None = data
+        self._digest = ""
+
+    def run(self) -> None:
+        """Hash the bytes."""
+        assert self._data is not None
+        self._digest = hashlib.sha256(self._data).hexdigest()
+        self._data = None
+
+    def digest(self) -> str:
+        """The hex digest, once the thread is done."""
+        self.join()
+        return self._digest
 
 
 def _ingest_config_json(config: Config) -> str:
@@ -448,32 +479,52 @@ def _trial_row(task: _Task, sha256: str, ingest_hash: str, **values: Any) -> dic
 def _process(task: _Task, config: Config) -> _Outcome:
     """Hash one recording and, unless unchanged, read it: its trials row and frames.
 
-    ``frames`` is None when the trial is skipped; ``row`` is None when its ``ingest_hash``
-    equals the stored one (nothing is parsed then).
+    The file is read once; its bytes are hashed and parsed. ``row`` is None when the
+    ``ingest_hash`` equals the stored one (nothing is parsed then). A new trial is parsed
+    whatever its hash, so its bytes are hashed on a helper thread meanwhile.
     """
-    data, sha = _read_and_hash(task)
-    ingest_hash = hashlib.sha256(f"{sha}|{task.hash_salt}".encode()).hexdigest()
+    data = _recording_bytes(task)
+    if task.known_hash is None and data is not None:
+        hashing = _HashThread(data)
+        hashing.start()
+        return _read_trial(task, config, data, hashing.digest)
+    sha = _sha256_of(task, data)
+    ingest_hash = _ingest_hash(sha, task)
     if ingest_hash == task.known_hash:
         return _Outcome(task.trial_id, task.entry.path, None, None)
+    return _read_trial(task, config, data, lambda: sha)
+
+
+def _ingest_hash(sha: str, task: _Task) -> str:
+    return hashlib.sha256(f"{sha}|{task.hash_salt}".encode()).hexdigest()
+
+
+def _read_trial(task: _Task, config: Config, data: bytes | None, sha: Callable[[], str]
+                ) -> _Outcome:
+    """Read a new or changed recording: its trials row, and its frames unless skipped."""
+    def row_of(**values: Any) -> dict[str, Any]:
+        digest = sha()
+        return _trial_row(task, digest, _ingest_hash(digest, task), **values)
+
     if task.entry.error is not None:
-        row = _trial_row(task, sha, ingest_hash, status="skipped", error=task.entry.error)
-        return _Outcome(task.trial_id, task.entry.path, row, None)
+        return _Outcome(task.trial_id, task.entry.path,
+                        row_of(status="skipped", error=task.entry.error), None)
     try:
         arm = read_recording(task.absolute, task.entry.source_format, config, data)
         del data  # only the arrays from here on
         columns = arm_frame_columns(arm, config)
     except InputError as exc:
         reason = exc.reason if exc.path == task.absolute else str(exc)
-        row = _trial_row(task, sha, ingest_hash, status="skipped", error=reason)
-        return _Outcome(task.trial_id, task.entry.path, row, None)
+        return _Outcome(task.trial_id, task.entry.path, row_of(status="skipped", error=reason),
+                        None)
     notes = list(arm.notes)
     if task.entry.participant is None and task.entry.task is None:
         notes.append("participant and task unknown (no manifest)")
-    row = _trial_row(
-        task, sha, ingest_hash, profile=arm.profile, unit_scale_m=arm.unit_scale_m,
-        up_axis=arm.up_axis, fwd_x=float(arm.forward[0]), fwd_y=float(arm.forward[1]),
-        fwd_z=float(arm.forward[2]), n_frames=arm.n_frames, frame_time_s=arm.frame_time_s,
-        status="ok", tip_source=arm.tip_source, notes="; ".join(notes) or None)
+    row = row_of(
+        profile=arm.profile, unit_scale_m=arm.unit_scale_m, up_axis=arm.up_axis,
+        fwd_x=float(arm.forward[0]), fwd_y=float(arm.forward[1]), fwd_z=float(arm.forward[2]),
+        n_frames=arm.n_frames, frame_time_s=arm.frame_time_s, status="ok",
+        tip_source=arm.tip_source, notes="; ".join(notes) or None)
     return _Outcome(task.trial_id, task.entry.path, row, TrialFrames(task.trial_id, columns))
 
 
@@ -577,16 +628,32 @@ def _results(tasks: list[_Task], config: Config, workers: int) -> Iterator[_Outc
             yield from in_flight.popleft().result()
 
 
+# DuckDB settings while run_ingest writes (restored after; both are database-wide):
+# - threads: the appends are below one row group and gained nothing from more threads, whose
+#   scheduling cost ~5-10 % of the benchmark's ingest on a busy 2-core machine;
+# - checkpoint_threshold: so small that every commit checkpoints straight into the database
+#   file instead of first writing its rows to the write-ahead log (which the checkpoint at
+#   close then writes a second time); ~20 % less DuckDB time for the benchmark's 36,000
+#   frames, equally durable.
+_WRITE_SETTINGS: dict[str, Any] = {"threads": 1, "checkpoint_threshold": "1KB"}
+
+
 @contextmanager
-def _duckdb_threads(con: duckdb.DuckDBPyConnection, threads: int) -> Iterator[None]:
-    """Run the block with DuckDB's ``threads`` setting at ``threads``, then restore it."""
-    before = con.execute("SELECT current_setting('threads')").fetchone()
-    con.execute("SET threads = ?", [threads])
+def _duckdb_settings(con: duckdb.DuckDBPyConnection, settings: dict[str, Any]
+                     ) -> Iterator[None]:
+    """Run the block with the given DuckDB settings, then restore their previous values."""
+    before = {}
+    for name in settings:
+        row = con.execute("SELECT current_setting(?)", [name]).fetchone()
+        if row is not None:
+            before[name] = row[0]
+    for name, value in settings.items():
+        con.execute(f"SET {name} = ?", [value])
     try:
         yield
     finally:
-        if before is not None:
-            con.execute("SET threads = ?", [int(before[0])])
+        for name, value in before.items():
+            con.execute(f"SET {name} = ?", [value])
 
 
 def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Config, *,
@@ -598,9 +665,8 @@ def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Conf
     one is parsed from the same bytes (in a process pool of ``workers``, default ``[ingest]
     workers``, 0 = CPUs). Each is written in whole in a transaction shared with a bounded
     batch of other trials (never part of a trial); trials no longer in the dataset are
-    removed. DuckDB runs on one thread meanwhile: its appends are smaller than a row group
-    and gain nothing from more, while its thread scheduling costs (measured: the write and
-    the checkpoint at close ~1.5x faster on a busy 2-core machine). The effective config
+    removed. Meanwhile DuckDB runs on one thread and checkpoints at every commit instead of
+    writing a write-ahead log (``_WRITE_SETTINGS``, restored after). The effective config
     is stored in ``run_config`` (key ``config``), with this run's summary (key ``ingest``).
 
     Raises
@@ -649,7 +715,7 @@ def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Conf
         pending_frames.clear()
         n_pending = 0
 
-    with _duckdb_threads(con, 1):
+    with _duckdb_settings(con, _WRITE_SETTINGS):
         for outcome in _results(tasks, config, n_workers):
             bar.update(1)
             row = outcome.row
