@@ -17,10 +17,9 @@ import hashlib
 import json
 import os
 import sys
-import threading
 import time
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -440,26 +439,6 @@ def _sha256_of(task: _Task, data: bytes | None) -> str:
     return "" if data is None else hashlib.sha256(data).hexdigest()
 
 
-class _HashThread(threading.Thread):
-    """sha256 of bytes on a helper thread (hashlib releases the GIL), overlapping the parse."""
-
-    def __init__(self, data: bytes) -> None:
-        super().__init__(name="ingest-sha256", daemon=True)
-        self._data: bytes | None = data
-        self._digest = ""
-
-    def run(self) -> None:
-        """Hash the bytes."""
-        assert self._data is not None
-        self._digest = hashlib.sha256(self._data).hexdigest()
-        self._data = None
-
-    def digest(self) -> str:
-        """The hex digest, once the thread is done."""
-        self.join()
-        return self._digest
-
-
 def _ingest_config_json(config: Config) -> str:
     return config_json(config, "ingest") + config_json(config, "filter")
 
@@ -479,32 +458,18 @@ def _trial_row(task: _Task, sha256: str, ingest_hash: str, **values: Any) -> dic
 def _process(task: _Task, config: Config) -> _Outcome:
     """Hash one recording and, unless unchanged, read it: its trials row and frames.
 
-    The file is read once; its bytes are hashed and parsed. ``row`` is None when the
-    ``ingest_hash`` equals the stored one (nothing is parsed then). A new trial is parsed
-    whatever its hash, so its bytes are hashed on a helper thread meanwhile.
+    The file is read once: its bytes are hashed and, when the trial is new or changed,
+    parsed. ``row`` is None when the ``ingest_hash`` equals the stored one (nothing is
+    parsed then); ``frames`` is None when the trial is skipped.
     """
     data = _recording_bytes(task)
-    if task.known_hash is None and data is not None:
-        hashing = _HashThread(data)
-        hashing.start()
-        return _read_trial(task, config, data, hashing.digest)
     sha = _sha256_of(task, data)
-    ingest_hash = _ingest_hash(sha, task)
+    ingest_hash = hashlib.sha256(f"{sha}|{task.hash_salt}".encode()).hexdigest()
     if ingest_hash == task.known_hash:
         return _Outcome(task.trial_id, task.entry.path, None, None)
-    return _read_trial(task, config, data, lambda: sha)
 
-
-def _ingest_hash(sha: str, task: _Task) -> str:
-    return hashlib.sha256(f"{sha}|{task.hash_salt}".encode()).hexdigest()
-
-
-def _read_trial(task: _Task, config: Config, data: bytes | None, sha: Callable[[], str]
-                ) -> _Outcome:
-    """Read a new or changed recording: its trials row, and its frames unless skipped."""
     def row_of(**values: Any) -> dict[str, Any]:
-        digest = sha()
-        return _trial_row(task, digest, _ingest_hash(digest, task), **values)
+        return _trial_row(task, sha, ingest_hash, **values)
 
     if task.entry.error is not None:
         return _Outcome(task.trial_id, task.entry.path,
