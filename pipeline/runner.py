@@ -28,6 +28,7 @@ from pipeline.config import Config, config_json, config_to_dict, load_config
 from pipeline.errors import ConfigError, InputError
 from pipeline.export import export_model, stored_config
 from pipeline.stages import STAGES, Stage
+from pipeline.store import ensure_run_config, store_run_config
 
 
 @dataclass(frozen=True)
@@ -78,16 +79,7 @@ def stage_input_hash(stage: Stage, fingerprints: dict[str, str], config: Config)
 def _ensure_bookkeeping(con: duckdb.DuckDBPyConnection) -> None:
     con.execute(f"CREATE TABLE IF NOT EXISTS {tables.STAGE_RUNS} (stage VARCHAR PRIMARY KEY, "
                 "input_hash VARCHAR, rows VARCHAR, duration_s DOUBLE, finished_at TIMESTAMP)")
-    con.execute(f"CREATE TABLE IF NOT EXISTS {tables.RUN_CONFIG} "
-                "(key VARCHAR PRIMARY KEY, value VARCHAR)")
-
-
-def store_run_config(con: duckdb.DuckDBPyConnection, config: Config, **metadata: str) -> None:
-    """Store the effective config (canonical JSON) and run metadata in ``run_config``."""
-    _ensure_bookkeeping(con)
-    values = {"config": config_json(config), "pipeline_version": __version__} | metadata
-    for key, value in values.items():
-        con.execute(f"INSERT OR REPLACE INTO {tables.RUN_CONFIG} VALUES (?, ?)", [key, value])
+    ensure_run_config(con)
 
 
 def _existing_tables(con: duckdb.DuckDBPyConnection) -> set[str]:

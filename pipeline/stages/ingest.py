@@ -64,7 +64,8 @@ from pipeline.kinematics.signals import (
     lowpass_zero_lag,
     scalar_speed,
 )
-from pipeline.tables import ARM_FRAMES, ARM_FRAMES_COLUMNS, RUN_CONFIG, TRIALS, TRIALS_COLUMNS
+from pipeline.store import store_run_config
+from pipeline.tables import ARM_FRAMES, ARM_FRAMES_COLUMNS, TRIALS, TRIALS_COLUMNS
 
 FloatArray = NDArray[np.float64]
 
@@ -524,8 +525,6 @@ def create_tables(con: duckdb.DuckDBPyConnection) -> None:
         con.execute(f"CREATE TABLE IF NOT EXISTS {TRIALS} ({cols})")
         cols = ", ".join(f"{c} {_ARM_TYPES[c]}" for c in ARM_FRAMES_COLUMNS)
         con.execute(f"CREATE TABLE IF NOT EXISTS {ARM_FRAMES} ({cols})")
-        con.execute(f"CREATE TABLE IF NOT EXISTS {RUN_CONFIG} (key VARCHAR PRIMARY KEY, "
-                    "value VARCHAR)")
         con.execute("COMMIT")
     except BaseException:
         con.execute("ROLLBACK")
@@ -718,8 +717,7 @@ def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Conf
     record = {"read": summary.n_read, "skipped": summary.n_skipped,
               "unchanged": summary.n_unchanged, "removed": summary.n_removed,
               "raw_dir": str(root), "pipeline_version": __version__}
-    con.execute(f"INSERT OR REPLACE INTO {RUN_CONFIG} VALUES (?, ?), (?, ?)",
-                ["config", config_json(config), "ingest", json.dumps(record, sort_keys=True)])
+    store_run_config(con, config, ingest=json.dumps(record, sort_keys=True))
     return summary
 
 
