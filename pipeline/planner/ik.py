@@ -156,8 +156,9 @@ def arm_angle_coefficients(pose: ArrayLike, gc: GcLike) -> dict[str, FloatArray]
     Returns
     -------
     dict
-        ``As, Bs, Cs, Aw, Bw, Cw`` (N, 3, 3), ``q4`` (N,), ``u`` (N, 3) unit SW, ``S``, ``W``
-        and ``gc`` (N, 3).
+        ``As, Bs, Cs, Aw, Bw, Cw`` (N, 3, 3), ``q4`` (N,), ``u`` (N, 3) unit SW, ``S``, ``W``,
+        ``gc`` (N, 3) and ``R_ref`` (N, 3, 3) = ``R_03°``. Pass it as ``coef`` to the
+        functions below to reuse it for the same poses and GC.
     """
     t = _as_poses(pose)
     gcs = _gc_rows(gc, t.shape[0])
@@ -174,29 +175,70 @@ def arm_angle_coefficients(pose: ArrayLike, gc: GcLike) -> dict[str, FloatArray]
     r07 = t[:, :3, :3]
     a_w, b_w, c_w = (r34_t @ np.swapaxes(m, -1, -2) @ r07 for m in (a_s, b_s, c_s))
     return {"As": a_s, "Bs": b_s, "Cs": c_s, "Aw": a_w, "Bw": b_w, "Cw": c_w, "q4": q4,
-            "u": u, "S": s, "W": w, "gc": gcs.astype(np.float64)}
+            "u": u, "S": s, "W": w, "gc": gcs.astype(np.float64), "R_ref": r_ref}
+
+
+#: The entries of R_03 (0) and R_47 (1) the joints are read from: the atan2 numerators of
+#: q1, q3, q5, q7, their denominators, and the arccos arguments of q2, q6
+#: (:func:`_joints_from_coefficients`).
+_WHICH = np.array([0, 0, 1, 1, 0, 0, 1, 1, 0, 1])
+_ROWS = np.array([1, 2, 1, 2, 0, 2, 0, 2, 2, 2])
+_COLS = np.array([1, 2, 2, 1, 1, 0, 2, 0, 1, 2])
+#: Limits of q1, q3, q5, q7 and q2, q6 (rad).
+_LIMIT_ATAN, _LIMIT_ACOS = Q_LIMIT_RAD[[0, 2, 4, 6]], Q_LIMIT_RAD[[1, 5]]
+
+
+def _compact(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
+    """The 10 entries the joints need, A/B/C stacked ``K`` (N, 3, 10), and signs (N, 4), (N, 2).
+
+    ``K[:, 0] sin ψ + K[:, 1] cos ψ + K[:, 2]`` are those entries of R_03, R_47; the signs
+    multiply the atan2 arguments and the arccos results (exactly: they are ±1).
+    """
+    m = np.stack([np.stack([coef[a], coef[b]], 1)
+                  for a, b in (("As", "Aw"), ("Bs", "Bw"), ("Cs", "Cw"))], 1)
+    gc2, gc6 = coef["gc"][:, 0:1], coef["gc"][:, 2:3]
+    return {"K": m[:, :, _WHICH, _ROWS, _COLS],
+            "num_sign": np.concatenate([gc2, -gc2, gc6, gc6], axis=1),
+            "den_sign": np.concatenate([gc2, -gc2, gc6, -gc6], axis=1),
+            "acos_sign": np.concatenate([gc2, gc6], axis=1),
+            "q4": coef["q4"], "q4_ok": np.abs(coef["q4"]) <= Q_LIMIT_RAD[3]}
+
+
+def _take(compact: dict[str, FloatArray], rows: NDArray[np.intp] | NDArray[np.bool_]
+          ) -> dict[str, FloatArray]:
+    """The compact coefficients of some poses."""
+    return {k: v[rows] for k, v in compact.items()}
+
+
+def _joint_parts(compact: dict[str, FloatArray], psi: FloatArray
+                 ) -> tuple[FloatArray, FloatArray]:
+    """(q1, q3, q5, q7) and (q2, q6) for ψ (N,) or (N, M), shapes (..., 4) and (..., 2)."""
+    extra = (slice(None),) + (None,) * (psi.ndim - 1)
+    k = compact["K"][extra]
+    r = k[..., 0, :] * np.sin(psi)[..., None] + k[..., 1, :] * np.cos(psi)[..., None] \
+        + k[..., 2, :]
+    atan = np.arctan2(compact["num_sign"][extra] * r[..., 0:4],
+                      compact["den_sign"][extra] * r[..., 4:8])
+    acos = compact["acos_sign"][extra] * np.arccos(np.clip(r[..., 8:10], -1.0, 1.0))
+    return atan, acos
 
 
 def _joints_from_coefficients(coef: dict[str, FloatArray], psi: FloatArray) -> FloatArray:
-    """Joint vectors for ψ of shape (N,) or (N, M) (broadcast over poses N), → (..., 7)."""
-    extra = (slice(None),) + (None,) * (psi.ndim - 1)
-    gc2, gc6 = coef["gc"][:, 0][extra], coef["gc"][:, 2][extra]
-    sp, cp = np.sin(psi)[..., None, None], np.cos(psi)[..., None, None]
-    r03 = coef["As"][extra] * sp + coef["Bs"][extra] * cp + coef["Cs"][extra]
-    r47 = coef["Aw"][extra] * sp + coef["Bw"][extra] * cp + coef["Cw"][extra]
+    """Joint vectors for ψ of shape (N,) or (N, M) (broadcast over poses N), → (..., 7).
+
+    ``coef`` is :func:`_compact` of :func:`arm_angle_coefficients`.
+    """
+    atan, acos = _joint_parts(coef, psi)
     q = np.empty((*psi.shape, 7))
-    q[..., 0] = np.arctan2(gc2 * r03[..., 1, 1], gc2 * r03[..., 0, 1])
-    q[..., 1] = gc2 * np.arccos(np.clip(r03[..., 2, 1], -1.0, 1.0))
-    q[..., 2] = np.arctan2(-gc2 * r03[..., 2, 2], -gc2 * r03[..., 2, 0])
-    q[..., 3] = coef["q4"][extra]
-    q[..., 4] = np.arctan2(gc6 * r47[..., 1, 2], gc6 * r47[..., 0, 2])
-    q[..., 5] = gc6 * np.arccos(np.clip(r47[..., 2, 2], -1.0, 1.0))
-    q[..., 6] = np.arctan2(gc6 * r47[..., 2, 1], -gc6 * r47[..., 2, 0])
+    q[..., [0, 2, 4, 6]] = atan
+    q[..., [1, 5]] = acos
+    q[..., 3] = coef["q4"][(slice(None),) + (None,) * (psi.ndim - 1)]
     return q
 
 
 def inverse_kinematics(pose: ArrayLike, psi_rad: ArrayLike, gc: tuple[int, int, int],
-                       *, check_limits: bool = True) -> FloatArray:
+                       *, check_limits: bool = True,
+                       coef: dict[str, FloatArray] | None = None) -> FloatArray:
     """Joint vectors reaching flange poses at arm angles ψ in global configuration GC.
 
     Parameters
@@ -209,6 +251,8 @@ def inverse_kinematics(pose: ArrayLike, psi_rad: ArrayLike, gc: tuple[int, int, 
         Global configuration (sign q2, sign q4, sign q6), each ±1.
     check_limits
         Raise :class:`PlanningError` when a solution leaves the joint limits.
+    coef
+        Optional :func:`arm_angle_coefficients` of these poses and GC (not recomputed).
 
     Returns
     -------
@@ -222,8 +266,9 @@ def inverse_kinematics(pose: ArrayLike, psi_rad: ArrayLike, gc: tuple[int, int, 
     """
     t = _as_poses(pose)
     psi = np.broadcast_to(np.asarray(psi_rad, dtype=np.float64), (t.shape[0],))
-    coef = arm_angle_coefficients(t, gc)
-    q = _joints_from_coefficients(coef, psi)
+    if coef is None:
+        coef = arm_angle_coefficients(t, gc)
+    q = _joints_from_coefficients(_compact(coef), psi)
     if check_limits:
         over = np.abs(q) > Q_LIMIT_RAD + 1e-12
         if over.any():
@@ -249,7 +294,8 @@ def arm_angle(q: ArrayLike) -> FloatArray:
     return np.asarray(np.arctan2(sin, cos), dtype=np.float64)
 
 
-def swivel_offset_rad(pose: ArrayLike, gc4: int | NDArray[np.int_]) -> FloatArray:
+def swivel_offset_rad(pose: ArrayLike, gc4: int | NDArray[np.int_],
+                      coef: dict[str, FloatArray] | None = None) -> FloatArray:
     """Φ° = the SPEC §2 swivel angle of the reference-plane elbow, so that Φ = Φ° + ψ.
 
     Parameters
@@ -258,23 +304,32 @@ def swivel_offset_rad(pose: ArrayLike, gc4: int | NDArray[np.int_]) -> FloatArra
         Flange poses (base frame), shape (N, 4, 4) or (4, 4).
     gc4
         Sign of q4.
+    coef
+        Optional :func:`arm_angle_coefficients` of these poses (with this GC4) to reuse.
 
     Returns
     -------
     ndarray
         Φ° (rad), shape (N,); a function of the wrist position (and GC4) only.
     """
-    s, w = shoulder_wrist(pose)
-    x_sw = w - s
-    q4 = elbow_joint_rad(x_sw, gc4)
-    e_ref = s + D_SE_M * reference_shoulder_rotation(x_sw, q4)[:, :, 1]
+    if coef is None:
+        s, w = shoulder_wrist(pose)
+        x_sw = w - s
+        q4 = elbow_joint_rad(x_sw, gc4)
+        r_ref = reference_shoulder_rotation(x_sw, q4)
+    else:
+        s, w, r_ref = coef["S"], coef["W"], coef["R_ref"]
+    e_ref = s + D_SE_M * r_ref[:, :, 1]
     return swivel_angle(s, e_ref, w, UP, unwrap=False)
 
 
-def arm_angle_from_swivel(phi_rad: ArrayLike, pose: ArrayLike, gc4: int | NDArray[np.int_]
-                          ) -> FloatArray:
-    """ψ = Φ − Φ°(W), wrapped to (−π, π], for wanted human swivel angles Φ (N,)."""
-    psi = np.asarray(phi_rad, dtype=np.float64) - swivel_offset_rad(pose, gc4)
+def arm_angle_from_swivel(phi_rad: ArrayLike, pose: ArrayLike, gc4: int | NDArray[np.int_],
+                          coef: dict[str, FloatArray] | None = None) -> FloatArray:
+    """ψ = Φ − Φ°(W), wrapped to (−π, π], for wanted human swivel angles Φ (N,).
+
+    ``coef``: optional :func:`arm_angle_coefficients` of these poses (with this GC4).
+    """
+    psi = np.asarray(phi_rad, dtype=np.float64) - swivel_offset_rad(pose, gc4, coef)
     return np.asarray(np.angle(np.exp(1j * psi)), dtype=np.float64)
 
 
@@ -285,8 +340,11 @@ def swivel_from_joints(q: ArrayLike) -> FloatArray:
 
 
 def _feasible(coef: dict[str, FloatArray], psi: FloatArray) -> NDArray[np.bool_]:
-    q = _joints_from_coefficients(coef, psi)
-    return np.all(np.abs(q) <= Q_LIMIT_RAD, axis=-1)
+    """Whether every joint at ψ (N,) or (N, M) is inside its limit; ``coef`` compact."""
+    atan, acos = _joint_parts(coef, psi)
+    ok = np.all(np.abs(atan) <= _LIMIT_ATAN, axis=-1) & np.all(np.abs(acos) <= _LIMIT_ACOS,
+                                                              axis=-1)
+    return np.asarray(ok & coef["q4_ok"][(slice(None),) + (None,) * (psi.ndim - 1)])
 
 
 def feasible_arm_angle_intervals(pose: ArrayLike, gc: tuple[int, int, int],
@@ -316,28 +374,24 @@ def feasible_arm_angle_intervals(pose: ArrayLike, gc: tuple[int, int, int],
         Per pose, an array (K, 2) of intervals (rad), K = 0 when the GC cannot reach it.
     """
     t = _as_poses(pose)
-    coef = arm_angle_coefficients(t, gc)
+    coef = _compact(arm_angle_coefficients(t, gc))
     step = 2.0 * np.pi / n_grid
     grid = -np.pi + step * np.arange(n_grid)
     ok = _feasible(coef, np.broadcast_to(grid, (t.shape[0], n_grid)))
     nxt = np.roll(ok, -1, axis=1)
     rise_i, rise_j = np.nonzero(~ok & nxt)  # infeasible at j, feasible at j+1: a start
     fall_i, fall_j = np.nonzero(ok & ~nxt)  # feasible at j, infeasible at j+1: an end
-
-    def refine(rows: NDArray[np.intp], cols: NDArray[np.intp], rising: bool) -> FloatArray:
-        lo = grid[cols].copy()
-        hi = lo + step
-        sub = {k: v[rows] for k, v in coef.items()}
-        for _ in range(n_bisect):  # bisection steps, vectorised over every boundary
-            mid = 0.5 * (lo + hi)
-            f = _feasible(sub, mid)
-            inside = f if rising else ~f
-            hi = np.where(inside, mid, hi)
-            lo = np.where(inside, lo, mid)
-        return np.asarray(hi if rising else lo, dtype=np.float64)
-
-    starts = refine(rise_i, rise_j, True)
-    ends = refine(fall_i, fall_j, False)
+    # every boundary, starts then ends, refined together: a start has its feasible side up
+    rising = np.concatenate([np.ones(rise_i.size, bool), np.zeros(fall_i.size, bool)])
+    lo = grid[np.concatenate([rise_j, fall_j])]
+    hi = lo + step
+    sub = _take(coef, np.concatenate([rise_i, fall_i]))
+    for _ in range(n_bisect):  # bisection steps, vectorised over every boundary
+        mid = 0.5 * (lo + hi)
+        inside = _feasible(sub, mid) == rising
+        hi = np.where(inside, mid, hi)
+        lo = np.where(inside, lo, mid)
+    starts, ends = hi[:rise_i.size], lo[rise_i.size:]
     out: list[FloatArray] = []
     for i in range(t.shape[0]):  # per pose: pair the sorted boundaries (few per pose)
         s_i, e_i = np.sort(starts[rise_i == i]), np.sort(ends[fall_i == i])
@@ -353,7 +407,8 @@ def feasible_arm_angle_intervals(pose: ArrayLike, gc: tuple[int, int, int],
 def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLike,
                                   margin_rad: float = 0.0, n_grid: int = 360,
                                   n_bisect: int = 16,
-                                  direction: ArrayLike | None = None) -> FloatArray:
+                                  direction: ArrayLike | None = None,
+                                  coef: dict[str, FloatArray] | None = None) -> FloatArray:
     """Per pose, the nearest arm angle of the feasible set shrunk by ``margin_rad``.
 
     ψ itself where it lies at least ``margin_rad`` inside the feasible set; otherwise the
@@ -382,6 +437,8 @@ def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLik
     direction
         Optional, per pose: +1 / −1 searches an infeasible ψ's boundary only upwards /
         downwards (0: the nearest either way); see :func:`project_path_to_feasible_arm_angle`.
+    coef
+        Optional :func:`arm_angle_coefficients` of these poses and GC (not recomputed).
 
     Returns
     -------
@@ -391,66 +448,85 @@ def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLik
     """
     t = _as_poses(pose)
     psi = np.broadcast_to(np.asarray(psi_rad, dtype=np.float64), (t.shape[0],)).copy()
-    coef = arm_angle_coefficients(t, gc)
+    if coef is None:
+        coef = arm_angle_coefficients(t, gc)
+    return _project(_compact(coef), psi, margin_rad, n_grid, n_bisect, direction)
+
+
+def _project(coef: dict[str, FloatArray], psi: FloatArray, margin_rad: float = 0.0,
+             n_grid: int = 360, n_bisect: int = 16, direction: ArrayLike | None = None
+             ) -> FloatArray:
+    """:func:`project_to_feasible_arm_angle` from :func:`_compact` coefficients.
+
+    ``psi`` (N,) is overwritten. Both kinds of moved ψ (near a boundary, beyond it) are
+    bisected together.
+    """
     slack = np.min(Q_LIMIT_RAD - np.abs(_joints_from_coefficients(coef, psi)), axis=-1)
     ok = slack >= 0.0
-
-    def bisect(sub: dict[str, FloatArray], inside: FloatArray, outside: FloatArray
-               ) -> FloatArray:
-        for _ in range(n_bisect):  # vectorised over the poses in ``sub``
-            mid = 0.5 * (inside + outside)
-            f = _feasible(sub, mid)
-            inside, outside = np.where(f, mid, inside), np.where(f, outside, mid)
-        return inside
-
-    def shrink(sub: dict[str, FloatArray], boundary: FloatArray, inward: FloatArray
-               ) -> FloatArray:
-        moved = boundary + inward * margin_rad
-        return np.where(_feasible(sub, moved), moved, boundary)
-
+    # rows to bisect: ``inside`` feasible, ``outside`` not, ``inward`` = sign(inside − outside)
+    rows_list, inside_list, outside_list, inward_list = [], [], [], []
     # feasible, but closer than the margin to a boundary: only where a joint is within
     # NEAR_LIMIT_RAD of its limit (0.25° of ψ moves a joint by less, away from singularities)
     near_limit = ok & (slack < NEAR_LIMIT_RAD)
     if margin_rad > 0.0 and near_limit.any():
         good = np.flatnonzero(near_limit)
-        sub = {k: v[good] for k, v in coef.items()}
+        sub = _take(coef, good)
         below = _feasible(sub, psi[good] - margin_rad)
         above = _feasible(sub, psi[good] + margin_rad)
         near = below != above  # one side infeasible (both: an interval narrower than 2 m)
         if near.any():
             rows = good[near]
-            sub_n = {k: v[near] for k, v in sub.items()}
             outward = np.where(above[near], -1.0, 1.0)  # towards the infeasible side
-            boundary = bisect(sub_n, psi[rows], psi[rows] + outward * margin_rad)
-            psi[rows] = shrink(sub_n, boundary, -outward)
-    if ok.all():
+            rows_list.append(rows)
+            inside_list.append(psi[rows])
+            outside_list.append(psi[rows] + outward * margin_rad)
+            inward_list.append(-outward)
+    found = np.ones(0, dtype=bool)
+    if not ok.all():
+        bad = np.flatnonzero(~ok)
+        sub = _take(coef, bad)
+        step = 2.0 * np.pi / n_grid
+        grid = -np.pi + step * np.arange(n_grid)
+        feasible = _feasible(sub, np.broadcast_to(grid, (bad.size, n_grid)))
+        dist = np.angle(np.exp(1j * (grid[None, :] - psi[bad, None])))
+        if direction is not None:  # a forced search direction: distances up or down, < 2π
+            forced = np.broadcast_to(np.asarray(direction, dtype=np.float64),
+                                     (psi.shape[0],))[bad, None]
+            up = np.mod(grid[None, :] - psi[bad, None], 2.0 * np.pi)
+            dist = np.where(forced > 0, up, np.where(forced < 0, up - 2.0 * np.pi, dist))
+        dist_masked = np.where(feasible, np.abs(dist), np.inf)
+        j = np.argmin(dist_masked, axis=1)
+        index = np.arange(bad.size)
+        d = dist[index, j]
+        found = np.isfinite(dist_masked[index, j])
+        inward = np.sign(d)  # from the wanted ψ towards the feasible point
+        inside = psi[bad] + d  # feasible, continuous with the wanted ψ
+        rows_list.append(bad)
+        inside_list.append(inside)
+        outside_list.append(inside - inward * np.minimum(step, np.abs(d)))
+        inward_list.append(inward)
+    if not rows_list:
         return psi
-    bad = np.flatnonzero(~ok)
-    sub = {k: v[bad] for k, v in coef.items()}
-    step = 2.0 * np.pi / n_grid
-    grid = -np.pi + step * np.arange(n_grid)
-    feasible = _feasible(sub, np.broadcast_to(grid, (bad.size, n_grid)))
-    dist = np.angle(np.exp(1j * (grid[None, :] - psi[bad, None])))
-    if direction is not None:  # a forced search direction: distances up or down, < 2π
-        forced = np.broadcast_to(np.asarray(direction, dtype=np.float64),
-                                 (t.shape[0],))[bad, None]
-        up = np.mod(grid[None, :] - psi[bad, None], 2.0 * np.pi)
-        dist = np.where(forced > 0, up, np.where(forced < 0, up - 2.0 * np.pi, dist))
-    dist_masked = np.where(feasible, np.abs(dist), np.inf)
-    j = np.argmin(dist_masked, axis=1)
-    rows = np.arange(bad.size)
-    d = dist[rows, j]
-    found = np.isfinite(dist_masked[rows, j])
-    inward = np.sign(d)  # from the wanted ψ towards the feasible point
-    inside = psi[bad] + d  # feasible, continuous with the wanted ψ
-    outside = inside - inward * np.minimum(step, np.abs(d))
-    boundary = bisect(sub, inside, outside)
-    psi[bad] = np.where(found, shrink(sub, boundary, inward), np.nan)
+    rows = np.concatenate(rows_list)
+    sub = _take(coef, rows)
+    inside, outside = np.concatenate(inside_list), np.concatenate(outside_list)
+    for _ in range(n_bisect):  # vectorised over every moved pose
+        mid = 0.5 * (inside + outside)
+        f = _feasible(sub, mid)
+        inside, outside = np.where(f, mid, inside), np.where(f, outside, mid)
+    moved = inside + np.concatenate(inward_list) * margin_rad  # margin inside the boundary
+    result = np.where(_feasible(sub, moved), moved, inside)
+    n_found = found.size
+    if n_found:  # the last rows are the infeasible ψ: NaN where no grid point is feasible
+        result[-n_found:] = np.where(found, result[-n_found:], np.nan)
+    psi[rows] = result
     return np.asarray(psi, dtype=np.float64)
 
 
 def project_path_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLike,
-                                       margin_rad: float = 0.0) -> FloatArray:
+                                       margin_rad: float = 0.0,
+                                       coef: dict[str, FloatArray] | None = None
+                                       ) -> FloatArray:
     """:func:`project_to_feasible_arm_angle` along a path, without hopping between intervals.
 
     Sample by sample the nearest boundary can switch from the interval the path left to the
@@ -469,6 +545,8 @@ def project_path_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: 
         Global configuration.
     margin_rad
         Inward margin.
+    coef
+        Optional :func:`arm_angle_coefficients` of these poses and GC (not recomputed).
 
     Returns
     -------
@@ -476,7 +554,8 @@ def project_path_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: 
         Arm angles (rad), shape (N,); NaN where no arm angle is feasible.
     """
     psi = np.asarray(psi_rad, dtype=np.float64).ravel()
-    out = project_to_feasible_arm_angle(pose, psi, gc, margin_rad)
+    compact = _compact(arm_angle_coefficients(pose, gc) if coef is None else coef)
+    out = _project(compact, psi.copy(), margin_rad)
     side = np.sign(np.nan_to_num(out - psi))
     moved = side != 0
     if not moved.any():
@@ -487,6 +566,6 @@ def project_path_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: 
     hop = moved & (side != wanted_side)
     if hop.any():
         rows = np.flatnonzero(hop)
-        out[rows] = project_to_feasible_arm_angle(_as_poses(pose)[rows], psi[rows], gc,
-                                                  margin_rad, direction=wanted_side[rows])
+        out[rows] = _project(_take(compact, rows), psi[rows], margin_rad,
+                             direction=wanted_side[rows])
     return out

@@ -48,18 +48,34 @@ def link_com_heights(q: ArrayLike) -> FloatArray:
 
 
 def _com_heights_from_cos_sin(cos_q: FloatArray, sin_q: FloatArray) -> FloatArray:
-    shape = cos_q.shape[:-1]
-    r0, r1, r2 = np.zeros(shape), np.zeros(shape), np.ones(shape)
-    z_origin = np.zeros(shape)
-    heights = np.empty(cos_q.shape)
-    ca, sa = np.cos(DH_ALPHA_RAD), np.sin(DH_ALPHA_RAD)
-    for i in range(7):  # over the 7 links, vectorised over samples
-        z_origin = z_origin + DH_D_M[i] * r2
-        c, s = cos_q[..., i], sin_q[..., i]
-        a, b = r0 * c + r1 * s, -r0 * s + r1 * c
-        r0, r1, r2 = a, b * ca[i] + r2 * sa[i], -b * sa[i] + r2 * ca[i]
+    return _com_heights([cos_q[..., i] for i in range(7)], [sin_q[..., i] for i in range(7)],
+                        cos_q.shape[:-1])
+
+
+def _com_heights(cos_q: list[FloatArray], sin_q: list[FloatArray], shape: tuple[int, ...]
+                 ) -> FloatArray:
+    """COM heights (..., 7) from per-joint cosines and sines (arrays of ``shape``).
+
+    Link 1 turns about the base z axis: its z row and COM height do not depend on q1, so the
+    propagation starts from link 2 with link 1's constant values (the same floating-point
+    operations as the general step, whose q1 terms are exact zeros).
+    """
+    ca, sa = _COS_ALPHA, _SIN_ALPHA
+    heights = np.empty((*shape, 7))
+    com = LINK_COM_M[0]
+    r0, r1, r2 = 0.0, float(sa[0]), float(ca[0])  # z row of R_01
+    z_origin: FloatArray | float = float(DH_D_M[0])
+    heights[..., 0] = z_origin + r0 * com[0] + r1 * com[1] + r2 * com[2]
+    r0_: FloatArray | float = r0
+    r1_: FloatArray | float = r1
+    r2_: FloatArray | float = r2
+    for i in range(1, 7):  # over links 2–7, vectorised over samples
+        z_origin = z_origin + DH_D_M[i] * r2_
+        c, s = cos_q[i], sin_q[i]
+        a, b = r0_ * c + r1_ * s, -r0_ * s + r1_ * c
+        r0_, r1_, r2_ = a, b * ca[i] + r2_ * sa[i], -b * sa[i] + r2_ * ca[i]
         com = LINK_COM_M[i]
-        heights[..., i] = z_origin + r0 * com[0] + r1 * com[1] + r2 * com[2]
+        heights[..., i] = z_origin + r0_ * com[0] + r1_ * com[1] + r2_ * com[2]
     return heights
 
 
@@ -69,6 +85,20 @@ def potential_energy_j(q: ArrayLike) -> FloatArray:
 
 
 _COS_LIMIT = np.cos(Q_LIMIT_RAD)  # |q| ≤ limit ⟺ cos q ≥ cos(limit), every limit being < π
+_COS_ALPHA, _SIN_ALPHA = np.cos(DH_ALPHA_RAD), np.sin(DH_ALPHA_RAD)
+#: The entries of R_03 (0) and R_47 (1) the energy needs: R03[0,1], [1,1], [2,0], [2,1],
+#: [2,2]; R47[0,2], [1,2], [2,0], [2,1], [2,2].
+_WHICH = np.array([0, 0, 0, 0, 0, 1, 1, 1, 1, 1])
+_ROWS = np.array([0, 1, 2, 2, 2, 0, 1, 2, 2, 2])
+_COLS = np.array([1, 1, 0, 1, 2, 2, 2, 0, 1, 2])
+
+
+def _energy_terms(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
+    """Per-pose parts of :func:`_energy_at_arm_angles`, computed once per pose set."""
+    m = np.stack([np.stack([coef[a], coef[b]], 1)
+                  for a, b in (("As", "Aw"), ("Bs", "Bw"), ("Cs", "Cw"))], 1)
+    return {"K": m[:, :, _WHICH, _ROWS, _COLS], "gc2": coef["gc"][:, 0],
+            "gc6": coef["gc"][:, 2], "cos4": np.cos(coef["q4"]), "sin4": np.sin(coef["q4"])}
 
 
 def _energy_at_arm_angles(coef: dict[str, FloatArray], psi: FloatArray) -> FloatArray:
@@ -76,36 +106,38 @@ def _energy_at_arm_angles(coef: dict[str, FloatArray], psi: FloatArray) -> Float
 
     The joints' cosines and sines come straight from Shimizu's R_03(ψ), R_47(ψ) (e.g.
     cos q1 = GC2·R03[0,1]/|sin q2|), so no angle is computed: same values as
-    ``potential_energy_j(inverse_kinematics(...))`` at a fraction of the cost.
+    ``potential_energy_j(inverse_kinematics(...))`` at a fraction of the cost. ``coef``:
+    :func:`~pipeline.planner.ik.arm_angle_coefficients` (or its :func:`_energy_terms`).
     """
+    terms = coef if "cos4" in coef else _energy_terms(coef)
     extra = (slice(None),) + (None,) * (psi.ndim - 1)
-    sp, cp = np.sin(psi)[..., None], np.cos(psi)[..., None]
-    # only the entries used: R03[0,1], [1,1], [2,0], [2,1], [2,2]; R47[0,2], [1,2], [2,0],
-    # [2,1], [2,2]
-    rows, cols = np.array([0, 1, 2, 2, 2]), np.array([1, 1, 0, 1, 2])
-    rows_w, cols_w = np.array([0, 1, 2, 2, 2]), np.array([2, 2, 0, 1, 2])
-    r03 = (coef["As"][:, rows, cols][extra] * sp + coef["Bs"][:, rows, cols][extra] * cp
-           + coef["Cs"][:, rows, cols][extra])
-    r47 = (coef["Aw"][:, rows_w, cols_w][extra] * sp + coef["Bw"][:, rows_w, cols_w][extra] * cp
-           + coef["Cw"][:, rows_w, cols_w][extra])
-    gc2, gc6 = coef["gc"][:, 0][extra], coef["gc"][:, 2][extra]
-    c2 = np.clip(r03[..., 3], -1.0, 1.0)
+    k = terms["K"][extra]
+    r = k[..., 0, :] * np.sin(psi)[..., None] + k[..., 1, :] * np.cos(psi)[..., None] \
+        + k[..., 2, :]
+    gc2, gc6 = terms["gc2"][extra], terms["gc6"][extra]
+    c2 = np.clip(r[..., 3], -1.0, 1.0)
     n2 = np.maximum(np.sqrt(1.0 - c2 * c2), 1e-12)
-    c6 = np.clip(r47[..., 4], -1.0, 1.0)
+    c6 = np.clip(r[..., 9], -1.0, 1.0)
     n6 = np.maximum(np.sqrt(1.0 - c6 * c6), 1e-12)
-    q4 = np.broadcast_to(coef["q4"][extra], c2.shape)
-    cos_q = np.stack([gc2 * r03[..., 0] / n2, c2, -gc2 * r03[..., 2] / n2, np.cos(q4),
-                      gc6 * r47[..., 0] / n6, c6, -gc6 * r47[..., 2] / n6], axis=-1)
-    sin_q = np.stack([gc2 * r03[..., 1] / n2, gc2 * n2, -gc2 * r03[..., 4] / n2,
-                      np.sin(q4), gc6 * r47[..., 1] / n6, gc6 * n6,
-                      gc6 * r47[..., 3] / n6], axis=-1)
-    energy = GRAVITY_MPS2 * _com_heights_from_cos_sin(cos_q, sin_q) @ LINK_MASS_KG
-    return np.where(np.all(cos_q >= _COS_LIMIT, axis=-1), energy, np.inf)
+    shape = c2.shape
+    cos4 = np.broadcast_to(terms["cos4"][extra], shape)
+    sin4 = np.broadcast_to(terms["sin4"][extra], shape)
+    cos_q = [gc2 * r[..., 0] / n2, c2, -gc2 * r[..., 2] / n2, cos4, gc6 * r[..., 5] / n6, c6,
+             -gc6 * r[..., 7] / n6]
+    sin_q = [gc2 * r[..., 1] / n2, gc2 * n2, -gc2 * r[..., 4] / n2, sin4,
+             gc6 * r[..., 6] / n6, gc6 * n6, gc6 * r[..., 8] / n6]
+    energy = GRAVITY_MPS2 * _com_heights(cos_q, sin_q, shape) @ LINK_MASS_KG
+    feasible = cos_q[0] >= _COS_LIMIT[0]
+    for i in (1, 2, 4, 5, 6):
+        feasible &= cos_q[i] >= _COS_LIMIT[i]
+    feasible &= (terms["cos4"] >= _COS_LIMIT[3])[extra]
+    return np.where(feasible, energy, np.inf)
 
 
 def minimum_energy_arm_angle(pose: ArrayLike, gc: GcLike, n_grid: int = 48,
                              n_refine: int = 6, psi_guess_rad: ArrayLike | None = None,
-                             initial_step_rad: float | None = None
+                             initial_step_rad: float | None = None,
+                             coef: dict[str, FloatArray] | None = None
                              ) -> tuple[FloatArray, FloatArray]:
     """Per pose, the feasible arm angle ψ (rad) of least potential energy.
 
@@ -129,6 +161,8 @@ def minimum_energy_arm_angle(pose: ArrayLike, gc: GcLike, n_grid: int = 48,
     initial_step_rad
         First refinement spacing h (default a quarter of the grid step); smaller for a
         guess known to be close.
+    coef
+        Optional :func:`~pipeline.planner.ik.arm_angle_coefficients` of these poses and GC.
 
     Returns
     -------
@@ -136,12 +170,12 @@ def minimum_energy_arm_angle(pose: ArrayLike, gc: GcLike, n_grid: int = 48,
         Shape (N,) each; NaN / +∞ where no ψ on the grid is feasible.
     """
     t = np.asarray(pose, dtype=np.float64).reshape(-1, 4, 4)
-    coef = arm_angle_coefficients(t, gc)
+    terms = _energy_terms(arm_angle_coefficients(t, gc) if coef is None else coef)
     step = 2.0 * np.pi / n_grid
     grid = -np.pi + step * np.arange(n_grid)
 
     def energy(psi: FloatArray) -> FloatArray:
-        return _energy_at_arm_angles(coef, psi)
+        return _energy_at_arm_angles(terms, psi)
 
     rows = np.arange(t.shape[0])
     if psi_guess_rad is None:
@@ -174,9 +208,12 @@ def minimum_energy_arm_angle(pose: ArrayLike, gc: GcLike, n_grid: int = 48,
     return np.asarray(best_psi, dtype=np.float64), np.asarray(best_e, dtype=np.float64)
 
 
-def energy_on_arm_angle_grid(pose: ArrayLike, gc: GcLike, n_grid: int = 48
+def energy_on_arm_angle_grid(pose: ArrayLike, gc: GcLike, n_grid: int = 48,
+                             coef: dict[str, FloatArray] | None = None
                              ) -> tuple[FloatArray, FloatArray]:
     """Potential energy (J) of every pose × every ψ of a uniform grid over [−π, π).
+
+    ``coef``: optional :func:`~pipeline.planner.ik.arm_angle_coefficients` of these poses.
 
     Returns
     -------
@@ -184,7 +221,8 @@ def energy_on_arm_angle_grid(pose: ArrayLike, gc: GcLike, n_grid: int = 48
         Shapes (M,) and (N, M); +∞ where a joint leaves its limits.
     """
     t = np.asarray(pose, dtype=np.float64).reshape(-1, 4, 4)
-    coef = arm_angle_coefficients(t, gc)
+    if coef is None:
+        coef = arm_angle_coefficients(t, gc)
     grid = -np.pi + 2.0 * np.pi / n_grid * np.arange(n_grid)
     energy = _energy_at_arm_angles(coef, np.broadcast_to(grid, (t.shape[0], n_grid)))
     return np.asarray(grid, dtype=np.float64), np.asarray(energy, dtype=np.float64)
@@ -213,15 +251,20 @@ def track_local_minimum(energy_j: FloatArray) -> NDArray[np.intp]:
     finite = np.isfinite(energy_j)
     local = finite & (energy_j <= np.roll(energy_j, 1, axis=1)) & (
         energy_j <= np.roll(energy_j, -1, axis=1))
+    rows, cols = np.nonzero(local)
+    local_cols = np.split(cols, np.searchsorted(rows, np.arange(1, n)))  # per pose
+    best: list[int] = np.argmin(energy_j, axis=1).tolist()
+    has_finite: list[bool] = np.any(finite, axis=1).tolist()
     out = np.full(n, -1, dtype=np.intp)
-    previous = int(np.argmin(energy_j[0])) if finite[0].any() else -1
+    previous = best[0] if has_finite[0] else -1
     out[0] = previous
+    half = m // 2
     for i in range(1, n):  # over the coarse poses only
-        candidates = np.flatnonzero(local[i])
-        if candidates.size == 0 or previous < 0:
-            previous = int(np.argmin(energy_j[i])) if finite[i].any() else -1
-        else:
-            gap = np.abs((candidates - previous + m // 2) % m - m // 2)
-            previous = int(candidates[np.argmin(gap)])
+        candidates: list[int] = local_cols[i].tolist()
+        if not candidates or previous < 0:
+            previous = best[i] if has_finite[i] else -1
+        else:  # the nearest around the circle, the first of equals (as argmin)
+            gaps = [abs((c - previous + half) % m - half) for c in candidates]
+            previous = candidates[gaps.index(min(gaps))]
         out[i] = previous
     return out

@@ -33,6 +33,7 @@ from pipeline.model.io import SCHEMA_VERSION
 from pipeline.planner.ik import (
     GLOBAL_CONFIGURATIONS,
     arm_angle,
+    arm_angle_coefficients,
     arm_angle_from_swivel,
     elbow_joint_rad,
     global_configuration,
@@ -397,8 +398,9 @@ def static_posture_candidates(poses: FloatArray, phi_wanted_rad: FloatArray,
     gcs = np.repeat(np.asarray(GLOBAL_CONFIGURATIONS), poses.shape[0], axis=0)
     poses_all = np.tile(poses, (n_gc, 1, 1))  # every GC × every pose in one batch
     wanted = np.tile(phi_wanted_rad, n_gc)
-    psi_wanted = arm_angle_from_swivel(wanted, poses_all, gcs[:, 1])
-    psi = project_to_feasible_arm_angle(poses_all, psi_wanted, gcs, margin_rad)
+    coef = arm_angle_coefficients(poses_all, gcs)
+    psi_wanted = arm_angle_from_swivel(wanted, poses_all, gcs[:, 1], coef)
+    psi = project_to_feasible_arm_angle(poses_all, psi_wanted, gcs, margin_rad, coef=coef)
     phi = (wanted + _wrap(psi - psi_wanted)).reshape(n_gc, -1)
     out = []
     for k, gc in enumerate(GLOBAL_CONFIGURATIONS):
@@ -758,25 +760,27 @@ def _sample_motion(req: _Request, timing: _Timing, postures: StaticPostures | No
         gc = postures.gc
         phi = swivel_profile(t_s, postures.phi_rad[0], postures.phi_rad[2],
                              timing.phi_onset_s, timing.phi_duration_s)
-        psi_wanted = arm_angle_from_swivel(phi, poses, gc[1])
-        psi = project_path_to_feasible_arm_angle(poses, psi_wanted, gc, req.margin_rad)
+        coef = arm_angle_coefficients(poses, gc)  # once for Φ°, the projection and the IK
+        psi_wanted = arm_angle_from_swivel(phi, poses, gc[1], coef)
+        psi = project_path_to_feasible_arm_angle(poses, psi_wanted, gc, req.margin_rad, coef)
         if not np.all(np.isfinite(psi)):
             i = int(np.flatnonzero(~np.isfinite(psi))[0])
             raise PlanningError(f"GC {gc}: no arm angle is feasible at sample {i}")
-        q = inverse_kinematics(poses, psi, gc)
+        q = inverse_kinematics(poses, psi, gc, coef=coef)
         projected_rad = float(np.max(np.abs(_wrap(psi - psi_wanted))))
     elif mtpe_previous is not None:
         gc, progress, psi_previous = mtpe_previous
         guess = np.interp(t_s / timing.duration_s, progress, psi_previous)
         # the same path re-timed: the interpolated optimum is already within ~1e-6 rad
+        coef = arm_angle_coefficients(poses, gc)
         psi, _ = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess, n_refine=3,
-                                          initial_step_rad=1e-4)
+                                          initial_step_rad=1e-4, coef=coef)
         lost = ~np.isfinite(psi)  # a guess just outside a limit: the wider search
         if lost.any():
             psi[lost], _ = minimum_energy_arm_angle(poses[lost], gc, psi_guess_rad=guess[lost])
         if not np.all(np.isfinite(psi)):
             raise PlanningError(f"MTPE: GC {gc} has no feasible arm angle after re-timing")
-        q = inverse_kinematics(poses, psi, gc)
+        q = inverse_kinematics(poses, psi, gc, coef=coef)
     else:
         q, gc = _minimum_energy_joints(poses, 1.0 / req.rate_hz)
     if not np.all(np.isfinite(q)):
@@ -809,16 +813,22 @@ def _minimum_energy_joints(poses: FloatArray, dt_s: float,
                                        poses.shape[0] - 1))
     coarse = poses[coarse_index]
     n_c = coarse.shape[0]
-    grid, energy_all = energy_on_arm_angle_grid(  # every GC × the subsample in one batch
-        np.tile(coarse, (len(gcs), 1, 1)), np.repeat(np.asarray(gcs), n_c, axis=0))
+    coarse_all = np.tile(coarse, (len(gcs), 1, 1))  # every GC × the subsample in one batch
+    gc_rows = np.repeat(np.asarray(gcs), n_c, axis=0)
+    coef_all = arm_angle_coefficients(coarse_all, gc_rows)
+    grid, energy_all = energy_on_arm_angle_grid(coarse_all, gc_rows, coef=coef_all)
+    index_all = np.concatenate([track_local_minimum(energy_all[k * n_c:(k + 1) * n_c])
+                                for k in range(len(gcs))])
+    q_all = inverse_kinematics(coarse_all, grid[index_all], gcs[0], check_limits=False,
+                               coef=coef_all)  # each GC's rows in its own GC
     ranked = []
     for k, gc in enumerate(gcs):  # compare the GCs on the subsample, then solve in full
         energy_k = energy_all[k * n_c:(k + 1) * n_c]
-        index = track_local_minimum(energy_k)
+        index = index_all[k * n_c:(k + 1) * n_c]
         if np.any(index < 0):
             continue
         psi = grid[index]
-        q = inverse_kinematics(coarse, psi, gc, check_limits=False)
+        q = q_all[k * n_c:(k + 1) * n_c]
         speed = (np.abs(np.diff(q, axis=0)) / (dt_s * np.diff(coarse_index)[:, None])
                  if n_c > 1 else np.zeros((1, 7)))
         energy = energy_k[np.arange(n_c), index]
@@ -827,10 +837,11 @@ def _minimum_energy_joints(poses: FloatArray, dt_s: float,
     fallback: tuple[float, FloatArray, tuple[int, int, int]] | None = None
     for _, gc, psi_coarse in sorted(ranked, key=lambda r: r[0]):
         guess = np.interp(np.arange(poses.shape[0]), coarse_index, np.unwrap(psi_coarse))
-        psi, energy = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess)
+        coef = arm_angle_coefficients(poses, gc)
+        psi, energy = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess, coef=coef)
         if not np.all(np.isfinite(energy)):
             continue
-        q = inverse_kinematics(poses, psi, gc, check_limits=True)
+        q = inverse_kinematics(poses, psi, gc, check_limits=True, coef=coef)
         ratio = float(np.max(np.abs(np.gradient(q, dt_s, axis=0)) / QD_LIMIT_RADPS))
         if ratio <= MAX_STRETCH_FACTOR_MTPE / 1.05:
             _check_continuous(q, gc)
