@@ -48,35 +48,46 @@ def link_com_heights(q: ArrayLike) -> FloatArray:
 
 
 def _com_heights_from_cos_sin(cos_q: FloatArray, sin_q: FloatArray) -> FloatArray:
-    return _com_heights([cos_q[..., i] for i in range(7)], [sin_q[..., i] for i in range(7)],
-                        cos_q.shape[:-1])
+    return _com_heights([cos_q[..., i] for i in range(1, 6)],
+                        [sin_q[..., i] for i in range(1, 6)], cos_q.shape[:-1])
 
 
 def _com_heights(cos_q: list[FloatArray], sin_q: list[FloatArray], shape: tuple[int, ...]
                  ) -> FloatArray:
-    """COM heights (..., 7) from per-joint cosines and sines (arrays of ``shape``).
+    """COM heights (..., 7) from the cosines and sines of q2 … q6 (arrays of ``shape``).
 
-    Link 1 turns about the base z axis: its z row and COM height do not depend on q1, so the
-    propagation starts from link 2 with link 1's constant values (the same floating-point
-    operations as the general step, whose q1 terms are exact zeros).
+    Only the third row of each ``R_{0,i}`` is propagated (``row_i = row_{i-1} Rz(q_i)
+    Rx(α_i)``). q1 and q7 do not change a height: joint 1 turns about the base z axis and
+    link 7's centre lies on its own z axis, with α7 = 0. Terms with a zero factor (d_i = 0,
+    a zero COM coordinate, the q1 and q7 terms) are left out: they add exact zeros, so the
+    values are those of the full propagation.
     """
     ca, sa = _COS_ALPHA, _SIN_ALPHA
     heights = np.empty((*shape, 7))
-    com = LINK_COM_M[0]
-    r0, r1, r2 = 0.0, float(sa[0]), float(ca[0])  # z row of R_01
-    z_origin: FloatArray | float = float(DH_D_M[0])
-    heights[..., 0] = z_origin + r0 * com[0] + r1 * com[1] + r2 * com[2]
-    r0_: FloatArray | float = r0
-    r1_: FloatArray | float = r1
-    r2_: FloatArray | float = r2
-    for i in range(1, 7):  # over links 2–7, vectorised over samples
-        z_origin = z_origin + DH_D_M[i] * r2_
-        c, s = cos_q[i], sin_q[i]
-        a, b = r0_ * c + r1_ * s, -r0_ * s + r1_ * c
-        r0_, r1_, r2_ = a, b * ca[i] + r2_ * sa[i], -b * sa[i] + r2_ * ca[i]
-        com = LINK_COM_M[i]
-        heights[..., i] = z_origin + r0_ * com[0] + r1_ * com[1] + r2_ * com[2]
+    r0: FloatArray | float = 0.0  # z row of R_01
+    r1: FloatArray | float = float(sa[0])
+    r2: FloatArray | float = float(ca[0])
+    z: FloatArray | float = float(DH_D_M[0])
+    heights[..., 0] = _com_height(z, (r0, r1, r2), LINK_COM_M[0])
+    for i in range(1, 6):  # links 2–6, vectorised over samples
+        if DH_D_M[i]:
+            z = z + DH_D_M[i] * r2
+        c, s = cos_q[i - 1], sin_q[i - 1]
+        a, b = r0 * c + r1 * s, -r0 * s + r1 * c
+        r0, r1, r2 = a, b * ca[i] + r2 * sa[i], -b * sa[i] + r2 * ca[i]
+        heights[..., i] = _com_height(z, (r0, r1, r2), LINK_COM_M[i])
+    z = z + DH_D_M[6] * r2  # link 7: α7 = 0 keeps the z row's third entry, COM on z7
+    heights[..., 6] = z + r2 * LINK_COM_M[6, 2]
     return heights
+
+
+def _com_height(z: FloatArray | float, row: tuple[FloatArray | float, ...],
+                com: FloatArray) -> FloatArray | float:
+    """Height ``z + row · com`` (m), summed in that order, without com's zero coordinates."""
+    for r, c in zip(row, com, strict=True):
+        if c:
+            z = z + r * c
+    return z
 
 
 def potential_energy_j(q: ArrayLike) -> FloatArray:
@@ -124,9 +135,8 @@ def _energy_at_arm_angles(coef: dict[str, FloatArray], psi: FloatArray) -> Float
     sin4 = np.broadcast_to(terms["sin4"][extra], shape)
     cos_q = [gc2 * r[..., 0] / n2, c2, -gc2 * r[..., 2] / n2, cos4, gc6 * r[..., 5] / n6, c6,
              -gc6 * r[..., 7] / n6]
-    sin_q = [gc2 * r[..., 1] / n2, gc2 * n2, -gc2 * r[..., 4] / n2, sin4,
-             gc6 * r[..., 6] / n6, gc6 * n6, gc6 * r[..., 8] / n6]
-    energy = GRAVITY_MPS2 * _com_heights(cos_q, sin_q, shape) @ LINK_MASS_KG
+    sin_q = [gc2 * n2, -gc2 * r[..., 4] / n2, sin4, gc6 * r[..., 6] / n6, gc6 * n6]  # q2–q6
+    energy = GRAVITY_MPS2 * _com_heights(cos_q[1:6], sin_q, shape) @ LINK_MASS_KG
     feasible = cos_q[0] >= _COS_LIMIT[0]
     for i in (1, 2, 4, 5, 6):
         feasible &= cos_q[i] >= _COS_LIMIT[i]
@@ -233,38 +243,37 @@ def track_local_minimum(energy_j: FloatArray) -> NDArray[np.intp]:
 
     The first pose takes its global minimum; each later pose the local minimum (a finite
     grid value not above its two neighbours) nearest, around the circle, to the previous
-    one. A per-sample global minimum jumps between basins whose energies cross (the iiwa's
-    energy is nearly flat in ψ); the followed one only jumps when its basin disappears.
-    Loops over the (few) poses of a coarse subsample, vectorised over the grid.
+    one (the lowest index of equally near ones). A per-sample global minimum jumps between
+    basins whose energies cross (the iiwa's energy is nearly flat in ψ); the followed one
+    only jumps when its basin disappears. Loops over the (few) poses of a coarse subsample,
+    vectorised over the grid and over paths.
 
     Parameters
     ----------
     energy_j
-        Energies on a ψ grid, shape (N, M), +∞ where infeasible.
+        Energies on a ψ grid, shape (N, M) or, for G paths at once, (G, N, M); +∞ where
+        infeasible.
 
     Returns
     -------
     ndarray
-        Indices (N,) into the grid, −1 where a pose has no feasible ψ.
+        Indices (N,) or (G, N) into the grid, −1 where a pose has no feasible ψ.
     """
-    n, m = energy_j.shape
-    finite = np.isfinite(energy_j)
-    local = finite & (energy_j <= np.roll(energy_j, 1, axis=1)) & (
-        energy_j <= np.roll(energy_j, -1, axis=1))
-    rows, cols = np.nonzero(local)
-    local_cols = np.split(cols, np.searchsorted(rows, np.arange(1, n)))  # per pose
-    best: list[int] = np.argmin(energy_j, axis=1).tolist()
-    has_finite: list[bool] = np.any(finite, axis=1).tolist()
-    out = np.full(n, -1, dtype=np.intp)
-    previous = best[0] if has_finite[0] else -1
-    out[0] = previous
-    half = m // 2
+    e = energy_j if energy_j.ndim == 3 else energy_j[None]
+    g, n, m = e.shape
+    finite = np.isfinite(e)
+    local = finite & (e <= np.roll(e, 1, axis=2)) & (e <= np.roll(e, -1, axis=2))
+    has_local = np.asarray(local.any(axis=2), dtype=bool)
+    best = np.where(finite.any(axis=2), np.argmin(e, axis=2), -1)  # (G, N)
+    index = np.arange(m)
+    gap = np.abs((index[None, :] - index[:, None] + m // 2) % m - m // 2)  # circular (M, M)
+    out = np.empty((g, n), dtype=np.intp)
+    previous = best[:, 0]
+    out[:, 0] = previous
+    paths = np.arange(g)
     for i in range(1, n):  # over the coarse poses only
-        candidates: list[int] = local_cols[i].tolist()
-        if not candidates or previous < 0:
-            previous = best[i] if has_finite[i] else -1
-        else:  # the nearest around the circle, the first of equals (as argmin)
-            gaps = [abs((c - previous + half) % m - half) for c in candidates]
-            previous = candidates[gaps.index(min(gaps))]
-        out[i] = previous
-    return out
+        nearest = np.argmin(np.where(local[:, i], gap[previous], m), axis=1)
+        follow = has_local[:, i] & (previous >= 0)
+        previous = np.where(follow, nearest, best[paths, i])
+        out[:, i] = previous
+    return out if energy_j.ndim == 3 else out[0]

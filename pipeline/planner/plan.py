@@ -817,8 +817,7 @@ def _minimum_energy_joints(poses: FloatArray, dt_s: float,
     gc_rows = np.repeat(np.asarray(gcs), n_c, axis=0)
     coef_all = arm_angle_coefficients(coarse_all, gc_rows)
     grid, energy_all = energy_on_arm_angle_grid(coarse_all, gc_rows, coef=coef_all)
-    index_all = np.concatenate([track_local_minimum(energy_all[k * n_c:(k + 1) * n_c])
-                                for k in range(len(gcs))])
+    index_all = track_local_minimum(energy_all.reshape(len(gcs), n_c, -1)).ravel()
     q_all = inverse_kinematics(coarse_all, grid[index_all], gcs[0], check_limits=False,
                                coef=coef_all)  # each GC's rows in its own GC
     ranked = []
