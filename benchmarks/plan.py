@@ -10,6 +10,7 @@ squares, C++) and ikpy (scipy optimisation), each warm-started from the previous
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -100,7 +101,8 @@ def main() -> None:
     for _ in range(3):  # the rate that gives N_SAMPLES samples (the stretch depends on it)
         first = plan_motion(model, "delivery", START, TARGET, rate_hz=rate_hz)
         rate_hz *= (N_SAMPLES - 1) / (first.t_s.size - 1)
-    print(f"pose pair: {START} -> {TARGET}, rate {rate_hz:.2f} Hz")
+    print(f"pose pair: {START} -> {TARGET}, rate {rate_hz:.2f} Hz, load average "
+          f"{os.getloadavg()[0]:.2f} (1 min)")
     for method in ("hmp", "mtpe"):
         med, best, motion = timed(lambda m=method: plan_motion(model, "delivery", START, TARGET,
                                                                method=m, rate_hz=rate_hz),

@@ -157,8 +157,9 @@ def arm_angle_coefficients(pose: ArrayLike, gc: GcLike) -> dict[str, FloatArray]
     -------
     dict
         ``As, Bs, Cs, Aw, Bw, Cw`` (N, 3, 3), ``q4`` (N,), ``u`` (N, 3) unit SW, ``S``, ``W``,
-        ``gc`` (N, 3) and ``R_ref`` (N, 3, 3) = ``R_03°``. Pass it as ``coef`` to the
-        functions below to reuse it for the same poses and GC.
+        ``gc`` (N, 3), ``R_ref`` (N, 3, 3) = ``R_03°``, and the entries the joints are read
+        from (``K``, signs). Pass it as ``coef`` to the functions below to reuse it for the
+        same poses and GC.
     """
     t = _as_poses(pose)
     gcs = _gc_rows(gc, t.shape[0])
@@ -174,8 +175,10 @@ def arm_angle_coefficients(pose: ArrayLike, gc: GcLike) -> dict[str, FloatArray]
     r34_t = np.swapaxes(_r34(q4), -1, -2)
     r07 = t[:, :3, :3]
     a_w, b_w, c_w = (r34_t @ np.swapaxes(m, -1, -2) @ r07 for m in (a_s, b_s, c_s))
-    return {"As": a_s, "Bs": b_s, "Cs": c_s, "Aw": a_w, "Bw": b_w, "Cw": c_w, "q4": q4,
+    coef = {"As": a_s, "Bs": b_s, "Cs": c_s, "Aw": a_w, "Bw": b_w, "Cw": c_w, "q4": q4,
             "u": u, "S": s, "W": w, "gc": gcs.astype(np.float64), "R_ref": r_ref}
+    coef.update(_compact_entries(coef))
+    return coef
 
 
 #: The entries of R_03 (0) and R_47 (1) the joints are read from: the atan2 numerators of
@@ -188,18 +191,28 @@ _COLS = np.array([1, 2, 2, 1, 1, 0, 2, 0, 1, 2])
 _LIMIT_ATAN, _LIMIT_ACOS = Q_LIMIT_RAD[[0, 2, 4, 6]], Q_LIMIT_RAD[[1, 5]]
 
 
-def _compact(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
-    """The 10 entries the joints need, A/B/C stacked ``K`` (N, 3, 10), and signs (N, 4), (N, 2).
+_COMPACT_KEYS = ("K0", "K1", "K2", "acos_sign", "q4", "q4_ok")
 
-    ``K[:, 0] sin ψ + K[:, 1] cos ψ + K[:, 2]`` are those entries of R_03, R_47; the signs
-    multiply the atan2 arguments and the arccos results (exactly: they are ±1).
+
+def _compact(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
+    """The part of :func:`arm_angle_coefficients` the joints are computed from."""
+    return {k: coef[k] for k in _COMPACT_KEYS}
+
+
+def _compact_entries(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
+    """The 10 entries the joints need, ``K0, K1, K2`` (N, 10), and signs (N, 2).
+
+    ``K0 sin ψ + K1 cos ψ + K2`` are those entries of R_03, R_47 with the GC signs of the
+    atan2 arguments already applied (exact: they are ±1); ``acos_sign`` multiplies the
+    arccos results.
     """
     m = np.stack([np.stack([coef[a], coef[b]], 1)
                   for a, b in (("As", "Aw"), ("Bs", "Bw"), ("Cs", "Cw"))], 1)
     gc2, gc6 = coef["gc"][:, 0:1], coef["gc"][:, 2:3]
-    return {"K": m[:, :, _WHICH, _ROWS, _COLS],
-            "num_sign": np.concatenate([gc2, -gc2, gc6, gc6], axis=1),
-            "den_sign": np.concatenate([gc2, -gc2, gc6, -gc6], axis=1),
+    atan_sign = np.concatenate([gc2, -gc2, gc6, gc6, gc2, -gc2, gc6, -gc6], axis=1)
+    k = m[:, :, _WHICH, _ROWS, _COLS]
+    k[:, :, :8] *= atan_sign[:, None, :]
+    return {"K0": k[:, 0].copy(), "K1": k[:, 1].copy(), "K2": k[:, 2].copy(),
             "acos_sign": np.concatenate([gc2, gc6], axis=1),
             "q4": coef["q4"], "q4_ok": np.abs(coef["q4"]) <= Q_LIMIT_RAD[3]}
 
@@ -210,15 +223,21 @@ def _take(compact: dict[str, FloatArray], rows: NDArray[np.intp] | NDArray[np.bo
     return {k: v[rows] for k, v in compact.items()}
 
 
+def _entries(compact: dict[str, FloatArray], psi: FloatArray,
+             trig: tuple[FloatArray, FloatArray] | None = None) -> FloatArray:
+    """The 10 signed entries (..., 10) at ψ (N,) or (N, M); ``trig`` = sin ψ, cos ψ if known."""
+    extra = (slice(None),) + (None,) * (psi.ndim - 1)
+    sin, cos = (np.sin(psi), np.cos(psi)) if trig is None else trig
+    return np.asarray(compact["K0"][extra] * sin[..., None] + compact["K1"][extra]
+                      * cos[..., None] + compact["K2"][extra])
+
+
 def _joint_parts(compact: dict[str, FloatArray], psi: FloatArray
                  ) -> tuple[FloatArray, FloatArray]:
     """(q1, q3, q5, q7) and (q2, q6) for ψ (N,) or (N, M), shapes (..., 4) and (..., 2)."""
+    r = _entries(compact, psi)
+    atan = np.arctan2(r[..., 0:4], r[..., 4:8])
     extra = (slice(None),) + (None,) * (psi.ndim - 1)
-    k = compact["K"][extra]
-    r = k[..., 0, :] * np.sin(psi)[..., None] + k[..., 1, :] * np.cos(psi)[..., None] \
-        + k[..., 2, :]
-    atan = np.arctan2(compact["num_sign"][extra] * r[..., 0:4],
-                      compact["den_sign"][extra] * r[..., 4:8])
     acos = compact["acos_sign"][extra] * np.arccos(np.clip(r[..., 8:10], -1.0, 1.0))
     return atan, acos
 
@@ -339,12 +358,21 @@ def swivel_from_joints(q: ArrayLike) -> FloatArray:
     return swivel_angle(pts["S"], pts["E"], pts["W"], UP)
 
 
-def _feasible(coef: dict[str, FloatArray], psi: FloatArray) -> NDArray[np.bool_]:
-    """Whether every joint at ψ (N,) or (N, M) is inside its limit; ``coef`` compact."""
-    atan, acos = _joint_parts(coef, psi)
-    ok = np.all(np.abs(atan) <= _LIMIT_ATAN, axis=-1) & np.all(np.abs(acos) <= _LIMIT_ACOS,
-                                                              axis=-1)
+def _feasible(coef: dict[str, FloatArray], psi: FloatArray,
+              trig: tuple[FloatArray, FloatArray] | None = None) -> NDArray[np.bool_]:
+    """Whether every joint at ψ (N,) or (N, M) is inside its limit; ``coef`` compact.
+
+    The same test as on :func:`_joints_from_coefficients`: |GC · arccos x| = arccos x.
+    """
+    r = _entries(coef, psi, trig)
+    ok = np.all(np.abs(np.arctan2(r[..., 0:4], r[..., 4:8])) <= _LIMIT_ATAN, axis=-1)
+    ok &= np.all(np.arccos(np.clip(r[..., 8:10], -1.0, 1.0)) <= _LIMIT_ACOS, axis=-1)
     return np.asarray(ok & coef["q4_ok"][(slice(None),) + (None,) * (psi.ndim - 1)])
+
+
+def _grid_trig(grid: NDArray[np.floating]) -> tuple[FloatArray, FloatArray]:
+    """The sines and cosines of a ψ grid (M,), shaped (1, M) to broadcast over poses."""
+    return np.sin(grid)[None, :], np.cos(grid)[None, :]
 
 
 def feasible_arm_angle_intervals(pose: ArrayLike, gc: tuple[int, int, int],
@@ -377,7 +405,7 @@ def feasible_arm_angle_intervals(pose: ArrayLike, gc: tuple[int, int, int],
     coef = _compact(arm_angle_coefficients(t, gc))
     step = 2.0 * np.pi / n_grid
     grid = -np.pi + step * np.arange(n_grid)
-    ok = _feasible(coef, np.broadcast_to(grid, (t.shape[0], n_grid)))
+    ok = _feasible(coef, np.broadcast_to(grid, (t.shape[0], n_grid)), _grid_trig(grid))
     nxt = np.roll(ok, -1, axis=1)
     rise_i, rise_j = np.nonzero(~ok & nxt)  # infeasible at j, feasible at j+1: a start
     fall_i, fall_j = np.nonzero(ok & ~nxt)  # feasible at j, infeasible at j+1: an end
@@ -487,7 +515,7 @@ def _project(coef: dict[str, FloatArray], psi: FloatArray, margin_rad: float = 0
         sub = _take(coef, bad)
         step = 2.0 * np.pi / n_grid
         grid = -np.pi + step * np.arange(n_grid)
-        feasible = _feasible(sub, np.broadcast_to(grid, (bad.size, n_grid)))
+        feasible = _feasible(sub, np.broadcast_to(grid, (bad.size, n_grid)), _grid_trig(grid))
         dist = np.angle(np.exp(1j * (grid[None, :] - psi[bad, None])))
         if direction is not None:  # a forced search direction: distances up or down, < 2π
             forced = np.broadcast_to(np.asarray(direction, dtype=np.float64),
