@@ -40,6 +40,7 @@ from pipeline.planner.kinematics import (
     D_WF_M,
     Q_LIMIT_RAD,
     arm_points,
+    link_frames,
 )
 
 FloatArray = NDArray[np.float64]
@@ -187,6 +188,7 @@ def arm_angle_coefficients(pose: ArrayLike, gc: GcLike) -> dict[str, FloatArray]
 _WHICH = np.array([0, 0, 1, 1, 0, 0, 1, 1, 0, 1])
 _ROWS = np.array([1, 2, 1, 2, 0, 2, 0, 2, 2, 2])
 _COLS = np.array([1, 2, 2, 1, 1, 0, 2, 0, 1, 2])
+_FLAT = 9 * _WHICH + 3 * _ROWS + _COLS  # into R_03, R_47 flattened side by side (N, 18)
 #: Limits of q1, q3, q5, q7 and q2, q6 (rad).
 _LIMIT_ATAN, _LIMIT_ACOS = Q_LIMIT_RAD[[0, 2, 4, 6]], Q_LIMIT_RAD[[1, 5]]
 
@@ -206,14 +208,16 @@ def _compact_entries(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
     atan2 arguments already applied (exact: they are ±1); ``acos_sign`` multiplies the
     arccos results.
     """
-    m = np.stack([np.stack([coef[a], coef[b]], 1)
-                  for a, b in (("As", "Aw"), ("Bs", "Bw"), ("Cs", "Cw"))], 1)
+    n = coef["q4"].shape[0]
     gc2, gc6 = coef["gc"][:, 0:1], coef["gc"][:, 2:3]
     atan_sign = np.concatenate([gc2, -gc2, gc6, gc6, gc2, -gc2, gc6, -gc6], axis=1)
-    k = m[:, :, _WHICH, _ROWS, _COLS]
-    k[:, :, :8] *= atan_sign[:, None, :]
-    return {"K0": k[:, 0].copy(), "K1": k[:, 1].copy(), "K2": k[:, 2].copy(),
-            "acos_sign": np.concatenate([gc2, gc6], axis=1),
+    k = {}
+    for name, (a, b) in zip(("K0", "K1", "K2"), (("As", "Aw"), ("Bs", "Bw"), ("Cs", "Cw")),
+                            strict=True):
+        flat = np.concatenate([coef[a].reshape(n, 9), coef[b].reshape(n, 9)], axis=1)
+        k[name] = np.take(flat, _FLAT, axis=1)
+        k[name][:, :8] *= atan_sign
+    return {**k, "acos_sign": np.concatenate([gc2, gc6], axis=1),
             "q4": coef["q4"], "q4_ok": np.abs(coef["q4"]) <= Q_LIMIT_RAD[3]}
 
 
@@ -354,8 +358,8 @@ def arm_angle_from_swivel(phi_rad: ArrayLike, pose: ArrayLike, gc4: int | NDArra
 
 def swivel_from_joints(q: ArrayLike) -> FloatArray:
     """SPEC §2 swivel angle Φ (rad, unwrapped) of the robot triangle, joint vectors (N, 7)."""
-    pts = arm_points(np.atleast_2d(np.asarray(q, dtype=np.float64)))
-    return swivel_angle(pts["S"], pts["E"], pts["W"], UP)
+    pos = link_frames(np.atleast_2d(np.asarray(q, dtype=np.float64)), 5)[..., :3, 3]
+    return swivel_angle(pos[:, 0], pos[:, 2], pos[:, 4], UP)  # S, E, W (as arm_points)
 
 
 def _feasible(coef: dict[str, FloatArray], psi: FloatArray,

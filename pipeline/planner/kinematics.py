@@ -64,24 +64,26 @@ def dh_transforms(q: ArrayLike) -> NDArray[np.float64]:
     return t
 
 
-def link_frames(q: ArrayLike) -> NDArray[np.float64]:
+def link_frames(q: ArrayLike, n_frames: int = N_JOINTS) -> NDArray[np.float64]:
     """Base-frame poses ``T_{0,i}`` of the DH frames 1…7 (frame 7 = the flange).
 
     Parameters
     ----------
     q
         Joint angles (rad), shape (..., 7).
+    n_frames
+        Only the first ``n_frames`` frames (e.g. 5: up to the wrist).
 
     Returns
     -------
     ndarray
-        Shape (..., 7, 4, 4).
+        Shape (..., n_frames, 4, 4).
     """
     t = dh_transforms(q)
-    out = np.empty_like(t)
+    out = np.empty_like(t[..., :n_frames, :, :])
     acc = t[..., 0, :, :]
     out[..., 0, :, :] = acc
-    for i in range(1, N_JOINTS):  # over the 7 links, vectorised over samples
+    for i in range(1, n_frames):  # over the links, vectorised over samples
         acc = acc @ t[..., i, :, :]
         out[..., i, :, :] = acc
     return out
