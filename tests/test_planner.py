@@ -124,6 +124,7 @@ def test_phi_window_is_placed_by_the_hamps(model):
     labels = motion.primitive
     assert labels[0] == "P" and labels[-1] == "P"  # default orientation kept: no O
     assert info["hamp_1"] == "P-ΦP" and info["hamp_2"] == "ΦP-P"
+    assert info["hamp_whole"] == "P-ΦP-P" and info["decided_hamp_whole"] is None
 
 
 def test_saturated_whole_movement_gives_phi_po_everywhere(model):
@@ -132,7 +133,7 @@ def test_saturated_whole_movement_gives_phi_po_everywhere(model):
                                                                      saturation_r_phi=0.99)
     motion = plan_motion(m, "delivery", WIDE_DELIVERY[0], (*WIDE_DELIVERY[1], *TURNED))
     info = motion.info
-    assert info["hamp_whole"] == "ΦPO"
+    assert info["hamp_whole"] == info["decided_hamp_whole"] == "ΦPO"
     assert (info["hamp_1"], info["hamp_2"]) == ("ΦPO", "ΦPO")
     assert info["r_phi1"] == 1.0 and info["r_phi2"] == 1.0
     assert set(motion.primitive[1:-1]) == {"ΦPO"}

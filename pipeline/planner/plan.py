@@ -715,9 +715,11 @@ def _plan(req: _Request, postures: StaticPostures | None) -> PlannedMotion:
         "method": req.method, "task": req.task, "seed": req.seed, "rate_hz": req.rate_hz,
         "duration_s": timing.duration_s, "fitts_duration_s": duration_fitts_s,
         "T1_s": timing.t1_s, "T2_s": timing.duration_s - timing.t1_s,
-        "hamp_whole": hamp_whole,
+        # hamp_*: the HAMPs of the planned motion as the analysis labels them; decided_*:
+        # the Fig. 8 decision (they differ where an element has nothing to do, e.g. O)
+        "hamp_whole": _merge_hamp(labels),
         "hamp_1": _merge_hamp(labels[phase == 1]), "hamp_2": _merge_hamp(labels[phase == 2]),
-        "decided_hamp_1": hamp_1, "decided_hamp_2": hamp_2,
+        "decided_hamp_whole": hamp_whole, "decided_hamp_1": hamp_1, "decided_hamp_2": hamp_2,
         "r_d": finite_or_none(r_d), "r_d1": finite_or_none(r_d1),
         "r_d2": finite_or_none(r_d2),
         "r_phi1": r_phi1 if hmp else None, "r_phi2": r_phi2 if hmp else None,
