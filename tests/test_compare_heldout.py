@@ -16,69 +16,55 @@ from pipeline.config import Config
 from pipeline.evaluation.heldout import HumanTrials, open_heldout, participants
 
 
-@pytest.fixture(scope="module")
-def analysed(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """A small synthetic set (with its heldout/ folder) analysed by ``hamp run``."""
-    root = tmp_path_factory.mktemp("heldout")
-    raw, db, model = root / "raw", root / "hamp.duckdb", root / "model.json"
-    assert main(["synth", "--out", str(raw), "--preset", "demo", "--seed", "3", "--no-progress",
-                 "--set", "pickup.n_participants=2", "--set", "delivery.n_participants=2",
-                 "--set", "pickup.target_ids=1,11,21,31,41,51,61,71,81,91,101",
-                 "--set", "delivery.target_ids=1,8,15"]) == 0
-    assert main(["run", "--raw", str(raw), "--db", str(db), "--model", str(model),
-                 "--workers", "1", "--no-progress"]) == 0
-    return {"root": root, "raw": raw, "db": db, "model": model}
-
-
 def _db_participants(db: Path) -> set[str]:
     with duckdb.connect(str(db), read_only=True) as con:
         return participants(con)
 
 
-def test_heldout_set_is_ingested_and_windowed_apart(analysed: dict[str, Path]) -> None:
+def test_heldout_set_is_ingested_and_windowed_apart(analysed_set: dict[str, Path]) -> None:
     """The project's ingest + movements stage on RAW/heldout: P90 and D90, all windows ok."""
-    with open_heldout(analysed["raw"] / "heldout", Config()) as con:
+    with open_heldout(analysed_set["raw"] / "heldout", Config()) as con:
         rows = con.execute(f"SELECT t.participant, t.task, m.status FROM {tables.TRIALS} t "
                            f"JOIN {tables.MOVEMENTS} m USING (trial_id)").fetchall()
     assert {(p, t) for p, t, _ in rows} == {("P90", "pickup"), ("D90", "delivery")}
     assert len(rows) == 12 and {s for _, _, s in rows} == {"ok"}
-    assert not {"P90", "D90"} & _db_participants(analysed["db"])
+    assert not {"P90", "D90"} & _db_participants(analysed_set["db"])
 
 
-def test_compare_without_trial_uses_a_heldout_trial(analysed: dict[str, Path], tmp_path: Path,
+def test_compare_without_trial_uses_a_heldout_trial(analysed_set: dict[str, Path], tmp_path: Path,
                                                     capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "cmp"
-    code = main(["compare", "--db", str(analysed["db"]), "--model", str(analysed["model"]),
-                 "--raw", str(analysed["raw"]), "--out", str(out)])
+    code = main(["compare", "--db", str(analysed_set["db"]), "--model", str(analysed_set["model"]),
+                 "--raw", str(analysed_set["raw"]), "--out", str(out)])
     text = capsys.readouterr()
     assert code == 0, text.err
     metrics = pd.read_csv(out / "comparison.csv")
-    in_db = _db_participants(analysed["db"])
+    in_db = _db_participants(analysed_set["db"])
     assert set(metrics["task"]) == {"pickup", "delivery"}
     assert set(metrics["participant"]) == {"P90", "D90"}
     assert not set(metrics["participant"]) & in_db  # not among the fitted participants
     assert metrics["held_out"].all()
-    with duckdb.connect(str(analysed["db"]), read_only=True) as con:  # nor its trials
+    with duckdb.connect(str(analysed_set["db"]), read_only=True) as con:  # nor its trials
         known = {t for (t,) in con.execute(f"SELECT trial_id FROM {tables.TRIALS}").fetchall()}
     assert not set(metrics["trial_id"]) & known
     summary = json.loads((out / "comparison.json").read_text(encoding="utf-8"))
     for task, pid in (("pickup", "P90"), ("delivery", "D90")):
         human = summary[task]["human"]
         assert (human["participant"], human["held_out"]) == (pid, True)
-        assert Path(human["origin"]) == analysed["raw"] / "heldout"
+        assert Path(human["origin"]) == analysed_set["raw"] / "heldout"
     assert "held-out participant P90" in text.out and "NOT held out" not in text.out
 
 
-def test_compare_falls_back_and_says_the_trial_was_fitted(analysed: dict[str, Path],
+def test_compare_falls_back_and_says_the_trial_was_fitted(analysed_set: dict[str, Path],
                                                           tmp_path: Path,
                                                           capsys: pytest.CaptureFixture[str]
                                                           ) -> None:
     """No RAW/heldout (a user's own data): today's rule on the database, said so."""
     raw = tmp_path / "raw_without_heldout"
     raw.mkdir()
-    shutil.copy(analysed["raw"] / "manifest.csv", raw / "manifest.csv")
+    shutil.copy(analysed_set["raw"] / "manifest.csv", raw / "manifest.csv")
     out = tmp_path / "cmp"
-    code = main(["compare", "--db", str(analysed["db"]), "--model", str(analysed["model"]),
+    code = main(["compare", "--db", str(analysed_set["db"]), "--model", str(analysed_set["model"]),
                  "--raw", str(raw), "--task", "delivery", "--out", str(out)])
     text = capsys.readouterr()
     assert code == 0, text.err
@@ -90,16 +76,16 @@ def test_compare_falls_back_and_says_the_trial_was_fitted(analysed: dict[str, Pa
     assert human["held_out"] is False and "fitted" in human["note"]
 
 
-def test_given_trial_keeps_the_database_behaviour(analysed: dict[str, Path], tmp_path: Path,
+def test_given_trial_keeps_the_database_behaviour(analysed_set: dict[str, Path], tmp_path: Path,
                                                   capsys: pytest.CaptureFixture[str]) -> None:
-    with duckdb.connect(str(analysed["db"]), read_only=True) as con:
+    with duckdb.connect(str(analysed_set["db"]), read_only=True) as con:
         trial_id, pid = con.execute(
             f"SELECT t.trial_id, t.participant FROM {tables.TRIALS} t JOIN {tables.MOVEMENTS} "
             "m USING (trial_id) WHERE m.status = 'ok' AND t.task = 'delivery' "
             "ORDER BY t.trial_id LIMIT 1").fetchone()
     out = tmp_path / "cmp"
-    code = main(["compare", "--db", str(analysed["db"]), "--model", str(analysed["model"]),
-                 "--raw", str(analysed["raw"]), "--trial", trial_id, "--out", str(out)])
+    code = main(["compare", "--db", str(analysed_set["db"]), "--model", str(analysed_set["model"]),
+                 "--raw", str(analysed_set["raw"]), "--trial", trial_id, "--out", str(out)])
     text = capsys.readouterr()
     assert code == 0, text.err
     metrics = pd.read_csv(out / "comparison.csv")
@@ -107,15 +93,15 @@ def test_given_trial_keeps_the_database_behaviour(analysed: dict[str, Path], tmp
     assert not metrics["held_out"].any() and "--trial" in text.out
 
 
-def test_heldout_folder_without_a_usable_task_falls_back_per_task(analysed: dict[str, Path],
+def test_heldout_folder_without_a_usable_task_falls_back_per_task(analysed_set: dict[str, Path],
                                                                   tmp_path: Path) -> None:
     """A heldout/ folder whose delivery file cannot be read: pick-up held out, delivery from
     the database with the reason."""
     raw = tmp_path / "raw"
-    shutil.copytree(analysed["raw"] / "heldout", raw / "heldout")
+    shutil.copytree(analysed_set["raw"] / "heldout", raw / "heldout")
     for bvh in (raw / "heldout" / "D90").rglob("*.bvh"):
         bvh.write_text("not a BVH file\n", encoding="utf-8")
-    with duckdb.connect(str(analysed["db"]), read_only=True) as con:
+    with duckdb.connect(str(analysed_set["db"]), read_only=True) as con:
         with HumanTrials(con, raw, "db") as chooser:
             pick_con, pick = chooser.choose("pickup")
             deliv_con, deliv = chooser.choose("delivery")

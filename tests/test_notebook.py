@@ -13,22 +13,7 @@ import nbformat
 import pytest
 from nbclient import NotebookClient
 
-from pipeline.cli import main
-
 NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "01-explore.ipynb"
-
-
-@pytest.fixture(scope="module")
-def small_dataset(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("nb")
-    raw, db, model = root / "raw", root / "hamp.duckdb", root / "model.json"
-    assert main(["synth", "--out", str(raw), "--preset", "demo", "--seed", "5", "--no-progress",
-                 "--set", "pickup.n_participants=2", "--set", "delivery.n_participants=2",
-                 "--set", "pickup.target_ids=1,11,21,31,41,51,61,71,81,91,101",
-                 "--set", "delivery.target_ids=1,8,15"]) == 0
-    assert main(["run", "--raw", str(raw), "--db", str(db), "--model", str(model),
-                 "--workers", "1", "--no-progress"]) == 0
-    return {"db": db, "model": model}
 
 
 def test_notebook_is_committed_without_outputs() -> None:
@@ -37,10 +22,10 @@ def test_notebook_is_committed_without_outputs() -> None:
     assert code and all(not c["outputs"] and c["execution_count"] is None for c in code)
 
 
-def test_notebook_executes(small_dataset: dict[str, Path], monkeypatch: pytest.MonkeyPatch
+def test_notebook_executes(analysed_set: dict[str, Path], monkeypatch: pytest.MonkeyPatch
                            ) -> None:
-    monkeypatch.setenv("HAMP_DB", str(small_dataset["db"]))
-    monkeypatch.setenv("HAMP_MODEL", str(small_dataset["model"]))
+    monkeypatch.setenv("HAMP_DB", str(analysed_set["db"]))
+    monkeypatch.setenv("HAMP_MODEL", str(analysed_set["model"]))
     notebook = nbformat.read(NOTEBOOK, as_version=4)
     client = NotebookClient(notebook, timeout=120, kernel_name="python3",
                             resources={"metadata": {"path": str(NOTEBOOK.parent)}})

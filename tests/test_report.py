@@ -134,24 +134,11 @@ def test_html_page_escapes_and_lists_everything() -> None:
 
 # --- end to end on a small generated data set -------------------------------------------
 
-@pytest.fixture(scope="module")
-def small_dataset(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    root = tmp_path_factory.mktemp("demo")
-    raw, db, model = root / "raw", root / "hamp.duckdb", root / "model.json"
-    assert main(["synth", "--out", str(raw), "--preset", "demo", "--seed", "3", "--no-progress",
-                 "--set", "pickup.n_participants=2", "--set", "delivery.n_participants=2",
-                 "--set", "pickup.target_ids=1,11,21,31,41,51,61,71,81,91,101",
-                 "--set", "delivery.target_ids=1,8,15"]) == 0
-    assert main(["run", "--raw", str(raw), "--db", str(db), "--model", str(model),
-                 "--workers", "1", "--no-progress"]) == 0
-    return {"root": root, "raw": raw, "db": db, "model": model}
-
-
-def test_hamp_report_end_to_end(small_dataset: dict[str, Path], tmp_path: Path) -> None:
+def test_hamp_report_end_to_end(analysed_set: dict[str, Path], tmp_path: Path) -> None:
     out = tmp_path / "reports"
-    args = argparse.Namespace(db=str(small_dataset["db"]), model=str(small_dataset["model"]),
+    args = argparse.Namespace(db=str(analysed_set["db"]), model=str(analysed_set["model"]),
                               out=str(out), no_animation=True, handover=str(tmp_path / "none"),
-                              raw=str(small_dataset["raw"]))
+                              raw=str(analysed_set["raw"]))
     assert cli_main(args) == 0
     page = (out / "index.html").read_text(encoding="utf-8")
     for name in ("table_I.png", "table_II.png", "table_III.png", "fig3_mpcsi.png",
@@ -173,25 +160,25 @@ def test_hamp_report_end_to_end(small_dataset: dict[str, Path], tmp_path: Path) 
         assert set(metrics["participant"]) <= {"P90", "D90"} and metrics["held_out"].all()
 
 
-def test_hamp_report_says_when_the_human_trial_was_fitted(small_dataset: dict[str, Path],
+def test_hamp_report_says_when_the_human_trial_was_fitted(analysed_set: dict[str, Path],
                                                           tmp_path: Path) -> None:
     """No RAW/heldout folder: the report's comparison uses database trials and says so."""
     from pipeline.evaluation.data import connect
     from pipeline.reports.cli import comparison_section
 
-    with connect(small_dataset["db"]) as con:
-        section = comparison_section(con, str(small_dataset["model"]), tmp_path, 0, False,
+    with connect(analysed_set["db"]) as con:
+        section = comparison_section(con, str(analysed_set["model"]), tmp_path, 0, False,
                                      raw_dir=tmp_path / "no_such_raw")
     text = " ".join(section.paragraphs + section.notes + [t for t, _ in section.tables])
     assert "NOT held out" in text and "fitted on" in text
     assert "held-out participant" not in text
 
 
-def test_hamp_compare_cli(small_dataset: dict[str, Path], tmp_path: Path,
+def test_hamp_compare_cli(analysed_set: dict[str, Path], tmp_path: Path,
                           capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "cmp"
-    code = main(["compare", "--db", str(small_dataset["db"]), "--model",
-                 str(small_dataset["model"]), "--raw", str(small_dataset["raw"]),
+    code = main(["compare", "--db", str(analysed_set["db"]), "--model",
+                 str(analysed_set["model"]), "--raw", str(analysed_set["raw"]),
                  "--task", "delivery", "--out", str(out)])
     if code != 0:  # the planner refused every mapped variant: the reason is on stderr
         assert "cannot be planned" in capsys.readouterr().err
