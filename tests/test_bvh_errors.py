@@ -57,28 +57,27 @@ def _truncated(text):
     return text[: int(len(text) * 0.97)]
 
 
-def _wrong_count(text):
+def _edit_frame(text, index, edit):
+    """The text with frame line ``index`` replaced by ``edit(line)``."""
     head, frames = _frame_lines(text)
-    frames[5] = " ".join(frames[5].split()[:-1])
+    frames[index] = edit(frames[index])
     return head + "\n".join(frames) + "\n"
+
+
+def _wrong_count(text):
+    return _edit_frame(text, 5, lambda line: " ".join(line.split()[:-1]))
 
 
 def _non_numeric(text):
-    head, frames = _frame_lines(text)
-    frames[3] = frames[3].replace("0.000000", "abc", 1)
-    return head + "\n".join(frames) + "\n"
+    return _edit_frame(text, 3, lambda line: line.replace("0.000000", "abc", 1))
 
 
 def _nan(text):
-    head, frames = _frame_lines(text)
-    frames[7] = frames[7].replace("0.000000", "nan", 1)
-    return head + "\n".join(frames) + "\n"
+    return _edit_frame(text, 7, lambda line: line.replace("0.000000", "nan", 1))
 
 
 def _inf(text):
-    head, frames = _frame_lines(text)
-    frames[7] = frames[7].replace("0.000000", "-inf", 1)
-    return head + "\n".join(frames) + "\n"
+    return _edit_frame(text, 7, lambda line: line.replace("0.000000", "-inf", 1))
 
 
 def _frames_disagree(text):
