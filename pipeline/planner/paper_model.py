@@ -40,11 +40,14 @@ def paper_model() -> dict[str, Any]:
               "intercept_rad": -0.9,
               "coefficients_rad": [-0.3, 0.5, -0.6], "arm_length_m": 0.6,
               "rms_error_deg": 8.0, "heldout_rms_error_deg": 9.0, "n": 100}
+
+    def task() -> dict[str, Any]:  # fresh dicts per task: a caller may edit one task's fitts
+        return {"status": "ok", "n_trials": 100,
+                "fitts": {"a": 0.3625, "b": 0.1325, "W_m": 0.02, "n": 100, "r2": 0.8},
+                "ranges": {"phi_M_rad": 1.0, "p_M_m": 0.5}, "swivel_model": swivel}
+
     pickup = {
-        "status": "ok", "n_trials": 100,
-        "fitts": {"a": 0.3625, "b": 0.1325, "W_m": 0.02, "n": 100, "r2": 0.8},
-        "ranges": {"phi_M_rad": 1.0, "p_M_m": 0.5},
-        "swivel_model": swivel,
+        **task(),
         "phases": {
             "whole": _phase(["ΦPO"], {"ΦPO": 0.5, "ΦPO-PO": 0.45, "PO-ΦPO-PO": 0.3},
                             _band([0.55, 0.62, 0.7, 0.78, 0.86, 0.9, 0.9], 0.04, 1.8)),
@@ -55,10 +58,7 @@ def paper_model() -> dict[str, Any]:
         },
     }
     delivery = {
-        "status": "ok", "n_trials": 100,
-        "fitts": {"a": 0.3625, "b": 0.1325, "W_m": 0.02, "n": 100, "r2": 0.8},
-        "ranges": {"phi_M_rad": 1.0, "p_M_m": 0.5},
-        "swivel_model": swivel,
+        **task(),
         "phases": {
             "whole": _phase(["ΦPO"], {"ΦPO": 0.5, "PO-ΦPO-PO": 0.4},
                             _band([0.6, 0.68, 0.76, 0.84, 0.92, 0.92, 0.92], 0.04, 1.6)),
