@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
+from shared_data import SHARED_DATA
 
 from pipeline.io.bvh import (
     end_site_positions,
@@ -19,8 +20,7 @@ from pipeline.io.bvh import (
 )
 from pipeline.io.profiles import detect_profile, unit_scale_from_upper_arm
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-BVH_DIR = SHARED / "data" / "bvh"
+BVH_DIR = SHARED_DATA / "bvh"
 BVH_FILES = sorted(BVH_DIR.rglob("*.bvh")) if BVH_DIR.is_dir() else []
 ROT = ("Zrotation", "Xrotation", "Yrotation")
 POS = ("Xposition", "Yposition", "Zposition")

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from shared_data import SHARED_DATA
 
 from pipeline.config import Config
 from pipeline.reports.handover import (
@@ -21,8 +22,7 @@ from pipeline.reports.handover import (
     read_handover,
 )
 
-SAMPLE = Path(__file__).resolve().parents[2] / "shared" / "data" / "motive-csv" / \
-    "kth-handover-sample"
+SAMPLE = SHARED_DATA / "motive-csv" / "kth-handover-sample"
 
 # found on 2026-12-13 with the default config (4th-order 6 Hz Butterworth, reach fraction
 # 0.2): (t0_s, T_s, t_peak_s, HAMP phase 1, HAMP phase 2)

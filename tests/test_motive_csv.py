@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from shared_data import SHARED_DATA
 
 from pipeline.config import Config, IngestConfig
 from pipeline.errors import InputError
@@ -11,8 +12,7 @@ from pipeline.io import motive_csv
 from pipeline.kinematics.rotations import matrix_from_quaternion
 from pipeline.stages.ingest import compute_arm_frames, read_recording
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-KTH = SHARED / "data" / "motive-csv" / "kth-handover-sample"
+KTH = SHARED_DATA / "motive-csv" / "kth-handover-sample"
 needs_kth = pytest.mark.skipif(not KTH.is_dir(), reason=f"Motive CSV sample not found at {KTH}")
 
 

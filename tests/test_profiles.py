@@ -1,9 +1,9 @@
 """Skeleton profiles: which profile each shared file gets, units, up axis, the fingertip."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
+from shared_data import SHARED_DATA
 
 from pipeline.config import Config, IngestConfig
 from pipeline.errors import InputError
@@ -16,8 +16,7 @@ from pipeline.io.profiles import (
 )
 from pipeline.stages.ingest import read_recording
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-BVH_DIR = SHARED / "data" / "bvh"
+BVH_DIR = SHARED_DATA / "bvh"
 needs_shared = pytest.mark.skipif(not BVH_DIR.is_dir(),
                                   reason=f"shared BVH samples not found at {BVH_DIR}")
 

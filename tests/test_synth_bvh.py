@@ -8,6 +8,7 @@ from pathlib import Path
 import bvhio
 import numpy as np
 import pytest
+from shared_data import SHARED_DATA
 
 from pipeline.synth.bvh_writer import (
     ROOT_CHANNELS,
@@ -24,8 +25,7 @@ from pipeline.synth.skeleton import (
     forward_kinematics,
 )
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-OPTITRACK = SHARED / "data" / "bvh" / "optitrack" / "test_optitrack_frames0000-2199.bvh"
+OPTITRACK = SHARED_DATA / "bvh" / "optitrack" / "test_optitrack_frames0000-2199.bvh"
 
 CHAIN = [
     BvhJoint("Root", -1, (0.0, 0.0, 0.0), ROOT_CHANNELS),
