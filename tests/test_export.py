@@ -12,7 +12,7 @@ import pytest
 
 from pipeline import tables
 from pipeline.config import Config, config_to_dict
-from pipeline.errors import InputError
+from pipeline.errors import InputError, ModelError
 from pipeline.export import build_model, export_model, read_model_tables
 from pipeline.model import load_model, validate_model
 from pipeline.model.io import SCHEMA_VERSION
@@ -163,3 +163,20 @@ def test_missing_table_is_an_input_error():
     with pytest.raises(InputError, match="missing: run `hamp run`") as err:
         read_model_tables(con, "db.duckdb")
     assert "db.duckdb" in str(err.value) and tables.MPCSI_MEANS in str(err.value)
+
+
+@pytest.mark.parametrize(("version", "accepted"), [
+    ("1.0.0", True), ("1.7.3", True), ("0.9.0", False), ("2.0.0", False), ("10.0.0", False),
+    ("", False), ("v1.0.0", False),
+])
+def test_load_model_reads_only_its_own_major_version(tmp_path, version, accepted):
+    """Minor versions only add keys; any other major (older or newer) is refused."""
+    path = tmp_path / "model.json"
+    model = export_model_from(_analysis_tables(), path)
+    model["schema_version"] = version
+    path.write_text(json.dumps(model), encoding="utf-8")
+    if accepted:
+        assert load_model(path)["schema_version"] == version
+    else:
+        with pytest.raises(ModelError, match="major version"):
+            load_model(path)

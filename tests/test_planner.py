@@ -162,6 +162,10 @@ HAMP_CASES = [
     (None, None, ["ΦPO-PO"], 0.3, "2", 0.5, "ΦPO-PO"),
     (1.6, 0.95, ["ΦPO", "ΦPO-PO"], 0.3, "2", 0.5, "ΦPO-PO"),
     (None, None, ["ΦPO-PO"], 0.3, "1", 0.5, "PO-ΦPO"),  # not composable in phase 1
+    # Fig. 8 tests R_d ≥ threshold: a value exactly on it is on the ΦPO side
+    (1.8, 0.97, ["PO-ΦPO"], 1.8, "1", 0.5, "ΦPO"),
+    (1.6, 0.97, ["ΦPO-PO"], 1.6, "2", 0.5, "ΦPO"),
+    (1.6, 0.97, ["ΦPO-PO"], np.nextafter(1.6, 0.0), "2", 0.5, "ΦPO-PO"),
 ]
 
 
@@ -239,6 +243,8 @@ def test_time_is_stretched_uniformly_when_joints_would_be_too_fast(model):
 
 @pytest.mark.parametrize("mutate, error, message", [
     (lambda m: m.update(schema_version="2.0.0"), ModelError, "major version"),
+    (lambda m: m.update(schema_version="0.9.0"), ModelError, "major version"),
+    (lambda m: m.update(schema_version="10.0.0"), ModelError, "major version"),
     (lambda m: m["tasks"].pop("pickup"), ModelError, "no data for task 'pickup'"),
     (lambda m: m["tasks"]["pickup"].update(status="insufficient_data", reasons=["n < 20"]),
      ModelError, "insufficient_data: n < 20"),

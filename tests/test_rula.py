@@ -159,6 +159,31 @@ def test_upper_arm_score_from_pose(flexion: float, expected: int) -> None:
     assert out["upper_arm"].item() == expected
 
 
+@pytest.mark.parametrize(("behind_lateral_deg", "angle", "expected"), [
+    (30.0, 50.0, 4),   # mostly sideways: flexion 50° (3) + abducted (+1)
+    (60.0, -50.0, 3),  # mostly backward: extension 50° (2) + abducted (+1)
+])
+def test_backward_and_sideways_upper_arm(behind_lateral_deg: float, angle: float,
+                                         expected: int) -> None:
+    """Upper arm 50° up from hanging, its horizontal part turned from the lateral (right)
+    direction towards the back: it is extension only where the backward part outweighs the
+    sideways one. Abduction = asin(sin 50° · cos(behind)) (41.5° or 22.5°), above 20°."""
+    s, e, w, f, o = pose(upper_flexion_deg=50.0, elbow_deg=80.0)
+    # turn the arm about the vertical through S: forward (+x) → right-and-behind
+    heading = -(90.0 + behind_lateral_deg)
+    turn = Rotation.from_euler("z", heading, degrees=True)
+    moved = tuple(s + turn.apply(x - s) for x in (e, w, f))
+    turned = (turn * Rotation.from_quat(o, scalar_first=True)).as_quat(scalar_first=True)
+    rest = arrays([])
+    out = compute_rula(*(np.vstack([r, x]) for r, x in zip(rest, (s, *moved, turned),
+                                                           strict=True)), TRUNK).iloc[1:]
+    np.testing.assert_allclose(out["upper_arm_angle_deg"], angle, atol=ANGLE_TOL_DEG)
+    abduction = np.degrees(np.arcsin(np.sin(np.radians(50.0))
+                                     * np.cos(np.radians(behind_lateral_deg))))
+    np.testing.assert_allclose(out["upper_arm_abduction_deg"], abduction, atol=ANGLE_TOL_DEG)
+    assert out["upper_arm"].item() == expected
+
+
 @pytest.mark.parametrize(("abduction", "expected"), [(10.0, 1), (19.5, 1), (20.5, 3), (60, 4)])
 def test_abduction_adds_one(abduction: float, expected: int) -> None:
     out = rula_of([pose(abduction_deg=abduction, elbow_deg=80.0)])

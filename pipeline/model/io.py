@@ -28,6 +28,20 @@ SCHEMA_VERSION = "1.0.0"
 _FLOAT_DIGITS = 10
 
 
+def check_schema_version(model: dict[str, Any], where: str = "model") -> None:
+    """Refuse a model whose ``schema_version`` major differs from :data:`SCHEMA_VERSION`'s.
+
+    Minor and patch versions only add keys, so any ``1.x.y`` is read; ``0.x`` and ``2.x``
+    are refused (majors compared as integers, not strings).
+    """
+    version = str(model.get("schema_version", ""))
+    known = int(SCHEMA_VERSION.split(".")[0])
+    head = version.split(".")[0]
+    if not head.isdigit() or int(head) != known:
+        raise ModelError(f"{where}: schema_version {version!r} has a major version this "
+                         f"toolkit does not know (it reads {known}.x)")
+
+
 @cache
 def model_schema() -> dict[str, Any]:
     """The model file's JSON Schema (draft 2020-12)."""
@@ -113,10 +127,6 @@ def load_model(path: str | Path) -> dict[str, Any]:
         raise ModelError(f"{path}: not valid JSON: {exc}") from exc
     if not isinstance(model, dict):
         raise ModelError(f"{path}: a model file is a JSON object")
-    version = str(model.get("schema_version", ""))
-    major = version.split(".")[0]
-    if major != SCHEMA_VERSION.split(".")[0]:
-        raise ModelError(f"{path}: schema_version {version!r} has a major version this "
-                         f"toolkit does not know (it reads {SCHEMA_VERSION.split('.')[0]}.x)")
+    check_schema_version(model, str(path))
     validate_model(model, str(path))
     return model

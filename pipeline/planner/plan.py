@@ -29,7 +29,7 @@ from scipy import ndimage
 
 from pipeline.errors import ModelError, PlanningError
 from pipeline.kinematics.rotations import quaternion_from_matrix
-from pipeline.model.io import SCHEMA_VERSION
+from pipeline.model.io import check_schema_version
 from pipeline.planner.ik import (
     GLOBAL_CONFIGURATIONS,
     arm_angle,
@@ -131,10 +131,7 @@ class PlannedMotion:
 
 def task_model(model: dict[str, Any], task: str) -> dict[str, Any]:
     """The model's entry for ``task``; :class:`ModelError` if absent, unusable or unknown."""
-    version = str(model.get("schema_version", ""))
-    if version.split(".")[0] != SCHEMA_VERSION.split(".")[0]:
-        raise ModelError(f"model schema_version {version!r}: unknown major version (the "
-                         f"planner reads {SCHEMA_VERSION.split('.')[0]}.x)")
+    check_schema_version(model)
     tasks = model.get("tasks", {})
     if task not in tasks:
         raise ModelError(f"the model has no data for task {task!r} (it has "
