@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_movements import make_trial_frames, make_trials
+from test_movements import RATE_HZ, make_trial_frames, make_trials
 
 from pipeline import tables
 from pipeline.config import Config, MovementConfig, PrimitivesConfig
@@ -109,6 +109,98 @@ def test_frame_table_covers_the_window_with_phases():
     assert set(fp["primitive"].dropna()) <= set(PRIMITIVE_TYPES[1:])
     assert list(fp.columns) == list(tables.FRAME_PRIMITIVES_COLUMNS)
     assert list(res.element_durations.columns) == list(tables.ELEMENT_DURATIONS_COLUMNS)
+
+
+def _bell_speed(t: np.ndarray, onset_s: float, duration_s: float,
+                change: float) -> np.ndarray:
+    """Cosine-bell speed (eq. 11–12) of a ``change`` (rad) over [onset, onset + duration] (s)."""
+    x = (t - onset_s) / duration_s
+    inside = (x >= 0.0) & (x <= 1.0)
+    return np.where(inside, change / duration_s * (1.0 - np.cos(2.0 * np.pi * x)), 0.0)
+
+
+def _minimum_jerk_speed(t: np.ndarray, onset_s: float, duration_s: float,
+                        length_m: float) -> np.ndarray:
+    """Minimum-jerk speed (derivative of eq. 13) over [onset, onset + duration] (s, m/s)."""
+    x = np.clip((t - onset_s) / duration_s, 0.0, 1.0)
+    return 30.0 * length_m / duration_s * x**2 * (1.0 - x) ** 2
+
+
+# the window [t0, t0 + T] = [0.8, 1.8] s with t_peak 1.3 s; the hand moves over all of it,
+# the in-window Φ bell covers [0.8, 1.3] s and the in-window O bell [1.0, 1.6] s, so the
+# whole HAMP is ΦP [0.8, 1.0) - ΦPO [1.0, 1.3) - PO [1.3, 1.6) - P [1.6, 1.8]
+_PRE_T0_S, _PRE_T_S, _PRE_TPK_S = 0.8, 1.0, 1.3
+
+
+def _pre_window_trial(trial_id: str, fast_before: str) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """One 120 Hz trial whose ``fast_before`` element ('phi' or 'o') turns 2 rad in 0.3 s
+    during [0.2, 0.5] s, before t0; inside the window that element is slow: Φ 0.15 rad over
+    [0.8, 1.3] s (peak 0.6 rad/s), O 0.15 rad over [1.0, 1.6] s (peak 0.5 rad/s)."""
+    t = np.arange(round(2.2 * RATE_HZ) + 1) / RATE_HZ
+    fast = _bell_speed(t, 0.2, 0.3, 2.0)  # peak 13.3 rad/s: 5 % of it exceeds both slow peaks
+    phi = _bell_speed(t, 0.8, 0.5, 0.15 if fast_before == "phi" else 0.6)
+    o = _bell_speed(t, 1.0, 0.6, 0.15 if fast_before == "o" else 0.6)
+    frames = pd.DataFrame({
+        "trial_id": trial_id, "frame": np.arange(t.size), "t_s": t,
+        "phi_speed_radps": phi + (fast if fast_before == "phi" else 0.0),
+        "p_speed_mps": _minimum_jerk_speed(t, _PRE_T0_S, _PRE_T_S, 0.35),
+        "o_speed_radps": o + (fast if fast_before == "o" else 0.0),
+    })
+    movements = pd.DataFrame({"trial_id": [trial_id], "status": ["ok"], "t0_s": [_PRE_T0_S],
+                              "T_s": [_PRE_T_S], "t_peak_s": [_PRE_TPK_S]})
+    return frames, movements
+
+
+@pytest.mark.parametrize("fast_before", ["o", "phi"])
+def test_activity_before_t0_does_not_set_the_peak(fast_before):
+    # an element's threshold is 5 % of its peak inside the window (module docstring); a fast
+    # turn before t0 (peak 13.3 rad/s) would lift it to 0.67 rad/s, above the slow in-window
+    # bell's peak, and the slow bell would vanish.
+    # tolerance: SPEC §3's 2 % of the generated durations; segment bounds lie between frames,
+    # so their durations within one frame
+    frames, mv = _pre_window_trial("pre", fast_before)
+    res = compute_primitives(frames, mv, PrimitivesConfig())
+    d = res.element_durations.iloc[0]
+    np.testing.assert_allclose(d["T_o_s"], 0.6, rtol=0.02)
+    np.testing.assert_allclose(d["T_phi_s"], 0.5, rtol=0.02)
+    np.testing.assert_allclose(d["T_p_s"], 1.0, rtol=0.02)
+    np.testing.assert_allclose(d["phi_onset_s"], 0.0, atol=0.02)
+    assert hamp_of(res.segments, "pre", "whole") == "ΦP-ΦPO-PO-P"
+    seg = res.segments[res.segments["scope"] == "whole"].sort_values("seq")
+    np.testing.assert_allclose(seg["duration_s"], [0.2, 0.3, 0.3, 0.2],
+                               atol=1 / RATE_HZ)
+
+
+def _whole_segments(types: list[str], rate_hz: float) -> pd.DataFrame:
+    """Whole-scope segments of frames ``1/rate_hz`` apart whose window runs from the first
+    frame to the last, so every interior frame stands for 1 frame and the end ones for ½."""
+    t = np.arange(len(types)) / rate_hz
+    fp = pd.DataFrame({"trial_id": "tie", "t_s": t,
+                       "phase": np.where(np.arange(len(types)) < len(types) // 2, 1, 2),
+                       "primitive": [p or None for p in types]})
+    mv = pd.DataFrame({"trial_id": ["tie"], "t0_s": [t[0]], "T_s": [t[-1] - t[0]],
+                       "t_peak_s": [t[len(types) // 2]]})
+    seg = compute_segments(fp, mv, 0.05)
+    return seg[seg["scope"] == "whole"].sort_values("seq")
+
+
+@pytest.mark.parametrize("rate_hz", [100.0, 120.0, 128.0])
+def test_short_segment_between_equal_neighbours_joins_the_preceding_one(rate_hz):
+    # PO (3 frames, < 0.05 s at these rates) between ΦPO and ΦP of 9.5 frames each: a tie,
+    # which goes to the preceding neighbour (module docstring). tolerance: float rounding
+    whole = _whole_segments(["ΦPO"] * 10 + ["PO"] * 3 + ["ΦP"] * 10, rate_hz)
+    assert list(whole["primitive"]) == ["ΦPO", "ΦP"]
+    np.testing.assert_allclose(whole["duration_s"] * rate_hz, [12.5, 9.5], atol=1e-6)
+
+
+def test_empty_segment_is_absorbed_before_a_shorter_active_one():
+    # 10 empty frames (0.083 s, not short) are absorbed first, by ΦPO (9.5 frames) rather
+    # than PO (3); then PO (3 frames, short) joins the longer ΦPO (19.5) over ΦP (14.5).
+    # Absorbing the shortest first would send PO to ΦP and then the empty frames to ΦP too.
+    # tolerance: float rounding
+    whole = _whole_segments(["ΦPO"] * 10 + [""] * 10 + ["PO"] * 3 + ["ΦP"] * 15, RATE_HZ)
+    assert list(whole["primitive"]) == ["ΦPO", "ΦP"]
+    np.testing.assert_allclose(whole["duration_s"] * RATE_HZ, [22.5, 14.5], atol=1e-6)
 
 
 def _frames_from_types(types_per_trial: list[list[str]], dt: float = 1 / 120):
