@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipeline.errors import PlanningError
@@ -19,20 +19,59 @@ from pipeline.planner.ik import (
     swivel_from_joints,
     swivel_offset_rad,
 )
-from pipeline.planner.kinematics import Q_LIMIT_RAD, arm_points, forward_kinematics
+from pipeline.planner.kinematics import D_EW_M, D_SE_M, Q_LIMIT_RAD, arm_points, forward_kinematics
 
-unit = st.floats(-1.0, 1.0, allow_nan=False)
-joint_vectors = st.tuples(*[unit] * 7).map(lambda u: np.asarray(u) * (Q_LIMIT_RAD - 1e-3))
-# at most 90 % of each range: the feasible set around q is then wider than the 1° grid step
-inner_joint_vectors = st.tuples(*[unit] * 7).map(lambda u: np.asarray(u) * 0.9 * Q_LIMIT_RAD)
+#: Distance (rad) of the generated joint vectors from the singularities: |q2|, |q4|, |q6| and
+#: the angle between the shoulder–wrist line and the vertical (either way) are ≥ this.
+MARGIN_RAD = 0.1
+unit = st.floats(0.0, 1.0, allow_nan=False)
 
 
-def away_from_singularities(q: np.ndarray) -> bool:
-    """|sin q2|, |sin q4|, |sin q6| ≥ 0.1 and the shoulder–wrist line not near vertical."""
+def shoulder_angle_rad(q4: float) -> float:
+    """β: the angle at S between S→E and S→W of the triangle with sides d3, d5 and elbow q4."""
+    return float(np.arctan2(D_EW_M * np.sin(abs(q4)), D_SE_M + D_EW_M * np.cos(q4)))
+
+
+def _in_union(u: float, intervals: list[tuple[float, float]]) -> float:
+    """The point a fraction u ∈ [0, 1] along the total length of disjoint intervals."""
+    spans = [(lo, hi) for lo, hi in intervals if hi > lo]
+    length = u * sum(hi - lo for lo, hi in spans)
+    for lo, hi in spans:
+        if length <= hi - lo:
+            return lo + length
+        length -= hi - lo
+    return spans[-1][1]
+
+
+@st.composite
+def regular_joint_vectors(draw, scale: float = 1.0) -> np.ndarray:
+    """Joint vectors inside ``scale`` × the limits (and 1e-3 rad inside them), away from
+    every singularity of the arm-angle IK by construction (no filtering).
+
+    |q4| ∈ [m, top] (elbow bent) and |q6| ∈ [m, top] (joints 5 and 7 not aligned). Upper arm
+    S→E is tilted |q2| from the vertical; S→W lies on a cone of half-angle β(q4) about it
+    (q3 turns it round), so its tilt ranges over [||q2| − β|, |q2| + β]. Drawing |q2| from
+    [m, β − m] ∪ [β + m, π − m − β] (and ≤ top) keeps that tilt in [m, π − m]: the
+    shoulder–wrist line is never within m of vertical, up or down, for any q3.
+    """
+    top = np.minimum(scale * Q_LIMIT_RAD, Q_LIMIT_RAD - 1e-3)
+    q = np.array([(2.0 * draw(unit) - 1.0) * top[j] for j in range(7)])
+    for j in (3, 5):
+        q[j] = draw(st.sampled_from((1.0, -1.0))) * (MARGIN_RAD + draw(unit)
+                                                      * (top[j] - MARGIN_RAD))
+    beta = shoulder_angle_rad(q[3])
+    upper = min(float(top[1]), np.pi - MARGIN_RAD - beta)
+    q2 = _in_union(draw(unit), [(MARGIN_RAD, beta - MARGIN_RAD),
+                                (max(MARGIN_RAD, beta + MARGIN_RAD), upper)])
+    q[1] = draw(st.sampled_from((1.0, -1.0))) * q2
+    return q
+
+
+def tilt_from_vertical_rad(q: np.ndarray) -> float:
+    """Angle between the shoulder–wrist line and the base z axis (rad), in [0, π]."""
     pts = arm_points(q)
     sw = pts["W"] - pts["S"]
-    return bool(np.all(np.abs(np.sin(q[[1, 3, 5]])) > 0.1)
-                and np.hypot(sw[0], sw[1]) > 0.05 * np.linalg.norm(sw))
+    return float(np.arccos(np.clip(sw[2] / np.linalg.norm(sw), -1.0, 1.0)))
 
 
 def wrap(a):
@@ -46,20 +85,128 @@ def test_eight_global_configurations():
 
 
 @settings(max_examples=300, deadline=None)
-@given(joint_vectors)
+@given(st.data(), st.sampled_from((1.0, 0.9)))
+def test_generated_joint_vectors_are_regular(data, scale):
+    """The strategy's claim, checked on forward kinematics: inside the scaled limits,
+    |q2|, |q4|, |q6| ≥ m and the shoulder–wrist line at least m (less 1e-9 rad) from
+    vertical."""
+    q = data.draw(regular_joint_vectors(scale=scale))
+    assert np.all(np.abs(q) <= np.minimum(scale * Q_LIMIT_RAD, Q_LIMIT_RAD - 1e-3) + 1e-12)
+    assert np.all(np.abs(q[[1, 3, 5]]) >= MARGIN_RAD - 1e-12)
+    assert MARGIN_RAD - 1e-9 <= tilt_from_vertical_rad(q) <= np.pi - MARGIN_RAD + 1e-9
+
+
+def test_joint_vector_strategy_reaches_the_tilt_margin():
+    """The union for |q2| is tight: its ends put the shoulder–wrist line exactly m from
+    vertical (q3 = 0 or π folds the cone onto the upper arm's plane)."""
+    q4 = 1.0
+    beta = shoulder_angle_rad(q4)
+    for q2, q3 in [(beta + MARGIN_RAD, 0.0), (beta - MARGIN_RAD, 0.0)]:
+        q = np.array([0.3, q2, q3, q4, 0.4, 0.7, 0.2])
+        assert tilt_from_vertical_rad(q) == pytest.approx(MARGIN_RAD, abs=1e-12)
+    q = np.array([0.3, np.pi - MARGIN_RAD - beta, np.pi, q4, 0.4, 0.7, 0.2])
+    assert tilt_from_vertical_rad(q) == pytest.approx(np.pi - MARGIN_RAD, abs=1e-12)
+
+
+PSI_GRID = np.linspace(-np.pi, np.pi, 25)
+
+
+def _solutions(q: np.ndarray, gc: tuple[int, int, int], psi: np.ndarray = PSI_GRID):
+    pose = forward_kinematics(q)
+    sol = inverse_kinematics(np.repeat(pose[None], psi.size, 0), psi, gc, check_limits=False)
+    return pose, sol
+
+
+def test_vertical_shoulder_wrist_line_takes_the_q1_zero_reference_plane():
+    """SW vertical (the shoulder singularity): the reference plane is q1° = 0, so every arm
+    angle is reached and ψ is the arm's turn from the x–z plane: with GC2 = +1 the solution
+    is (q1, q2, q3) = (ψ, β, 0), with GC2 = −1 it is (ψ + π, −β, π); tolerances 1e-9."""
+    q4 = 1.0
+    beta = shoulder_angle_rad(q4)  # q2 = β with q3 = 0 folds the wrist onto the vertical
+    q = np.array([0.3, beta, 0.0, q4, 0.4, 0.7, 0.2])
+    assert tilt_from_vertical_rad(q) < 1e-12
+    assert arm_angle(q)[0] == pytest.approx(q[0], abs=1e-9)
+    for gc2, q1_shift, q3 in [(1, 0.0, 0.0), (-1, np.pi, np.pi)]:
+        pose, sol = _solutions(q, (gc2, 1, 1))
+        np.testing.assert_allclose(forward_kinematics(sol) - pose, 0.0, atol=1e-9)  # every ψ
+        np.testing.assert_allclose(wrap(sol[:, 0] - PSI_GRID - q1_shift), 0.0, atol=1e-9)
+        np.testing.assert_allclose(sol[:, 1], gc2 * beta, atol=1e-9)
+        np.testing.assert_allclose(wrap(sol[:, 2] - q3), 0.0, atol=1e-9)
+        np.testing.assert_allclose(sol[:, 3], q4, atol=1e-9)
+
+
+@pytest.mark.parametrize("tilt_rad", [1e-9, 1e-6, 1e-3])
+def test_nearly_vertical_shoulder_wrist_line_still_reaches_the_pose(tilt_rad):
+    """Just off vertical the reference plane jumps to the SW azimuth; every ψ still solves."""
+    q4 = 1.0
+    q = np.array([0.3, shoulder_angle_rad(q4) + tilt_rad, 0.0, q4, 0.4, 0.7, 0.2])
+    for gc in [(1, 1, 1), (-1, 1, -1)]:
+        pose, sol = _solutions(q, gc)
+        np.testing.assert_allclose(forward_kinematics(sol) - pose, 0.0, atol=1e-9)  # every ψ
+
+
+def test_straight_arm_has_q4_zero_and_psi_turns_joint_3_against_joint_5():
+    """|SW| = d3 + d5: q4 = GC4 · arccos(1 − rounding), within 1e-7 of 0 (arccos near 1
+    turns the ~1e-15 rounding of cos q4 into √(2·1e-15) ≈ 4e-8). Joints 3 and 5 are then
+    on one line (SW), so ψ turns q3 by ψ and q5 back by as much; q1, q2, q6, q7 stay; every
+    solution reaches the pose (1e-9)."""
+    q = np.array([0.3, 0.5, 0.2, 0.0, 0.4, 0.7, 0.2])
+    for gc4 in (1, -1):
+        pose, sol = _solutions(q, (1, gc4, 1))
+        np.testing.assert_allclose(forward_kinematics(sol) - pose, 0.0, atol=1e-9)  # every ψ
+        assert np.all(np.abs(sol[:, 3]) < 1e-7) and np.all(gc4 * sol[:, 3] >= 0.0)
+        np.testing.assert_allclose(sol[:, [0, 1, 5, 6]], np.tile(q[[0, 1, 5, 6]], (25, 1)),
+                                   atol=1e-7)
+        np.testing.assert_allclose(wrap(sol[:, 2] + sol[:, 4] - q[2] - q[4]), 0.0, atol=1e-7)
+        np.testing.assert_allclose(wrap(np.diff(sol[:, 2]) - np.diff(PSI_GRID)), 0.0,
+                                   atol=1e-7)
+
+
+@pytest.mark.xfail(strict=True, reason="at q2 = 0 or q6 = 0 exactly (joints 1/3 or 5/7 on one "
+                   "axis) the IK reads q1, q3 (or q5, q7) from atan2 of rounding noise and the "
+                   "joint vector misses the pose (0.3–1.4 m); the module defines no convention")
+@pytest.mark.parametrize("joint", [1, 5])
+def test_aligned_wrist_or_shoulder_axes_still_reach_the_pose(joint):
+    """q6 = 0 (or q2 = 0): only q5 + q7 (q1 + q3) is fixed by the pose; any split solves it."""
+    q = np.array([0.3, 0.5, 0.2, 1.0, 0.4, 0.6, 0.2])
+    q[joint] = 0.0
+    pose, sol = _solutions(q, (1, 1, 1), arm_angle(q))
+    np.testing.assert_allclose(forward_kinematics(sol)[0], pose, atol=1e-9)
+
+
+def test_swivel_at_plus_and_minus_pi_gives_one_solution():
+    """Φ = π and Φ = −π are one elbow position (the highest): the same ψ up to 2π, the same
+    joints (1e-12), Φ of the result ≡ π (1e-9); and Φ = π ∓ 1e-9 lands 1e-9 away (no jump
+    across the wrap)."""
+    q = np.array([0.3, 0.5, 0.2, 1.0, 0.4, 0.6, 0.2])
+    pose = forward_kinematics(q)
+    phi = np.array([np.pi, -np.pi, np.pi - 1e-9, -np.pi + 1e-9])
+    poses = np.repeat(pose[None], phi.size, 0)
+    psi = arm_angle_from_swivel(phi, poses, 1)
+    assert np.all(np.abs(psi) <= np.pi)
+    assert abs(wrap(psi[0] - psi[1])) < 1e-12
+    sol = inverse_kinematics(poses, psi, (1, 1, 1), check_limits=False)
+    np.testing.assert_allclose(sol[0], sol[1], atol=1e-12)
+    np.testing.assert_allclose(wrap(swivel_from_joints(sol) - phi), 0.0, atol=1e-9)
+    np.testing.assert_allclose(sol[2:], np.tile(sol[0], (2, 1)), atol=1e-7)
+    # ψ = ±π directly: one solution
+    np.testing.assert_allclose(*inverse_kinematics(poses[:2], [np.pi, -np.pi], (1, 1, 1),
+                                                   check_limits=False), atol=1e-12)
+
+
+@settings(max_examples=300, deadline=None)
+@given(regular_joint_vectors())
 def test_round_trip_q_pose_gc_psi(q):
     """q → (pose, GC, ψ) → IK → q to 1e-9 rad away from singularities."""
-    assume(away_from_singularities(q))
     gc = tuple(int(x) for x in global_configuration(q))
     q_back = inverse_kinematics(forward_kinematics(q), arm_angle(q), gc)
     np.testing.assert_allclose(q_back[0], q, atol=1e-9)
 
 
 @settings(max_examples=100, deadline=None)
-@given(joint_vectors, st.sampled_from(GLOBAL_CONFIGURATIONS), st.floats(-np.pi, np.pi))
+@given(regular_joint_vectors(), st.sampled_from(GLOBAL_CONFIGURATIONS), st.floats(-np.pi, np.pi))
 def test_every_returned_solution_reaches_the_pose_within_limits(q, gc, psi):
     pose = forward_kinematics(q)
-    assume(away_from_singularities(q))
     try:
         q_ik = inverse_kinematics(pose, psi, gc)
     except PlanningError as exc:
@@ -90,9 +237,9 @@ def test_infeasible_arm_angle_is_refused():
 
 
 @settings(max_examples=40, deadline=None)
-@given(inner_joint_vectors)
+# at most 90 % of each range: the feasible set around q is then wider than the 1° grid step
+@given(regular_joint_vectors(scale=0.9))
 def test_feasible_intervals_contain_feasible_and_exclude_infeasible_arm_angles(q):
-    assume(away_from_singularities(q))
     gc = tuple(int(x) for x in global_configuration(q))
     pose = forward_kinematics(q)
     intervals = feasible_arm_angle_intervals(pose, gc)[0]
@@ -116,10 +263,9 @@ def test_feasible_intervals_contain_feasible_and_exclude_infeasible_arm_angles(q
 
 
 @settings(max_examples=100, deadline=None)
-@given(joint_vectors, st.floats(-np.pi, np.pi))
+@given(regular_joint_vectors(), st.floats(-np.pi, np.pi))
 def test_human_swivel_maps_to_the_arm_angle(q, phi):
     """Φ (SPEC §2, up = z) of the IK solution for ψ = Φ − Φ°(W) is the wanted Φ."""
-    assume(away_from_singularities(q))
     pose = forward_kinematics(q)
     gc = tuple(int(x) for x in global_configuration(q))
     psi = arm_angle_from_swivel(np.array([phi]), pose, gc[1])

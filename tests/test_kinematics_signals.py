@@ -71,3 +71,40 @@ def test_fill_gaps() -> None:
     np.testing.assert_allclose(fill_gaps(np.array([np.nan, 1.0, np.nan, 3.0, np.nan])),
                                [1, 1, 2, 3, 3])
     assert np.isnan(fill_gaps(np.full(3, np.nan))).all()
+
+
+def _butterworth_zero_lag_gain(f_hz: float, fc_hz: float, fs_hz: float, order: int) -> float:
+    """Amplitude gain of a forward–backward digital Butterworth low-pass at ``f_hz``.
+
+    The analog Butterworth |H(jΩ)|² = 1/(1 + (Ω/Ωc)^2n) mapped by the bilinear transform
+    Ω = (2/T) tan(ω/2), ω = 2πf/fs, with the cutoff pre-warped (Oppenheim & Schafer,
+    Discrete-Time Signal Processing, 3rd ed., §7.2.2 "The bilinear transformation" and its
+    Butterworth design example): |H(f)|² = 1/(1 + (tan(πf/fs)/tan(πfc/fs))^2n). Filtering
+    forward then backward multiplies the magnitude twice, so the amplitude gain is |H|².
+    (scipy.signal.butter(..., fs=fs) pre-warps the same way: its sosfreqz |H|² agrees with
+    this to 1e-15 at 1–50 Hz for 4th order, 6 Hz, 120 Hz.)
+    """
+    ratio = np.tan(np.pi * f_hz / fs_hz) / np.tan(np.pi * fc_hz / fs_hz)
+    return float(1.0 / (1.0 + ratio ** (2 * order)))
+
+
+@pytest.mark.parametrize(("f_hz", "expected_gain"), [(6.0, 0.500), (9.0, 0.035)])
+def test_filter_gain_pins_the_cutoff(f_hz, expected_gain) -> None:
+    """A sine at 6 Hz (the cutoff) comes out at half its amplitude, one at 9 Hz at 3.5 %.
+
+    20 s at 120 Hz; the amplitude and phase are least-squares fitted on the middle 10 s
+    (an integer number of periods, start-up transients long gone). Tolerance 1e-3 on the
+    gain (the fitted gain is within 1e-15 of the closed form; a cutoff designed at 12 Hz
+    gives 0.997 and 0.918).
+    """
+    fs = 1.0 / DT
+    gain = _butterworth_zero_lag_gain(f_hz, BUTTER.cutoff_hz, fs, BUTTER.order)
+    assert (BUTTER.order, BUTTER.cutoff_hz) == (4, 6.0)
+    assert gain == pytest.approx(expected_gain, abs=5e-4)  # the closed form, rounded
+    t = np.arange(2400) * DT
+    out = lowpass_zero_lag(np.sin(2 * np.pi * f_hz * t), DT, BUTTER)
+    mid = slice(600, 1800)
+    basis = np.stack([np.sin(2 * np.pi * f_hz * t[mid]), np.cos(2 * np.pi * f_hz * t[mid])], 1)
+    (a_sin, a_cos), *_ = np.linalg.lstsq(basis, out[mid], rcond=None)
+    assert np.hypot(a_sin, a_cos) == pytest.approx(gain, abs=1e-3)
+    assert abs(a_cos) < 1e-3  # zero lag: no phase shift

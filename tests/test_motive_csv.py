@@ -66,15 +66,23 @@ def test_hand_length_is_configurable() -> None:
     np.testing.assert_array_equal(arm.fingertip, arm.wrist)
 
 
-def _write_person(tmp_path: Path, n=20, **override: str) -> Path:
+def _write_person(tmp_path: Path, n=20, quaternions_xyzw: dict[str, np.ndarray] | None = None,
+                  **override: str) -> Path:
+    """Motive bone files of a standing person at ``tmp_path/p``.
+
+    Each bone's quaternion column q0..q3 (x, y, z, w) is near the identity unless
+    ``quaternions_xyzw`` gives it, (n, 4); ``override`` replaces a bone file's whole text.
+    """
     rng = np.random.default_rng(1)
     positions = {"hip": (0, 0, 1.0), "head": (0, 0, 1.6), "RUArm": (0, -0.2, 1.4),
                  "RFArm": (0, -0.2, 1.12), "RHand": (0.25, -0.2, 1.12), "LUArm": (0, 0.2, 1.4)}
     for bone, p in positions.items():
         q = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)) + rng.normal(0, 1e-4, (n, 4))
         q /= np.linalg.norm(q, axis=1, keepdims=True)
+        if quaternions_xyzw is not None and bone in quaternions_xyzw:
+            q = quaternions_xyzw[bone]
         rows = np.hstack([np.tile(p, (n, 1)), q])
-        text = "x,y,z,q0,q1,q2,q3\n" + "\n".join(",".join(f"{v:.9f}" for v in r) for r in rows)
+        text = "x,y,z,q0,q1,q2,q3\n" + "\n".join(",".join(f"{v:.12f}" for v in r) for r in rows)
         path = motive_csv.bone_path(tmp_path / "p", bone)
         path.write_text(override.get(bone, text) if bone in override else text + "\n")
     return tmp_path / "p"
@@ -112,3 +120,43 @@ def test_prefix_of_rhand_file() -> None:
     assert motive_csv.prefix_of("a/giver_RHand_pose_saved.csv") == Path("a/giver")
     assert motive_csv.prefix_of("a/giver_RUArm_pose_saved.csv") is None
     assert motive_csv.prefix_of("a/_RHand_pose_saved.csv") is None
+
+
+def _rodrigues(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """R = I + sin θ K + (1 − cos θ) K² for a unit axis and angles θ (N,) rad, (N, 3, 3)."""
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]],
+                  [-axis[1], axis[0], 0.0]])
+    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
+    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
+
+
+def test_hand_rotation_and_fingertip_of_a_synthetic_recording(tmp_path) -> None:
+    """The RHand bone turning 0 → 90° about a = (0, 0.6, 0.8), written as q0..q3 = x, y, z, w.
+
+    The reader's w, x, y, z must be ±(cos θ/2, sin θ/2 a) (q ≡ −q: every other frame is
+    written negated), the wrist rotation the Rodrigues matrix of (a, θ), and the fingertip
+    the configured hand length along the rotated local −x axis. Tolerance 1e-9 (values
+    written with 12 decimals).
+    """
+    n, hand_length = 31, 0.11
+    axis = np.array([0.0, 0.6, 0.8])
+    theta = np.linspace(0.0, np.pi / 2, n)
+    wxyz = np.column_stack([np.cos(theta / 2), np.sin(theta / 2)[:, None] * axis])
+    wxyz[1::2] *= -1.0
+    prefix = _write_person(tmp_path, n, quaternions_xyzw={"RHand": np.roll(wxyz, -1, axis=1)})
+
+    read = motive_csv.read_motive_bones(prefix).quaternions_wxyz["RHand"]
+    # unit quaternions equal up to sign ⇔ |q_read · q| = 1
+    np.testing.assert_allclose(np.abs(np.sum(read * wxyz, axis=1)), 1.0, atol=1e-9)
+    np.testing.assert_allclose(np.abs(read), np.abs(wxyz), atol=1e-9)
+
+    arm = read_recording(prefix, "motive-csv",
+                         Config(ingest=IngestConfig(motive_hand_length_m=hand_length)))
+    rot = _rodrigues(axis, theta)
+    np.testing.assert_allclose(arm.wrist_rotation, rot, atol=1e-9)
+    tip = arm.fingertip - arm.wrist
+    np.testing.assert_allclose(tip, hand_length * rot[:, :, 0] * -1.0, atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(tip, axis=1), hand_length, atol=1e-9)
+    # by hand: θ = 0 keeps −x; θ = 90° turns −x into a × (−x) + a (a·(−x)) = (0, −0.8, 0.6)
+    np.testing.assert_allclose(tip[0], [-hand_length, 0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(tip[-1], hand_length * np.array([0.0, -0.8, 0.6]), atol=1e-9)
