@@ -9,7 +9,7 @@ SEED   ?= 1
 CONFIG ?=
 CONFIG_ARG := $(if $(CONFIG),--config $(CONFIG),)
 
-.PHONY: install pipeline data report test lint bench clean
+.PHONY: install pipeline data report test lint bench mutate clean
 
 install: $(VENV)/.installed
 
@@ -44,6 +44,15 @@ bench: install
 	$(BIN)/python benchmarks/ingest.py
 	$(BIN)/python benchmarks/plan.py
 	$(BIN)/python benchmarks/pipeline.py
+
+# Mutation testing of the domain modules listed in pyproject's [tool.mutmut] (not in CI).
+# Resumable: results stay in mutants/, a rerun runs only mutants without a result.
+# MUTANTS selects by name, e.g. make mutate MUTANTS='pipeline.stages.primitives*'.
+MUTANTS ?=
+mutate: install
+	$(BIN)/python -m pip install --quiet -e '.[dev,mutation]'
+	HAMP_SHARED_DATA=$(abspath ../shared/data) $(BIN)/mutmut run --max-children 2 $(MUTANTS)
+	$(BIN)/python benchmarks/mutation_summary.py
 
 clean:
 	rm -rf $(VENV) data/processed/*.duckdb data/processed/model.json
