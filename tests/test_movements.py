@@ -12,13 +12,12 @@ from scipy.signal import butter, filtfilt
 
 from pipeline import tables
 from pipeline.config import Config, MovementConfig
-from pipeline.stages.movements import (
-    STAGE,
-    compute_movements,
+from pipeline.domain.profiles import (
     cosine_bell_cut_fraction,
     minimum_jerk_cut_fraction,
     minimum_jerk_speed,
 )
+from pipeline.stages.movements import STAGE, compute_movements
 
 RATE_HZ = 120.0
 

@@ -11,15 +11,15 @@ from hypothesis import strategies as st
 
 from pipeline import tables
 from pipeline.config import Config, MpcsiConfig
+from pipeline.domain.patterns import connection_types
+from pipeline.domain.vocabulary import PRIMITIVE_TYPES
 from pipeline.stages import mpcsi as mpcsi_stage
 from pipeline.stages.mpcsi import (
     compute_mpcsi,
     connection_frequencies,
-    connection_types,
     mpcsi_matrix,
     similarity_matrix,
 )
-from pipeline.stages.primitives import PRIMITIVE_TYPES
 
 # top five rows of the paper's Tables II and III (ratios in %), renormalised in the tests
 PAPER_TABLES = {
@@ -46,9 +46,9 @@ def _paper_frequencies() -> pd.DataFrame:
 
 
 def test_connection_types_of_a_hamp():
-    assert connection_types("ΦPO") == ["ΦPO-"]
-    assert connection_types("ΦPO-PO") == ["ΦPO-PO", "PO-"]
-    assert connection_types("ΦPO-PO-ΦPO-PO") == ["ΦPO-PO", "PO-ΦPO", "ΦPO-PO", "PO-"]
+    assert connection_types("ΦPO") == ("ΦPO-",)
+    assert connection_types("ΦPO-PO") == ("ΦPO-PO", "PO-")
+    assert connection_types("ΦPO-PO-ΦPO-PO") == ("ΦPO-PO", "PO-ΦPO", "ΦPO-PO", "PO-")
 
 
 def test_connection_frequencies_by_hand():

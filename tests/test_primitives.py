@@ -14,10 +14,11 @@ from test_movements import RATE_HZ, make_trial_frames, make_trials
 
 from pipeline import tables
 from pipeline.config import Config, MovementConfig, PrimitivesConfig
+from pipeline.domain.vocabulary import PRIMITIVE_TYPES
 from pipeline.stages import movements as movements_stage
 from pipeline.stages import primitives as primitives_stage
 from pipeline.stages.movements import compute_movements
-from pipeline.stages.primitives import PRIMITIVE_TYPES, compute_primitives, compute_segments
+from pipeline.stages.primitives import compute_primitives, compute_segments
 
 
 def analyse(frames: pd.DataFrame, **overrides):

@@ -26,6 +26,8 @@ from statsmodels.tools.sm_exceptions import IterationLimitWarning
 
 from pipeline import tables
 from pipeline.config import BandsConfig
+from pipeline.domain import laws
+from pipeline.domain.vocabulary import SCOPES
 from pipeline.stages import Stage
 from pipeline.stages.movements import write_tables
 
@@ -34,7 +36,6 @@ if TYPE_CHECKING:
 
     from pipeline.config import Config
 
-SCOPES: tuple[str, ...] = ("whole", "1", "2")
 # scope -> (R_d column, R_Φ column) of the durations table
 SCOPE_COLUMNS: dict[str, tuple[str, str]] = {
     "whole": ("r_d", "r_phi"),
@@ -100,7 +101,7 @@ def compute_durations(movements: pd.DataFrame, element_durations: pd.DataFrame) 
     for rd, dphi, dp in (("r_d", "delta_phi_rad", "delta_p_m"),
                          ("r_d1", "delta_phi1_rad", "delta_p1_m"),
                          ("r_d2", "delta_phi2_rad", "delta_p2_m")):
-        out[rd] = _ratio(_ratio(out[dphi], out["phi_M_rad"]), _ratio(out[dp], out["p_M_m"]))
+        out[rd] = laws.r_d(out[dphi], out["phi_M_rad"], out[dp], out["p_M_m"])
 
     single = ok & n_ok.eq(1)
     no_range = ok & ~single & ~(out["phi_M_rad"].gt(0) & out["p_M_m"].gt(0)

@@ -16,6 +16,7 @@ import statsmodels.api as sm
 
 from pipeline import tables
 from pipeline.config import FittsConfig
+from pipeline.domain.laws import index_of_difficulty
 from pipeline.stages import Stage
 from pipeline.stages.durations import typed
 from pipeline.stages.movements import write_tables
@@ -24,11 +25,6 @@ if TYPE_CHECKING:
     import duckdb
 
     from pipeline.config import Config
-
-
-def index_of_difficulty(a_m: np.ndarray, w_m: np.ndarray) -> np.ndarray:
-    """Index of difficulty log2(2A/W) in bits (eq. 8); A, W in metres, any equal shapes."""
-    return np.log2(2.0 * np.asarray(a_m, dtype=float) / np.asarray(w_m, dtype=float))
 
 
 def compute_fitts(movements: pd.DataFrame, config: FittsConfig) -> pd.DataFrame:

@@ -1,7 +1,8 @@
 """Human arm motion patterns (HAMP) per trial and their frequency tables (paper §2.1, §3.1).
 
 A trial's HAMP in a scope ('whole', phase '1', phase '2') is its sequence of merged segment
-types joined by ``-`` (eq. 1: k frames of ΦPO then m frames of PO give ``ΦPO-PO``), with the
+types joined by ``-`` (eq. 1: k frames of ΦPO then m frames of PO give ``ΦPO-PO``;
+:mod:`pipeline.domain.patterns`), with the
 duration of each primitive (§2.2 step 5). ``hamp_frequencies`` counts them per task and scope
 (paper Tables I–III): ``frequency`` = count / trials of that task and scope, ``rank`` 1 = most
 frequent (ties: alphabetical), ``n_distinct`` = number of distinct HAMPs (the paper's 84/95
@@ -16,17 +17,15 @@ import numpy as np
 import pandas as pd
 
 from pipeline import tables
+from pipeline.domain.patterns import format_hamp
+from pipeline.domain.vocabulary import SCOPES
 from pipeline.stages import Stage
 from pipeline.stages.movements import write_tables
-from pipeline.stages.primitives import SCOPES
 
 if TYPE_CHECKING:
     import duckdb
 
     from pipeline.config import Config
-
-#: separator between the primitives of a HAMP (and of a connection type)
-SEPARATOR = "-"
 
 #: DuckDB column types of the two tables
 TYPES: dict[str, dict[str, str]] = {
@@ -99,7 +98,7 @@ def compute_hamps(segments: pd.DataFrame, movements: pd.DataFrame) -> Hamps:
         empty = pd.DataFrame({c: pd.Series(dtype=object) for c in tables.HAMPS_COLUMNS})
         return Hamps(empty, hamp_frequencies(empty))
     grouped = seg.groupby(["trial_id", "scope"], sort=False)
-    h = grouped.agg(hamp=("primitive", SEPARATOR.join),
+    h = grouped.agg(hamp=("primitive", format_hamp),
                     n_primitives=("primitive", "size"),
                     durations_s=("duration_s", lambda d: [float(x) for x in d]),
                     duration_s=("duration_s", "sum")).reset_index()

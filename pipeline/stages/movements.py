@@ -8,7 +8,8 @@ the planner's own profile (eq. 13): the speed of a minimum-jerk reach of amplitu
 
 and ``window_method = "fit"`` fits (t0, T, A) to the measured speed by least squares
 (``scipy.optimize.least_squares``), started from the analytically corrected threshold window
-(``"corrected"``: the crossings of k·peak lie at τ_k = (1 − √(1 − √k)) / 2 and 1 − τ_k).
+(``"corrected"``: the crossings of k·peak lie at τ_k = (1 − √(1 − √k)) / 2 and 1 − τ_k;
+the profiles are those of :mod:`pipeline.domain.profiles`).
 Phase 1 ends at the peak fingertip speed (SPEC §3): T1 = t_peak − t0, T2 = T − T1, with t_peak
 the vertex of a least-squares parabola through the measured speed around its fastest frame.
 
@@ -32,6 +33,7 @@ from scipy.signal import savgol_coeffs
 
 from pipeline import tables
 from pipeline.config import MovementConfig
+from pipeline.domain.profiles import MINIMUM_JERK, minimum_jerk_cut_fraction, unit_speed_shape
 from pipeline.stages import Stage
 
 if TYPE_CHECKING:
@@ -49,44 +51,6 @@ FRAME_COLUMNS = ("trial_id", "frame", "t_s", "f_x", "f_y", "f_z", "phi_rad", "p_
 TYPES: dict[str, str] = {c: "DOUBLE" for c in tables.MOVEMENTS_COLUMNS} | {
     c: "VARCHAR" for c in ("trial_id", "participant", "task", "status", "reason",
                            "window_method")}
-
-
-def minimum_jerk_speed(t_s: FloatArray, t0_s: float, T_s: float, A_m: float) -> FloatArray:
-    """Speed of a minimum-jerk movement (derivative of eq. 13's position profile).
-
-    Parameters
-    ----------
-    t_s
-        Times (s), any shape.
-    t0_s, T_s, A_m
-        Onset (s), duration (s) and path length (m).
-
-    Returns
-    -------
-    ndarray
-        Speed (m/s), ``(A/T)·30τ²(1 − τ)²`` inside the movement, 0 outside.
-    """
-    tau = np.clip((np.asarray(t_s, dtype=np.float64) - t0_s) / T_s, 0.0, 1.0)
-    return A_m / T_s * 30.0 * tau**2 * (1.0 - tau) ** 2
-
-
-def minimum_jerk_cut_fraction(k: float | FloatArray) -> FloatArray:
-    """Fraction τ_k of a minimum-jerk movement's duration below k·peak speed at each end.
-
-    Solves 16 τ²(1 − τ)² = k (the speed normalised to its peak) for τ < 1/2.
-    """
-    k_ = np.asarray(k, dtype=np.float64)
-    return np.asarray((1.0 - np.sqrt(1.0 - np.sqrt(k_))) / 2.0)
-
-
-def cosine_bell_cut_fraction(k: float | FloatArray) -> FloatArray:
-    """Fraction x_k of a cosine bell's duration below k·peak speed at each end (eq. 11–12).
-
-    The bell (1 − cos 2πx)/2 exceeds k for x ∈ (x_k, 1 − x_k), x_k = arccos(1 − 2k)/(2π),
-    so the fraction above k is 1 − arccos(1 − 2k)/π (≈ 0.856 at k = 0.05).
-    """
-    k_ = np.asarray(k, dtype=np.float64)
-    return np.asarray(np.arccos(1.0 - 2.0 * k_) / (2.0 * np.pi))
 
 
 # --- grouped-array helpers shared by the analysis stages ----------------------------------
@@ -123,17 +87,8 @@ def _interp_stacked(query_s: FloatArray, query_codes: IntArray, tt: FloatArray, 
 
 # --- the window ------------------------------------------------------------------------
 
-def _unit_profile(profile: str, x: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Unit-area speed shape g(x) on [0, 1] and dg/dx, both 0 outside (x clipped)."""
-    if profile == "minimum_jerk":  # eq. 13: 30 x²(1 − x)²
-        return 30.0 * x**2 * (1.0 - x) ** 2, 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)
-    if profile == "cosine_bell":  # eq. 11–12: 1 − cos 2πx
-        return 1.0 - np.cos(2.0 * np.pi * x), 2.0 * np.pi * np.sin(2.0 * np.pi * x)
-    raise ValueError(f"unknown speed profile {profile!r}")
-
-
 def fit_speed_profile(t_s: FloatArray, speed: FloatArray, start: tuple[float, float, float],
-                      profile: str = "minimum_jerk") -> tuple[float, float, bool]:
+                      profile: str = MINIMUM_JERK) -> tuple[float, float, bool]:
     """Least-squares fit of a speed profile (A/T)·g((t − t0)/T) to one run of samples.
 
     Parameters
@@ -144,7 +99,7 @@ def fit_speed_profile(t_s: FloatArray, speed: FloatArray, start: tuple[float, fl
         Initial (t0, T, A): onset (s), duration (s), area under the speed (m or rad).
     profile
         ``"minimum_jerk"`` (eq. 13, g = 30x²(1 − x)²) or ``"cosine_bell"`` (eq. 11–12,
-        g = 1 − cos 2πx).
+        g = 1 − cos 2πx): :func:`pipeline.domain.profiles.unit_speed_shape`.
 
     Returns
     -------
@@ -154,13 +109,13 @@ def fit_speed_profile(t_s: FloatArray, speed: FloatArray, start: tuple[float, fl
     """
 
     def residuals(p: FloatArray) -> FloatArray:
-        g, _ = _unit_profile(profile, np.clip((t_s - p[0]) / p[1], 0.0, 1.0))
+        g, _ = unit_speed_shape(profile, np.clip((t_s - p[0]) / p[1], 0.0, 1.0))
         return p[2] / p[1] * g - speed
 
     def jacobian(p: FloatArray) -> FloatArray:
         t0, T, A = p
         x = np.clip((t_s - t0) / T, 0.0, 1.0)
-        g, dg = _unit_profile(profile, x)
+        g, dg = unit_speed_shape(profile, x)
         return np.stack([-A / T**2 * dg, -A / T**2 * (g + x * dg), g / T], axis=1)
 
     with warnings.catch_warnings():

@@ -1,8 +1,8 @@
 """Connection types (eq. 2), HAMP similarity (eq. 3) and MPCSI selection (eq. 4–6), paper §3.2.
 
 For a HAMP p1-…-pk the connection types are the ordered pairs ``pi-pi+1`` (i < k) and the
-terminal ``pk-`` (SPEC §4), so N_ci = k. Within a task and scope with distinct HAMPs i of
-relative frequency f_mi (eq. 2):
+terminal ``pk-`` (SPEC §4; :func:`pipeline.domain.patterns.connection_types`), so N_ci = k.
+Within a task and scope with distinct HAMPs i of relative frequency f_mi (eq. 2):
 
     f_Lj = Σ_i N_ij f_mi / Σ_i N_ci f_mi.
 
@@ -20,7 +20,6 @@ number of distinct HAMPs and not with the number of trials.
 
 from __future__ import annotations
 
-import itertools
 from collections import Counter
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, NamedTuple
@@ -33,10 +32,10 @@ from rapidfuzz.distance import Levenshtein
 
 from pipeline import tables
 from pipeline.config import MpcsiConfig
+from pipeline.domain.patterns import connection_types, parse_hamp
+from pipeline.domain.vocabulary import SCOPES
 from pipeline.stages import Stage
-from pipeline.stages.hamps import SEPARATOR
 from pipeline.stages.movements import write_tables
-from pipeline.stages.primitives import SCOPES
 
 if TYPE_CHECKING:
     import duckdb
@@ -63,18 +62,6 @@ class Mpcsi(NamedTuple):
     connection_frequencies: pd.DataFrame
     mpcsi_matrix: pd.DataFrame
     mpcsi_means: pd.DataFrame
-
-
-def primitives_of(hamp: str) -> list[str]:
-    """The primitive tokens of a HAMP: ``"ΦPO-PO"`` → ``["ΦPO", "PO"]``."""
-    return hamp.split(SEPARATOR)
-
-
-def connection_types(hamp: str) -> list[str]:
-    """Connection types of a HAMP in order (eq. 2): ``"ΦPO-PO"`` → ``["ΦPO-PO", "PO-"]``."""
-    tokens = primitives_of(hamp)
-    pairs = [f"{a}{SEPARATOR}{b}" for a, b in itertools.pairwise(tokens)]
-    return [*pairs, f"{tokens[-1]}{SEPARATOR}"]
 
 
 def _connection_counts(hamps: Sequence[str]) -> tuple[list[str], FloatArray]:
@@ -113,7 +100,7 @@ def connection_frequencies(hamps: Sequence[str], frequency: ArrayLike) -> pd.Ser
 
 def similarity_matrix(hamps: Sequence[str]) -> FloatArray:
     """HAMP similarity sim(h, s) (eq. 3) of every pair; rows h, columns s."""
-    tokens = [primitives_of(h) for h in hamps]
+    tokens = [list(parse_hamp(h)) for h in hamps]
     d = process.cdist(tokens, tokens, scorer=Levenshtein.distance, dtype=np.int32)
     n = np.array([len(t) for t in tokens], dtype=np.float64)
     total = n[:, None] + n[None, :]
@@ -141,7 +128,7 @@ def mpcsi_matrix(hamps: Sequence[str], frequency: ArrayLike) -> FloatArray:
     changed = np.zeros((len(hamps), len(hamps)))
     for j in range(len(names)):  # over connection types, never over trials
         changed += f_l[j] * (counts[:, j][:, None] != counts[:, j][None, :])
-    n = np.array([len(primitives_of(h)) for h in hamps], dtype=np.float64)
+    n = np.array([len(parse_hamp(h)) for h in hamps], dtype=np.float64)
     total = n[:, None] + n[None, :]
     return np.asarray((total - (1.0 - f)[:, None] * changed) / total)
 

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from pipeline import tables
 from pipeline.config import PostureConfig
+from pipeline.domain.angles import wrap_angle
 from pipeline.kinematics.swivel import swivel_angle, up_vector
 from pipeline.stages import Stage
 from pipeline.stages.durations import typed
@@ -97,7 +98,7 @@ def posture_features(postures: pd.DataFrame) -> tuple[NDArray[np.float64], NDArr
 
 
 def _wrapped_rms_deg(residual_rad: NDArray[np.float64]) -> float:
-    wrapped = np.angle(np.exp(1j * residual_rad))
+    wrapped = wrap_angle(residual_rad)
     return float(np.degrees(np.sqrt(np.mean(wrapped**2))))
 
 

@@ -5,8 +5,8 @@ its speed exceeds max(active_fraction × the element's own peak in the window, i
 noise floor). A threshold cuts the slow ends off every profile, so with ``profile_correction``
 each active run [a, b] (sub-frame crossings) is widened to the whole profile it is part of:
 a cosine bell (Φ, O; eq. 11–12) is above k·peak for a fraction 1 − arccos(1 − 2k)/π of its
-duration, a minimum-jerk speed (P; eq. 13) for 1 − 2τ_k (see :mod:`.movements`), so the run
-grows by x_k·(b − a)/(1 − 2x_k) at each end, k = threshold/peak (capped at 0.5). With
+duration, a minimum-jerk speed (P; eq. 13) for 1 − 2τ_k (:mod:`pipeline.domain.profiles`),
+so the run grows by x_k·(b − a)/(1 − 2x_k) at each end, k = threshold/peak (capped at 0.5). With
 ``profile_fit`` each widened run that does not already cover the window is then refined by a
 least-squares fit of its profile (onset, duration, area; :func:`.movements.fit_speed_profile`),
 which the low-pass filter's widened tails bias less than the threshold. Runs are clipped to
@@ -34,12 +34,17 @@ from numpy.typing import NDArray
 
 from pipeline import tables
 from pipeline.config import PrimitivesConfig
+from pipeline.domain.profiles import (
+    COSINE_BELL,
+    MINIMUM_JERK,
+    cosine_bell_cut_fraction,
+    minimum_jerk_cut_fraction,
+)
+from pipeline.domain.vocabulary import ACTIVITY_WEIGHTS, PRIMITIVE_TYPES, SCOPES
 from pipeline.stages import Stage
 from pipeline.stages.movements import (
-    cosine_bell_cut_fraction,
     fit_speed_profile,
     group_starts,
-    minimum_jerk_cut_fraction,
     read_arm_frames,
     stacked_time,
     write_tables,
@@ -55,10 +60,6 @@ IntArray = NDArray[np.intp]
 
 #: arm_frames columns this stage reads
 FRAME_COLUMNS = ("trial_id", "frame", "t_s", "phi_speed_radps", "p_speed_mps", "o_speed_radps")
-
-#: primitive type of a frame by its activity bits 4·Φ + 2·P + O ("" = nothing active)
-PRIMITIVE_TYPES: tuple[str, ...] = ("", "O", "P", "PO", "Φ", "ΦO", "ΦP", "ΦPO")
-SCOPES: tuple[str, ...] = ("whole", "1", "2")
 
 #: DuckDB column types of the three tables
 TYPES: dict[str, dict[str, str]] = {
@@ -96,11 +97,11 @@ class _Element(NamedTuple):
 def _elements(config: PrimitivesConfig) -> tuple[_Element, ...]:
     return (
         _Element("phi", "phi_speed_radps", config.phi_floor_radps, cosine_bell_cut_fraction,
-                 "cosine_bell"),
+                 COSINE_BELL),
         _Element("p", "p_speed_mps", config.p_floor_mps, minimum_jerk_cut_fraction,
-                 "minimum_jerk"),
+                 MINIMUM_JERK),
         _Element("o", "o_speed_radps", config.o_floor_radps, cosine_bell_cut_fraction,
-                 "cosine_bell"),
+                 COSINE_BELL),
     )
 
 
@@ -320,7 +321,7 @@ def compute_primitives(frames: pd.DataFrame, movements: pd.DataFrame,
     bits = np.zeros(len(t), dtype=np.intp)
     active: dict[str, NDArray[np.bool_]] = {}
     durations = pd.DataFrame({"trial_id": ids.to_numpy()})
-    for weight, element in zip((4, 2, 1), _elements(config), strict=True):
+    for weight, element in zip(ACTIVITY_WEIGHTS, _elements(config), strict=True):
         speed = np.nan_to_num(frames[element.column].to_numpy(np.float64), nan=0.0)
         a, b, rc = _active_intervals(t, tt, speed, codes, in_window, t0, t1, element, config,
                                      span)
