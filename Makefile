@@ -46,12 +46,18 @@ bench: install
 	$(BIN)/python benchmarks/pipeline.py
 
 # Mutation testing of the domain modules listed in pyproject's [tool.mutmut] (not in CI).
-# Resumable: results stay in mutants/, a rerun runs only mutants without a result.
-# MUTANTS selects by name, e.g. make mutate MUTANTS='pipeline.stages.primitives*'.
-MUTANTS ?=
+# Bounded and resumable: it stops after MUTATE_MINUTES, and the results (mutmut's per-module
+# .meta files, keyed by a hash of each function) are kept in mutation/ and put back into
+# mutants/ before the next run, so a later run, in this session or another, tests only the
+# mutants of new or changed functions and those not yet tried. See docs/mutation.md.
+MUTATE_MINUTES ?= 60
 mutate: install
 	$(BIN)/python -m pip install --quiet -e '.[dev,mutation]'
-	HAMP_SHARED_DATA=$(abspath ../shared/data) $(BIN)/mutmut run --max-children 2 $(MUTANTS)
+	mkdir -p mutants mutation && cp -r mutation/. mutants/
+	HAMP_SHARED_DATA=$(abspath ../shared/data) timeout --signal=INT $(MUTATE_MINUTES)m \
+		$(BIN)/mutmut run --max-children 2 || true
+	cd mutants && find . \( -name '*.meta' -o -name 'mutmut-stats.json' \) \
+		-exec cp --parents {} ../mutation \;
 	$(BIN)/python benchmarks/mutation_summary.py
 
 clean:
