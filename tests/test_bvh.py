@@ -18,7 +18,8 @@ from pipeline.io.bvh import (
     parse_bvh,
     read_bvh,
 )
-from pipeline.io.profiles import detect_profile, unit_scale_from_upper_arm
+from pipeline.io.profiles import detect_profile
+from pipeline.io.profiles import detect_unit as unit_scale_from_upper_arm
 
 BVH_DIR = SHARED_DATA / "bvh"
 BVH_FILES = sorted(BVH_DIR.rglob("*.bvh")) if BVH_DIR.is_dir() else []

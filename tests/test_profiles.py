@@ -1,17 +1,22 @@
 """Skeleton profiles: which profile each shared file gets, units, up axis, the fingertip."""
 
+from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from shared_data import SHARED_DATA
 
 from pipeline.config import Config, IngestConfig
 from pipeline.errors import InputError
+from pipeline.io.bvh import format_bvh, make_skeleton
+from pipeline.io.motive_csv import ARM_BONES, bone_path
 from pipeline.io.profiles import (
     PROFILES,
     UNIT_SCALES_M,
     detect_profile,
-    unit_scale_from_upper_arm,
+    detect_unit,
     up_axis_from_points,
 )
 from pipeline.stages.ingest import read_recording
@@ -103,17 +108,154 @@ def test_declared_unit_and_up_override_detection() -> None:
     assert (arm.unit_scale_m, arm.up_axis) == (1.0, "+z")
 
 
+# Winter (2009) Fig. 4.1 fractions of stature H: upper arm, forearm, chin - hip height
+WINTER = {"upper_arm": 0.186, "forearm": 0.146, "head_pelvis": 0.870 - 0.530}
+INCH, CMU = 0.0254, 0.0254 / 0.45  # metres per inch; the CMU unit is (1/0.45) inch
+
+
+def _body(stature_m: float, unit_m: float, factors=(1.0, 1.0, 1.0)) -> dict[str, float]:
+    """Winter segment lengths of a body of this stature, in file units of ``unit_m`` metres."""
+    return {k: r * f * stature_m / unit_m for (k, r), f in zip(WINTER.items(), factors,
+                                                              strict=True)}
+
+
+def _detect(lengths: dict[str, float], unit: str = "auto") -> tuple[str, float]:
+    return detect_unit("f.bvh", lengths["upper_arm"], unit, forearm=lengths.get("forearm"),
+                       head_pelvis=lengths.get("head_pelvis"))
+
+
+def test_long_upper_arm_in_inches_is_inches() -> None:
+    # 20 in = 0.51 m upper arm (|SE| alone, closest to 0.30 m in log ratio, reads as cm);
+    # 15 in forearm, 30 in head-pelvis. Stature estimates 2.73, 2.61, 2.24 m: geometric
+    # mean 2.52 m, within 1.08-2.67 m; read as cm it is 0.99 m (below), as cmu 5.6 m.
+    assert _detect({"upper_arm": 20.0, "forearm": 15.0, "head_pelvis": 30.0}) == ("in", INCH)
+
+
+def test_long_upper_arm_in_cmu_units_is_cmu() -> None:
+    # 8 CMU units = 0.45 m upper arm (alone it reads as inches); 6 forearm, 12 head-pelvis:
+    # stature estimates 2.43, 2.32, 1.99 m, mean 2.24 m; read as inches 1.01 m (below 1.08).
+    assert _detect({"upper_arm": 8.0, "forearm": 6.0, "head_pelvis": 12.0}) == ("cmu", CMU)
+
+
+@pytest.mark.parametrize("unit", sorted(UNIT_SCALES_M))
+@pytest.mark.parametrize("stature_m", [1.50, 1.70, 1.95])
+def test_typical_body_in_every_unit(unit, stature_m) -> None:
+    lengths = _body(stature_m, UNIT_SCALES_M[unit])
+    assert _detect(lengths) == (unit, UNIT_SCALES_M[unit])
+    arm_only = {k: lengths[k] for k in ("upper_arm", "forearm")}
+    assert _detect(arm_only) == (unit, UNIT_SCALES_M[unit])
+
+
 @pytest.mark.parametrize(("length", "unit"), [(0.30, "m"), (30.0, "cm"), (300.0, "mm"),
                                               (11.5, "in"), (5.3, "cmu"), (0.25, "m"),
                                               (24.0, "cm")])
-def test_unit_from_upper_arm(length, unit) -> None:
-    assert unit_scale_from_upper_arm("f", length) == (unit, UNIT_SCALES_M[unit])
+def test_unit_from_upper_arm_alone(length, unit) -> None:
+    # 0.24-0.32 m once scaled: stature 1.29-1.72 m, every other unit outside 1.08-2.67 m
+    assert detect_unit("f", length) == (unit, UNIT_SCALES_M[unit])
 
 
 @pytest.mark.parametrize("length", [0.0, 2.0, 1e4, float("nan")])
 def test_implausible_upper_arm_needs_a_declared_unit(length) -> None:
     with pytest.raises(InputError, match="unit"):
-        unit_scale_from_upper_arm("f", length)
+        detect_unit("f", length)
+
+
+def test_two_plausible_units_are_refused_naming_both() -> None:
+    # a 1.15 m person in inches is, read in CMU units, a 2.56 m one: both in 1.08-2.67 m
+    lengths = _body(1.15, INCH)
+    with pytest.raises(InputError, match=r"^f\.bvh: ambiguous unit: .* in \(stature 1\.15 m\)"
+                       r" or cmu \(stature 2\.56 m\) are both plausible; set \[ingest\] unit$"):
+        _detect(lengths)
+    assert _detect(lengths, "in") == ("in", INCH)  # a declared unit always wins
+    assert _detect(lengths, "cmu") == ("cmu", CMU)
+
+
+@pytest.mark.parametrize(("stature_m", "unit", "nearest"), [
+    (0.6, "m", ("m", "cmu")),  # 0.6 m or 0.034 m: no adult
+    (4.0, "cm", ("cm", "mm")),  # 4 m or 0.4 m
+    (2.731, "in", ("in", "cm")),  # Winter proportions of a 20 in upper arm: 2.73 m or 1.08 m
+])
+def test_no_plausible_unit_is_refused(stature_m, unit, nearest) -> None:
+    with pytest.raises(InputError, match=r"^f\.bvh: cannot detect the unit: no unit gives a "
+                       r"plausible adult .*; set \[ingest\] unit$") as info:
+        _detect(_body(stature_m, UNIT_SCALES_M[unit]))
+    named = {u for u in UNIT_SCALES_M if f" {u} (stature" in str(info.value)}
+    assert named == set(nearest)
+
+
+def test_segments_that_are_not_one_body_are_refused() -> None:
+    # forearm / upper arm = 0.3: the stature estimates differ by 0.785 / 0.3 = 2.6 > 2
+    with pytest.raises(InputError, match=r"forearm/upper arm 0\.30, typical 0\.78\).*not fit"):
+        _detect({"upper_arm": 30.0, "forearm": 9.0})
+    with pytest.raises(InputError, match="do not fit one body"):
+        _detect({"upper_arm": 30.0, "forearm": 24.0, "head_pelvis": 200.0})
+    with pytest.raises(InputError, match="zero-length or non-finite forearm"):
+        _detect({"upper_arm": 30.0, "forearm": 0.0})
+
+
+@settings(max_examples=300, deadline=None)
+@given(stature_m=st.floats(1.45, 2.0), unit=st.sampled_from(sorted(UNIT_SCALES_M)),
+       factors=st.tuples(*[st.floats(0.85, 1.15)] * 3), with_trunk=st.booleans())
+def test_plausible_adult_in_any_unit_is_detected(stature_m, unit, factors, with_trunk) -> None:
+    # segment ratios within ±15 % of Winter's: the documented rule guarantees one unit
+    lengths = _body(stature_m, UNIT_SCALES_M[unit], factors)
+    if not with_trunk:
+        del lengths["head_pelvis"]
+    assert _detect(lengths) == (unit, UNIT_SCALES_M[unit])
+
+
+def _motive_named_bvh(upper_arm: float, forearm: float, head_pelvis: float) -> str:
+    """A two-frame BVH with Motive joint names, T-pose, lengths in file units."""
+    rot = ("Zrotation", "Xrotation", "Yrotation")
+    pos = ("Xposition", "Yposition", "Zposition")
+    u, h = upper_arm, head_pelvis
+    rows = [("Hip", -1, (0, 3 * h, 0), pos + rot), ("Ab", 0, (0, 0.2 * h, 0), rot),
+            ("Chest", 1, (0, 0.3 * h, 0), rot), ("Neck", 2, (0, 0.3 * h, 0), rot),
+            ("Head", 3, (0, 0.2 * h, 0), rot),
+            ("RShoulder", 2, (-0.1 * u, 0.5 * u, 0), rot), ("RUArm", 5, (-0.5 * u, 0, 0), rot),
+            ("RFArm", 6, (-u, 0, 0), rot), ("RHand", 7, (-forearm, 0, 0), rot),
+            ("LShoulder", 2, (0.1 * u, 0.5 * u, 0), rot), ("LUArm", 9, (0.5 * u, 0, 0), rot)]
+    sk = make_skeleton(rows, {4: (0, 0.5 * u, 0), 8: (-0.5 * forearm, 0, 0),
+                              10: (u, 0, 0)})
+    return format_bvh(sk, 1 / 120, np.zeros((2, sk.n_channels)))
+
+
+def test_bvh_unit_from_the_whole_body(tmp_path: Path) -> None:
+    # 21 in upper arm, 17 in forearm, 28 in head-pelvis: statures 2.87, 2.96, 2.09 m, mean
+    # 2.61 m (cm: 1.03 m). The arm alone (2.91 m or, in cm, 1.15 m) would read as cm.
+    path = tmp_path / "long_arm.bvh"
+    path.write_text(_motive_named_bvh(21.0, 17.0, 28.0))
+    arm = read_recording(path, "bvh", Config())
+    assert (arm.profile, arm.unit_scale_m) == ("motive", INCH)
+    np.testing.assert_allclose(np.linalg.norm(arm.elbow - arm.shoulder, axis=1), 21 * INCH,
+                               rtol=1e-6)  # 6 decimals written
+
+
+def test_bvh_with_ambiguous_unit_is_refused_unless_declared(tmp_path: Path) -> None:
+    lengths = _body(1.15, INCH)
+    path = tmp_path / "small.bvh"
+    path.write_text(_motive_named_bvh(*lengths.values()))
+    with pytest.raises(InputError, match=r"small\.bvh: ambiguous unit.* in .* or cmu"):
+        read_recording(path, "bvh", Config())
+    arm = read_recording(path, "bvh", Config(ingest=IngestConfig(unit="in")))
+    assert arm.unit_scale_m == INCH
+
+
+MOTIVE_DIR = SHARED_DATA / "motive-csv" / "kth-handover-sample"
+
+
+@pytest.mark.skipif(not MOTIVE_DIR.is_dir(), reason=f"Motive sample not found at {MOTIVE_DIR}")
+def test_motive_csv_in_millimetres_is_detected(tmp_path: Path) -> None:
+    # the giver's bones with x, y, z × 1000: the same arm, read as mm
+    for bone in ARM_BONES:
+        text = bone_path(MOTIVE_DIR / "giver", bone).read_text().splitlines()
+        rows = [text[0]] + [",".join([*(repr(1000 * float(v)) for v in line.split(",")[:3]),
+                                      *line.split(",")[3:]]) for line in text[1:]]
+        bone_path(tmp_path / "giver", bone).write_text("\n".join(rows) + "\n")
+    metres = read_recording(MOTIVE_DIR / "giver", "motive-csv", Config())
+    mm = read_recording(tmp_path / "giver", "motive-csv", Config())
+    assert (metres.unit_scale_m, mm.unit_scale_m) == (1.0, 0.001)
+    np.testing.assert_allclose(mm.wrist, metres.wrist, rtol=0, atol=1e-12)
 
 
 def test_up_axis_from_head_and_pelvis() -> None:

@@ -8,11 +8,14 @@ are detected from the joint names (:func:`detect_profile`): every profile whose 
 signature joints are all present, in the right parent-to-child order, is a candidate; the
 most specific one (most signature joints) wins. Beware of ``RightShoulder``: it is the
 clavicle in MotionBuilder names (``fbx``, ``cmu-mb``) and the shoulder joint S in the
-collar/3ds Max names (``cmu-max``, ``mocapbank``).
+collar/3ds Max names (``cmu-max``, ``mocapbank``). Units that the profile and ``[ingest]``
+leave open are detected from the body's size at frame 0 (:func:`detect_unit`), the up axis
+from head − pelvis (:func:`up_axis_from_points`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,8 +29,15 @@ FloatArray = NDArray[np.float64]
 UNIT_SCALES_M: dict[str, float] = {
     "m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "cmu": 0.0254 / 0.45,
 }
-TYPICAL_UPPER_ARM_M = 0.30  # unit detection: the scale that brings |S E| closest to this
-UPPER_ARM_RANGE_M = (0.12, 0.6)  # plausible adult upper-arm lengths after scaling
+# Unit detection (:func:`detect_unit`). Segment lengths as fractions of stature H, Winter,
+# Biomechanics and Motor Control of Human Movement, 4th ed. (2009), Fig. 4.1; head - pelvis
+# is chin height 0.870 H - hip height 0.530 H.
+STATURE_RATIOS: dict[str, float] = {"upper_arm": 0.186, "forearm": 0.146, "head_pelvis": 0.340}
+TYPICAL_STATURE_M = 1.70  # geometric middle of the adult range 1.45-2.0 m
+STATURE_LOG_TOLERANCE = 0.45  # plausible: |log(H / 1.70 m)| <= this, H in 1.08-2.67 m
+SEGMENT_LOG_SPREAD = float(np.log(2.0))  # the segments' own H estimates agree within ×2
+_SEGMENT_LABELS = {"upper_arm": "upper arm", "forearm": "forearm",
+                   "head_pelvis": "head-pelvis"}
 _UP_LABELS = ("+x", "+y", "+z", "-x", "-y", "-z")
 
 
@@ -182,31 +192,97 @@ def detect_profile(path: str, names: tuple[str, ...], parents: NDArray[np.int64]
     return top[0]
 
 
-def unit_scale_from_upper_arm(path: str, upper_arm_length: float, unit: str = "auto"
-                              ) -> tuple[str, float]:
-    """Unit label and metres per file unit, declared or detected from the upper arm |S E|.
+def stature_estimates_m(lengths: Mapping[str, float]) -> dict[str, float]:
+    """Stature H (m) that frame-0 segment lengths imply, under each unit of :data:`UNIT_SCALES_M`.
 
-    Auto-detection picks the unit of :data:`UNIT_SCALES_M` whose scaled length is closest
-    (in log ratio) to :data:`TYPICAL_UPPER_ARM_M`.
+    Each length l_i (file units) with stature ratio r_i (:data:`STATURE_RATIOS`) estimates
+    log H = log(l_i · scale / r_i); the joint estimate is the mean of these logs (every
+    segment weighs the same: one segment off by a factor k moves H by k^(1/n)).
+
+    Parameters
+    ----------
+    lengths
+        Keys of :data:`STATURE_RATIOS` → positive length in file units.
+    """
+    log_h = float(np.mean([np.log(v / STATURE_RATIOS[k]) for k, v in lengths.items()]))
+    return {u: float(np.exp(log_h) * s) for u, s in UNIT_SCALES_M.items()}
+
+
+def detect_unit(path: str, upper_arm: float, unit: str = "auto", *,
+                forearm: float | None = None, head_pelvis: float | None = None
+                ) -> tuple[str, float]:
+    """Unit label and metres per file unit: declared, or detected from the body's size.
+
+    A declared ``unit`` (``[ingest] unit`` or the profile's) always wins and is not checked.
+    Detection uses the frame-0 lengths in file units of the upper arm |S E|, the forearm
+    |E W| and the head − pelvis distance, as fractions of stature H from Winter,
+    *Biomechanics and Motor Control of Human Movement*, 4th ed. (2009), Fig. 4.1: upper arm
+    0.186 H, forearm 0.146 H, head − pelvis = chin height 0.870 H − hip height 0.530 H =
+    0.340 H (:data:`STATURE_RATIOS`). Every comparison is a ratio in log space:
+
+    1. Consistency (unit-free): the segments' own stature estimates l_i / r_i must agree
+       within a factor exp(:data:`SEGMENT_LOG_SPREAD`) = 2 (for the arm: forearm / upper arm
+       within 0.39–1.57 around Winter's 0.785); else S, E, W (or head, pelvis) are not the
+       body parts the profile says.
+    2. Plausibility: a unit is plausible when the joint stature estimate H_u
+       (:func:`stature_estimates_m`) lies within a factor exp(:data:`STATURE_LOG_TOLERANCE`)
+       of :data:`TYPICAL_STATURE_M`, i.e. 1.08–2.67 m: the adult range 1.45–2.0 m widened by
+       where mocap skeletons put their joints (a segment ratio off Winter's by up to ±15 %;
+       real skeletons give H_u 1.2–1.8 m).
+    3. Exactly one plausible unit is the answer. None (the best still implausible) or two
+       (nearly equally plausible: e.g. a 1.15 m person in inches or a 2.56 m one in CMU
+       units) is refused, naming the candidate units. Units are ≥ a factor 2.22 apart
+       (in/cmu), so a skeleton with H in 1.45–2.0 m and segment ratios within ±15 % of
+       Winter's always has exactly one.
+
+    Parameters
+    ----------
+    path
+        The recording, for error messages.
+    upper_arm
+        |S E| at frame 0 (file units).
+    unit
+        ``"auto"`` or a key of :data:`UNIT_SCALES_M`.
+    forearm, head_pelvis
+        |E W| and |head − pelvis| at frame 0 (file units), or None when not available.
 
     Raises
     ------
     InputError
-        Unknown unit label, or no unit giving a plausible upper-arm length.
+        Unknown unit label; a zero or non-finite length; segments that do not fit one body;
+        no plausible unit or more than one (the message names them: set ``[ingest] unit``).
     """
     if unit != "auto":
         if unit not in UNIT_SCALES_M:
             raise InputError(path, f"unknown unit {unit!r} (known: {', '.join(UNIT_SCALES_M)})")
         return unit, UNIT_SCALES_M[unit]
-    if not (np.isfinite(upper_arm_length) and upper_arm_length > 0):
-        raise InputError(path, "zero-length upper arm: cannot detect the unit")
-    label = min(UNIT_SCALES_M, key=lambda u: abs(np.log(upper_arm_length * UNIT_SCALES_M[u]
-                                                        / TYPICAL_UPPER_ARM_M)))
-    length_m = upper_arm_length * UNIT_SCALES_M[label]
-    if not UPPER_ARM_RANGE_M[0] <= length_m <= UPPER_ARM_RANGE_M[1]:
-        raise InputError(path, f"cannot detect the unit: upper arm is {upper_arm_length:g} "
-                         "file units; set [ingest] unit")
-    return label, UNIT_SCALES_M[label]
+    given = {"upper_arm": upper_arm, "forearm": forearm, "head_pelvis": head_pelvis}
+    lengths = {k: float(v) for k, v in given.items() if v is not None}
+    for name, length in lengths.items():
+        if not (np.isfinite(length) and length > 0):
+            raise InputError(path, f"zero-length or non-finite {_SEGMENT_LABELS[name]}: "
+                             "cannot detect the unit; set [ingest] unit")
+    described = ", ".join(f"{_SEGMENT_LABELS[k]} {v:g}" for k, v in lengths.items())
+    own = {k: v / STATURE_RATIOS[k] for k, v in lengths.items()}
+    if np.log(max(own.values()) / min(own.values())) > SEGMENT_LOG_SPREAD:
+        ratio = (f"; forearm/upper arm {lengths['forearm'] / lengths['upper_arm']:.2f}, "
+                 f"typical {STATURE_RATIOS['forearm'] / STATURE_RATIOS['upper_arm']:.2f}"
+                 if "forearm" in lengths else "")
+        raise InputError(path, f"cannot detect the unit: the segment lengths ({described} "
+                         f"file units{ratio}) do not fit one body; check the skeleton "
+                         "profile or set [ingest] unit")
+    stature = stature_estimates_m(lengths)
+    off = {u: abs(float(np.log(h / TYPICAL_STATURE_M))) for u, h in stature.items()}
+    plausible = [u for u in UNIT_SCALES_M if off[u] <= STATURE_LOG_TOLERANCE]
+    if len(plausible) == 1:
+        return plausible[0], UNIT_SCALES_M[plausible[0]]
+    candidates = plausible or sorted(UNIT_SCALES_M, key=off.__getitem__)[:2]
+    listed = " or ".join(f"{u} (stature {stature[u]:.2f} m)" for u in candidates)
+    if plausible:
+        raise InputError(path, f"ambiguous unit: {described} file units read as {listed} are "
+                         "both plausible; set [ingest] unit")
+    raise InputError(path, f"cannot detect the unit: no unit gives a plausible adult "
+                     f"({described} file units read as {listed}); set [ingest] unit")
 
 
 def up_axis_from_points(path: str, head: FloatArray, pelvis: FloatArray) -> str:

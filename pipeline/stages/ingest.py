@@ -48,7 +48,7 @@ from pipeline.io.profiles import (
     PROFILES,
     SkeletonProfile,
     detect_profile,
-    unit_scale_from_upper_arm,
+    detect_unit,
     up_axis_from_points,
 )
 from pipeline.kinematics import swivel_angle, up_vector
@@ -190,13 +190,16 @@ def _bvh_arm(path: str, config: Config, data: bytes | None = None) -> ArmRecordi
     profile = detect_profile(path, sk.names, sk.parents, config.ingest.profile)
     s, e, w = (sk.index(n) for n in (profile.shoulder, profile.elbow, profile.wrist))
     # frame 0 of the joints that fix unit, up axis and forward (not the whole skeleton)
-    first = [s, e] + [sk.index(n) for n in (profile.head, profile.pelvis, profile.left_shoulder)
-                      if n in sk.names]
+    first = [s, e, w] + [sk.index(n) for n in (profile.head, profile.pelvis,
+                                               profile.left_shoulder) if n in sk.names]
     pose0, _ = forward_kinematics(rec, joints=first, frames=slice(0, 1))
     p0 = dict(zip(first, pose0[0], strict=True))
     upper_arm = float(np.linalg.norm(p0[e] - p0[s]))
+    forearm = float(np.linalg.norm(p0[w] - p0[e]))
+    head_pelvis = (float(np.linalg.norm(p0[sk.index(profile.head)] - p0[sk.index(profile.pelvis)]))
+                   if profile.head in sk.names and profile.pelvis in sk.names else None)
     unit = config.ingest.unit if config.ingest.unit != "auto" else profile.unit
-    _, scale = unit_scale_from_upper_arm(path, upper_arm, unit)
+    _, scale = detect_unit(path, upper_arm, unit, forearm=forearm, head_pelvis=head_pelvis)
     up = config.ingest.up_axis if config.ingest.up_axis != "auto" else profile.up_axis
     if up == "auto":
         if not (profile.head in sk.names and profile.pelvis in sk.names):
@@ -228,9 +231,10 @@ def _bvh_arm(path: str, config: Config, data: bytes | None = None) -> ArmRecordi
 def _motive_arm(prefix: str, config: Config) -> ArmRecording:
     bones = motive_csv.read_motive_bones(prefix)
     pos, quat = bones.positions, bones.quaternions_wxyz
-    upper_arm = float(np.linalg.norm(pos["RFArm"][0] - pos["RUArm"][0]))
-    unit = config.ingest.unit if config.ingest.unit != "auto" else "m"
-    _, scale = unit_scale_from_upper_arm(prefix, upper_arm, unit)
+    _, scale = detect_unit(
+        prefix, float(np.linalg.norm(pos["RFArm"][0] - pos["RUArm"][0])), config.ingest.unit,
+        forearm=float(np.linalg.norm(pos["RHand"][0] - pos["RFArm"][0])),
+        head_pelvis=float(np.linalg.norm(pos["head"][0] - pos["hip"][0])))
     up = config.ingest.up_axis
     if up == "auto":
         up = up_axis_from_points(prefix, pos["head"][0], pos["hip"][0])
