@@ -9,6 +9,11 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from pipeline.domain.profiles import (
+    cosine_bell_progress,
+    minimum_jerk_position,
+    orientation_profile,
+)
 from pipeline.errors import ModelError, PlanningError
 from pipeline.model.io import validate_model
 from pipeline.planner import PlannedMotion, plan_motion
@@ -27,11 +32,6 @@ from pipeline.planner.plan import (
     decide_hamp,
     human_like_swivel_rad,
     phi_lasts_the_phase,
-)
-from pipeline.planner.profiles import (
-    bell_progress,
-    minimum_jerk_position,
-    orientation_profile,
 )
 
 PICKUP = ((0.55, -0.35, 0.2), (0.7, 0.0, 0.45))
@@ -118,7 +118,7 @@ def test_phi_window_is_placed_by_the_hamps(model):
     assert info["phi_onset_s"] == pytest.approx(onset, abs=1e-12)
     assert info["phi_onset_s"] + info["phi_duration_s"] == pytest.approx(offset, abs=1e-12)
     phi0, phif = info["phi_static_rad"][0], info["phi_static_rad"][2]
-    expected = phi0 + (phif - phi0) * bell_progress(motion.t_s, onset, offset - onset)
+    expected = phi0 + (phif - phi0) * cosine_bell_progress(motion.t_s, onset, offset - onset)
     assert info["phi_projected_max_rad"] == 0.0  # the bell is feasible throughout
     np.testing.assert_allclose(motion.phi_rad, expected, atol=1e-9)
     labels = motion.primitive
@@ -309,7 +309,7 @@ def test_bad_method_and_rate(model):
 
 def test_profiles_known_values():
     t = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
-    np.testing.assert_allclose(bell_progress(t, 0.0, 1.0),
+    np.testing.assert_allclose(cosine_bell_progress(t, 0.0, 1.0),
                                [0.0, 0.25 - 1 / (2 * np.pi), 0.5, 0.75 + 1 / (2 * np.pi), 1.0],
                                atol=1e-15)
     p = minimum_jerk_position(np.linspace(0, 2, 2001), [0, 0, 0], [1, 0, 0], 2.0)

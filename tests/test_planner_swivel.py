@@ -14,6 +14,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from pipeline.domain.profiles import cosine_bell_progress
 from pipeline.errors import PlanningError
 from pipeline.model.io import validate_model
 from pipeline.planner import plan_motion
@@ -28,7 +29,6 @@ from pipeline.planner.ik import (
 from pipeline.planner.kinematics import Q_LIMIT_RAD, forward_kinematics
 from pipeline.planner.paper_model import paper_model
 from pipeline.planner.plan import FEASIBLE_MARGIN_RAD, pose_matrices
-from pipeline.planner.profiles import bell_progress
 
 TOL_RAD = np.deg2rad(0.5)
 GRID = np.linspace(-np.pi, np.pi, 7200, endpoint=False)  # 0.05° of arm angle
@@ -126,7 +126,7 @@ def check_tracking(motion):
     np.testing.assert_allclose(info["phi_static_error_rad"], wrap(static - wanted), atol=1e-12)
     np.testing.assert_allclose(motion.phi_rad[[0, -1]], static[[0, 2]], atol=1e-9)
     # along the path: the bell from the static Φ0 to Φf, moved only where it is infeasible
-    bell = static[0] + (static[2] - static[0]) * bell_progress(
+    bell = static[0] + (static[2] - static[0]) * cosine_bell_progress(
         motion.t_s, info["phi_onset_s"], info["phi_duration_s"])
     gap = np.abs(motion.phi_rad - bell)
     assert gap.max() == pytest.approx(info["phi_projected_max_rad"], abs=1e-9)

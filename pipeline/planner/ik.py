@@ -31,6 +31,7 @@ import itertools
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pipeline.domain.angles import wrap_angle
 from pipeline.errors import PlanningError
 from pipeline.kinematics import swivel_angle
 from pipeline.planner.kinematics import (
@@ -353,7 +354,7 @@ def arm_angle_from_swivel(phi_rad: ArrayLike, pose: ArrayLike, gc4: int | NDArra
     ``coef``: optional :func:`arm_angle_coefficients` of these poses (with this GC4).
     """
     psi = np.asarray(phi_rad, dtype=np.float64) - swivel_offset_rad(pose, gc4, coef)
-    return np.asarray(np.angle(np.exp(1j * psi)), dtype=np.float64)
+    return wrap_angle(psi)
 
 
 def swivel_from_joints(q: ArrayLike) -> FloatArray:
@@ -520,7 +521,7 @@ def _project(coef: dict[str, FloatArray], psi: FloatArray, margin_rad: float = 0
         step = 2.0 * np.pi / n_grid
         grid = -np.pi + step * np.arange(n_grid)
         feasible = _feasible(sub, np.broadcast_to(grid, (bad.size, n_grid)), _grid_trig(grid))
-        dist = np.angle(np.exp(1j * (grid[None, :] - psi[bad, None])))
+        dist = wrap_angle(grid[None, :] - psi[bad, None])
         if direction is not None:  # a forced search direction: distances up or down, < 2π
             forced = np.broadcast_to(np.asarray(direction, dtype=np.float64),
                                      (psi.shape[0],))[bad, None]

@@ -27,6 +27,16 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
 
+from pipeline.domain import laws
+from pipeline.domain.angles import wrap_angle
+from pipeline.domain.patterns import format_hamp, hamp_of_labels, primitive_labels
+from pipeline.domain.profiles import (
+    minimum_jerk_position,
+    orientation_profile,
+    peak_time_s,
+    swivel_profile,
+)
+from pipeline.domain.vocabulary import FULL
 from pipeline.errors import ModelError, PlanningError
 from pipeline.kinematics.rotations import quaternion_from_matrix
 from pipeline.model.io import check_schema_version
@@ -55,15 +65,9 @@ from pipeline.planner.mtpe import (
     minimum_energy_arm_angle,
     track_local_minimum,
 )
-from pipeline.planner.profiles import (
-    minimum_jerk_position,
-    orientation_profile,
-    swivel_profile,
-)
 
 FloatArray = NDArray[np.float64]
 
-PHI, FULL = "Φ", "ΦPO"
 #: Default flange orientation when a pose gives none: the flange rotated 135° about base y
 #: from pointing up, i.e. its z axis forward and down at 45° (x, z) = (1, −1)/√2: a hand
 #: reaching forward over a table, away from the wrist singularity (q6 = 0) of a flange in
@@ -182,20 +186,13 @@ def band_interval(band: dict[str, Any], r_d: float) -> tuple[float, float]:
     knots = np.asarray(band["r_d"], dtype=np.float64)
     if knots.size == 0 or len(band["lo"]) != knots.size or len(band["hi"]) != knots.size:
         raise ModelError("r_phi_band has no knots (or lo/hi of another length)")
-    lo = float(np.interp(r_d, knots, np.asarray(band["lo"], dtype=np.float64)))
-    hi = float(np.interp(r_d, knots, np.asarray(band["hi"], dtype=np.float64)))
-    return min(lo, hi), max(lo, hi)
-
-
-def _tokens(hamp: str) -> list[str]:
-    return hamp.split("-")
+    return laws.band_interval(r_d, knots, band["lo"], band["hi"])
 
 
 def _phi_placement_ok(hamp: str, phase: str) -> bool:
     """Whether a phase HAMP is ΦPO or a PO/ΦPO pair with Φ at the phase-boundary side."""
-    tokens = _tokens(hamp)
     wanted = {"1": ["PO", FULL], "2": [FULL, "PO"]}[phase]
-    return tokens == wanted
+    return hamp == format_hamp(wanted)
 
 
 def phi_lasts_the_phase(phase_model: dict[str, Any], r_d: float, phase_duration_s: float,
@@ -217,7 +214,7 @@ def phi_lasts_the_phase(phase_model: dict[str, Any], r_d: float, phase_duration_
         if not band.get("r_d") or len(band.get("median", [])) != len(band["r_d"]):
             raise ModelError("r_phi_band has a saturation_r_d but neither saturation_r_phi "
                              "nor knots to read the plateau from")
-        plateau = float(np.interp(r_d, band["r_d"], band["median"]))
+        plateau = laws.band_value(r_d, band["r_d"], band["median"])
     return (1.0 - float(plateau)) * phase_duration_s < min_segment_s
 
 
@@ -333,20 +330,7 @@ def _primitive_labels(t_s: FloatArray, timing: _Timing, o_changes: bool, delta_p
         2.0 * abs(delta_phi_rad) / timing.phi_duration_s >= PHI_ACTIVE_FLOOR_RADPS)
     phi_on = (t_s >= timing.phi_onset_s - 1e-9) & (
         t_s <= timing.phi_onset_s + timing.phi_duration_s + 1e-9) & visible
-    labels = np.where(phi_on, PHI, "")
-    labels = np.char.add(labels, "P")
-    if o_changes:
-        labels = np.char.add(labels, "O")
-    return np.asarray(labels, dtype=np.str_)
-
-
-def _merge_hamp(labels: NDArray[np.str_]) -> str:
-    keep = np.concatenate([[True], labels[1:] != labels[:-1]]) if labels.size else labels
-    return "-".join(str(x) for x in labels[keep])
-
-
-def _wrap(angle: FloatArray | float) -> FloatArray:
-    return np.asarray(np.angle(np.exp(1j * np.asarray(angle))), dtype=np.float64)
+    return primitive_labels(phi_on, True, o_changes)
 
 
 @dataclass(frozen=True)
@@ -398,7 +382,7 @@ def static_posture_candidates(poses: FloatArray, phi_wanted_rad: FloatArray,
     coef = arm_angle_coefficients(poses_all, gcs)
     psi_wanted = arm_angle_from_swivel(wanted, poses_all, gcs[:, 1], coef)
     psi = project_to_feasible_arm_angle(poses_all, psi_wanted, gcs, margin_rad, coef=coef)
-    phi = (wanted + _wrap(psi - psi_wanted)).reshape(n_gc, -1)
+    phi = (wanted + wrap_angle(psi - psi_wanted)).reshape(n_gc, -1)
     out = []
     for k, gc in enumerate(GLOBAL_CONFIGURATIONS):
         if not np.all(np.isfinite(phi[k])):
@@ -569,7 +553,7 @@ def _static_report(req: _Request, poses: FloatArray, every_gc: list[StaticPostur
     wanted = req.phi_wanted_rad
     tol = req.margin_rad + 1e-6
     if every_gc:
-        least = np.min([np.abs(_wrap(np.asarray(c.phi_rad) - wanted)) for c in every_gc],
+        least = np.min([np.abs(wrap_angle(np.asarray(c.phi_rad) - wanted)) for c in every_gc],
                        axis=0)
     else:
         least = np.full(3, np.nan)
@@ -581,7 +565,7 @@ def _static_report(req: _Request, poses: FloatArray, every_gc: list[StaticPostur
     if chosen is None:
         return {**report, "phi_static_error_rad": None, "phi_limited_by": None,
                 "global_configuration_rank": None}
-    error = _wrap(np.asarray(chosen.phi_rad) - wanted)
+    error = wrap_angle(np.asarray(chosen.phi_rad) - wanted)
     limited: list[str | None] = [None, None, None]
     moved = np.flatnonzero(np.abs(error) > tol)
     if moved.size:  # the joint nearest its limit in each moved posture
@@ -637,7 +621,7 @@ def _plan(req: _Request, postures: StaticPostures | None) -> PlannedMotion:
         raise ModelError(f"task {req.task!r}: ranges phi_M_rad and p_M_m must be positive")
 
     def r_d_of(d_phi: float, d_p: float) -> float:
-        return (abs(d_phi) / phi_m) / (d_p / p_m)  # eq. 7
+        return float(laws.r_d(abs(d_phi), phi_m, d_p, p_m))  # eq. 7
 
     phi0, phi_mid, phif = postures.phi_rad if postures else (np.nan, np.nan, np.nan)
     r_d = r_d_of(phif - phi0, a_human_m)
@@ -646,8 +630,8 @@ def _plan(req: _Request, postures: StaticPostures | None) -> PlannedMotion:
     hamp_whole = hamp_1 = hamp_2 = None
     r_phi1 = r_phi2 = 1.0
     fitts = entry["fitts"]  # eq. 8
-    duration_fitts_s = float(fitts["a"]) + float(fitts["b"]) * float(
-        np.log2(2.0 * a_human_m / float(fitts["W_m"])))
+    duration_fitts_s = float(laws.fitts_duration(float(fitts["a"]), float(fitts["b"]),
+                                                 a_human_m, float(fitts["W_m"])))
     if not duration_fitts_s > 0:
         raise PlanningError(f"Fitts' law gives a non-positive duration "
                             f"({duration_fitts_s:.3f} s) for A = {a_human_m:.3f} m")
@@ -656,7 +640,7 @@ def _plan(req: _Request, postures: StaticPostures | None) -> PlannedMotion:
         if phi_lasts_the_phase(phases["whole"], r_d, duration_fitts_s, min_segment_s):
             hamp_whole = hamp_1 = hamp_2 = FULL
         else:
-            half_s = duration_fitts_s / 2.0
+            half_s = peak_time_s(duration_fitts_s)
             hamp_1 = decide_hamp(phases["1"], r_d1, "1", half_s, min_segment_s)
             hamp_2 = decide_hamp(phases["2"], r_d2, "2", half_s, min_segment_s)
         rng = np.random.default_rng(req.seed)  # eq. 9–10
@@ -670,7 +654,7 @@ def _plan(req: _Request, postures: StaticPostures | None) -> PlannedMotion:
     mtpe_previous: tuple[tuple[int, int, int], FloatArray, FloatArray] | None = None
     for _ in range(6):  # at most a few re-timings after a joint-speed violation
         duration_s = max(round(duration_fitts_s * stretch * req.rate_hz), 2) / req.rate_hz
-        t1_s = duration_s / 2.0
+        t1_s = peak_time_s(duration_s)
         timing = _Timing(duration_s, t1_s, t1_s * (1.0 - r_phi1),
                          t1_s * r_phi1 + (duration_s - t1_s) * r_phi2)
         t_s, q, gc, p_path, o_path, projected_rad = _sample_motion(req, timing, postures,
@@ -701,7 +685,7 @@ def _plan(req: _Request, postures: StaticPostures | None) -> PlannedMotion:
         width = max(round(req.min_segment_s * req.rate_hz), 1)
         structure = np.ones(width, dtype=bool)
         active = ndimage.binary_closing(ndimage.binary_opening(active, structure), structure)
-        labels = np.char.add(np.where(active, PHI, ""), "PO" if o_changes else "P")
+        labels = primitive_labels(active, True, o_changes)
 
     hmp = req.method == "hmp"
 
@@ -714,8 +698,8 @@ def _plan(req: _Request, postures: StaticPostures | None) -> PlannedMotion:
         "T1_s": timing.t1_s, "T2_s": timing.duration_s - timing.t1_s,
         # hamp_*: the HAMPs of the planned motion as the analysis labels them; decided_*:
         # the Fig. 8 decision (they differ where an element has nothing to do, e.g. O)
-        "hamp_whole": _merge_hamp(labels),
-        "hamp_1": _merge_hamp(labels[phase == 1]), "hamp_2": _merge_hamp(labels[phase == 2]),
+        "hamp_whole": hamp_of_labels(labels),
+        "hamp_1": hamp_of_labels(labels[phase == 1]), "hamp_2": hamp_of_labels(labels[phase == 2]),
         "decided_hamp_whole": hamp_whole, "decided_hamp_1": hamp_1, "decided_hamp_2": hamp_2,
         "r_d": finite_or_none(r_d), "r_d1": finite_or_none(r_d1),
         "r_d2": finite_or_none(r_d2),
@@ -766,7 +750,7 @@ def _sample_motion(req: _Request, timing: _Timing, postures: StaticPostures | No
             i = int(np.flatnonzero(~np.isfinite(psi))[0])
             raise PlanningError(f"GC {gc}: no arm angle is feasible at sample {i}")
         q = inverse_kinematics(poses, psi, gc, coef=coef)
-        projected_rad = float(np.max(np.abs(_wrap(psi - psi_wanted))))
+        projected_rad = float(np.max(np.abs(wrap_angle(psi - psi_wanted))))
     elif mtpe_previous is not None:
         gc, progress, psi_previous = mtpe_previous
         guess = np.interp(t_s / timing.duration_s, progress, psi_previous)
