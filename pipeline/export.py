@@ -25,12 +25,11 @@ import duckdb
 import pandas as pd
 
 from pipeline import __version__, tables
+from pipeline.domain.vocabulary import SCOPES, TASKS
 from pipeline.errors import InputError
 from pipeline.model import write_model
 from pipeline.stages import posture
-from pipeline.stages.durations import SCOPES
 
-TASKS: tuple[str, ...] = ("pickup", "delivery")
 MPCSI_MEANS_PHASE = "phase"  # mpcsi_means names its scope column "phase" (eq. 4-6 wording)
 
 #: tables the model is built from (all written by ``hamp run``)

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline import tables
+from pipeline.domain.vocabulary import TASKS
 from pipeline.errors import HampError, InputError
 from pipeline.evaluation.compare import (
     ArmMotion,
@@ -31,8 +32,6 @@ from pipeline.evaluation.data import (
 from pipeline.evaluation.heldout import HumanChoice, HumanTrials, first_ok_trial, given_trial
 from pipeline.evaluation.rula import robot_trunk_frame
 from pipeline.reports.figures import plot_joint_trajectories, plot_rula_series, save_figure
-
-TASK_ORDER = ("pickup", "delivery")
 
 
 def rula_frame(motion: ArmMotion) -> pd.DataFrame:
@@ -117,7 +116,7 @@ def compare_trial(con: duckdb.DuckDBPyConnection, model: dict[str, Any], trial_i
     """Load a trial's movement window and compare it with both planners."""
     trial, frames = read_trial(con, trial_id, source)
     task = str(trial["task"])
-    if task not in TASK_ORDER:
+    if task not in TASKS:
         raise InputError(source, f"trial {trial_id!r} has task {task!r}, not pickup/delivery")
     t0, t1 = movement_window(con, trial_id, source)
     human = human_motion(trial, frames).window(t0, t1)
@@ -157,7 +156,7 @@ def write_comparison(runs: list[TrialComparison], out_dir: str | Path,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written: dict[str, Path] = {}
-    runs = sorted(runs, key=lambda r: TASK_ORDER.index(r.task))
+    runs = sorted(runs, key=lambda r: TASKS.index(r.task))
     frames = []
     for r in runs:
         frame = r.result.metrics.assign(task=r.task, trial_id=r.trial_id)
@@ -235,7 +234,7 @@ def cli_compare(args: argparse.Namespace) -> int:
             runs = [compare_trial(con, model, args.trial, args.seed, args.db)]
             humans = {runs[0].task: choice}
         else:
-            tasks = [args.task] if args.task else list(TASK_ORDER)
+            tasks = [args.task] if args.task else list(TASKS)
             runs, humans = compare_default_trials(con, model, tasks,
                                                   getattr(args, "raw", "data/raw"),
                                                   args.seed, args.db)

@@ -36,6 +36,8 @@ import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
+from pipeline.domain.angles import wrap_angle
+
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
@@ -258,7 +260,7 @@ def compute_rula_angles(
     twist_rot = rot * rot[0].inv() * Rotation.from_rotvec(swing_rv).inv()
     quat = twist_rot.as_quat(scalar_first=True)
     twist = 2.0 * np.arctan2(np.sum(quat[:, 1:] * g, axis=-1), quat[:, 0])
-    twist = np.degrees(np.angle(np.exp(1j * twist)))
+    twist = np.degrees(wrap_angle(twist))
 
     return pd.DataFrame({
         "upper_arm_angle_deg": upper_angle,

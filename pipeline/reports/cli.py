@@ -16,6 +16,7 @@ import pandas as pd
 
 from pipeline import tables
 from pipeline.config import Config, load_config
+from pipeline.domain.vocabulary import TASKS
 from pipeline.errors import HampError
 from pipeline.reports import figures
 from pipeline.reports.figures import save_figure
@@ -132,7 +133,6 @@ def comparison_section(con: duckdb.DuckDBPyConnection, model_path: str, out: Pat
     (``raw_dir/heldout``) when that folder exists, else from the database (said so).
     """
     from pipeline.evaluation.cli import (
-        TASK_ORDER,
         compare_default_trials,
         comparison_summary,
         write_comparison,
@@ -161,12 +161,12 @@ def comparison_section(con: duckdb.DuckDBPyConnection, model_path: str, out: Pat
         section.notes.append(f"{task}: no comparison: {exc}")
 
     try:
-        runs, humans = compare_default_trials(con, model, list(TASK_ORDER), raw_dir, seed, "",
+        runs, humans = compare_default_trials(con, model, list(TASKS), raw_dir, seed, "",
                                               on_error=task_failed)
     except HampError as exc:  # the held-out folder could not be read at all
         section.notes.append(f"no comparison: {exc}")
         return section
-    for task in TASK_ORDER:
+    for task in TASKS:
         if task in humans:
             section.paragraphs.append(f"{task}: trial {humans[task].trial_id}: "
                                       f"{humans[task].note}.")

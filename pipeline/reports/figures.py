@@ -15,7 +15,9 @@ import statsmodels.api as sm
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-TASKS: tuple[str, ...] = ("pickup", "delivery")
+from pipeline.domain.laws import index_of_difficulty
+from pipeline.domain.vocabulary import PHASES, SCOPES, TASKS
+
 TASK_TITLES = {"pickup": "Pick-up", "delivery": "Delivery"}
 SCOPE_TITLES = {"whole": "whole movement", "1": "phase 1", "2": "phase 2"}
 # scope -> (R_d column, R_Φ column) of the durations table (paper Fig. 6)
@@ -98,7 +100,7 @@ def plot_mpcsi(mpcsi_means: pd.DataFrame, n: int = 6) -> Figure:
     axes = fig.subplots(2, 2)
     letters = iter("abcd")
     for row, task in enumerate(TASKS):
-        for col, phase in enumerate(("1", "2")):
+        for col, phase in enumerate(PHASES):
             ax = axes[row, col]
             rows = mpcsi_means[(mpcsi_means["task"] == task)
                                & (mpcsi_means["phase"].astype(str) == phase)]
@@ -189,7 +191,7 @@ def plot_r_phi_vs_r_d(durations: pd.DataFrame, bands: pd.DataFrame,
     axes = fig.subplots(2, 3, sharey=True)
     letters = iter("abcdef")
     for row, task in enumerate(TASKS):
-        for col, scope in enumerate(("whole", "1", "2")):
+        for col, scope in enumerate(SCOPES):
             ax = axes[row, col]
             x_col, y_col = SCOPE_RATIO_COLUMNS[scope]
             rows = durations[durations["task"] == task]
@@ -241,7 +243,7 @@ def plot_fitts(movements: pd.DataFrame, fitts: pd.DataFrame, default_width_m: fl
             continue
         width = (rows["target_width_m"].astype(float).fillna(default_width_m).to_numpy()
                  if "target_width_m" in rows else np.full(len(rows), default_width_m))
-        ident = np.log2(2.0 * rows["A_m"].to_numpy(dtype=float) / width)
+        ident = index_of_difficulty(rows["A_m"].to_numpy(dtype=float), width)
         ax.scatter(ident, rows["T_s"], s=6, alpha=0.35, color="0.35", label="trials")
         fit = fitts[(fitts["task"] == task)]
         if not fit.empty and np.isfinite(float(fit["a"].iloc[0])):
@@ -344,7 +346,7 @@ def plot_speed_segments(frames: pd.DataFrame, segments: pd.DataFrame,
     ax.plot(frames["t_s"], frames["p_speed_mps"], label="|dP/dt| (m/s)", color="black")
     ax.plot(frames["t_s"], frames["phi_speed_radps"], label="|dΦ/dt| (rad/s)", color="tab:blue")
     ax.plot(frames["t_s"], frames["o_speed_radps"], label="|ω| hand (rad/s)", color="tab:green")
-    scoped = segments[segments["scope"].astype(str).isin(["1", "2"])]
+    scoped = segments[segments["scope"].astype(str).isin(PHASES)]
     shown = scoped if not scoped.empty else segments[segments["scope"] == "whole"]
     kinds = sorted(shown["primitive"].unique().tolist())
     palette = dict(zip(kinds, ("#fdd49e", "#c7e9c0", "#c6dbef", "#dadaeb", "#fcbba1",
@@ -368,7 +370,7 @@ def plot_hamp_frequency_bars(hamp_frequencies: pd.DataFrame, task: str, n: int =
     """HAMP frequency bars of one task, whole movement and each phase."""
     fig = Figure(figsize=(13, 3.4), layout="constrained")
     axes = fig.subplots(1, 3)
-    for ax, scope, colour in zip(axes, ("whole", "1", "2"),
+    for ax, scope, colour in zip(axes, SCOPES,
                                  ("tab:blue", "tab:orange", "tab:green"), strict=True):
         _hamp_bars(ax, _top(hamp_frequencies, task, scope, n),
                    f"{TASK_TITLES.get(task, task)}, {SCOPE_TITLES[scope]}", colour)

@@ -25,6 +25,7 @@ from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
 from pipeline.config import Config
+from pipeline.domain.vocabulary import PHASES
 from pipeline.errors import InputError
 from pipeline.evaluation.compare import ArmMotion
 from pipeline.evaluation.data import human_motion
@@ -197,7 +198,7 @@ def plot_handover(result: dict[str, HandoverRole]) -> Figure:
                 label="|dΦ/dt| (rad/s, clipped at 5)")
         ax.plot(f["t_s"], f["o_speed_radps"] / 5.0, color="tab:green", lw=0.8,
                 label="|ω| hand / 5 (rad/s)")
-        segs = r.segments[r.segments["scope"].astype(str).isin(["1", "2"])]
+        segs = r.segments[r.segments["scope"].astype(str).isin(PHASES)]
         kinds = sorted(segs["primitive"].unique().tolist())
         colours = dict(zip(kinds, palette, strict=False))
         for kind in kinds:
