@@ -15,11 +15,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipeline.cli import main as hamp_main
+from pipeline.domain.vocabulary import TASKS
 from pipeline.errors import ConfigError
 from pipeline.kinematics.swivel import swivel_angle
 from pipeline.synth.bvh_writer import BvhJoint
 from pipeline.synth.dataset import generate_dataset
-from pipeline.synth.generate import TASKS, compute_participant, draw_task_effects
+from pipeline.synth.generate import compute_participant, draw_task_effects
 from pipeline.synth.motion import (
     cosine_bell_fraction,
     hamp_from_windows,

@@ -23,10 +23,10 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.domain.vocabulary import TASKS
 from pipeline.synth.bvh_writer import format_bvh, write_text_atomic
 from pipeline.synth.generate import (
     TASK_CODES,
-    TASKS,
     TaskEffects,
     compute_participant,
     participant_id,

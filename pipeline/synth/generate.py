@@ -39,7 +39,6 @@ from pipeline.synth.presets import SynthParams, TaskParams
 from pipeline.synth.skeleton import UNIT_SCALE, UP, Body, build_skeleton, draw_body, joint_index
 
 Array = NDArray[np.float64]
-TASKS: tuple[str, ...] = ("pickup", "delivery")
 TASK_CODES = {"pickup": 1, "delivery": 2}
 PARTICIPANT_PREFIX = {"pickup": "P", "delivery": "D"}
 RIGHT_ARM = ("RUArm", "RFArm", "RHand")
@@ -184,6 +183,11 @@ def _trial_design(tp: TaskParams) -> tuple[NDArray[np.int64], NDArray[np.int64],
 def compute_participant(params: SynthParams, task: str, index: int, seed: int,
                         effects: TaskEffects | None = None) -> ParticipantData:
     """Generate every trial of one participant of one task (pure; deterministic in the seed).
+
+    The durations T = a + b·log2(2A/W) (Fitts, eq. 8), R_d = (ΔΦ/Φ_M)/(ΔP/P_M) (eq. 7) and
+    T1 = T/2 (the minimum-jerk speed peak) are written out here: independent copies of
+    eq. 7, 8 and 13, the generator's oracle; do not import them from pipeline.domain (the
+    planted truth must not be computed by the code under test).
 
     Parameters
     ----------

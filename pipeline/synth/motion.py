@@ -19,6 +19,8 @@ def minimum_jerk_fraction(tau: ArrayLike) -> Array:
     """Position fraction of a minimum-jerk movement, 10τ³ − 15τ⁴ + 6τ⁵ (integral of eq. 13).
 
     τ = t/T_P is clipped to [0, 1]; the speed profile is symmetric, peak at τ = 1/2.
+    Independent copy of eq. 13, the generator's oracle; do not import from pipeline.domain
+    (the planted truth must not be computed by the code under test).
     """
     t = np.clip(np.asarray(tau, dtype=np.float64), 0.0, 1.0)
     return np.asarray(t**3 * (10.0 - 15.0 * t + 6.0 * t**2))
@@ -28,6 +30,8 @@ def cosine_bell_fraction(x: ArrayLike) -> Array:
     """Fraction completed by a cosine-bell velocity profile (eq. 11–12), x − sin(2πx)/(2π).
 
     x = (t − t_on)/T is clipped to [0, 1]; the velocity (1 − cos 2πx)/T is a single bell.
+    Independent copy of eq. 11–12, the generator's oracle; do not import from
+    pipeline.domain (the planted truth must not be computed by the code under test).
     """
     u = np.clip(np.asarray(x, dtype=np.float64), 0.0, 1.0)
     return np.asarray(u - np.sin(2.0 * np.pi * u) / (2.0 * np.pi))
@@ -119,6 +123,10 @@ def hamp_from_windows(t_start: float, t_end: float, windows: dict[str, tuple[flo
     active sets in the order Φ, P, O; adjacent equal types merge; then, while a segment is
     shorter than ``min_segment_s`` and there is more than one, the shortest such segment is
     merged into its longer neighbour (and equal neighbours merge again).
+
+    Independent copy of the HAMP labelling of eq. 1 (types in the order Φ, P, O, adjacent
+    equal types merged, joined by ``-``), the generator's oracle; do not import from
+    pipeline.domain (the planted truth must not be computed by the code under test).
     """
     edges = {t_start, t_end}
     for on, off in windows.values():
@@ -142,6 +150,7 @@ def hamp_from_windows(t_start: float, t_end: float, windows: dict[str, tuple[flo
 
 
 def _merge_equal(kinds: list[str], durations: list[float]) -> tuple[list[str], list[float]]:
+    """Adjacent equal types merged, their durations summed (the oracle's own merge, eq. 1)."""
     out_k: list[str] = []
     out_d: list[float] = []
     for k, d in zip(kinds, durations, strict=True):

@@ -20,11 +20,11 @@ from typing import Any
 import numpy as np
 
 from pipeline import __version__
+from pipeline.domain.vocabulary import SCOPES, TASKS
 from pipeline.synth.presets import HELDOUT_DIR, SynthParams, TaskParams
 
 MANIFEST_HEADER: tuple[str, ...] = (
     "path", "participant", "task", "start_id", "target_id", "repetition", "target_width_m")
-HAMP_SCOPES: tuple[str, ...] = ("whole", "1", "2")
 RELATION_FORM = ("r0 + (r_sat - r0) * min(r_d / r_d_sat, 1) + participant offset + trial "
                  "noise, clipped to [0.2, 1]; phase 1 of trials with phi_starts_with_o: "
                  "1 - (O delay) / T1 instead; phase 2 of trials with phi_lasts_to_end "
@@ -89,7 +89,7 @@ def hamp_frequencies(rows: Iterable[dict[str, Any]], task: str) -> dict[str, dic
     """Relative frequency of each planted HAMP per scope, most frequent first."""
     out: dict[str, dict[str, float]] = {}
     task_rows = [r for r in rows if r["task"] == task]
-    for scope in HAMP_SCOPES:
+    for scope in SCOPES:
         counts = Counter(r[f"hamp_{scope}"] for r in task_rows)
         n = sum(counts.values())
         ordered = sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))
@@ -153,7 +153,7 @@ def heldout_truth(params: SynthParams, participants: dict[str, dict[str, Any]],
     design = {task: {"start_ids": list(getattr(params, task).start_ids),
                      "target_ids": list(getattr(params, task).target_ids),
                      "repetitions": getattr(params, task).repetitions}
-              for task in ("pickup", "delivery")}
+              for task in TASKS}
     return {
         "root": HELDOUT_DIR,
         "manifest": f"{HELDOUT_DIR}/manifest.csv",
@@ -175,7 +175,7 @@ def ground_truth(params: SynthParams, preset_name: str, seed: int,
                       "seed": seed, "n_trials": len(rows)},
         "planted": {**json_value(dataclasses.asdict(params)), "forms": PLANTED_FORMS},
         "tasks": {task: task_truth(getattr(params, task), rows, task)
-                  for task in ("pickup", "delivery")},
+                  for task in TASKS},
         "participants": participants,
         "trials": rows,
     }
