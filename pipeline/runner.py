@@ -2,22 +2,44 @@
 
 A stage is skipped when its inputs did not change since its last successful run: the input
 hash covers the content of every table it reads (row count, column names and types, and the
-order-free sum of DuckDB's row hashes), its config sections, the source of its module and the
-pipeline version. Runs
-are recorded in ``stage_runs``; ``--force`` reruns every stage. The effective config is
-stored in ``run_config`` (key ``config``), from where ``hamp export`` takes the provenance.
+order-free sum of DuckDB's row hashes), its config sections, its code and the pipeline
+version. Runs are recorded in ``stage_runs``; ``--force`` reruns every stage. The effective
+config is stored in ``run_config`` (key ``config``), from where ``hamp export`` takes the
+provenance.
+
+The code key of a stage is the sha256 of the sorted (module name, sha256 of the file's bytes)
+pairs of the module holding the stage's ``run`` and of every ``pipeline`` module it depends
+on, transitively, by the static import graph (:class:`ImportGraph`): every ``import`` and
+``from … import`` statement in a module, wherever it stands (module level, inside functions,
+under ``if TYPE_CHECKING``), relative ones resolved; for ``from pkg import name`` both
+``pkg`` and, when it is a submodule, ``pkg.name``. So editing a helper that a stage imports
+from another module reruns that stage (and the later stages whose input tables it changes),
+while editing a module it does not reach leaves it skipped. Two deliberate gaps: parent
+packages are not added implicitly (``import a.b``
+depends on ``a.b``, not on ``a/__init__.py``, unless ``a`` is imported by name), and a
+package's ``__init__`` binding one of its own submodules as a module
+(``from pipeline.stages import movements`` inside ``pipeline/stages/__init__.py``, the
+stage registry) is not an edge: a module that uses a submodule imports it by name, and
+following the registry would make every stage depend on every other. Code reached only
+through such a binding, or through ``importlib``/``__import__`` calls, is not seen.
+The graph is built once per :func:`run_stages` call, each file read and parsed once (about
+25 ms for all the analysis stages, mostly the parsing).
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 import datetime as dt
 import hashlib
+import importlib.machinery
+import importlib.util
 import inspect
 import json
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from importlib.machinery import ModuleSpec
 from pathlib import Path
 from typing import Any
 
@@ -58,18 +80,172 @@ def table_fingerprint(con: duckdb.DuckDBPyConnection, name: str) -> str:
     return json.dumps([columns, int(count), str(total)])
 
 
-def _code_sha256(stage: Stage) -> str:
-    """sha256 of the source file of the stage's ``run`` (a changed stage module reruns)."""
-    source = inspect.getsourcefile(stage.run)
-    if source is None:  # pragma: no cover - built-in or generated callables
+def _module_source(path: str) -> bytes:
+    """The bytes of a module's file (one place, so a test can show the graph a changed file)."""
+    return Path(path).read_bytes()
+
+
+def _absolute_name(module: str | None, level: int, package: str) -> str | None:
+    """Absolute name of ``from {'.' * level}{module} import …`` written in ``package``."""
+    if level == 0:
+        return module
+    parts = package.split(".") if package else []
+    if level - 1 >= len(parts):
+        return None  # beyond the top-level package: an error at import time
+    base = ".".join(parts[:len(parts) - (level - 1)])
+    return f"{base}.{module}" if module else base
+
+
+def _statements(body: list[ast.stmt]) -> Iterator[ast.stmt]:
+    """Every statement in ``body`` and in the blocks nested in it, depth first.
+
+    Functions, classes, if, try/except, with, loops and match cases are entered; expressions
+    are not (an import is always a statement), which halves the walk against ``ast.walk``.
+    """
+    todo = list(reversed(body))
+    while todo:
+        node = todo.pop()
+        yield node
+        for field in ("body", "orelse", "finalbody", "handlers", "cases"):
+            block = getattr(node, field, None)
+            if isinstance(block, list):
+                todo.extend(reversed(block))
+
+
+class ImportGraph:
+    """Static import graph of the modules of one package, each file read and parsed once.
+
+    Module files are found with :func:`importlib.util.find_spec` for the top-level package
+    and :meth:`importlib.machinery.PathFinder.find_spec` on the parent's search path for
+    submodules, so that resolving a name never imports (runs) a module. The rule for the
+    edges is in the module docstring.
+
+    Parameters
+    ----------
+    root
+        Top-level package whose modules are followed; imports outside it are ignored.
+    """
+
+    def __init__(self, root: str = "pipeline") -> None:
+        self.root = root
+        self._specs: dict[str, ModuleSpec | None] = {}
+        self._origins: dict[str, str | None] = {}
+        self._edges: dict[str, frozenset[str]] = {}
+        self._digests: dict[str, str] = {}
+
+    def _in_root(self, name: str) -> bool:
+        return name == self.root or name.startswith(self.root + ".")
+
+    def spec(self, name: str) -> ModuleSpec | None:
+        """The module's spec, or None when ``name`` is not a module (e.g. a class)."""
+        if name not in self._specs:
+            parent = name.rpartition(".")[0]
+            found: ModuleSpec | None = None
+            if not parent:
+                try:
+                    found = importlib.util.find_spec(name)
+                except (ImportError, ValueError):
+                    found = None
+            else:
+                parent_spec = self.spec(parent)
+                locations = None if parent_spec is None else \
+                    parent_spec.submodule_search_locations
+                if locations is not None:
+                    found = importlib.machinery.PathFinder.find_spec(name, list(locations))
+            self._specs[name] = found
+        return self._specs[name]
+
+    def _origin(self, name: str) -> str | None:
+        if name not in self._origins:
+            spec = self.spec(name)
+            self._origins[name] = spec.origin if spec is not None and spec.has_location \
+                else None
+        return self._origins[name]
+
+    def imports(self, name: str) -> frozenset[str]:
+        """The modules of ``root`` that module ``name`` imports directly."""
+        if name in self._edges:
+            return self._edges[name]
+        origin = self._origin(name)
+        edges: set[str] = set()
+        if origin is not None and origin.endswith(".py"):
+            try:
+                tree = ast.parse(_module_source(origin), filename=origin)
+            except SyntaxError:
+                tree = ast.Module(body=[], type_ignores=[])
+            is_package = Path(origin).name == "__init__.py"
+            package = name if is_package else name.rpartition(".")[0]
+
+            def own_submodule(candidate: str) -> bool:
+                return is_package and candidate.rpartition(".")[0] == name
+
+            for node in _statements(tree.body):
+                if isinstance(node, ast.Import):
+                    edges.update(a.name for a in node.names
+                                 if self._in_root(a.name) and not own_submodule(a.name))
+                elif isinstance(node, ast.ImportFrom):
+                    base = _absolute_name(node.module, node.level, package)
+                    if base is None or not self._in_root(base):
+                        continue
+                    edges.add(base)
+                    for alias in node.names:
+                        sub = f"{base}.{alias.name}"
+                        if alias.name != "*" and not own_submodule(sub) \
+                                and self.spec(sub) is not None:
+                            edges.add(sub)
+        edges.discard(name)
+        self._edges[name] = frozenset(edges)
+        return self._edges[name]
+
+    def closure(self, name: str, origin: str | None = None) -> frozenset[str]:
+        """``name`` and every module of ``root`` it depends on, transitively.
+
+        ``origin`` is the start module's file when it is not found on the import path (a
+        module run as a script, a test module).
+        """
+        if origin is not None:
+            self._origins.setdefault(name, origin)
+        seen = {name}
+        todo = [name]
+        while todo:
+            for dep in self.imports(todo.pop()):
+                if dep not in seen:
+                    seen.add(dep)
+                    todo.append(dep)
+        return frozenset(seen)
+
+    def module_sha256(self, name: str) -> str:
+        """sha256 of one module's file bytes ("" for a module without a file)."""
+        if name not in self._digests:
+            origin = self._origin(name)
+            self._digests[name] = "" if origin is None else \
+                hashlib.sha256(_module_source(origin)).hexdigest()
+        return self._digests[name]
+
+    def code_sha256(self, name: str, origin: str | None = None) -> str:
+        """sha256 of the sorted (module name, file sha256) pairs of :meth:`closure`."""
+        pairs = sorted((m, self.module_sha256(m)) for m in self.closure(name, origin))
+        return hashlib.sha256(json.dumps(pairs).encode()).hexdigest()
+
+
+def stage_code_sha256(stage: Stage, graph: ImportGraph | None = None) -> str:
+    """Code key of a stage: its ``run``'s module and every ``pipeline`` module it imports."""
+    module = inspect.getmodule(stage.run)
+    if module is None:  # pragma: no cover - built-in or generated callables
         return ""
-    return hashlib.sha256(Path(source).read_bytes()).hexdigest()
+    graph = graph if graph is not None else ImportGraph()
+    return graph.code_sha256(module.__name__, getattr(module, "__file__", None))
 
 
-def stage_input_hash(stage: Stage, fingerprints: dict[str, str], config: Config) -> str:
-    """sha256 of a stage's name, code, the pipeline version, its inputs' and config's content."""
+def stage_input_hash(stage: Stage, fingerprints: dict[str, str], config: Config,
+                     graph: ImportGraph | None = None) -> str:
+    """sha256 of a stage's name, code, the pipeline version, its inputs' and config's content.
+
+    ``graph`` is the run's import graph (a new one when not given).
+    """
     payload = {
-        "stage": stage.name, "pipeline_version": __version__, "code": _code_sha256(stage),
+        "stage": stage.name, "pipeline_version": __version__,
+        "code": stage_code_sha256(stage, graph),
         "reads": {t: fingerprints[t] for t in stage.reads},
         "config": {s: config_json(config, s) for s in stage.config_sections},
     }
@@ -99,6 +275,7 @@ def run_stages(con: duckdb.DuckDBPyConnection, config: Config,
     """
     _ensure_bookkeeping(con)
     last = dict(con.execute(f"SELECT stage, input_hash FROM {tables.STAGE_RUNS}").fetchall())
+    graph = ImportGraph()  # read once per run: an edit between runs is seen by the next
     fingerprints: dict[str, str] = {}
     reports: list[StageReport] = []
     for stage in stages:
@@ -109,7 +286,7 @@ def run_stages(con: duckdb.DuckDBPyConnection, config: Config,
                                           "which neither ingest nor an earlier stage wrote")
             if name not in fingerprints:
                 fingerprints[name] = table_fingerprint(con, name)
-        digest = stage_input_hash(stage, fingerprints, config)
+        digest = stage_input_hash(stage, fingerprints, config, graph)
         outputs_present = all(name in existing for name in stage.writes)
         if not force and last.get(stage.name) == digest and outputs_present:
             rows = {n: int((con.execute(f'SELECT count(*) FROM "{n}"').fetchone() or (0,))[0])

@@ -4,18 +4,30 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib
 import json
+import shutil
+import sys
+import time
+from pathlib import Path
 
 import duckdb
 import pytest
 from test_export import _analysis_tables
 
-from pipeline import tables
+from pipeline import runner, tables
 from pipeline.config import Config, FittsConfig, config_json
 from pipeline.errors import ConfigError, InputError
 from pipeline.model import load_model
-from pipeline.runner import cli_export, run_stages, store_run_config, table_fingerprint
-from pipeline.stages import Stage
+from pipeline.runner import (
+    ImportGraph,
+    cli_export,
+    run_stages,
+    stage_code_sha256,
+    store_run_config,
+    table_fingerprint,
+)
+from pipeline.stages import STAGES, Stage
 
 
 def _toy_stages(calls: list[str]) -> list[Stage]:
@@ -152,3 +164,104 @@ def test_hamp_run_on_a_missing_folder_is_a_clear_error(tmp_path, capsys):
     err = capsys.readouterr().err
     assert str(missing) in err and "hamp run: error" in err
     assert not (tmp_path / "model.json").exists()
+
+
+FAKE = "hamp_fake_pkg"  # a package made on tmp_path, its own name so nothing else clashes
+FAKE_FILES = {
+    # the __init__ binds its submodules (a registry): not an edge, like pipeline.stages
+    "__init__.py": f"from {FAKE} import stage_mod, unrelated\n",
+    "stage_mod.py": (f"from {FAKE} import helper\n"
+                     "def run(con, config):\n"
+                     "    from .late import VALUE  # function-level, relative\n"
+                     "    return {'x': helper.twice(VALUE)}\n"),
+    "helper.py": f"from {FAKE}.deep import K\n\ndef twice(x):\n    return 2 * x + K\n",
+    "deep.py": "K = 0\n",
+    "late.py": "VALUE = 1\n",
+    "unrelated.py": "import os\nimport numpy\n",
+}
+
+
+@pytest.fixture
+def fake_package(tmp_path, monkeypatch):
+    """``FAKE`` on ``tmp_path`` (removed from ``sys.modules`` afterwards)."""
+    root = tmp_path / FAKE
+    root.mkdir()
+    for name, text in FAKE_FILES.items():
+        (root / name).write_text(text)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    yield root
+    for name in [m for m in sys.modules if m == FAKE or m.startswith(FAKE + ".")]:
+        del sys.modules[name]
+
+
+def _fake_code_hash() -> str:
+    module = importlib.import_module(f"{FAKE}.stage_mod")
+    return stage_code_sha256(Stage("fake", (), ("x",), (), module.run), ImportGraph(FAKE))
+
+
+def test_import_graph_follows_helpers_function_level_and_relative_imports(fake_package):
+    graph = ImportGraph(FAKE)
+    closure = graph.closure(f"{FAKE}.stage_mod")
+    # read off FAKE_FILES: stage_mod -> pkg, helper (-> deep), late; not unrelated
+    assert closure == {f"{FAKE}{m}" for m in ("", ".stage_mod", ".helper", ".deep", ".late")}
+    assert graph.imports(FAKE) == frozenset()  # the registry bindings are no edges
+
+
+@pytest.mark.parametrize(("edited", "changes"), [
+    ("helper.py", True), ("deep.py", True), ("late.py", True), ("stage_mod.py", True),
+    ("__init__.py", True), ("unrelated.py", False)])
+def test_editing_a_dependency_changes_the_code_hash_and_nothing_else_does(
+        fake_package, edited, changes):
+    before = _fake_code_hash()
+    assert _fake_code_hash() == before  # deterministic
+    path = fake_package / edited
+    path.write_text(path.read_text() + "\n# edited\n")
+    assert (_fake_code_hash() != before) is changes
+
+
+def test_the_graph_is_read_once_per_run(fake_package):
+    module = importlib.import_module(f"{FAKE}.stage_mod")
+    stage = Stage("fake", (), ("x",), (), module.run)
+    graph = ImportGraph(FAKE)
+    first = stage_code_sha256(stage, graph)
+    (fake_package / "helper.py").write_text("def twice(x):\n    return x\n")
+    assert stage_code_sha256(stage, graph) == first  # same run: the cached graph
+    assert stage_code_sha256(stage, ImportGraph(FAKE)) != first  # next run sees the edit
+
+
+def test_code_hash_of_every_stage_takes_milliseconds():
+    start = time.perf_counter()
+    graph = ImportGraph()
+    for stage in STAGES:
+        stage_code_sha256(stage, graph)
+    assert time.perf_counter() - start < 1.0  # measured ~25 ms on the 2-core build box
+
+
+def test_editing_a_module_primitives_imports_reruns_the_stages_that_reach_it(
+        analysed_set, tmp_path, monkeypatch):
+    db = tmp_path / "hamp.duckdb"
+    shutil.copy(analysed_set["db"], db)
+    by_name = {s.name: s for s in STAGES}
+    graph = ImportGraph()
+    reach = {s.name: graph.closure(s.run.__module__) for s in STAGES}
+    own = by_name["primitives"].run.__module__
+    helpers = sorted(reach["primitives"] - {own, "pipeline"})
+    outside = [m for m in helpers if m not in reach["movements"]]
+    target = (outside or helpers)[0]
+    spec = graph.spec(target)
+    assert spec is not None and spec.origin is not None
+    target_file = Path(spec.origin)
+    with duckdb.connect(str(db)) as con:
+        assert all(r.skipped for r in run_stages(con, Config()))  # as `hamp run` left it
+        original = runner._module_source
+
+        def edited(path: str) -> bytes:
+            data = original(path)
+            return data + b"\n# edited\n" if Path(path) == target_file else data
+
+        monkeypatch.setattr(runner, "_module_source", edited)
+        reports = run_stages(con, Config())
+    rerun = {r.name for r in reports if not r.skipped}
+    assert "primitives" in rerun
+    assert rerun == {name for name, modules in reach.items() if target in modules}
+    assert ("movements" in rerun) is (target in reach["movements"])
