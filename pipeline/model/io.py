@@ -4,7 +4,8 @@ The file is JSON validated against ``schema.json`` (shipped in this package) on 
 on read. ``write_model`` is deterministic: sorted keys, floats rounded to 10 significant
 digits, and ``content_sha256`` over everything except ``created``; the same data and
 config give the same bytes apart from the ``created`` line (which honours
-``SOURCE_DATE_EPOCH`` for fully reproducible builds). Writes are atomic (temp file, rename).
+``SOURCE_DATE_EPOCH`` for fully reproducible builds). Writes are atomic, with the umask's
+permissions (:func:`pipeline.io.files.write_atomic`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 from functools import cache
 from importlib import resources
 from pathlib import Path
@@ -23,6 +23,7 @@ from typing import Any
 import jsonschema
 
 from pipeline.errors import ModelError
+from pipeline.io.files import write_atomic
 
 SCHEMA_VERSION = "1.0.0"
 _FLOAT_DIGITS = 10
@@ -94,6 +95,8 @@ def _created_now() -> str:
 def write_model(model: dict[str, Any], path: str | Path) -> dict[str, Any]:
     """Stamp ``schema_version``, ``created`` and ``content_sha256``, validate, write atomically.
 
+    The file is written with :func:`pipeline.io.files.write_atomic` (mode ``0o666 & ~umask``).
+
     Returns the model as written (floats rounded).
     """
     path = Path(path)
@@ -102,17 +105,7 @@ def write_model(model: dict[str, Any], path: str | Path) -> dict[str, Any]:
     body.setdefault("schema_version", SCHEMA_VERSION)
     out = dict(body, created=_created_now(), content_sha256=_content_hash(body))
     validate_model(out, str(path))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(canonical_json(out))
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomic(path, canonical_json(out))
     return out
 
 

@@ -9,14 +9,14 @@ arrays always give the same bytes. Used by ``hamp synth`` and reusable for the r
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
+
+from pipeline.io.files import write_atomic
 
 ROOT_CHANNELS: tuple[str, ...] = (
     "Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")
@@ -130,26 +130,9 @@ def format_bvh(joints: Sequence[BvhJoint], motion: NDArray[np.float64], frame_ti
     return format_hierarchy(joints, precision) + format_motion(motion, frame_time_s, precision)
 
 
-def _file_mode() -> int:
-    """Permissions of a new file under the current umask (mkstemp alone gives 0600)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
 def write_text_atomic(path: str | Path, text: str) -> None:
-    """Write a text file via a temporary file in the same folder and a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
-            handle.write(text)
-        os.chmod(tmp, _file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write a UTF-8 text file atomically (:func:`pipeline.io.files.write_atomic`)."""
+    write_atomic(path, text)
 
 
 def write_bvh(path: str | Path, joints: Sequence[BvhJoint], motion: NDArray[np.float64],

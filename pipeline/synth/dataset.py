@@ -2,7 +2,8 @@
 
 Participants are generated in a process pool (each job seeds its own generator, so the
 result does not depend on the pool); every file is written via a temporary file and a
-rename, the manifest and the ground truth last.
+rename (:func:`pipeline.io.files.write_atomic`, mode ``0o666 & ~umask``, not fsynced: a set is
+made again from its seed), the manifest and the ground truth last.
 
 Besides the main set, one held-out participant per task (``P90``, ``D90``: same generator,
 same planted population, a handful of trials) is written into ``DIR/heldout/`` with its own
@@ -24,7 +25,8 @@ from typing import Any
 import numpy as np
 
 from pipeline.domain.vocabulary import TASKS
-from pipeline.synth.bvh_writer import format_bvh, write_text_atomic
+from pipeline.io.files import write_atomic
+from pipeline.synth.bvh_writer import format_bvh
 from pipeline.synth.generate import (
     TASK_CODES,
     TaskEffects,
@@ -100,7 +102,7 @@ def _participant_job(params: SynthParams, task: str, index: int, seed: int, out_
         frame_time = 1.0 / params.frame_rate_hz
         for path, motion in zip(paths, data.motions, strict=True):
             text = format_bvh(data.skeleton, motion, frame_time, params.precision)
-            write_text_atomic(Path(out_dir) / path, text)
+            write_atomic(Path(out_dir) / path, text, fsync=False)
             written += len(text)
     body = data.body
     info = {
@@ -183,12 +185,12 @@ def generate_dataset(out_dir: str | Path, params: SynthParams, seed: int, preset
     if heldout:
         held = heldout_truth(heldout_params(params), held_participants, held_rows)
         held_manifest = format_manifest(held_rows)
-        write_text_atomic(out / HELDOUT_DIR / "manifest.csv", held_manifest)
+        write_atomic(out / HELDOUT_DIR / "manifest.csv", held_manifest, fsync=False)
         written += len(held_manifest)
     truth = format_ground_truth(ground_truth(params, preset_name, seed, participants, rows,
                                              heldout=held))
-    write_text_atomic(out / "manifest.csv", manifest)
-    write_text_atomic(out / "ground_truth.json", truth)
+    write_atomic(out / "manifest.csv", manifest, fsync=False)
+    write_atomic(out / "ground_truth.json", truth, fsync=False)
     written += len(manifest) + len(truth.encode("utf-8"))
     counts = {task: sum(1 for r in rows if r["task"] == task) for task in TASKS}
     held_counts = {task: sum(1 for r in held_rows if r["task"] == task) for task in TASKS
