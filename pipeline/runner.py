@@ -15,12 +15,12 @@ under ``if TYPE_CHECKING``), relative ones resolved; for ``from pkg import name`
 ``pkg`` and, when it is a submodule, ``pkg.name``. So editing a helper that a stage imports
 from another module reruns that stage (and the later stages whose input tables it changes),
 while editing a module it does not reach leaves it skipped. Two deliberate gaps: parent
-packages are not added implicitly (``import a.b``
-depends on ``a.b``, not on ``a/__init__.py``, unless ``a`` is imported by name), and a
-package's ``__init__`` binding one of its own submodules as a module
-(``from pipeline.stages import movements`` inside ``pipeline/stages/__init__.py``, the
-stage registry) is not an edge: a module that uses a submodule imports it by name, and
-following the registry would make every stage depend on every other. Code reached only
+packages are not added implicitly (``import a.b`` depends on ``a.b``, not on
+``a/__init__.py``, unless ``a`` is imported by name), and a package's ``__init__`` binding
+one of its own submodules as a module (``from pipeline.stages import movements`` inside
+``pipeline/stages/__init__.py``, the stage registry) is not an edge: a module that uses a
+submodule imports it by name, and following the registry would make every stage depend on
+every other. Code reached only
 through such a binding, or through ``importlib``/``__import__`` calls, is not seen.
 The graph is built once per :func:`run_stages` call, each file read and parsed once (about
 25 ms for all the analysis stages, mostly the parsing).
