@@ -1,11 +1,47 @@
-"""Bookkeeping tables of the DuckDB store shared by ingest and the runner."""
+"""The DuckDB store: the ``trials`` and ``arm_frames`` tables and the ``run_config`` table.
+
+Ingest writes whole trials in transactions (:func:`write_trials`): a trial's rows are
+deleted and inserted together, so a crash leaves every trial either fully present or
+absent. The runner and ingest record the effective config in ``run_config``
+(:func:`store_run_config`).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any
+
 import duckdb
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
 
 from pipeline import __version__, tables
 from pipeline.config import Config, config_json
+from pipeline.tables import ARM_FRAMES, ARM_FRAMES_COLUMNS, TRIALS, TRIALS_COLUMNS
+
+_TRIALS_TYPES = {
+    "trial_id": "VARCHAR PRIMARY KEY", "path": "VARCHAR", "sha256": "VARCHAR",
+    "participant": "VARCHAR", "task": "VARCHAR", "start_id": "VARCHAR",
+    "target_id": "VARCHAR", "repetition": "INTEGER", "target_width_m": "DOUBLE",
+    "source_format": "VARCHAR", "profile": "VARCHAR", "unit_scale_m": "DOUBLE",
+    "up_axis": "VARCHAR", "fwd_x": "DOUBLE", "fwd_y": "DOUBLE", "fwd_z": "DOUBLE",
+    "n_frames": "INTEGER", "frame_time_s": "DOUBLE", "status": "VARCHAR", "error": "VARCHAR",
+    "tip_source": "VARCHAR", "notes": "VARCHAR", "ingest_hash": "VARCHAR",
+}
+_ARM_TYPES = {c: "DOUBLE" for c in ARM_FRAMES_COLUMNS} | {
+    "trial_id": "VARCHAR", "frame": "INTEGER"}
+
+# DuckDB settings while ingest writes (restored after; both are database-wide):
+# - threads: the appends are below one row group and gained nothing from more threads, whose
+#   scheduling cost ~5-10 % of the benchmark's ingest on a busy 2-core machine;
+# - checkpoint_threshold: so small that every commit checkpoints straight into the database
+#   file instead of first writing its rows to the write-ahead log (which the checkpoint at
+#   close then writes a second time); ~20 % less DuckDB time for the benchmark's 36,000
+#   frames, equally durable.
+WRITE_SETTINGS: dict[str, Any] = {"threads": 1, "checkpoint_threshold": "1KB"}
 
 
 def ensure_run_config(con: duckdb.DuckDBPyConnection) -> None:
@@ -20,3 +56,137 @@ def store_run_config(con: duckdb.DuckDBPyConnection, config: Config, **metadata:
     values = {"config": config_json(config), "pipeline_version": __version__} | metadata
     for key, value in values.items():
         con.execute(f"INSERT OR REPLACE INTO {tables.RUN_CONFIG} VALUES (?, ?)", [key, value])
+
+
+@dataclass(frozen=True)
+class TrialFrames:
+    """The ``arm_frames`` rows of one trial: its id and its columns after ``trial_id``.
+
+    ``columns`` maps every name of :data:`pipeline.tables.ARM_FRAMES_COLUMNS` but the first
+    to an (N,) array (:func:`pipeline.kinematics.arm_frames.arm_frame_columns`).
+    """
+
+    trial_id: str
+    columns: dict[str, NDArray[Any]]
+
+    @property
+    def n_frames(self) -> int:
+        """Number of frames (rows)."""
+        return int(self.columns["frame"].shape[0])
+
+
+def create_tables(con: duckdb.DuckDBPyConnection) -> None:
+    """Create ``trials`` and ``arm_frames`` if they do not exist.
+
+    Tables of an older layout (other columns) are dropped and recreated, so that the next
+    ingest re-reads every trial into the current columns. All of it is one transaction (one
+    commit to sync instead of one per statement).
+    """
+    con.execute("BEGIN TRANSACTION")
+    try:
+        # duckdb_tables() and a LIMIT 0 query: information_schema.columns costs ~15 ms to
+        # bind on a fresh connection
+        existing = {name for (name,) in con.execute(
+            "SELECT table_name FROM duckdb_tables() WHERE database_name = current_database() "
+            "AND schema_name = current_schema() AND table_name IN (?, ?)",
+            [TRIALS, ARM_FRAMES]).fetchall()}
+        for table, columns in ((TRIALS, TRIALS_COLUMNS), (ARM_FRAMES, ARM_FRAMES_COLUMNS)):
+            if table not in existing:
+                continue
+            found = tuple(d[0] for d in con.execute(f"SELECT * FROM {table} LIMIT 0").description)
+            if found != columns:
+                con.execute(f"DROP TABLE IF EXISTS {TRIALS}")
+                con.execute(f"DROP TABLE IF EXISTS {ARM_FRAMES}")
+                break
+        cols = ", ".join(f"{c} {_TRIALS_TYPES[c]}" for c in TRIALS_COLUMNS)
+        con.execute(f"CREATE TABLE IF NOT EXISTS {TRIALS} ({cols})")
+        cols = ", ".join(f"{c} {_ARM_TYPES[c]}" for c in ARM_FRAMES_COLUMNS)
+        con.execute(f"CREATE TABLE IF NOT EXISTS {ARM_FRAMES} ({cols})")
+        con.execute("COMMIT")
+    except BaseException:
+        con.execute("ROLLBACK")
+        raise
+
+
+def ingest_hashes(con: duckdb.DuckDBPyConnection) -> dict[str, str]:
+    """Trial id → the ``ingest_hash`` stored with it in ``trials``."""
+    return dict(con.execute(f"SELECT trial_id, ingest_hash FROM {TRIALS}").fetchall())
+
+
+def trial_status(con: duckdb.DuckDBPyConnection, trial_id: str) -> tuple[str, str | None] | None:
+    """(status, error) of a stored trial, or None when it is not in ``trials``."""
+    row = con.execute(f"SELECT status, error FROM {TRIALS} WHERE trial_id = ?",
+                      [trial_id]).fetchone()
+    return None if row is None else (row[0], row[1])
+
+
+def write_trials(con: duckdb.DuckDBPyConnection, rows: list[dict[str, Any]],
+                 frames: list[TrialFrames], replace: list[str]) -> None:
+    """Write whole trials in one transaction: delete the ``replace`` ids' rows, insert all.
+
+    Every trial is written completely or not at all (a crash rolls the transaction back), so
+    a rerun after a crash finds each trial either fully present or absent. The frames go
+    to DuckDB as plain NumPy columns (one array per column for the whole batch); trial ids
+    are a list parameter indexed by a per-row int32, not a string or categorical column.
+    """
+    trials = pd.DataFrame(rows, columns=list(TRIALS_COLUMNS))
+    con.execute("BEGIN TRANSACTION")
+    try:
+        if replace:
+            ids = pd.DataFrame({"trial_id": replace})
+            con.register("_ingest_ids", ids)
+            for table in (ARM_FRAMES, TRIALS):
+                con.execute(f"DELETE FROM {table} WHERE trial_id IN "
+                            "(SELECT trial_id FROM _ingest_ids)")
+            con.unregister("_ingest_ids")
+        con.register("_ingest_trials", trials)
+        con.execute(f"INSERT INTO {TRIALS} SELECT * FROM _ingest_trials")
+        con.unregister("_ingest_trials")
+        if frames:
+            counts = [f.n_frames for f in frames]
+            batch = {"trial_index": np.repeat(np.arange(1, len(frames) + 1, dtype=np.int32),
+                                              counts)}
+            for c in ARM_FRAMES_COLUMNS[1:]:
+                batch[c] = np.concatenate([f.columns[c] for f in frames])  # contiguous
+            con.register("_ingest_frames", batch)
+            con.execute(f"INSERT INTO {ARM_FRAMES} SELECT (?::VARCHAR[])[trial_index], "
+                        f"{', '.join(ARM_FRAMES_COLUMNS[1:])} FROM _ingest_frames",
+                        [[f.trial_id for f in frames]])
+            con.unregister("_ingest_frames")
+        con.execute("COMMIT")
+    except BaseException:
+        con.execute("ROLLBACK")
+        raise
+
+
+def delete_trials(con: duckdb.DuckDBPyConnection, trial_ids: list[str]) -> None:
+    """Remove the trials' ``arm_frames`` and ``trials`` rows, in one transaction."""
+    if not trial_ids:
+        return
+    con.execute("BEGIN TRANSACTION")
+    try:
+        for trial_id in trial_ids:
+            con.execute(f"DELETE FROM {ARM_FRAMES} WHERE trial_id = ?", [trial_id])
+            con.execute(f"DELETE FROM {TRIALS} WHERE trial_id = ?", [trial_id])
+        con.execute("COMMIT")
+    except BaseException:
+        con.execute("ROLLBACK")
+        raise
+
+
+@contextmanager
+def duckdb_settings(con: duckdb.DuckDBPyConnection, settings: dict[str, Any]
+                    ) -> Iterator[None]:
+    """Run the block with the given DuckDB settings, then restore their previous values."""
+    before = {}
+    for name in settings:
+        row = con.execute("SELECT current_setting(?)", [name]).fetchone()
+        if row is not None:
+            before[name] = row[0]
+    for name, value in settings.items():
+        con.execute(f"SET {name} = ?", [value])
+    try:
+        yield
+    finally:
+        for name, value in before.items():
+            con.execute(f"SET {name} = ?", [value])

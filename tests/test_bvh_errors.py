@@ -6,13 +6,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from arm_frames_of import arm_frames_of
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from pipeline.config import Config
 from pipeline.errors import InputError
 from pipeline.io.bvh import format_bvh, make_skeleton, read_bvh
-from pipeline.stages.ingest import compute_arm_frames, read_recording
+from pipeline.io.recording import read_recording
 
 ROT = ("Zrotation", "Xrotation", "Yrotation")
 POS = ("Xposition", "Yposition", "Zposition")
@@ -162,7 +163,7 @@ def test_the_valid_base_file_reads(tmp_path) -> None:
     assert arm.profile == "motive"
     assert arm.up_axis == "+y"
     np.testing.assert_allclose(arm.forward, [0, 0, 1], atol=1e-12)
-    frames = compute_arm_frames(arm, Config(), "t")
+    frames = arm_frames_of(arm, Config(), "t")
     assert len(frames) == 30
     assert np.isfinite(frames["phi_rad"]).all()
 
@@ -195,7 +196,7 @@ def test_mutated_bvh_reads_or_raises_input_error(mutations) -> None:
         path.write_text(text)
         try:
             arm = read_recording(path, "bvh", Config())
-            frames = compute_arm_frames(arm, Config(), "m")
+            frames = arm_frames_of(arm, Config(), "m")
         except InputError as exc:
             assert exc.path == str(path) and exc.reason
             return

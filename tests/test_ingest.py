@@ -1,18 +1,23 @@
-"""Ingest stage: arm-frame known answers, and run_ingest on a real DuckDB (files made here)."""
+"""Ingest: arm-frame known answers, and run_ingest on a real DuckDB (files made here)."""
 
+import re
 from pathlib import Path
 
 import duckdb
 import numpy as np
 import pandas as pd
 import pytest
+from arm_frames_of import arm_frames_of
 
 from pipeline import cli
 from pipeline.config import Config, FilterConfig, IngestConfig
 from pipeline.errors import InputError
+from pipeline.io import recording
 from pipeline.io.bvh import format_bvh, make_skeleton
+from pipeline.io.recording import ArmRecording, read_recording
+from pipeline.kinematics.arm_frames import arm_frame_columns, compute_arm_frames
 from pipeline.stages import ingest
-from pipeline.stages.ingest import ArmRecording, compute_arm_frames, run_ingest
+from pipeline.stages.ingest import run_ingest
 from pipeline.tables import ARM_FRAMES, ARM_FRAMES_COLUMNS, RUN_CONFIG, TRIALS, TRIALS_COLUMNS
 
 ROT = ("Zrotation", "Xrotation", "Yrotation")
@@ -77,7 +82,7 @@ def test_arm_frames_known_answers() -> None:
                        tip_source="end_site")
     # unfiltered: exact; 6 Hz Butterworth: ramps ring by < 1e-3 (0.1 %) inside the trial
     for config, atol in ((Config(filter=FilterConfig(kind="none")), 1e-9), (Config(), 1e-3)):
-        frames = compute_arm_frames(arm, config, "tid")
+        frames = arm_frames_of(arm, config, "tid")
         assert list(frames.columns) == list(ARM_FRAMES_COLUMNS)
         inner = slice(40, -40)
         np.testing.assert_allclose(frames["phi_rad"], omega_phi * t, atol=1e-9)
@@ -90,16 +95,44 @@ def test_arm_frames_known_answers() -> None:
         np.testing.assert_allclose(frames["t_s"], t, atol=1e-12)
 
 
-def test_filter_cutoff_above_nyquist_is_an_input_error() -> None:
-    n = 20
-    arm = ArmRecording(path="slow.bvh", source_format="bvh", profile="motive",
-                       unit_scale_m=1.0, up_axis="+y", forward=np.array([0, 0, 1.0]),
-                       frame_time_s=0.1, shoulder=np.zeros((n, 3)),
-                       elbow=np.tile([0.1, -0.2, 0.1], (n, 1)),
-                       wrist=np.tile([0.3, -0.3, 0.2], (n, 1)), fingertip=np.ones((n, 3)),
-                       wrist_rotation=np.tile(np.eye(3), (n, 1, 1)), tip_source="end_site")
+def _slow_arm(n: int = 20, frame_time_s: float = 0.1) -> ArmRecording:
+    """A still arm sampled at 10 Hz: Nyquist 5 Hz, below the default 6 Hz cutoff."""
+    return ArmRecording(path="slow.bvh", source_format="bvh", profile="motive",
+                        unit_scale_m=1.0, up_axis="+y", forward=np.array([0, 0, 1.0]),
+                        frame_time_s=frame_time_s, shoulder=np.zeros((n, 3)),
+                        elbow=np.tile([0.1, -0.2, 0.1], (n, 1)),
+                        wrist=np.tile([0.3, -0.3, 0.2], (n, 1)), fingertip=np.ones((n, 3)),
+                        wrist_rotation=np.tile(np.eye(3), (n, 1, 1)), tip_source="end_site")
+
+
+def test_filter_cutoff_above_nyquist_is_a_value_error_then_an_input_error() -> None:
+    """The kinematics refuses cutoff ≥ 1/(2 dt); the stage names the file."""
+    arm = _slow_arm()
+    arrays = (arm.shoulder, arm.elbow, arm.wrist, arm.fingertip, arm.wrist_rotation)
+    with pytest.raises(ValueError, match=r"6 Hz is not below the Nyquist frequency 5 Hz"):
+        arm_frame_columns(*arrays, frame_time_s=0.1, up=[0, 1, 0], cutoff_hz=6.0, order=4)
+    with pytest.raises(ValueError, match="Nyquist"):  # exactly at Nyquist is refused too
+        arm_frame_columns(*arrays, frame_time_s=0.1, up=[0, 1, 0], cutoff_hz=5.0, order=4)
+    below = arm_frame_columns(*arrays, frame_time_s=0.1, up=[0, 1, 0], cutoff_hz=4.9, order=4)
+    np.testing.assert_allclose(below["p_speed_mps"], 0.0, atol=1e-12)  # a still arm
     with pytest.raises(InputError, match=r"slow\.bvh: .*Nyquist"):
-        compute_arm_frames(arm, Config())
+        ingest.recording_columns(arm, FilterConfig())
+    unfiltered = ingest.recording_columns(arm, FilterConfig(kind="none"))  # no cutoff at all
+    assert unfiltered["frame"].shape == (20,)
+
+
+def test_recording_below_the_filter_rate_is_skipped_with_the_reason(tmp_path) -> None:
+    """A 10 Hz file under a 6 Hz cutoff: that trial is skipped, the others are read."""
+    root = make_dataset(tmp_path / "raw", None)
+    slow, n = re.subn(r"Frame Time: \S+", "Frame Time: 0.1", motive_text(40))
+    assert n == 1
+    (root / "p01" / "slow.bvh").write_text(slow)
+    con = duckdb.connect()
+    summary = run_ingest(root, con, Config(), workers=1, progress=False)
+    assert (summary.n_read, summary.n_skipped) == (2, 2)  # bad.bvh and slow.bvh
+    reason = dict(summary.skipped)["p01/slow.bvh"]
+    assert reason == ("[filter] cutoff_hz 6 Hz is not below the Nyquist frequency 5 Hz of "
+                      "this recording")
 
 
 def test_run_with_manifest_records_every_case(tmp_path) -> None:
@@ -315,8 +348,8 @@ def test_frames_table_equals_compute_arm_frames(tmp_path) -> None:
     run_ingest(root, con, Config(), workers=1, progress=False)
     for rel in ("p01/a.bvh", "p01/b.bvh"):
         trial_id = ingest.trial_id_of(rel)
-        arm = ingest.read_recording(root / rel, "bvh", Config())
-        expected = compute_arm_frames(arm, Config(), trial_id)
+        arm = read_recording(root / rel, "bvh", Config())
+        expected = arm_frames_of(arm, Config(), trial_id)
         stored = con.execute(f"SELECT * FROM {ARM_FRAMES} WHERE trial_id = ? ORDER BY frame",
                              [trial_id]).df()
         assert list(stored.columns) == list(ARM_FRAMES_COLUMNS)
@@ -337,8 +370,10 @@ def test_arm_frame_columns_are_the_dataframe_columns() -> None:
                        wrist=np.tile([0.0, 0.0, 0.5], (n, 1)),
                        fingertip=np.tile([0.0, 0.1, 0.5], (n, 1)),
                        wrist_rotation=np.tile(np.eye(3), (n, 1, 1)), tip_source="end_site")
-    columns = ingest.arm_frame_columns(arm, Config())
-    frame = compute_arm_frames(arm, Config(), "tid")
+    columns = ingest.recording_columns(arm, Config().filter)
+    frame = compute_arm_frames(arm.shoulder, arm.elbow, arm.wrist, arm.fingertip,
+                               arm.wrist_rotation, frame_time_s=DT, up=[0.0, 1.0, 0.0],
+                               cutoff_hz=6.0, order=4, trial_id="tid")
     assert list(columns) == list(ARM_FRAMES_COLUMNS[1:])
     assert columns["frame"].dtype == np.int32 and frame.trial_id.eq("tid").all()
     for name, values in columns.items():
@@ -350,7 +385,7 @@ def test_each_file_is_read_once_and_unchanged_files_are_not_parsed(tmp_path, mon
     root = make_dataset(tmp_path / "raw", GOOD_ROWS)
     reads: list[str] = []
     parses: list[str] = []
-    real_read, real_parse = Path.read_bytes, ingest.parse_bvh
+    real_read, real_parse = Path.read_bytes, recording.parse_bvh
 
     def counting_read(self: Path) -> bytes:
         reads.append(self.name)
@@ -361,7 +396,7 @@ def test_each_file_is_read_once_and_unchanged_files_are_not_parsed(tmp_path, mon
         return real_parse(path, data)
 
     monkeypatch.setattr(Path, "read_bytes", counting_read)
-    monkeypatch.setattr(ingest, "parse_bvh", counting_parse)
+    monkeypatch.setattr(recording, "parse_bvh", counting_parse)
     con = duckdb.connect()
     run_ingest(root, con, Config(), workers=1, progress=False)
     assert sorted(reads) == sorted(parses) == ["a.bvh", "b.bvh", "bad.bvh"]

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from pipeline.config import FilterConfig
 from pipeline.kinematics.signals import (
     angular_speed,
     fill_gaps,
@@ -14,21 +13,21 @@ from pipeline.kinematics.signals import (
 )
 
 DT = 1 / 120
-BUTTER = FilterConfig()  # 4th order, 6 Hz
+BUTTER = (6.0, 4)  # cutoff_hz, order: the [filter] defaults
 
 
 def test_filter_keeps_slow_signal_without_lag_and_removes_fast() -> None:
     t = np.arange(600) * DT
     slow = np.sin(2 * np.pi * 0.5 * t)
     fast = 0.2 * np.sin(2 * np.pi * 30 * t)
-    out = lowpass_zero_lag(slow + fast, DT, BUTTER)
+    out = lowpass_zero_lag(slow + fast, DT, *BUTTER)
     np.testing.assert_allclose(out[60:-60], slow[60:-60], atol=2e-3)  # no lag, noise gone
     assert np.argmax(out[:240]) == np.argmax(slow[:240])  # peak at the same frame
 
 
 def test_filter_leaves_constant_and_the_inside_of_a_ramp() -> None:
     x = np.stack([np.full(200, 3.0), np.linspace(0, 1, 200)], axis=1)
-    out = lowpass_zero_lag(x, DT, BUTTER)
+    out = lowpass_zero_lag(x, DT, *BUTTER)
     np.testing.assert_allclose(out[:, 0], 3.0, atol=1e-9)
     # odd padding continues the ramp; the start-up transient (5e-4 at the first frame)
     # rings down below 1e-5 of the ramp height 50 frames (0.4 s) from the ends
@@ -38,18 +37,18 @@ def test_filter_leaves_constant_and_the_inside_of_a_ramp() -> None:
 @pytest.mark.parametrize("n", [0, 1, 2, 3, 10])
 def test_short_trials_are_filtered_without_error(n) -> None:
     x = np.linspace(0, 1, n)
-    out = lowpass_zero_lag(x, DT, BUTTER)
+    out = lowpass_zero_lag(x, DT, *BUTTER)
     assert out.shape == (n,) and np.isfinite(out).all()
 
 
 def test_cutoff_above_nyquist_is_refused() -> None:
     with pytest.raises(ValueError, match="Nyquist"):
-        lowpass_zero_lag(np.zeros(100), 1 / 10, BUTTER)
+        lowpass_zero_lag(np.zeros(100), 1 / 10, *BUTTER)
 
 
-def test_kind_none_passes_through() -> None:
+def test_no_cutoff_passes_through() -> None:
     x = np.random.default_rng(0).normal(size=30)
-    np.testing.assert_array_equal(lowpass_zero_lag(x, DT, FilterConfig(kind="none")), x)
+    np.testing.assert_array_equal(lowpass_zero_lag(x, DT, None, 4), x)
 
 
 def test_uniform_linear_motion_speed() -> None:
@@ -98,11 +97,10 @@ def test_filter_gain_pins_the_cutoff(f_hz, expected_gain) -> None:
     gives 0.997 and 0.918).
     """
     fs = 1.0 / DT
-    gain = _butterworth_zero_lag_gain(f_hz, BUTTER.cutoff_hz, fs, BUTTER.order)
-    assert (BUTTER.order, BUTTER.cutoff_hz) == (4, 6.0)
+    gain = _butterworth_zero_lag_gain(f_hz, BUTTER[0], fs, BUTTER[1])
     assert gain == pytest.approx(expected_gain, abs=5e-4)  # the closed form, rounded
     t = np.arange(2400) * DT
-    out = lowpass_zero_lag(np.sin(2 * np.pi * f_hz * t), DT, BUTTER)
+    out = lowpass_zero_lag(np.sin(2 * np.pi * f_hz * t), DT, *BUTTER)
     mid = slice(600, 1800)
     basis = np.stack([np.sin(2 * np.pi * f_hz * t[mid]), np.cos(2 * np.pi * f_hz * t[mid])], 1)
     (a_sin, a_cos), *_ = np.linalg.lstsq(basis, out[mid], rcond=None)

@@ -4,13 +4,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from arm_frames_of import arm_frames_of
 from shared_data import SHARED_DATA
 
 from pipeline.config import Config, IngestConfig
 from pipeline.errors import InputError
 from pipeline.io import motive_csv
+from pipeline.io.recording import read_recording
 from pipeline.kinematics.rotations import matrix_from_quaternion
-from pipeline.stages.ingest import compute_arm_frames, read_recording
 
 KTH = SHARED_DATA / "motive-csv" / "kth-handover-sample"
 needs_kth = pytest.mark.skipif(not KTH.is_dir(), reason=f"Motive CSV sample not found at {KTH}")
@@ -43,7 +44,7 @@ def test_giver_arm_matches_the_documented_recording() -> None:
     np.testing.assert_allclose(arm.shoulder[0, 2], 1.27, atol=0.01)
     np.testing.assert_allclose(np.linalg.norm(arm.fingertip - arm.wrist, axis=1), 0.08,
                                atol=1e-9)
-    frames = compute_arm_frames(arm, Config(), "giver")
+    frames = arm_frames_of(arm, Config(), "giver")
     w = frames[["w_x", "w_y", "w_z"]].to_numpy()
     assert 0.84 < w[0, 2] < 0.88 and w[:, 2].max() > 1.08  # wrist 0.86 m -> 1.10 m
     # the fast reach near frame 496 (SOURCES.md); 6 Hz low-passed fingertip peak ~1.6 m/s

@@ -78,7 +78,7 @@ def test_refusal_exits_non_zero_with_one_line(model_path, tmp_path, capsys):
 
 def test_robot_bvh_is_read_back_by_ingest(model_path, tmp_path):
     """The BVH's S, E, W, F (ingest's own FK and hamp-robot profile) are the robot's."""
-    from pipeline.stages.ingest import read_recording
+    from pipeline.io.recording import read_recording
 
     out, bvh = tmp_path / "plan.csv", tmp_path / "plan.bvh"
     assert run_plan(model_path, out, "--bvh", str(bvh)) == 0

@@ -19,7 +19,7 @@ from pipeline.io.profiles import (
     detect_unit,
     up_axis_from_points,
 )
-from pipeline.stages.ingest import read_recording
+from pipeline.io.recording import read_recording
 
 BVH_DIR = SHARED_DATA / "bvh"
 needs_shared = pytest.mark.skipif(not BVH_DIR.is_dir(),

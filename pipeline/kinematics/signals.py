@@ -1,4 +1,4 @@
-"""Zero-lag low-pass filtering and the three speeds of SPEC §2 (vectorised over frames)."""
+"""Zero-lag low-pass filtering and the hand, swivel and orientation speeds (vectorised)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import butter, sosfiltfilt
 
-from pipeline.config import FilterConfig
 from pipeline.kinematics.rotations import rotation_angle_between
 
 FloatArray = NDArray[np.float64]
@@ -22,12 +21,13 @@ def _butter_sos(order: int, cutoff_hz: float, rate_hz: float) -> FloatArray:
     return np.asarray(sos, dtype=np.float64)
 
 
-def lowpass_zero_lag(signal: FloatArray, frame_time_s: float, config: FilterConfig) -> FloatArray:
+def lowpass_zero_lag(signal: FloatArray, frame_time_s: float, cutoff_hz: float | None,
+                     order: int) -> FloatArray:
     """Zero-lag Butterworth low-pass along the frame axis (forward–backward, ``sosfiltfilt``).
 
     The forward–backward pass doubles the effective order and cancels the phase lag. Trials
     shorter than scipy's default padding are filtered with the padding cut to ``N − 1``;
-    with fewer than 2 frames, or ``kind = "none"``, the signal is returned unchanged.
+    with fewer than 2 frames, or ``cutoff_hz=None``, the signal is returned unchanged.
 
     Parameters
     ----------
@@ -35,8 +35,10 @@ def lowpass_zero_lag(signal: FloatArray, frame_time_s: float, config: FilterConf
         Shape (N,) or (N, K), finite.
     frame_time_s
         Sampling interval (s).
-    config
-        ``[filter]``: ``kind``, ``order``, ``cutoff_hz``.
+    cutoff_hz
+        Cutoff frequency (Hz), or None for no filtering.
+    order
+        Order of the Butterworth design (of each pass).
 
     Raises
     ------
@@ -45,13 +47,13 @@ def lowpass_zero_lag(signal: FloatArray, frame_time_s: float, config: FilterConf
     """
     x = np.asarray(signal, dtype=np.float64)
     n = x.shape[0]
-    if config.kind == "none" or n < 2:
+    if cutoff_hz is None or n < 2:
         return x.copy()
     nyquist_hz = 0.5 / frame_time_s
-    if config.cutoff_hz >= nyquist_hz:
-        raise ValueError(f"[filter] cutoff_hz {config.cutoff_hz:g} Hz is not below the Nyquist "
+    if cutoff_hz >= nyquist_hz:
+        raise ValueError(f"[filter] cutoff_hz {cutoff_hz:g} Hz is not below the Nyquist "
                          f"frequency {nyquist_hz:g} Hz of this recording")
-    sos = _butter_sos(config.order, config.cutoff_hz, 1.0 / frame_time_s).copy()
+    sos = _butter_sos(order, cutoff_hz, 1.0 / frame_time_s).copy()
     # scipy's default pad length for sosfiltfilt
     default_pad = 3 * (2 * len(sos) + 1 - min(int((sos[:, 2] == 0).sum()),
                                               int((sos[:, 5] == 0).sum())))

@@ -1,4 +1,4 @@
-"""A real human–human handover through the same analysis (issue 6, item 4).
+"""A real human–human handover through the same analysis as the trials.
 
 The KTH handover sample (Motive bone-pose CSVs of a giver and a taker, 120 Hz, 6.7 s) is read
 by the ingest reader into the same ``arm_frames`` rows as any trial. A recording of a
@@ -84,15 +84,24 @@ class HandoverRole:
 def read_handover(sample_dir: str | Path, config: Config
                   ) -> dict[str, tuple[dict[str, Any], pd.DataFrame]]:
     """``trials``-like row and ``arm_frames`` of the giver and the taker (ingest reader)."""
-    from pipeline.stages.ingest import compute_arm_frames, read_recording
+    from pipeline.io.recording import read_recording
+    from pipeline.kinematics.arm_frames import compute_arm_frames
 
     root = Path(sample_dir)
+    cutoff = None if config.filter.kind == "none" else config.filter.cutoff_hz
     out = {}
     for role in ROLE_TASKS:
         if not (root / f"{role}_RHand_pose_saved.csv").is_file():
             raise InputError(str(root), f"no {role}_RHand_pose_saved.csv: not a handover sample")
         recording = read_recording(root / role, "motive-csv", config)
-        frames = compute_arm_frames(recording, config, trial_id=role)
+        try:
+            frames = compute_arm_frames(
+                recording.shoulder, recording.elbow, recording.wrist, recording.fingertip,
+                recording.wrist_rotation, frame_time_s=recording.frame_time_s,
+                up=up_vector(recording.up_axis), cutoff_hz=cutoff, order=config.filter.order,
+                trial_id=role)
+        except ValueError as exc:
+            raise InputError(recording.path, str(exc)) from exc
         trial = {"trial_id": role, "participant": role, "task": ROLE_TASKS[role],
                  "target_width_m": None, "up_axis": recording.up_axis,
                  "fwd_x": float(recording.forward[0]), "fwd_y": float(recording.forward[1]),

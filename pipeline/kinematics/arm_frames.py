@@ -1,0 +1,126 @@
+"""Per-frame arm kinematics of one recording: the ``arm_frames`` values (NumPy, vectorised).
+
+From the shoulder S, elbow E, wrist W and fingertip F positions and the wrist's world
+rotation: the hand position P = F and orientation O (a sign-continuous unit quaternion),
+the swivel angle Φ of the arm triangle about the shoulder–wrist line (paper eq. 1, unwrapped),
+and the three speeds |dP/dt|, |dΦ/dt| and the hand's angular speed taken after a zero-lag
+low-pass (:func:`~pipeline.kinematics.signals.lowpass_zero_lag`). Everything is given as
+arrays and numbers; nothing here reads files or configuration.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import ArrayLike, NDArray
+
+from pipeline.kinematics.rotations import make_sign_continuous, quaternion_from_matrix
+from pipeline.kinematics.signals import (
+    angular_speed,
+    fill_gaps,
+    linear_speed,
+    lowpass_zero_lag,
+    scalar_speed,
+)
+from pipeline.kinematics.swivel import swivel_angle
+from pipeline.tables import ARM_FRAMES_COLUMNS
+
+FloatArray = NDArray[np.float64]
+
+
+def arm_frame_columns(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray,
+                      fingertip: FloatArray, wrist_rotation: FloatArray, *,
+                      frame_time_s: float, up: ArrayLike, cutoff_hz: float | None,
+                      order: int) -> dict[str, NDArray[Any]]:
+    """The ``arm_frames`` values of one recording, one NumPy column per field.
+
+    Positions are stored as given; O is the wrist rotation as a quaternion (w, x, y, z),
+    sign-continuous from frame to frame; Φ is ``swivel_angle(S, E, W, up)`` (paper eq. 1)
+    unwrapped, NaN where the arm is straight or SW is vertical. The speeds come from
+    low-passed signals: |dP/dt| of F (m/s), |dΦ/dt| of Φ with its NaN gaps interpolated
+    (rad/s), and the hand's angular speed from consecutive filtered, renormalised
+    quaternions (rad/s).
+
+    Parameters
+    ----------
+    shoulder, elbow, wrist, fingertip
+        S, E, W, F positions (m), shape (N, 3) each.
+    wrist_rotation
+        World rotation matrices of the wrist (hand orientation O), shape (N, 3, 3).
+    frame_time_s
+        Sampling interval (s).
+    up
+        Unit up vector of the positions' frame, shape (3,).
+    cutoff_hz, order
+        Butterworth cutoff (Hz) and order of the zero-lag low-pass; ``cutoff_hz=None``
+        takes the speeds of the unfiltered signals.
+
+    Returns
+    -------
+    dict
+        The columns of :data:`pipeline.tables.ARM_FRAMES_COLUMNS` after ``trial_id``, in
+        that order, each of shape (N,): ``frame`` int32, the others float64.
+
+    Raises
+    ------
+    ValueError
+        When the cutoff is not below the Nyquist frequency 1 / (2 ``frame_time_s``).
+    """
+    n = int(np.shape(shoulder)[0])
+    dt = frame_time_s
+    q = make_sign_continuous(quaternion_from_matrix(wrist_rotation))
+    phi = np.atleast_1d(swivel_angle(shoulder, elbow, wrist, up))
+    # F, O and Φ filtered as the columns of one array (one filter call, column by column
+    # the same values as three calls)
+    signals = [fingertip, q]
+    if np.isfinite(phi).any():
+        signals.append(fill_gaps(phi)[:, None])
+    filtered = lowpass_zero_lag(np.hstack(signals), dt, cutoff_hz, order)
+    p_f, q_f = filtered[:, :3], filtered[:, 3:7]
+    phi_f = filtered[:, 7] if filtered.shape[1] > 7 else phi
+    q_f = q_f / np.linalg.norm(q_f, axis=1, keepdims=True)
+    data: dict[str, NDArray[Any]] = {
+        "frame": np.arange(n, dtype=np.int32),
+        "t_s": np.arange(n) * dt,
+    }
+    for prefix, points in (("s", shoulder), ("e", elbow), ("w", wrist), ("f", fingertip)):
+        for k, axis in enumerate("xyz"):
+            data[f"{prefix}_{axis}"] = points[:, k]
+    for k, comp in enumerate("wxyz"):
+        data[f"q_{comp}"] = q[:, k]
+    data["phi_rad"] = phi
+    data["p_speed_mps"] = linear_speed(p_f, dt)
+    data["phi_speed_radps"] = scalar_speed(phi_f, dt)
+    data["o_speed_radps"] = angular_speed(q_f, dt)
+    return data
+
+
+def compute_arm_frames(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray,
+                       fingertip: FloatArray, wrist_rotation: FloatArray, *,
+                       frame_time_s: float, up: ArrayLike, cutoff_hz: float | None,
+                       order: int, trial_id: str = "") -> pd.DataFrame:
+    """The ``arm_frames`` rows of one recording as a DataFrame.
+
+    The values are :func:`arm_frame_columns` (same parameters); ``trial_id`` fills the
+    first column (a one-category categorical).
+
+    Returns
+    -------
+    DataFrame
+        Columns :data:`pipeline.tables.ARM_FRAMES_COLUMNS`, one row per frame.
+
+    Raises
+    ------
+    ValueError
+        When the cutoff is not below the Nyquist frequency.
+    """
+    columns = arm_frame_columns(shoulder, elbow, wrist, fingertip, wrist_rotation,
+                                frame_time_s=frame_time_s, up=up, cutoff_hz=cutoff_hz,
+                                order=order)
+    n = int(np.shape(shoulder)[0])
+    data: dict[str, Any] = {
+        "trial_id": pd.Categorical.from_codes(np.zeros(n, dtype=np.int8),
+                                              categories=pd.Index([trial_id]))} | columns
+    return pd.DataFrame(data, columns=list(ARM_FRAMES_COLUMNS))
