@@ -22,7 +22,7 @@ COMMANDS: dict[str, str] = {
     "export": "pipeline.runner:cli_export",
     "plan": "pipeline.planner.cli:cli_main",
     "rula": "pipeline.evaluation.cli:cli_rula",
-    "compare": "pipeline.evaluation.cli:cli_compare",
+    "compare": "pipeline.reports.cli:cli_compare",
     "report": "pipeline.reports.cli:cli_main",
 }
 

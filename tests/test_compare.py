@@ -17,7 +17,6 @@ from pipeline import tables
 from pipeline.errors import InputError
 from pipeline.evaluation.cli import cli_rula
 from pipeline.evaluation.compare import (
-    ArmMotion,
     compute_comparison,
     map_to_robot,
     path_progress,
@@ -26,7 +25,7 @@ from pipeline.evaluation.compare import (
     robot_poses_from_human,
 )
 from pipeline.evaluation.data import read_robot_csv, robot_motion_from_joints
-from pipeline.evaluation.rula import TrunkFrame
+from pipeline.kinematics.arm_motion import ArmMotion, TrunkFrame
 from pipeline.kinematics.swivel import swivel_angle
 
 Z_UP = TrunkFrame(up=(0.0, 0.0, 1.0), forward=(1.0, 0.0, 0.0))

@@ -194,9 +194,8 @@ def test_hamp_compare_cli(analysed_set: dict[str, Path], tmp_path: Path,
 def test_animation_writes_a_gif_with_the_requested_frames(tmp_path: Path) -> None:
     from PIL import Image
 
-    from pipeline.evaluation.compare import ArmMotion
     from pipeline.evaluation.data import robot_motion_from_joints
-    from pipeline.evaluation.rula import TrunkFrame
+    from pipeline.kinematics.arm_motion import ArmMotion, TrunkFrame
     from pipeline.reports.animation import animate_arms, body_frame_points
 
     t = np.linspace(0.0, 1.0, 60)

@@ -17,7 +17,6 @@ from scipy.spatial.transform import Rotation
 from pipeline.evaluation.rula import (
     TABLE_A,
     RulaThresholds,
-    TrunkFrame,
     compute_rula,
     compute_rula_angles,
     robot_trunk_frame,
@@ -27,6 +26,7 @@ from pipeline.evaluation.rula import (
     score_wrist_twist,
     table_a,
 )
+from pipeline.kinematics.arm_motion import TrunkFrame
 
 TRUNK = TrunkFrame(up=(0.0, 0.0, 1.0), forward=(1.0, 0.0, 0.0))
 L_UPPER, L_FORE, L_HAND = 0.30, 0.27, 0.18

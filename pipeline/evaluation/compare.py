@@ -20,19 +20,15 @@ time grid τ = (t − t0)/T ∈ [0, 1]:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from pipeline.evaluation.rula import (
-    SCORE_COLUMNS,
-    RulaThresholds,
-    TrunkFrame,
-    compute_rula,
-)
+from pipeline.evaluation.rula import SCORE_COLUMNS, RulaThresholds, compute_rula
+from pipeline.kinematics.arm_motion import ArmMotion, TrunkFrame
 
 FloatArray = NDArray[np.float64]
 ArrayLikeFloat = FloatArray | pd.Series
@@ -43,43 +39,6 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "rula_corr_upper_arm", "rula_corr_lower_arm", "rula_corr_wrist", "rula_corr_total",
     "swivel_rms_deg", "phi_profile_distance", "p_profile_distance",
 )
-
-
-@dataclass(frozen=True)
-class ArmMotion:
-    """An arm moving over time: the inputs RULA and the comparison need.
-
-    Parameters
-    ----------
-    t_s
-        Time, (N,) s.
-    s, e, w, f
-        Shoulder, elbow, wrist, fingertip/flange, (N, 3) m.
-    o_wxyz
-        Hand/flange orientation, (N, 4) unit quaternions.
-    phi_rad
-        Swivel angle Φ (SPEC §2), (N,).
-    trunk
-        Body or mounting frame for RULA.
-    """
-
-    t_s: FloatArray
-    s: FloatArray
-    e: FloatArray
-    w: FloatArray
-    f: FloatArray
-    o_wxyz: FloatArray
-    phi_rad: FloatArray
-    trunk: TrunkFrame
-    q_rad: FloatArray | None = None  # robot joints (N, 7)
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    def window(self, t0_s: float, t1_s: float) -> ArmMotion:
-        """The frames with t0 ≤ t ≤ t1 (a small tolerance for rounding)."""
-        keep = (self.t_s >= t0_s - 1e-9) & (self.t_s <= t1_s + 1e-9)
-        return ArmMotion(self.t_s[keep], self.s[keep], self.e[keep], self.w[keep],
-                         self.f[keep], self.o_wxyz[keep], self.phi_rad[keep], self.trunk,
-                         None if self.q_rad is None else self.q_rad[keep], self.extra)
 
 
 def map_to_robot(points: FloatArray, human_shoulder: FloatArray, trunk: TrunkFrame,

@@ -15,8 +15,8 @@ import pandas as pd
 
 from pipeline import tables
 from pipeline.errors import InputError
-from pipeline.evaluation.compare import ArmMotion
-from pipeline.evaluation.rula import TrunkFrame, robot_trunk_frame
+from pipeline.evaluation.rula import robot_trunk_frame
+from pipeline.kinematics.arm_motion import ArmMotion, TrunkFrame
 from pipeline.kinematics.rotations import make_sign_continuous, quaternion_from_matrix
 from pipeline.kinematics.swivel import swivel_angle, up_vector
 

@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from pipeline.domain.angles import wrap_angle
+from pipeline.kinematics.arm_motion import TrunkFrame
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -69,38 +70,6 @@ RULA_COLUMNS: tuple[str, ...] = (
     "wrist_twist_deg", "upper_arm", "lower_arm", "wrist", "wrist_twist", "table_a", "total",
 )
 SCORE_COLUMNS: tuple[str, ...] = ("upper_arm", "lower_arm", "wrist", "total")
-
-
-@dataclass(frozen=True)
-class TrunkFrame:
-    """The body (or robot mounting) frame the RULA angles are measured in.
-
-    Parameters
-    ----------
-    up
-        Up direction, shape (3,); the robot's "down" is its negative.
-    forward
-        Forward direction, shape (3,); made horizontal (⟂ up) and unit length.
-    midline_offset_m
-        Distance of the body midline to the left of the shoulder S (humans: half the
-        shoulder breadth). The robot, scored as a right arm, uses the same default.
-    """
-
-    up: tuple[float, float, float]
-    forward: tuple[float, float, float]
-    midline_offset_m: float = 0.18
-
-    def axes(self) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Unit ``up``, ``forward`` (horizontal) and ``left`` = up × forward, each (3,)."""
-        up = np.asarray(self.up, dtype=np.float64)
-        up = up / np.linalg.norm(up)
-        fwd = np.asarray(self.forward, dtype=np.float64)
-        fwd = fwd - (fwd @ up) * up
-        norm = np.linalg.norm(fwd)
-        if norm < 1e-9:
-            raise ValueError(f"forward {self.forward} is parallel to up {self.up}")
-        fwd = fwd / norm
-        return up, fwd, np.cross(up, fwd)
 
 
 def robot_trunk_frame(

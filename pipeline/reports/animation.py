@@ -16,7 +16,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
-from pipeline.evaluation.compare import ArmMotion
+from pipeline.kinematics.arm_motion import ArmMotion
 
 FloatArray = NDArray[np.float64]
 

@@ -1,7 +1,10 @@
-"""``hamp report``: the figures, the comparison, the GIF and ``index.html`` of an analysis.
+"""``hamp report`` and ``hamp compare``: the files of an analysis and of the comparison.
 
-Every part that cannot be made (a table missing, a task without trials, a plan the robot
-cannot execute) is left out with its reason written on the page; the rest is still made.
+``hamp report`` makes the figures, the comparison, the GIF and ``index.html``; every part
+that cannot be made (a table missing, a task without trials, a plan the robot cannot
+execute) is left out with its reason written on the page, the rest is still made.
+``hamp compare`` writes the comparison of a human trial (or one per task) with the planners
+(:mod:`pipeline.reports.comparison`).
 """
 
 from __future__ import annotations
@@ -18,7 +21,11 @@ from pipeline import tables
 from pipeline.config import Config, load_config
 from pipeline.domain.vocabulary import TASKS
 from pipeline.errors import HampError
+from pipeline.evaluation.data import connect, read_table
+from pipeline.evaluation.heldout import given_trial
+from pipeline.evaluation.human import compare_default_trials, compare_trial, comparison_summary
 from pipeline.reports import figures
+from pipeline.reports.comparison import write_comparison
 from pipeline.reports.figures import save_figure
 from pipeline.reports.html import Section, render_index
 
@@ -37,8 +44,6 @@ def _numbers(frame: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
 def analysis_sections(con: duckdb.DuckDBPyConnection, out: Path, config: Config
                       ) -> list[Section]:
     """Tables I–III, Fig. 3–6 and the Fitts fit, from the analysis tables."""
-    from pipeline.evaluation.data import read_table
-
     t = {name: read_table(con, name) for name in (
         tables.TRIALS, tables.MOVEMENTS, tables.HAMP_FREQUENCIES, tables.MPCSI_MEANS,
         tables.DURATIONS, tables.R_PHI_BANDS, tables.R_PHI_SATURATION, tables.FITTS)}
@@ -132,11 +137,6 @@ def comparison_section(con: duckdb.DuckDBPyConnection, model_path: str, out: Pat
     The human trials are those of ``hamp compare`` without ``--trial``: held out
     (``raw_dir/heldout``) when that folder exists, else from the database (said so).
     """
-    from pipeline.evaluation.cli import (
-        compare_default_trials,
-        comparison_summary,
-        write_comparison,
-    )
     from pipeline.model.io import load_model
 
     section = Section("Human arm against HMP and MTPE (paper §6, Fig. 10 and Fig. 12)")
@@ -258,8 +258,6 @@ def build_report(db: str, model: str, out_dir: str | Path, *, animation: bool = 
     ``raw_dir`` is the data set's root: its ``heldout/`` folder gives the comparison's
     human trials.
     """
-    from pipeline.evaluation.data import connect
-
     config = config or Config()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -291,4 +289,32 @@ def cli_main(args: argparse.Namespace) -> int:
     return 0
 
 
-__all__ = ["build_report", "cli_main", "default_handover_dir"]
+def cli_compare(args: argparse.Namespace) -> int:
+    """``hamp compare``: a human trial (or one per task) against HMP and MTPE.
+
+    Without ``--trial`` the human trial of each task is a held-out one from
+    ``RAW/heldout`` (``--raw``, default data/raw), else a trial of the database (then said
+    to be part of the fitted data).
+    """
+    from pipeline.model.io import load_model
+
+    model = load_model(args.model)
+    with connect(args.db) as con:
+        if args.trial is not None:
+            choice = given_trial(con, args.trial, args.db)
+            runs = [compare_trial(con, model, args.trial, args.seed, args.db)]
+            humans = {runs[0].task: choice}
+        else:
+            tasks = [args.task] if args.task else list(TASKS)
+            runs, humans = compare_default_trials(con, model, tasks,
+                                                  getattr(args, "raw", "data/raw"),
+                                                  args.seed, args.db)
+    written = write_comparison(runs, args.out, humans)
+    for run in runs:
+        print(f"{run.task} trial {run.trial_id}: {humans[run.task].note}")
+        print(run.result.metrics.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    print(f"wrote {', '.join(str(p) for p in written.values())}")
+    return 0
+
+
+__all__ = ["build_report", "cli_compare", "cli_main", "default_handover_dir"]

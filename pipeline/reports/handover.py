@@ -27,9 +27,9 @@ from numpy.typing import NDArray
 from pipeline.config import Config
 from pipeline.domain.vocabulary import PHASES
 from pipeline.errors import InputError
-from pipeline.evaluation.compare import ArmMotion
 from pipeline.evaluation.data import human_motion
 from pipeline.evaluation.rula import compute_rula
+from pipeline.kinematics.arm_motion import ArmMotion
 from pipeline.kinematics.swivel import up_vector
 from pipeline.reports.figures import RULA_PANELS
 
