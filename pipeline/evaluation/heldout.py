@@ -21,7 +21,7 @@ import duckdb
 from pipeline import tables
 from pipeline.config import Config, config_from_dict
 from pipeline.errors import InputError
-from pipeline.synth.presets import HELDOUT_DIR
+from pipeline.io.manifest import HELDOUT_DIR
 
 
 @dataclass(frozen=True)

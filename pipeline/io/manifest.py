@@ -19,6 +19,9 @@ from pipeline.errors import InputError
 from pipeline.io import motive_csv
 
 MANIFEST_NAME = "manifest.csv"
+# ROOT/heldout/: recordings held out of the analysis, with their own manifest.csv (never
+# named by ROOT/manifest.csv); the comparison's default human trials come from there
+HELDOUT_DIR = "heldout"
 MANIFEST_COLUMNS = ("path", "participant", "task", "start_id", "target_id", "repetition",
                     "target_width_m")
 TASKS = ("pickup", "delivery")

@@ -6,8 +6,9 @@ import argparse
 import dataclasses
 import sys
 
+from pipeline.io.manifest import HELDOUT_DIR
 from pipeline.synth.dataset import generate_dataset
-from pipeline.synth.presets import HELDOUT_DIR, SynthParams, apply_overrides, preset
+from pipeline.synth.presets import SynthParams, apply_overrides, preset
 
 
 def params_from_args(args: argparse.Namespace) -> SynthParams:

@@ -26,6 +26,7 @@ import numpy as np
 
 from pipeline.domain.vocabulary import TASKS
 from pipeline.io.files import write_atomic
+from pipeline.io.manifest import HELDOUT_DIR
 from pipeline.synth.bvh_writer import format_bvh
 from pipeline.synth.generate import (
     TASK_CODES,
@@ -34,7 +35,6 @@ from pipeline.synth.generate import (
     participant_id,
 )
 from pipeline.synth.presets import (
-    HELDOUT_DIR,
     SynthParams,
     TaskParams,
     heldout_index,

@@ -260,7 +260,6 @@ def validate_params(params: SynthParams) -> None:
 
 
 # --- the held-out virtual participant (issue 6: the "human" of `hamp compare`) -----------
-HELDOUT_DIR = "heldout"  # DIR/heldout/: its own manifest.csv, not in DIR/manifest.csv
 HELDOUT_INDEX = 89  # 0-based: P90 / D90, outside any preset's participants
 HELDOUT_TRIALS = {"pickup": (1, 6), "delivery": (3, 2)}  # (starts, targets) per task
 

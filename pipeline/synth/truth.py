@@ -21,7 +21,8 @@ import numpy as np
 
 from pipeline import __version__
 from pipeline.domain.vocabulary import SCOPES, TASKS
-from pipeline.synth.presets import HELDOUT_DIR, SynthParams, TaskParams
+from pipeline.io.manifest import HELDOUT_DIR
+from pipeline.synth.presets import SynthParams, TaskParams
 
 MANIFEST_HEADER: tuple[str, ...] = (
     "path", "participant", "task", "start_id", "target_id", "repetition", "target_width_m")
