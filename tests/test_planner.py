@@ -15,8 +15,10 @@ from pipeline.domain.profiles import (
     orientation_profile,
 )
 from pipeline.errors import ModelError, PlanningError
+from pipeline.model import PhaseModel, RPhiBand, SwivelModel
 from pipeline.model.io import validate_model
 from pipeline.planner import PlannedMotion, plan_motion
+from pipeline.planner.decision import decide_hamp, phi_lasts_the_phase
 from pipeline.planner.ik import swivel_from_joints
 from pipeline.planner.kinematics import (
     ARM_LENGTH_M,
@@ -26,13 +28,9 @@ from pipeline.planner.kinematics import (
     forward_kinematics,
 )
 from pipeline.planner.paper_model import paper_model
-from pipeline.planner.plan import (
-    DEFAULT_ORIENTATION_WXYZ,
-    band_interval,
-    decide_hamp,
-    human_like_swivel_rad,
-    phi_lasts_the_phase,
-)
+from pipeline.planner.poses import DEFAULT_ORIENTATION_WXYZ
+from pipeline.planner.posture import human_like_swivel_rad
+from pipeline.planner.timing import band_interval
 
 PICKUP = ((0.55, -0.35, 0.2), (0.7, 0.0, 0.45))
 DELIVERY = ((0.7, 0.0, 0.45), (0.6, 0.35, 0.75))
@@ -169,40 +167,43 @@ HAMP_CASES = [
 ]
 
 
+def phase_of(selected, mpcsi, saturation=None, plateau=None, knots=(), median=()):
+    """A phase of the model with only what Fig. 8 reads (no band curves unless given)."""
+    band = RPhiBand(r_d=tuple(knots), lo=tuple(median), median=tuple(median),
+                    hi=tuple(median), saturation_r_d=saturation, saturation_r_phi=plateau)
+    return PhaseModel(hamp_frequencies={}, connection_frequencies={}, mpcsi=mpcsi,
+                      selected=tuple(selected), r_phi_band=band)
+
+
 @pytest.mark.parametrize("saturation, plateau, selected, r_d, phase, t_k, expected", HAMP_CASES)
 def test_decide_hamp(saturation, plateau, selected, r_d, phase, t_k, expected):
-    phase_model = {"selected": selected, "mpcsi": {"PO-ΦPO": 0.4, "ΦPO-PO": 0.5, "ΦPO": 0.1},
-                   "r_phi_band": {"saturation_r_d": saturation, "saturation_r_phi": plateau}}
+    phase_model = phase_of(selected, {"PO-ΦPO": 0.4, "ΦPO-PO": 0.5, "ΦPO": 0.1}, saturation,
+                           plateau)
     assert decide_hamp(phase_model, r_d, phase, t_k, 0.05) == expected
 
 
 def test_plateau_falls_back_to_the_band_median():
-    band = {"r_d": [0.0, 2.0], "lo": [0.5, 0.9], "median": [0.6, 0.99], "hi": [0.7, 1.0],
-            "saturation_r_d": 1.0, "saturation_r_phi": None}
-    assert phi_lasts_the_phase({"r_phi_band": band}, 2.0, 1.0, 0.05)  # 10 ms without Φ
-    assert not phi_lasts_the_phase({"r_phi_band": band}, 1.2, 1.0, 0.05)  # median 0.837
+    phase = phase_of([], {}, 1.0, None, knots=(0.0, 2.0), median=(0.6, 0.99))
+    assert phi_lasts_the_phase(phase, 2.0, 1.0, 0.05)  # 10 ms without Φ
+    assert not phi_lasts_the_phase(phase, 1.2, 1.0, 0.05)  # median 0.837
 
 
 def test_a_saturation_without_plateau_or_knots_is_a_model_error():
-    band = {"r_d": [], "lo": [], "median": [], "hi": [], "saturation_r_d": 1.0,
-            "saturation_r_phi": None}
     with pytest.raises(ModelError, match="plateau"):
-        decide_hamp({"selected": ["ΦPO"], "mpcsi": {}, "r_phi_band": band}, 2.0, "1", 0.5)
+        decide_hamp(phase_of(["ΦPO"], {}, 1.0, None), 2.0, "1", 0.5)
 
 
 def test_decide_hamp_refuses_a_phase_it_cannot_compose():
-    phase_model = {"selected": ["Φ-PO"], "mpcsi": {"Φ-PO": 1.0},
-                   "r_phi_band": {"saturation_r_d": None}}
     with pytest.raises(ModelError, match="phase 1"):
-        decide_hamp(phase_model, 0.5, "1")
+        decide_hamp(phase_of(["Φ-PO"], {"Φ-PO": 1.0}), 0.5, "1")
 
 
 def test_r_phi_is_drawn_inside_the_band_with_the_seed(model):
     draws = []
     for seed in range(12):
         info = plan_motion(model, "delivery", *DELIVERY, seed=seed).info
-        band1 = model["tasks"]["delivery"]["phases"]["1"]["r_phi_band"]
-        band2 = model["tasks"]["delivery"]["phases"]["2"]["r_phi_band"]
+        band1 = RPhiBand.from_json(model["tasks"]["delivery"]["phases"]["1"]["r_phi_band"])
+        band2 = RPhiBand.from_json(model["tasks"]["delivery"]["phases"]["2"]["r_phi_band"])
         lo1, hi1 = band_interval(band1, info["r_d1"])
         lo2, hi2 = band_interval(band2, info["r_d2"])
         assert lo1 <= info["r_phi1"] <= hi1 and lo2 <= info["r_phi2"] <= hi2
@@ -214,7 +215,8 @@ def test_r_phi_is_drawn_inside_the_band_with_the_seed(model):
 
 
 def test_band_interval_interpolates_between_knots():
-    band = {"r_d": [0.0, 1.0, 2.0], "lo": [0.2, 0.4, 0.8], "hi": [0.3, 0.6, 1.0]}
+    band = RPhiBand(r_d=(0.0, 1.0, 2.0), lo=(0.2, 0.4, 0.8), median=(0.25, 0.5, 0.9),
+                    hi=(0.3, 0.6, 1.0), saturation_r_d=None)
     assert band_interval(band, 0.5) == pytest.approx((0.3, 0.45))
     assert band_interval(band, 9.0) == pytest.approx((0.8, 1.0))
 
@@ -222,7 +224,7 @@ def test_band_interval_interpolates_between_knots():
 def test_human_like_swivel_known_answer(model):
     swivel = model["tasks"]["pickup"]["swivel_model"]
     wrist = np.array([[ARM_LENGTH_M, 0.0, D_BS_M], [0.0, 0.5 * ARM_LENGTH_M, D_BS_M]])
-    phi = human_like_swivel_rad(swivel, wrist)
+    phi = human_like_swivel_rad(SwivelModel.from_json(swivel), wrist)
     c = swivel["coefficients_rad"]
     np.testing.assert_allclose(phi, [swivel["intercept_rad"] + c[0],
                                      swivel["intercept_rad"] + 0.5 * c[1]], atol=1e-12)

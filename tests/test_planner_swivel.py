@@ -18,6 +18,7 @@ from pipeline.domain.profiles import cosine_bell_progress
 from pipeline.errors import PlanningError
 from pipeline.model.io import validate_model
 from pipeline.planner import plan_motion
+from pipeline.planner.config import FEASIBLE_MARGIN_RAD
 from pipeline.planner.ik import (
     GLOBAL_CONFIGURATIONS,
     arm_angle_from_swivel,
@@ -28,7 +29,7 @@ from pipeline.planner.ik import (
 )
 from pipeline.planner.kinematics import Q_LIMIT_RAD, forward_kinematics
 from pipeline.planner.paper_model import paper_model
-from pipeline.planner.plan import FEASIBLE_MARGIN_RAD, pose_matrices
+from pipeline.planner.poses import pose_matrices
 
 TOL_RAD = np.deg2rad(0.5)
 GRID = np.linspace(-np.pi, np.pi, 7200, endpoint=False)  # 0.05° of arm angle
