@@ -9,13 +9,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipeline.errors import PlanningError
-from pipeline.model import PhaseModel, Phases, RPhiBand
+from pipeline.model import Model, PhaseModel, Phases, RPhiBand
 from pipeline.planner import plan_motion
 from pipeline.planner.config import PlannerConfig
 from pipeline.planner.decision import HampDecision, MovementRatios, decide_hamps, movement_ratios
 from pipeline.planner.diagnostics import PlanDiagnostics, StaticReport
 from pipeline.planner.kinematics import QD_LIMIT_RADPS
 from pipeline.planner.paper_model import paper_model
+from pipeline.planner.plan import STRATEGIES
 from pipeline.planner.timing import PhiRatios, Timing, allocate, draw_phi_ratios, retime
 from pipeline.planner.trajectory import FlangePath, JointSolution, SampledMotion
 
@@ -202,3 +203,50 @@ def test_a_strategy_without_phi_timing_writes_nulls():
 def test_a_plan_writes_every_sidecar_key(method):
     info = plan_motion(paper_model(), "pickup", *PICKUP, method=method).info
     assert list(info) == SIDECAR_KEYS
+
+
+# --- the arm-angle strategies and the config ---------------------------------------------
+
+def test_the_methods_are_the_strategies():
+    assert set(STRATEGIES) == {"hmp", "mtpe"}
+    with pytest.raises(PlanningError, match="method must be 'hmp' or 'mtpe', got 'rrt'"):
+        plan_motion(paper_model(), "pickup", *PICKUP, method="rrt")
+
+
+def test_a_parsed_model_plans_the_same_motion():
+    model = paper_model()
+    for method in ("hmp", "mtpe"):
+        from_dict = plan_motion(model, "pickup", *PICKUP, method=method, seed=2)
+        parsed = plan_motion(Model.from_json(model), "pickup", *PICKUP, method=method, seed=2)
+        np.testing.assert_array_equal(parsed.q_rad, from_dict.q_rad)
+        assert parsed.info == from_dict.info
+
+
+def test_each_strategy_reads_its_own_stretch_limit():
+    """A fast Fitts law needs a stretch > 1 for both methods; each refuses past its limit."""
+    model = paper_model()
+    model["tasks"]["pickup"]["fitts"].update(a=0.2, b=0.05)
+    hmp = plan_motion(model, "pickup", *PICKUP)
+    mtpe = plan_motion(model, "pickup", *PICKUP, method="mtpe")
+    assert hmp.info["stretch_factor"] > 1.0 and mtpe.info["stretch_factor"] > 1.0
+    tight_hmp = PlannerConfig(max_stretch_factor=1.0)
+    with pytest.raises(PlanningError, match=r"more than 1\.0×"):
+        plan_motion(model, "pickup", *PICKUP, config=tight_hmp)
+    again = plan_motion(model, "pickup", *PICKUP, method="mtpe", config=tight_hmp)
+    np.testing.assert_array_equal(again.q_rad, mtpe.q_rad)
+    with pytest.raises(PlanningError, match=r"more than 1\.0×"):
+        plan_motion(model, "pickup", *PICKUP, method="mtpe",
+                    config=PlannerConfig(max_stretch_factor_mtpe=1.0))
+
+
+def test_the_feasible_margin_comes_from_the_config():
+    """A start the iiwa cannot hold is moved to the margin inside the limit: a 2° margin
+    moves it 2° − 0.25° further than the default (Φ = Φ° + ψ: degree for degree)."""
+    model = paper_model()
+    model["tasks"]["pickup"]["swivel_model"].update(intercept_rad=-0.35)
+    default = plan_motion(model, "pickup", *PICKUP).info
+    wide = plan_motion(model, "pickup", *PICKUP,
+                       config=PlannerConfig(feasible_margin_rad=float(np.deg2rad(2.0)))).info
+    assert default["global_configuration"] == wide["global_configuration"]
+    extra = abs(wide["phi_static_error_rad"][0]) - abs(default["phi_static_error_rad"][0])
+    assert extra == pytest.approx(np.deg2rad(2.0 - 0.25), abs=1e-6)

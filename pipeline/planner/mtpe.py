@@ -10,15 +10,44 @@ Link masses and centres of mass are the ``<inertial>`` values of pybullet's
 joint frames coincide with the DH chain of :mod:`pipeline.planner.kinematics` up to a
 constant rotation per link; the centres below are those URDF values re-expressed in the DH
 link frames (checked against pybullet in ``tests/test_planner_mtpe.py``).
+
+:class:`MtpeStrategy` is the baseline's
+:class:`~pipeline.planner.strategy.ArmAngleStrategy`: the same flange path and duration as
+the human-like plan, ψ of least energy at every sample (:func:`minimum_energy_joints`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy import ndimage
 
-from pipeline.planner.ik import GcLike, arm_angle_coefficients
-from pipeline.planner.kinematics import DH_ALPHA_RAD, DH_D_M, Q_LIMIT_RAD
+from pipeline.domain.patterns import primitive_labels
+from pipeline.errors import PlanningError
+from pipeline.planner.config import PlannerConfig
+from pipeline.planner.decision import MovementRatios
+from pipeline.planner.ik import (
+    GLOBAL_CONFIGURATIONS,
+    GcLike,
+    arm_angle,
+    arm_angle_coefficients,
+    inverse_kinematics,
+)
+from pipeline.planner.kinematics import DH_ALPHA_RAD, DH_D_M, Q_LIMIT_RAD, QD_LIMIT_RADPS
+from pipeline.planner.posture import StaticPostures
+from pipeline.planner.request import PlanRequest
+from pipeline.planner.strategy import PlanFn, Selection
+from pipeline.planner.timing import Timing
+from pipeline.planner.trajectory import (
+    FlangePath,
+    JointSolution,
+    SampledMotion,
+    check_continuous,
+    joint_speed_ratio,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -277,3 +306,140 @@ def track_local_minimum(energy_j: FloatArray) -> NDArray[np.intp]:
         previous = np.where(follow, nearest, best[paths, i])
         out[:, i] = previous
     return out if energy_j.ndim == 3 else out[0]
+
+
+def minimum_energy_joints(poses: FloatArray, dt_s: float, config: PlannerConfig,
+                          gcs: Sequence[tuple[int, int, int]] = GLOBAL_CONFIGURATIONS
+                          ) -> JointSolution:
+    """MTPE: per sample the least-energy feasible ψ, followed continuously, best GC.
+
+    On a subsample of the path (``config.mtpe_selection_samples``) every GC's energy is
+    evaluated on a ψ grid and its least-energy ψ followed from the start's global minimum
+    through the nearest local minima (:func:`track_local_minimum`); GCs within the joint
+    speed limits come first, then the least mean energy. The winner's ψ, interpolated to
+    every sample, is refined there by :func:`minimum_energy_arm_angle` (a local search); a GC
+    whose full path is faster than ``max_stretch_factor_mtpe / mtpe_accept_margin`` times
+    the joint speed limits is passed over for the next (the fastest-but-least one is kept
+    when none is, for the re-timing to refuse with the stretch it needs).
+
+    Raises
+    ------
+    PlanningError
+        No GC has a feasible, continuous least-energy arm angle along the whole path.
+    """
+    stride = max(1, poses.shape[0] // config.mtpe_selection_samples)
+    coarse_index = np.unique(np.append(np.arange(0, poses.shape[0], stride),
+                                       poses.shape[0] - 1))
+    coarse = poses[coarse_index]
+    n_c = coarse.shape[0]
+    coarse_all = np.tile(coarse, (len(gcs), 1, 1))  # every GC × the subsample in one batch
+    gc_rows = np.repeat(np.asarray(gcs), n_c, axis=0)
+    coef_all = arm_angle_coefficients(coarse_all, gc_rows)
+    grid, energy_all = energy_on_arm_angle_grid(coarse_all, gc_rows, coef=coef_all)
+    index_all = track_local_minimum(energy_all.reshape(len(gcs), n_c, -1)).ravel()
+    q_all = inverse_kinematics(coarse_all, grid[index_all], gcs[0], check_limits=False,
+                               coef=coef_all)  # each GC's rows in its own GC
+    ranked = []
+    for k, gc in enumerate(gcs):  # compare the GCs on the subsample, then solve in full
+        energy_k = energy_all[k * n_c:(k + 1) * n_c]
+        index = index_all[k * n_c:(k + 1) * n_c]
+        if np.any(index < 0):
+            continue
+        psi = grid[index]
+        q = q_all[k * n_c:(k + 1) * n_c]
+        speed = (np.abs(np.diff(q, axis=0)) / (dt_s * np.diff(coarse_index)[:, None])
+                 if n_c > 1 else np.zeros((1, 7)))
+        energy = energy_k[np.arange(n_c), index]
+        key = (max(float(np.max(speed / QD_LIMIT_RADPS)), 1.0), float(energy.mean()))
+        ranked.append((key, gc, psi))  # no stretch first, then least energy
+    accept = config.max_stretch_factor_mtpe / config.mtpe_accept_margin
+    fallback: tuple[float, FloatArray, tuple[int, int, int]] | None = None
+    for _, gc, psi_coarse in sorted(ranked, key=lambda r: r[0]):
+        guess = np.interp(np.arange(poses.shape[0]), coarse_index, np.unwrap(psi_coarse))
+        coef = arm_angle_coefficients(poses, gc)
+        psi, energy = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess, coef=coef)
+        if not np.all(np.isfinite(energy)):
+            continue
+        q = inverse_kinematics(poses, psi, gc, check_limits=True, coef=coef)
+        ratio = joint_speed_ratio(q, dt_s)
+        if ratio <= accept:
+            check_continuous(q, gc, config.max_joint_step_rad)
+            return JointSolution(q, gc)
+        if fallback is None or ratio < fallback[0]:
+            fallback = (ratio, q, gc)
+    if fallback is not None:  # the re-timing will refuse it with the stretch it needs
+        return JointSolution(fallback[1], fallback[2])
+    raise PlanningError("MTPE: no global configuration has a feasible, continuous "
+                        "least-energy arm angle along the whole path")
+
+
+def retimed_minimum_energy_joints(poses: FloatArray, progress: FloatArray,
+                                  previous: SampledMotion) -> JointSolution:
+    """The least-energy joints of a re-timed path, from the previous timing's solution.
+
+    The path is the same, so the previous ψ interpolated at the same progress t/T is
+    already within ~1e-6 rad of the optimum: a short local search in the previous GC; a
+    guess just outside a limit falls back to the wider search.
+    """
+    gc = previous.joints.gc
+    guess = np.interp(progress, previous.path.t_s / previous.path.duration_s,
+                      np.unwrap(arm_angle(previous.joints.q_rad)))
+    coef = arm_angle_coefficients(poses, gc)
+    psi, _ = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess, n_refine=3,
+                                      initial_step_rad=1e-4, coef=coef)
+    lost = ~np.isfinite(psi)
+    if lost.any():
+        psi[lost], _ = minimum_energy_arm_angle(poses[lost], gc, psi_guess_rad=guess[lost])
+    if not np.all(np.isfinite(psi)):
+        raise PlanningError(f"MTPE: GC {gc} has no feasible arm angle after re-timing")
+    return JointSolution(inverse_kinematics(poses, psi, gc, coef=coef), gc)
+
+
+@dataclass(frozen=True, slots=True)
+class MtpeStrategy:
+    """The MTPE baseline's :class:`~pipeline.planner.strategy.ArmAngleStrategy`."""
+
+    config: PlannerConfig
+
+    @property
+    def max_stretch(self) -> float:
+        """``config.max_stretch_factor_mtpe``."""
+        return self.config.max_stretch_factor_mtpe
+
+    def select(self, candidates: Sequence[StaticPostures], plan: PlanFn) -> Selection:
+        """One plan; the best static postures (if any) only enter R_d and the report."""
+        postures = candidates[0] if candidates else None
+        return Selection(plan(postures), postures, ())
+
+    def allocate(self, req: PlanRequest, postures: StaticPostures | None,
+                 ratios: MovementRatios, fitts_duration_s: float) -> None:
+        """None: MTPE neither decides HAMPs nor times Φ."""
+        return None
+
+    def solve(self, req: PlanRequest, postures: StaticPostures | None, timing: Timing,
+              path: FlangePath, previous: SampledMotion | None) -> JointSolution:
+        """Least-energy joints (:func:`minimum_energy_joints`).
+
+        After a re-timing, from the previous sampling's GC and ψ
+        (:func:`retimed_minimum_energy_joints`).
+        """
+        if previous is None:
+            return minimum_energy_joints(path.poses, 1.0 / req.rate_hz, self.config)
+        return retimed_minimum_energy_joints(path.poses, path.t_s / timing.duration_s,
+                                             previous)
+
+    def labels(self, req: PlanRequest, postures: StaticPostures | None, timing: Timing,
+               t_s: FloatArray, phi_rad: FloatArray, o_changes: bool) -> NDArray[np.str_]:
+        """Φ active where its measured speed is above the analysis' thresholds.
+
+        Above ``config.phi_active_fraction`` of its peak speed and
+        ``config.phi_active_floor_radps``; runs shorter than the analysis' shortest segment
+        are merged (opening then closing), as the analysis does.
+        """
+        phi_speed = np.abs(np.gradient(phi_rad, t_s))
+        active = phi_speed > max(self.config.phi_active_fraction * float(phi_speed.max()),
+                                 self.config.phi_active_floor_radps)
+        width = max(round(req.min_segment_s * req.rate_hz), 1)
+        structure = np.ones(width, dtype=bool)
+        active = ndimage.binary_closing(ndimage.binary_opening(active, structure), structure)
+        return primitive_labels(active, True, o_changes)
