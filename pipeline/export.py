@@ -2,7 +2,9 @@
 
 :func:`build_model` is pure — DataFrames of the analysis tables in, the model mapping out —
 and :func:`export_model` reads the tables from DuckDB and writes the file with
-:func:`pipeline.model.write_model` (schema-validated, atomic, deterministic bytes).
+:func:`pipeline.model.write_model` (schema-validated, atomic, deterministic bytes). The
+provenance and each task are built as the typed model objects readers parse
+(:mod:`pipeline.model.types`) and written with their ``to_json``.
 
 Choices the SPEC leaves open (docs/decisions.md, "Duration laws, Fitts, posture, export"):
 ``ranges`` are the medians over participants of their Φ_M and P_M (participants with at
@@ -27,7 +29,17 @@ import pandas as pd
 from pipeline import __version__, tables
 from pipeline.domain.vocabulary import SCOPES, TASKS
 from pipeline.errors import InputError
-from pipeline.model import write_model
+from pipeline.model import (
+    Fitts,
+    PhaseModel,
+    Phases,
+    Provenance,
+    Ranges,
+    RPhiBand,
+    SwivelModel,
+    TaskModel,
+    write_model,
+)
 from pipeline.stages import posture
 
 MPCSI_MEANS_PHASE = "phase"  # mpcsi_means names its scope column "phase" (eq. 4-6 wording)
@@ -54,81 +66,78 @@ def dataset_sha256(trials: pd.DataFrame) -> str:
     return hashlib.sha256("\n".join(lines).encode("ascii")).hexdigest()
 
 
-def _provenance(trials: pd.DataFrame, config: Mapping[str, Any]) -> dict[str, Any]:
+def _provenance(trials: pd.DataFrame, config: Mapping[str, Any]) -> Provenance:
     skipped = trials[trials["status"].ne("ok")]
     reasons = skipped["error"].fillna("unknown").astype(str).value_counts()
-    return {
-        "dataset_sha256": dataset_sha256(trials),
-        "n_trials": int(trials["status"].eq("ok").sum()),
-        "n_skipped": len(skipped),
-        "skipped_reasons": {str(k): int(v) for k, v in reasons.items()},
-        "config": dict(config),
-    }
+    return Provenance(dataset_sha256=dataset_sha256(trials),
+                      n_trials=int(trials["status"].eq("ok").sum()), n_skipped=len(skipped),
+                      skipped_reasons={str(k): int(v) for k, v in reasons.items()},
+                      config=dict(config))
 
 
-def _fitts(row: pd.Series | None) -> tuple[dict[str, Any], list[str]]:
+def _fitts(row: pd.Series | None) -> tuple[Fitts, list[str]]:
     if row is None:
-        return ({"a": None, "b": None, "W_m": 0.02, "n": 0, "r2": None, "a_ci95": None,
-                 "b_ci95": None, "status": "insufficient_data"}, ["fitts: no trials"])
+        return (Fitts(a=None, b=None, W_m=0.02, n=0, r2=None, a_ci95=None, b_ci95=None,
+                      status="insufficient_data"), ["fitts: no trials"])
     ok = row["status"] == "ok"
-    out = {"a": _num(row["a"]), "b": _num(row["b"]), "W_m": float(row["W_m"]),
-           "n": int(row["n"]), "r2": _num(row["r2"]), "status": str(row["status"]),
-           "a_ci95": [float(row["a_lo"]), float(row["a_hi"])] if ok else None,
-           "b_ci95": [float(row["b_lo"]), float(row["b_hi"])] if ok else None}
+    out = Fitts(a=_num(row["a"]), b=_num(row["b"]), W_m=float(row["W_m"]), n=int(row["n"]),
+                r2=_num(row["r2"]), status=str(row["status"]),
+                a_ci95=(float(row["a_lo"]), float(row["a_hi"])) if ok else None,
+                b_ci95=(float(row["b_lo"]), float(row["b_hi"])) if ok else None)
     return out, [] if ok else [f"fitts: {row['reason']}"]
 
 
-def _ranges(durations: pd.DataFrame) -> dict[str, Any]:
+def _ranges(durations: pd.DataFrame) -> Ranges:
     fitted = durations[durations["status"].eq("ok")]
     per_participant = fitted.groupby("participant")[["phi_M_rad", "p_M_m"]].first()
-    return {"phi_M_rad": _num(per_participant["phi_M_rad"].median()),
-            "p_M_m": _num(per_participant["p_M_m"].median()),
-            "n_participants": len(per_participant),
-            "statistic": "median over participants of their largest change (SPEC §3)"}
+    return Ranges(phi_M_rad=_num(per_participant["phi_M_rad"].median()),
+                  p_M_m=_num(per_participant["p_M_m"].median()),
+                  n_participants=len(per_participant),
+                  statistic="median over participants of their largest change (SPEC §3)")
 
 
-def _swivel(terms: pd.DataFrame, fit: pd.Series | None) -> tuple[dict[str, Any], list[str]]:
-    base: dict[str, Any] = {"form": posture.FORM, "inputs": list(posture.INPUTS),
-                            "frame": "body frame of the participant: x_f forward, x_l left, "
-                                     "x_u up; S shoulder, W wrist (docs/architecture.md)"}
+_SWIVEL_FRAME = ("body frame of the participant: x_f forward, x_l left, x_u up; S shoulder, "
+                 "W wrist (docs/architecture.md)")
+
+
+def _swivel(terms: pd.DataFrame, fit: pd.Series | None) -> tuple[SwivelModel, list[str]]:
     if fit is None or fit["status"] != "ok":
         reason = "no static postures" if fit is None else str(fit["reason"])
-        return base | {"status": "insufficient_data", "intercept_rad": None,
-                       "coefficients_rad": [], "arm_length_m": None, "rms_error_deg": None,
-                       "heldout_rms_error_deg": None,
-                       "n": 0 if fit is None else int(fit["n"])}, [f"swivel_model: {reason}"]
+        return SwivelModel(form=posture.FORM, inputs=tuple(posture.INPUTS),
+                           frame=_SWIVEL_FRAME, status="insufficient_data",
+                           coefficients_rad=(), n=0 if fit is None else int(fit["n"])
+                           ), [f"swivel_model: {reason}"]
     coef = terms.set_index("term")["coefficient_rad"]
-    return base | {
-        "status": "ok", "intercept_rad": float(coef["intercept"]),
-        "coefficients_rad": [float(coef[t]) for t in posture.TERMS[1:]],
-        "arm_length_m": _num(fit["arm_length_m"]), "rms_error_deg": _num(fit["rms_error_deg"]),
-        "heldout_rms_error_deg": _num(fit["heldout_rms_error_deg"]), "n": int(fit["n"]),
-    }, []
+    return SwivelModel(
+        form=posture.FORM, inputs=tuple(posture.INPUTS), frame=_SWIVEL_FRAME, status="ok",
+        intercept_rad=float(coef["intercept"]),
+        coefficients_rad=tuple(float(coef[t]) for t in posture.TERMS[1:]),
+        arm_length_m=_num(fit["arm_length_m"]), rms_error_deg=_num(fit["rms_error_deg"]),
+        heldout_rms_error_deg=_num(fit["heldout_rms_error_deg"]), n=int(fit["n"])), []
 
 
 def _band(band: pd.DataFrame, sat: pd.Series | None, quantiles: list[float]
-          ) -> tuple[dict[str, Any], list[str]]:
+          ) -> tuple[RPhiBand, list[str]]:
     band = band.sort_values("knot")
-    out: dict[str, Any] = {
-        "r_d": band["r_d"].tolist(), "lo": band["lo"].tolist(),
-        "median": band["median"].tolist(), "hi": band["hi"].tolist(), "quantiles": quantiles,
-        "saturation_r_d": None, "saturation_r_d_ci95": None, "saturation_r_phi": None,
-        "status": "insufficient_data" if sat is None else str(sat["status"]),
-        "reason": None if sat is None or pd.isna(sat["reason"]) else str(sat["reason"]),
-        "n": 0 if sat is None else int(sat["n"]),
-    }
-    if sat is not None:
-        lo, hi = _num(sat["saturation_r_d_lo"]), _num(sat["saturation_r_d_hi"])
-        out.update(saturation_r_d=_num(sat["saturation_r_d"]),
-                   saturation_r_d_ci95=[lo, hi] if lo is not None and hi is not None else None,
-                   saturation_r_phi=_num(sat["saturation_r_phi"]))
-    problems = [] if out["status"] in ("ok", "flat", "no_plateau") else \
-        [f"r_phi_band: {out['reason'] or 'not fitted'}"]
+    status = "insufficient_data" if sat is None else str(sat["status"])
+    reason = None if sat is None or pd.isna(sat["reason"]) else str(sat["reason"])
+    lo, hi = (None, None) if sat is None else (_num(sat["saturation_r_d_lo"]),
+                                               _num(sat["saturation_r_d_hi"]))
+    out = RPhiBand(
+        r_d=tuple(band["r_d"].tolist()), lo=tuple(band["lo"].tolist()),
+        median=tuple(band["median"].tolist()), hi=tuple(band["hi"].tolist()),
+        quantiles=tuple(quantiles),
+        saturation_r_d=None if sat is None else _num(sat["saturation_r_d"]),
+        saturation_r_d_ci95=(lo, hi) if lo is not None and hi is not None else None,
+        saturation_r_phi=None if sat is None else _num(sat["saturation_r_phi"]),
+        status=status, reason=reason, n=0 if sat is None else int(sat["n"]))
+    problems = [] if status in ("ok", "flat", "no_plateau") else \
+        [f"r_phi_band: {reason or 'not fitted'}"]
     return out, problems
 
 
 def _phase(task: str, scope: str, t: Mapping[str, pd.DataFrame], quantiles: list[float]
-           ) -> tuple[dict[str, Any], list[str]]:
+           ) -> tuple[PhaseModel, list[str]]:
     def rows(name: str, column: str = "scope") -> pd.DataFrame:
         frame = t[name]
         return frame[frame["task"].eq(task) & frame[column].astype(str).eq(scope)]
@@ -141,16 +150,13 @@ def _phase(task: str, scope: str, t: Mapping[str, pd.DataFrame], quantiles: list
     sat = rows(tables.R_PHI_SATURATION)
     band, band_problems = _band(rows(tables.R_PHI_BANDS), sat.iloc[0] if len(sat) else None,
                                 quantiles)
-    phase = {
-        "n_distinct_hamps": len(freq),
-        "hamp_frequencies": dict(zip(freq["hamp"], freq["frequency"].astype(float),
-                                     strict=True)),
-        "connection_frequencies": dict(zip(conn["connection"], conn["frequency"].astype(float),
-                                           strict=True)),
-        "mpcsi": dict(zip(means["hamp"], means["mean_mpcsi"].astype(float), strict=True)),
-        "selected": selected["hamp"].tolist(),
-        "r_phi_band": band,
-    }
+    phase = PhaseModel(
+        n_distinct_hamps=len(freq),
+        hamp_frequencies=dict(zip(freq["hamp"], freq["frequency"].astype(float), strict=True)),
+        connection_frequencies=dict(zip(conn["connection"], conn["frequency"].astype(float),
+                                        strict=True)),
+        mpcsi=dict(zip(means["hamp"], means["mean_mpcsi"].astype(float), strict=True)),
+        selected=tuple(selected["hamp"].tolist()), r_phi_band=band)
     problems = band_problems + ([] if len(selected) else ["no HAMP selected (no HAMPs)"])
     return phase, [f"phase {scope}: {p}" for p in problems]
 
@@ -192,24 +198,24 @@ def build_model(t: Mapping[str, pd.DataFrame], config: Mapping[str, Any]) -> dic
             t[tables.SWIVEL_MODEL]["task"].eq(task)], fit_rows.iloc[0] if len(fit_rows) else None)
         durations = t[tables.DURATIONS][t[tables.DURATIONS]["task"].eq(task)]
         ranges = _ranges(durations)
-        phases: dict[str, Any] = {}
+        phases: dict[str, PhaseModel] = {}
         phase_reasons: list[str] = []
         for scope in SCOPES:
             phases[scope], problems = _phase(task, scope, t, quantiles)
             phase_reasons += problems
-        range_reasons = [] if ranges["phi_M_rad"] is not None else \
+        range_reasons = [] if ranges.phi_M_rad is not None else \
             ["ranges: no participant with two or more ok trials (Φ_M, P_M undefined)"]
         reasons += swivel_reasons + range_reasons + phase_reasons
-        status = ("insufficient_data" if n_ok == 0 or fitts["a"] is None
-                  or not any(p["selected"] for p in phases.values())
+        status = ("insufficient_data" if n_ok == 0 or fitts.a is None
+                  or not any(p.selected for p in phases.values())
                   else "partial" if reasons else "ok")
-        model_tasks[task] = {
-            "status": status, "reasons": reasons, "n_trials": n_ok, "fitts": fitts,
-            "ranges": ranges, "swivel_model": swivel,
-            "duration_ratios": _duration_ratios(durations), "phases": phases,
-        }
+        model_tasks[task] = TaskModel(
+            status=status, reasons=tuple(reasons), n_trials=n_ok, fitts=fitts, ranges=ranges,
+            swivel_model=swivel, duration_ratios=_duration_ratios(durations),
+            phases=Phases(whole=phases["whole"], phase_1=phases["1"], phase_2=phases["2"]),
+        ).to_json()
     return {"pipeline_version": __version__,
-            "provenance": _provenance(t[tables.TRIALS], config), "tasks": model_tasks}
+            "provenance": _provenance(t[tables.TRIALS], config).to_json(), "tasks": model_tasks}
 
 
 def read_model_tables(con: duckdb.DuckDBPyConnection, db_path: str | Path = ""

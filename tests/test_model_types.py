@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipeline.errors import ModelError
-from pipeline.model import Fitts, Model, PhaseModel, RPhiBand, SwivelModel
+from pipeline.model import Fitts, Model, PhaseModel, RPhiBand, SwivelModel, load_model, write_model
 from pipeline.planner.paper_model import paper_model
 
 # optional keys of the schema that may also be null: absent and null must both come back
@@ -151,3 +151,10 @@ def test_an_object_built_in_code_writes_every_key():
                               "hi": [0.7, 1.0], "saturation_r_d": None,
                               "saturation_r_d_ci95": None, "saturation_r_phi": None,
                               "reason": None}
+
+
+def test_a_written_model_file_round_trips(tmp_path):
+    """The file as ``write_model`` stamps it (created, content_sha256, rounded floats)."""
+    written = write_model(paper_model(), tmp_path / "model.json")
+    assert "content_sha256" in written
+    assert Model.from_json(load_model(tmp_path / "model.json")).to_json() == written
