@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, get_type_hints
 
+from pipeline.domain.vocabulary import UP_AXIS_LABELS
 from pipeline.errors import ConfigError
 
 
@@ -192,8 +193,8 @@ def validate_config(config: Config, source: str = "<config>") -> None:
     if config.ingest.unit not in ("auto", "m", "cm", "mm", "in", "cmu"):
         problems.append(f"[ingest] unit must be auto, m, cm, mm, in or cmu, "
                         f"got {config.ingest.unit!r}")
-    if config.ingest.up_axis not in ("auto", "+x", "+y", "+z", "-x", "-y", "-z"):
-        problems.append(f"[ingest] up_axis must be auto or one of +x +y +z -x -y -z, "
+    if config.ingest.up_axis not in ("auto", *UP_AXIS_LABELS):
+        problems.append(f"[ingest] up_axis must be auto or one of {' '.join(UP_AXIS_LABELS)}, "
                         f"got {config.ingest.up_axis!r}")
     if config.ingest.motive_hand_length_m < 0:
         problems.append("[ingest] motive_hand_length_m must be >= 0")

@@ -18,8 +18,7 @@ from pipeline.io.bvh import (
     parse_bvh,
     read_bvh,
 )
-from pipeline.io.profiles import detect_profile
-from pipeline.io.profiles import detect_unit as unit_scale_from_upper_arm
+from pipeline.io.profiles import detect_profile, detect_unit
 
 BVH_DIR = SHARED_DATA / "bvh"
 BVH_FILES = sorted(BVH_DIR.rglob("*.bvh")) if BVH_DIR.is_dir() else []
@@ -38,8 +37,7 @@ def _unit_scale(path: Path) -> float:
         return 1.0
     pos, _ = forward_kinematics(rec, [sk.index(profile.shoulder), sk.index(profile.elbow)],
                                 frames=slice(0, 1))
-    return unit_scale_from_upper_arm(str(path), float(np.linalg.norm(pos[0, 1] - pos[0, 0])),
-                                     profile.unit)[1]
+    return detect_unit(str(path), float(np.linalg.norm(pos[0, 1] - pos[0, 0])), profile.unit)[1]
 
 
 @pytest.mark.skipif(not BVH_FILES, reason=f"shared BVH samples not found at {BVH_DIR}")

@@ -26,3 +26,6 @@ PRIMITIVE_TYPES: tuple[str, ...] = tuple(
     for code in range(8))
 #: the primitive type with every element active
 FULL: str = PRIMITIVE_TYPES[-1]
+
+#: up-axis labels of a recording's world frame (the axis and its sign)
+UP_AXIS_LABELS: tuple[str, ...] = ("+x", "+y", "+z", "-x", "-y", "-z")

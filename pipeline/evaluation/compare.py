@@ -53,14 +53,6 @@ def map_to_robot(points: FloatArray, human_shoulder: FloatArray, trunk: TrunkFra
                       dtype=np.float64)
 
 
-def human_reach_m(motion: ArmMotion) -> float:
-    """Mean shoulder-to-fingertip chain length |SE| + |EW| + |WF| (m)."""
-    lengths = (np.linalg.norm(motion.e - motion.s, axis=1)
-               + np.linalg.norm(motion.w - motion.e, axis=1)
-               + np.linalg.norm(motion.f - motion.w, axis=1))
-    return float(np.mean(lengths))
-
-
 def normalised_time(t_s: FloatArray, n: int = N_SAMPLES) -> tuple[FloatArray, FloatArray]:
     """Normalised time τ of each frame and the common grid (n,) on [0, 1]."""
     span = float(t_s[-1] - t_s[0])

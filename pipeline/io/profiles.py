@@ -38,7 +38,6 @@ STATURE_LOG_TOLERANCE = 0.45  # plausible: |log(H / 1.70 m)| <= this, H in 1.08-
 SEGMENT_LOG_SPREAD = float(np.log(2.0))  # the segments' own H estimates agree within ×2
 _SEGMENT_LABELS = {"upper_arm": "upper arm", "forearm": "forearm",
                    "head_pelvis": "head-pelvis"}
-_UP_LABELS = ("+x", "+y", "+z", "-x", "-y", "-z")
 
 
 @dataclass(frozen=True)
@@ -301,9 +300,3 @@ def up_axis_from_points(path: str, head: FloatArray, pelvis: FloatArray) -> str:
                          "set [ingest] up_axis")
     return ("+" if d[k] > 0 else "-") + "xyz"[k]
 
-
-def check_up_label(path: str, label: str) -> str:
-    """Validate an up-axis label."""
-    if label not in _UP_LABELS:
-        raise InputError(path, f"up axis must be one of {', '.join(_UP_LABELS)}, got {label!r}")
-    return label

@@ -24,8 +24,6 @@ from scipy.spatial.transform import Rotation
 from pipeline.synth.bvh_writer import ROOT_CHANNELS, BvhJoint
 
 UP = np.array([0.0, 1.0, 0.0])
-FORWARD = np.array([0.0, 0.0, 1.0])
-LEFT = np.array([1.0, 0.0, 0.0])
 
 # canonical joint keys (Motive names) and their FBX / MotionBuilder names, parents first
 MOTIVE_TO_FBX: dict[str, str] = {
