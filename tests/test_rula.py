@@ -102,8 +102,11 @@ def test_wrist_twist_bins(angle: float, expected: int) -> None:
 
 # --- Table A -----------------------------------------------------------------------------
 
-# McAtamney & Corlett (1993), Table A, as printed: one row per (upper arm, lower arm),
-# columns wrist 1 twist 1, wrist 1 twist 2, wrist 2 twist 1, ... wrist 4 twist 2.
+# McAtamney & Corlett (1993), "RULA: a survey method for the investigation of work-related
+# upper limb disorders", Applied Ergonomics 24(2), 91-99, Table A, transcribed from the
+# printed table (not from the code's array): one row per (upper arm, lower arm), columns
+# wrist 1 twist 1, wrist 1 twist 2, wrist 2 twist 1, ... wrist 4 twist 2. The cell
+# (4, 3, 4, 1) is 6 in print, as in the RULA employee assessment worksheet.
 PUBLISHED_TABLE_A = """
 1 1 | 1 2 2 2 2 3 3 3
 1 2 | 2 2 2 2 3 3 3 3
@@ -116,7 +119,7 @@ PUBLISHED_TABLE_A = """
 3 3 | 4 4 4 4 4 5 5 5
 4 1 | 4 4 4 4 4 5 5 5
 4 2 | 4 4 4 4 4 5 5 5
-4 3 | 4 4 4 5 5 5 5 6
+4 3 | 4 4 4 5 5 5 6 6
 5 1 | 5 5 5 5 5 6 6 7
 5 2 | 5 6 6 6 6 7 7 7
 5 3 | 6 6 6 7 7 7 7 8
