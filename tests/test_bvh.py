@@ -1,5 +1,8 @@
-"""BVH reading and vectorised FK: bvhio agreement on real files, hand-derived answers."""
+"""BVH reading, writing and vectorised FK: bvhio agreement on real files, hand-derived answers,
+read → write → read round trips."""
 
+import os
+import tempfile
 from pathlib import Path
 
 import bvhio
@@ -11,12 +14,17 @@ from hypothesis.extra.numpy import arrays
 from shared_data import SHARED_DATA
 
 from pipeline.io.bvh import (
+    CHANNEL_NAMES,
+    JOINT_CHANNELS,
+    ROOT_CHANNELS,
+    BvhRecording,
     end_site_positions,
     format_bvh,
     forward_kinematics,
     make_skeleton,
     parse_bvh,
     read_bvh,
+    write_bvh,
 )
 from pipeline.io.profiles import detect_profile, detect_unit
 
@@ -158,13 +166,12 @@ def test_frame_line_layouts_read_the_same(tmp_path: Path, layout, rewrite,
 def test_format_parse_round_trip(values, frame_time_s) -> None:
     sk = _arm_skeleton()
     text = format_bvh(sk, frame_time_s, values, precision=6)
-    import tempfile
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "r.bvh"
         path.write_text(text)
         rec = parse_bvh(path, path.read_bytes())
-    np.testing.assert_allclose(rec.values, values, atol=5e-7)
-    np.testing.assert_allclose(rec.frame_time_s, frame_time_s, rtol=1e-8)
+    np.testing.assert_allclose(rec.values, values, atol=5e-7)  # half the 6th decimal
+    np.testing.assert_allclose(rec.frame_time_s, frame_time_s, atol=5e-9)  # 8 decimals
     assert rec.skeleton.names == sk.names
     np.testing.assert_array_equal(rec.skeleton.parents, sk.parents)
 
@@ -174,3 +181,133 @@ def test_offsets_are_float64_from_text() -> None:
     rec = read_bvh(BVH_DIR / "optitrack" / "test_optitrack_frames0000-2199.bvh")
     # "OFFSET -0.299731 0.000000 0.000000" for RightForeArm, exactly as written
     assert rec.skeleton.offsets[rec.skeleton.index("RightForeArm")][0] == -0.299731
+
+
+CHAIN = make_skeleton([("Root", -1, (0.0, 0.0, 0.0), ROOT_CHANNELS),
+                       ("Upper", 0, (0.0, 1.0, 0.0), JOINT_CHANNELS),
+                       ("Lower", 1, (-0.5, 0.0, 0.0), JOINT_CHANNELS)], {2: (-0.25, 0.0, 0.0)})
+
+
+def test_motive_channel_order_known_answer() -> None:
+    # frame 0: rest; frame 1: root moved 1 m in x, Upper turned +90° about z (−x arm -> −y)
+    values = np.array([[0.0] * 12, [1.0, 0, 0, 0, 0, 0, 90.0, 0, 0, 0, 0, 0]])
+    rec = BvhRecording("chain", CHAIN, 1 / 120, values)
+    pos, rot = forward_kinematics(rec)
+    np.testing.assert_allclose(pos[0], [[0, 0, 0], [0, 1, 0], [-0.5, 1, 0]], atol=1e-12)
+    np.testing.assert_allclose(pos[1], [[1, 0, 0], [1, 1, 0], [1, 0.5, 0]], atol=1e-12)
+    np.testing.assert_allclose(end_site_positions(rec, 2, pos[:, 2], rot[:, 2])[1],
+                               [1, 0.25, 0], atol=1e-12)
+
+
+def test_write_bvh_is_atomic_and_bvhio_reads_it(tmp_path: Path) -> None:
+    rng = np.random.default_rng(3)
+    values = np.hstack([rng.normal(0, 0.1, (5, 3)), rng.uniform(-80, 80, (5, 9))])
+    path = tmp_path / "chain.bvh"
+    assert write_bvh(path, CHAIN, 1 / 120, values) == path
+    assert [p.name for p in tmp_path.iterdir()] == ["chain.bvh"]  # no temporary left behind
+    mask = os.umask(0)
+    os.umask(mask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~mask  # as open() would, not mkstemp's 0600
+    root = bvhio.readAsHierarchy(str(path))
+    joints = {j.Name: j for j, _, _ in root.layout()}
+    got = []
+    for frame in range(len(root.Keyframes)):
+        root.loadPose(frame)
+        got.append([list(joints[n].PositionWorld) for n in CHAIN.names])
+    pos, _ = forward_kinematics(BvhRecording("chain", CHAIN, 1 / 120, np.round(values, 6)))
+    np.testing.assert_allclose(np.array(got), pos, atol=1e-5)  # bvhio computes in float32
+    text = path.read_text()
+    assert "Frame Time: 0.00833333\n" in text and "\tCHANNELS 6 Xposition Yposition " \
+        "Zposition Zrotation Xrotation Yrotation\n" in text and "End Site" in text
+
+
+def test_format_bvh_rejects_wrong_column_count_and_writes_negative_zero_plain() -> None:
+    with pytest.raises(ValueError, match="12 columns"):
+        format_bvh(CHAIN, 1 / 120, np.zeros((2, 9)))
+    text = format_bvh(CHAIN, 1 / 120, np.full((1, 12), -0.0))
+    assert "-0.000000" not in text
+    assert [CHAIN.channel_slice(j) for j in range(3)] == [slice(0, 6), slice(6, 9),
+                                                           slice(9, 12)]
+
+
+def test_skeleton_rejects_a_child_before_its_parent() -> None:
+    with pytest.raises(ValueError, match="root"):
+        make_skeleton([("A", 0, (0, 0, 0), ROT)])
+    with pytest.raises(ValueError, match="'B': parent index 2 must precede it"):
+        make_skeleton([("A", -1, (0, 0, 0), ROT), ("B", 2, (0, 0, 0), ROT),
+                       ("C", 1, (0, 0, 0), ROT)])
+
+
+def _read_text(text: str) -> BvhRecording:
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "r.bvh"
+        path.write_text(text)
+        return read_bvh(path)
+
+
+def _assert_same_recording(a: BvhRecording, b: BvhRecording, decimals: int, metres: float,
+                           frame_time_decimals: int = 8) -> None:
+    """Same tree, channels and frame time; numbers within half the last written decimal;
+    FK positions of every joint within 1e-9 m (``metres`` per file unit)."""
+    half = 0.5 * 10.0 ** -decimals
+    assert b.skeleton.names == a.skeleton.names
+    np.testing.assert_array_equal(b.skeleton.parents, a.skeleton.parents)
+    assert b.skeleton.channels == a.skeleton.channels
+    np.testing.assert_array_equal(b.skeleton.channel_start, a.skeleton.channel_start)
+    np.testing.assert_allclose(b.skeleton.offsets, a.skeleton.offsets, rtol=0, atol=half)
+    assert b.skeleton.end_sites.keys() == a.skeleton.end_sites.keys()
+    for j, end in a.skeleton.end_sites.items():
+        np.testing.assert_allclose(b.skeleton.end_sites[j], end, rtol=0, atol=half)
+    assert abs(b.frame_time_s - a.frame_time_s) <= 0.5 * 10.0 ** -frame_time_decimals
+    np.testing.assert_allclose(b.values, a.values, rtol=0, atol=half)
+    pos_a, _ = forward_kinematics(a)
+    pos_b, _ = forward_kinematics(b)
+    np.testing.assert_allclose(pos_b * metres, pos_a * metres, rtol=0, atol=1e-9)
+
+
+@st.composite
+def skeletons_and_values(draw):
+    """A random tree (parents first), channel subsets in any order, End Sites on the leaves;
+    every number already has at most 6 decimals, so writing it loses nothing."""
+    n = draw(st.integers(1, 6))
+    parents = [-1] + [draw(st.integers(0, i - 1)) for i in range(1, n)]
+    rows = []
+    for i, parent in enumerate(parents):
+        chans = draw(st.permutations(CHANNEL_NAMES))[:draw(st.integers(1 if i == 0 else 0, 6))]
+        offset = [draw(st.integers(-999_999, 999_999)) / 1e6 for _ in range(3)]
+        rows.append((f"J{i}", parent, offset, tuple(chans)))
+    leaves = [i for i in range(n) if i not in parents]
+    sk = make_skeleton(rows, {i: [draw(st.integers(-999_999, 999_999)) / 1e6
+                                  for _ in range(3)] for i in leaves})
+    frames = draw(st.integers(1, 4))
+    values = np.array([[draw(st.integers(-179_999_999, 179_999_999)) / 1e6
+                        for _ in range(sk.n_channels)] for _ in range(frames)])
+    return sk, values, draw(st.sampled_from([1 / 120, 1 / 30, 0.04, 0.0083333]))
+
+
+@settings(max_examples=30, deadline=None)
+@given(skeletons_and_values())
+def test_read_write_read_synthetic(case) -> None:
+    """A file the test builds → read → written by the writer → read: the same recording."""
+    sk, values, frame_time_s = case
+    first = _read_text(format_bvh(sk, frame_time_s, values))
+    text = format_bvh(first.skeleton, first.frame_time_s, first.values)
+    second = _read_text(text)
+    _assert_same_recording(first, second, 6, metres=1.0)
+    assert format_bvh(second.skeleton, second.frame_time_s, second.values) == text
+
+
+@pytest.mark.skipif(not BVH_FILES, reason=f"shared BVH samples not found at {BVH_DIR}")
+@pytest.mark.parametrize("path", BVH_FILES, ids=lambda p: p.relative_to(BVH_DIR).as_posix())
+def test_read_write_read_shared_files(path: Path, tmp_path: Path) -> None:
+    """Every shared file read, written with 12 decimals (frame time 15), read again.
+
+    The files' numbers have at most 9 decimals (13 in a frame time) but for a few tiny values
+    in exponent notation (e.g. 5.93834e-08), which lose what lies below the 12th decimal:
+    numbers within half the last written decimal, FK positions within 1e-9 m.
+    """
+    first = read_bvh(path)
+    out = write_bvh(tmp_path / path.name, first.skeleton, first.frame_time_s, first.values,
+                    precision=12, frame_time_decimals=15)
+    _assert_same_recording(first, read_bvh(out), 12, metres=_unit_scale(path),
+                           frame_time_decimals=15)

@@ -100,7 +100,8 @@ def _unknown_channel(text):
 
 
 def _unbalanced_open(text):
-    return text.replace("  JOINT Ab\n  {", "  JOINT Ab\n  {\n  {", 1)
+    assert "\tJOINT Ab\n\t{" in text
+    return text.replace("\tJOINT Ab\n\t{", "\tJOINT Ab\n\t{\n\t{", 1)
 
 
 def _unbalanced_close(text):

@@ -27,9 +27,6 @@ ROOT = Path(__file__).resolve().parents[1] / "pipeline"
 # pairs. test_known_todo_edges_still_exist fails once one of them is gone: then delete it
 # here, so the list cannot go stale.
 KNOWN_TODO: set[tuple[str, str]] = {
-    # The planner's BVH export writes with the generator's BVH writer: moving the writer
-    # into pipeline.io removes this edge (and the planner's import of pipeline.synth).
-    ("pipeline.planner.export", "pipeline.synth.bvh_writer"),
     # The stage registry: pipeline/stages/__init__.py defines Stage and then imports the
     # stage modules, which import Stage back from it (a cycle that works only because Stage
     # is defined before the imports). Moving Stage into its own module removes these.

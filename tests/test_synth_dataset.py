@@ -17,8 +17,14 @@ from hypothesis import strategies as st
 from pipeline.cli import main as hamp_main
 from pipeline.domain.vocabulary import TASKS
 from pipeline.errors import ConfigError
+from pipeline.io.bvh import (
+    BvhRecording,
+    BvhSkeleton,
+    end_site_positions,
+    forward_kinematics,
+    make_skeleton,
+)
 from pipeline.kinematics.swivel import swivel_angle
-from pipeline.synth.bvh_writer import BvhJoint
 from pipeline.synth.dataset import generate_dataset
 from pipeline.synth.generate import compute_participant, draw_task_effects
 from pipeline.synth.motion import (
@@ -28,7 +34,7 @@ from pipeline.synth.motion import (
     saturating_ratio,
 )
 from pipeline.synth.presets import apply_overrides, heldout_params, preset
-from pipeline.synth.skeleton import forward_kinematics, joint_index
+from pipeline.synth.skeleton import joint_index
 from pipeline.synth.truth import MANIFEST_HEADER, TRUTH_KEYS, format_ground_truth
 
 UP = np.array([0.0, 1.0, 0.0])
@@ -48,15 +54,27 @@ def clean_set(tmp_path_factory) -> tuple[Path, dict]:
     return out, json.loads((out / "ground_truth.json").read_text(encoding="utf-8"))
 
 
-def _read_motion(path: Path) -> tuple[list[BvhJoint], np.ndarray]:
+def _read_motion(path: Path) -> tuple[BvhSkeleton, np.ndarray]:
     """Hierarchy and channel values of a BVH file, via bvhio's own parser."""
     container = bvhio.readAsBvh(str(path))
     layout = [j for j, _, _ in container.Root.layout()]
     parent = {c.Name: i for i, j in enumerate(layout) for c in j.Children}
-    joints = [BvhJoint(j.Name, parent.get(j.Name, -1), tuple(j.Offset), tuple(j.Channels),
-                       None if j.Children else tuple(j.EndSite)) for j in layout]
+    joints = make_skeleton(
+        [(j.Name, parent.get(j.Name, -1), tuple(j.Offset), tuple(j.Channels)) for j in layout],
+        {i: tuple(j.EndSite) for i, j in enumerate(layout) if not j.Children})
     values = np.loadtxt(path, skiprows=sum(1 for _ in _header_lines(path)), ndmin=2)
     return joints, values
+
+
+def _fingertip(joints: BvhSkeleton, values: np.ndarray) -> np.ndarray:
+    """RHand End Site per frame, file units, by the package's BVH forward kinematics.
+
+    That FK is checked against bvhio joint by joint on every shared BVH file (test_bvh).
+    """
+    rec = BvhRecording(path="", skeleton=joints, frame_time_s=1 / 120, values=values)
+    hand = joint_index(joints, "RHand")
+    pos, rot = forward_kinematics(rec, [hand])
+    return end_site_positions(rec, hand, pos[:, 0], rot[:, 0])
 
 
 def _header_lines(path: Path):
@@ -109,11 +127,10 @@ def _check_trial(out: Path, row: dict, data, i: int) -> int:
     for key in ("S", "E", "W"):
         np.testing.assert_allclose(pts[key], data.frames[f"{key}_m"][mask], atol=1e-4)
     joints, values = _read_motion(out / row["path"])
-    _pos, _rot, ends = forward_kinematics(joints, values)
-    hand = joint_index(joints, "RHand")
-    np.testing.assert_allclose(ends[:, hand], data.frames["F_m"][mask], atol=1e-4)
+    tip = _fingertip(joints, values)
+    np.testing.assert_allclose(tip, data.frames["F_m"][mask], atol=1e-4)
     f_planted, phi_planted = _planted_frames(row, values.shape[0])
-    np.testing.assert_allclose(ends[:, hand], f_planted, atol=1e-4)  # 0.1 mm
+    np.testing.assert_allclose(tip, f_planted, atol=1e-4)  # 0.1 mm
     phi = swivel_angle(pts["S"], pts["E"], pts["W"], UP)
     np.testing.assert_allclose(np.degrees(phi - phi_planted), 0.0, atol=0.1)  # 0.1°
     return 1
@@ -277,8 +294,7 @@ def test_same_seed_gives_identical_bytes_and_another_seed_does_not(tmp_path):
 def test_noise_reaches_the_fingertip_at_about_the_requested_size():
     noisy = compute_participant(_small("noise_mm=0.5"), "delivery", 0, 5)
     joints = noisy.skeleton
-    f_noisy = np.concatenate([forward_kinematics(joints, m)[2][:, joint_index(joints, "RHand")]
-                              for m in noisy.motions])
+    f_noisy = np.concatenate([_fingertip(joints, m) for m in noisy.motions])
     err_mm = 1000 * np.linalg.norm(f_noisy - noisy.frames["F_m"], axis=1)
     rms = float(np.sqrt(np.mean(err_mm**2)))
     assert 0.3 < rms < 1.0, rms  # ≈ 0.5 mm 3-D RMS
@@ -292,7 +308,7 @@ def test_fbx_centimetre_set_has_the_same_geometry(tmp_path):
     truth = json.loads((tmp_path / "cm" / "ground_truth.json").read_text(encoding="utf-8"))
     row = truth["trials"][0]
     joints, values = _read_motion(tmp_path / "cm" / row["path"])
-    ends = forward_kinematics(joints, values)[2][:, joint_index(joints, "RHand")] / 100.0
+    ends = _fingertip(joints, values) / 100.0
     f_planted, _ = _planted_frames(row, values.shape[0])
     np.testing.assert_allclose(ends, f_planted, atol=1e-4)
 

@@ -1,18 +1,29 @@
-"""BVH reading: bvhio parses the hierarchy, NumPy tokenises the MOTION block and runs FK.
+"""BVH files: one skeleton type, the reader, the writer and a vectorised forward kinematics.
 
-The hierarchy (joint names, parents, channels, End Sites) comes from ``bvhio.readAsBvh``
-(without key frames). Before bvhio sees a file, :func:`read_bvh` checks what bvhio's parser
-cannot survive (empty or binary files, unbalanced braces, a missing MOTION / ``Frames:`` /
-``Frame Time:`` header: bvhio loops forever at an unexpected end of file) so every bad file
-ends in one :class:`~pipeline.errors.InputError`. OFFSET values are re-read from the text
-in float64 (bvhio keeps them in float32). The MOTION block is tokenised by one
-``numpy.loadtxt`` call (with ``delimiter=" "`` first, about 25 % faster on the usual
-single-space frame lines, and with any whitespace when that fails; the values are the same,
-see :func:`_tokenise_motion`); forward kinematics then runs over all frames at once, joint
-by joint, each rotation channel applied to every frame in one vectorised step
-(:func:`forward_kinematics`). Position channels *replace* the matching
-OFFSET component (bvhio's reading); rotation channels compose intrinsically in file order
-(see :mod:`pipeline.kinematics.rotations`).
+:class:`BvhSkeleton` is the joint tree of every BVH the package reads or writes (names,
+parents, OFFSETs, channel layouts, End Sites); :func:`make_skeleton` builds one from rows,
+:func:`parse_bvh` / :func:`read_bvh` from a file, and :func:`format_bvh` / :func:`write_bvh`
+write one with its (N, C) channel values (``hamp synth``'s participants, ``hamp plan
+--bvh``'s robot arm).
+
+Reading: the hierarchy (joint names, parents, channels, End Sites) comes from
+``bvhio.readAsBvh`` (without key frames). Before bvhio sees a file, :func:`read_bvh` checks
+what bvhio's parser cannot survive (empty or binary files, unbalanced braces, a missing
+MOTION / ``Frames:`` / ``Frame Time:`` header: bvhio loops forever at an unexpected end of
+file) so every bad file ends in one :class:`~pipeline.errors.InputError`. OFFSET values are
+re-read from the text in float64 (bvhio keeps them in float32). The MOTION block is
+tokenised by one ``numpy.loadtxt`` call (with ``delimiter=" "`` first, about 25 % faster on
+the usual single-space frame lines, and with any whitespace when that fails; the values are
+the same, see :func:`_tokenise_motion`); forward kinematics then runs over all frames at
+once, joint by joint, each rotation channel applied to every frame in one vectorised step
+(:func:`forward_kinematics`). Position channels *replace* the matching OFFSET component
+(bvhio's reading); rotation channels compose intrinsically in file order (see
+:mod:`pipeline.kinematics.rotations`).
+
+Writing (the conventions of OptiTrack Motive and bvhio): rotation channels are Euler angles
+in degrees composed in channel order as intrinsic rotations (``Zrotation Xrotation
+Yrotation`` is R = Rz · Rx · Ry); tabs indent the hierarchy; every number has a fixed count
+of decimals, so the same arrays always give the same bytes.
 """
 
 from __future__ import annotations
@@ -29,11 +40,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.errors import InputError
+from pipeline.io.files import write_atomic
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 CHANNEL_NAMES = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
+#: Motive's channels of a root joint and of every other joint (rotations in Z X Y order).
+ROOT_CHANNELS: tuple[str, ...] = (
+    "Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")
+JOINT_CHANNELS: tuple[str, ...] = ("Zrotation", "Xrotation", "Yrotation")
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
 _MOTION_LINE = re.compile(r"^[ \t]*MOTION[ \t]*$", re.MULTILINE)
 _FRAMES_LINE = re.compile(r"\s*Frames:\s*(\S+)[ \t]*\n\s*Frame\s+Time:\s*(\S+)[ \t]*(?:\n|\Z)")
@@ -66,10 +82,30 @@ class BvhSkeleton:
     channel_start: IntArray
     end_sites: dict[int, FloatArray]
 
+    def __post_init__(self) -> None:
+        """Check the tree: one root first, parents before children, one row per joint."""
+        n = len(self.names)
+        if (self.parents.shape != (n,) or self.offsets.shape != (n, 3)
+                or len(self.channels) != n or self.channel_start.shape != (n,)):
+            raise ValueError(f"skeleton arrays disagree with its {n} joint names")
+        if n == 0 or int(self.parents[0]) != -1:
+            raise ValueError("the first joint must be the root (parent -1)")
+        for i in range(1, n):
+            if not 0 <= int(self.parents[i]) < i:
+                raise ValueError(f"joint {self.names[i]!r}: parent index {int(self.parents[i])} "
+                                 "must precede it")
+        if any(not 0 <= j < n for j in self.end_sites):
+            raise ValueError(f"End Site of a joint index outside 0..{n - 1}")
+
     @property
     def n_channels(self) -> int:
         """Values per frame line."""
         return sum(len(c) for c in self.channels)
+
+    def channel_slice(self, joint: int) -> slice:
+        """Columns of ``joint``'s channels in a frame line (an (N, C) values array)."""
+        start = int(self.channel_start[joint])
+        return slice(start, start + len(self.channels[joint]))
 
     def index(self, name: str) -> int:
         """Index of the joint named exactly ``name`` (KeyError if absent)."""
@@ -432,40 +468,92 @@ def end_site_positions(
     return np.asarray(positions + np.einsum("nij,j->ni", rotations, offset), dtype=np.float64)
 
 
-def format_bvh(skeleton: BvhSkeleton, frame_time_s: float, values: FloatArray,
-               precision: int = 6) -> str:
-    """BVH text of a skeleton and its (N, C) channel values (the inverse of :func:`parse_bvh`).
+def _numbers(values: Sequence[float], precision: int) -> str:
+    """Fixed-decimal text of numbers; ``+ 0.0`` writes −0.0 as 0."""
+    return " ".join(f"{float(v) + 0.0:.{precision}f}" for v in values)
 
-    Used by the tests and the benchmark to make files with known content; numbers are
-    written with ``precision`` decimals, one frame per line.
+
+def format_hierarchy(skeleton: BvhSkeleton, precision: int = 6) -> str:
+    """The ``HIERARCHY`` section: tab-indented joint blocks, each joint's End Site first.
+
+    OFFSETs (file units) are written with ``precision`` decimals; children follow in joint
+    order.
     """
     lines = ["HIERARCHY"]
 
     def emit(j: int, depth: int) -> None:
-        pad = "  " * depth
-        kind = "ROOT" if skeleton.parents[j] < 0 else "JOINT"
-        lines.append(f"{pad}{kind} {skeleton.names[j]}")
+        pad = "\t" * depth
+        lines.append(f"{pad}{'ROOT' if j == 0 else 'JOINT'} {skeleton.names[j]}")
         lines.append(f"{pad}{{")
-        lines.append(f"{pad}  OFFSET " + " ".join(f"{v:.{precision}f}"
-                                                  for v in skeleton.offsets[j]))
+        lines.append(f"{pad}\tOFFSET {_numbers(skeleton.offsets[j].tolist(), precision)}")
         chans = skeleton.channels[j]
-        lines.append(f"{pad}  CHANNELS {len(chans)} {' '.join(chans)}".rstrip())
+        lines.append(f"{pad}\tCHANNELS {len(chans)} {' '.join(chans)}".rstrip())
         if j in skeleton.end_sites:
-            lines.append(f"{pad}  End Site")
-            lines.append(f"{pad}  {{")
-            lines.append(f"{pad}    OFFSET " + " ".join(f"{v:.{precision}f}"
-                                                        for v in skeleton.end_sites[j]))
-            lines.append(f"{pad}  }}")
+            end = _numbers(np.asarray(skeleton.end_sites[j], dtype=np.float64).tolist(),
+                           precision)
+            lines.extend([f"{pad}\tEnd Site", f"{pad}\t{{", f"{pad}\t\tOFFSET {end}",
+                          f"{pad}\t}}"])
         for child in skeleton.children(j):
             emit(child, depth + 1)
         lines.append(f"{pad}}}")
 
     emit(0, 0)
-    values = np.atleast_2d(np.asarray(values, dtype=np.float64))
-    lines += ["MOTION", f"Frames: {values.shape[0]}", f"Frame Time: {frame_time_s:.9g}"]
-    fmt = " ".join([f"%.{precision}f"] * values.shape[1])
-    body = "\n".join(fmt % tuple(row) for row in values) if values.shape[1] else ""
-    return "\n".join(lines) + "\n" + body + "\n"
+    return "\n".join(lines) + "\n"
+
+
+def format_motion(values: FloatArray, frame_time_s: float, precision: int = 6,
+                  frame_time_decimals: int = 8) -> str:
+    """The ``MOTION`` section: frame count, frame time, one line of ``precision`` decimals a frame.
+
+    Values are rounded to ``precision`` decimals (``numpy.round``) and −0.0 is written as 0.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    if values.ndim != 2:
+        raise ValueError(f"values must be (frames, channels), got shape {values.shape}")
+    rounded = np.round(values, precision) + 0.0
+    row = " ".join([f"%.{precision}f"] * values.shape[1])
+    body = "\n".join(row % tuple(r) for r in rounded.tolist())
+    return (f"MOTION\nFrames: {values.shape[0]}\n"
+            f"Frame Time: {frame_time_s:.{frame_time_decimals}f}\n{body}\n")
+
+
+def format_bvh(skeleton: BvhSkeleton, frame_time_s: float, values: FloatArray,
+               precision: int = 6, frame_time_decimals: int = 8) -> str:
+    """BVH text of a skeleton and its channel values (the inverse of :func:`parse_bvh`).
+
+    Parameters
+    ----------
+    skeleton
+        The hierarchy; OFFSETs and End Sites in file units.
+    frame_time_s
+        Seconds per frame (e.g. 1/120), written with ``frame_time_decimals`` decimals
+        (8: ``0.00833333``, an error of at most 5e-9 s).
+    values
+        Channel values, shape (N, C) with C = ``skeleton.n_channels`` in the joints' channel
+        order: positions in file units, rotations in degrees.
+    precision
+        Decimals of every OFFSET and channel value: a value read back differs from the one
+        given by at most 0.5·10^-precision (nothing when it has no more decimals).
+    frame_time_decimals
+        Decimals of the frame time.
+
+    Raises
+    ------
+    ValueError
+        ``values`` is not (N, C).
+    """
+    c = skeleton.n_channels
+    if np.ndim(values) != 2 or np.shape(values)[1] != c:
+        raise ValueError(f"values must have {c} columns, got shape {np.shape(values)}")
+    return (format_hierarchy(skeleton, precision)
+            + format_motion(values, frame_time_s, precision, frame_time_decimals))
+
+
+def write_bvh(path: str | Path, skeleton: BvhSkeleton, frame_time_s: float, values: FloatArray,
+              precision: int = 6, frame_time_decimals: int = 8, *, fsync: bool = True) -> Path:
+    """Write :func:`format_bvh`'s text atomically (:func:`pipeline.io.files.write_atomic`)."""
+    return write_atomic(path, format_bvh(skeleton, frame_time_s, values, precision,
+                                         frame_time_decimals), fsync=fsync)
 
 
 def make_skeleton(joints: Sequence[tuple[str, int, Sequence[float], Sequence[str]]],

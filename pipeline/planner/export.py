@@ -1,6 +1,6 @@
 """Writing a planned motion: trajectory CSV, JSON sidecar, and a BVH of the robot arm.
 
-CSV columns (SPEC §6): ``t_s, q1 … q7`` (rad), ``phi_rad``, ``p_x, p_y, p_z`` (flange, base
+CSV columns: ``t_s, q1 … q7`` (rad), ``phi_rad``, ``p_x, p_y, p_z`` (flange, base
 frame, m), ``o_w, o_x, o_y, o_z`` (flange orientation), ``phase``, ``primitive``.
 
 BVH (docs/architecture.md "Robot BVH"): Z-up, metres, the plan's rate; ``RobotBase`` (6
@@ -20,20 +20,22 @@ import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
 
+from pipeline.io.bvh import JOINT_CHANNELS, ROOT_CHANNELS, make_skeleton, write_bvh
+from pipeline.io.files import write_atomic
 from pipeline.planner.kinematics import D_BS_M, D_EW_M, D_SE_M, D_WF_M, link_frames
 from pipeline.planner.plan import PlannedMotion
-from pipeline.synth.bvh_writer import ROOT_CHANNELS, BvhJoint, write_bvh, write_text_atomic
 
 #: Column names of the trajectory CSV, in order.
 CSV_COLUMNS = ("t_s", *(f"q{i}" for i in range(1, 8)), "phi_rad", "p_x", "p_y", "p_z",
                "o_w", "o_x", "o_y", "o_z", "phase", "primitive")
 
-ROBOT_SKELETON = (
-    BvhJoint("RobotBase", -1, (0.0, 0.0, 0.0), ROOT_CHANNELS),
-    BvhJoint("RobotShoulder", 0, (0.0, 0.0, D_BS_M)),
-    BvhJoint("RobotElbow", 1, (0.0, 0.0, D_SE_M)),
-    BvhJoint("RobotWrist", 2, (0.0, 0.0, D_EW_M), end_site=(0.0, 0.0, D_WF_M)),
-)
+#: The robot arm's BVH skeleton (metres): base, S, E, W and the flange as the wrist's End Site.
+ROBOT_SKELETON = make_skeleton(
+    [("RobotBase", -1, (0.0, 0.0, 0.0), ROOT_CHANNELS),
+     ("RobotShoulder", 0, (0.0, 0.0, D_BS_M), JOINT_CHANNELS),
+     ("RobotElbow", 1, (0.0, 0.0, D_SE_M), JOINT_CHANNELS),
+     ("RobotWrist", 2, (0.0, 0.0, D_EW_M), JOINT_CHANNELS)],
+    {3: (0.0, 0.0, D_WF_M)})
 
 
 def trajectory_frame(motion: PlannedMotion) -> pd.DataFrame:
@@ -57,9 +59,9 @@ def write_trajectory(motion: PlannedMotion, csv_path: str | Path) -> Path:
     csv_path.parent.mkdir(parents=True, exist_ok=True)
     text = trajectory_frame(motion).to_csv(index=False, float_format="%.10g",
                                            lineterminator="\n")
-    write_text_atomic(csv_path, text)
+    write_atomic(csv_path, text)
     side = sidecar_path(csv_path)
-    write_text_atomic(side, json.dumps(motion.info, indent=2, sort_keys=True,
+    write_atomic(side, json.dumps(motion.info, indent=2, sort_keys=True,
                                        ensure_ascii=False) + "\n")
     return side
 
@@ -78,4 +80,4 @@ def robot_bvh_motion(q_rad: np.ndarray) -> np.ndarray:
 def write_robot_bvh(motion: PlannedMotion, path: str | Path) -> None:
     """Write the motion as a BVH of the robot arm (``hamp-robot`` skeleton profile)."""
     rate = float(motion.info.get("rate_hz", 1.0 / float(np.diff(motion.t_s[:2])[0])))
-    write_bvh(path, ROBOT_SKELETON, robot_bvh_motion(motion.q_rad), 1.0 / rate)
+    write_bvh(path, ROBOT_SKELETON, 1.0 / rate, robot_bvh_motion(motion.q_rad))

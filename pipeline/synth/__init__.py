@@ -12,17 +12,16 @@ Modules
     Every planted parameter (:class:`~pipeline.synth.presets.SynthParams`), the ``demo`` and
     ``paper`` presets and ``--set`` overrides.
 ``skeleton``
-    Anthropometry (Winter 2009 ratios, GB/T 10000-1988 statures), the 21-joint skeleton
-    (Motive or FBX names, m or cm) and a vectorised BVH forward kinematics.
+    Anthropometry (Winter 2009 ratios, GB/T 10000-1988 statures) and the 21-joint skeleton
+    (Motive or FBX names, m or cm), a :class:`pipeline.io.bvh.BvhSkeleton`.
 ``motion``
     Minimum-jerk P (eq. 13), cosine-bell Φ and O (eq. 11–12), the per-trial solution of
     the planted R_Φ(R_d) relations, planted HAMP labels, elbow IK from Φ (SPEC §2).
 ``generate``
     ``compute_participant``: one participant's trials, frames and joint angles (pure).
-``bvh_writer``
-    A general BVH writer (skeleton list + (N, C) motion + frame time), also for the robot.
 ``truth``, ``dataset``, ``cli``
-    ``ground_truth.json`` / ``manifest.csv``, the process-pool writer, the command.
+    ``ground_truth.json`` / ``manifest.csv``, the process-pool writer (BVH text by
+    :func:`pipeline.io.bvh.format_bvh`), the command.
 
 The design and the planted defaults are described in ``docs/decisions.md`` (section
 "Virtual participants").

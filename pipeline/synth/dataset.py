@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 
 from pipeline.domain.vocabulary import TASKS
+from pipeline.io.bvh import format_bvh
 from pipeline.io.files import write_atomic
 from pipeline.io.manifest import HELDOUT_DIR
-from pipeline.synth.bvh_writer import format_bvh
 from pipeline.synth.generate import (
     TASK_CODES,
     TaskEffects,
@@ -101,7 +101,7 @@ def _participant_job(params: SynthParams, task: str, index: int, seed: int, out_
     if write_files:
         frame_time = 1.0 / params.frame_rate_hz
         for path, motion in zip(paths, data.motions, strict=True):
-            text = format_bvh(data.skeleton, motion, frame_time, params.precision)
+            text = format_bvh(data.skeleton, frame_time, motion, params.precision)
             write_atomic(Path(out_dir) / path, text, fsync=False)
             written += len(text)
     body = data.body

@@ -24,8 +24,8 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from pipeline.errors import ConfigError
+from pipeline.io.bvh import BvhSkeleton
 from pipeline.kinematics.swivel import swivel_angle
-from pipeline.synth.bvh_writer import BvhJoint, channel_slices
 from pipeline.synth.motion import (
     cosine_bell_fraction,
     elbow_position,
@@ -78,17 +78,16 @@ class ArmGeometry:
         return self.upper_arm_m + self.forearm_m
 
 
-def arm_geometry(joints: list[BvhJoint], body: Body, unit: str, precision: int) -> ArmGeometry:
+def arm_geometry(joints: BvhSkeleton, body: Body, unit: str, precision: int) -> ArmGeometry:
     """S and lengths as written in the file (rounded offsets), rest trunk (no rotations)."""
     scale = UNIT_SCALE[unit]
     root = np.array([0.0, round(body.hip_height_m * scale, precision), 0.0]) / scale
     chain = [joint_index(joints, k) for k in ("Ab", "Chest", "RShoulder", "RUArm")]
-    s = root + sum(np.asarray(joints[i].offset) for i in chain) / scale
-    fa = np.asarray(joints[joint_index(joints, "RFArm")].offset) / scale
-    hand = np.asarray(joints[joint_index(joints, "RHand")].offset) / scale
-    end_site = joints[joint_index(joints, "RHand")].end_site
-    assert end_site is not None
-    end = np.asarray(end_site) / scale
+    s = root + sum(joints.offsets[i] for i in chain) / scale
+    fa = joints.offsets[joint_index(joints, "RFArm")] / scale
+    hand_index = joint_index(joints, "RHand")
+    hand = joints.offsets[hand_index] / scale
+    end = joints.end_sites[hand_index] / scale
     return ArmGeometry(shoulder_m=s, upper_arm_m=float(np.linalg.norm(fa)),
                        forearm_m=float(np.linalg.norm(hand)), hand_m=float(np.linalg.norm(end)),
                        hand_offset_m=end, root_m=root)
@@ -121,7 +120,7 @@ class ParticipantData:
     participant: str
     task: str
     body: Body
-    skeleton: list[BvhJoint]
+    skeleton: BvhSkeleton
     geometry: ArmGeometry
     trials: dict[str, Any]  # column -> array (n_trials,) or (n_trials, k)
     motions: list[Array]  # per trial (n_frames, C) channel values, file units / degrees
@@ -416,7 +415,7 @@ def compute_arm_frames(
     return frames, k, local_rotations
 
 
-def channel_values(joints: list[BvhJoint], geo: ArmGeometry,
+def channel_values(joints: BvhSkeleton, geo: ArmGeometry,
                    local_rotations: dict[str, Rotation], noise_mm: float, unit: str,
                    rng: np.random.Generator) -> Array:
     """BVH channel values (M, C): static trunk and left arm, right arm from its rotations.
@@ -425,10 +424,9 @@ def channel_values(joints: list[BvhJoint], geo: ArmGeometry,
     noise_m / (d_j·√3) rad per channel, d_j the joint's distance to the fingertip.
     """
     n = len(local_rotations["RUArm"])
-    slices = channel_slices(joints)
-    motion = np.zeros((n, sum(len(j.channels) for j in joints)))
-    motion[:, slices[joints[0].name].start + 1] = geo.root_m[1] * UNIT_SCALE[unit]
-    left_arm = slices[joints[joint_index(joints, "LUArm")].name]
+    motion = np.zeros((n, joints.n_channels))
+    motion[:, joints.channel_slice(0).start + 1] = geo.root_m[1] * UNIT_SCALE[unit]
+    left_arm = joints.channel_slice(joint_index(joints, "LUArm"))
     motion[:, left_arm.start] = -80.0  # left arm hanging at the side (Zrotation)
     lever = {"RUArm": geo.arm_m + geo.hand_m, "RFArm": geo.forearm_m + geo.hand_m,
              "RHand": geo.hand_m}
@@ -438,7 +436,7 @@ def channel_values(joints: list[BvhJoint], geo: ArmGeometry,
         if noise_m > 0:
             sd_deg = np.degrees(noise_m / (lever[key] * np.sqrt(3.0)))
             angles = angles + rng.normal(0.0, sd_deg, angles.shape)
-        motion[:, slices[joints[joint_index(joints, key)].name]] = angles
+        motion[:, joints.channel_slice(joint_index(joints, key))] = angles
     return motion
 
 

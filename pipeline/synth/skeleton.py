@@ -1,4 +1,4 @@
-"""The virtual participant's body: anthropometry, the Motive 21-joint skeleton, forward kinematics.
+"""The virtual participant's body: anthropometry and the Motive 21-joint skeleton.
 
 Segment lengths are fractions of stature H from Winter, *Biomechanics and Motor Control of
 Human Movement*, 4th ed. (2009), Fig. 4.1 (e.g. upper arm 0.186 H, forearm 0.146 H, hand
@@ -9,7 +9,8 @@ paper's participants were recorded in China. Each segment gets an individual dev
 from Winter's ratio (coefficient of variation ``segment_cv``).
 
 The rest pose is Motive's: Y up, the person faces +Z, arms straight out sideways (right arm
-toward −X), every rotation zero. Body frame: forward +Z, left +X, up +Y.
+toward −X), every rotation zero. Body frame: forward +Z, left +X, up +Y. The skeleton is a
+:class:`pipeline.io.bvh.BvhSkeleton`, the type the BVH reader returns and the writer takes.
 """
 
 from __future__ import annotations
@@ -18,10 +19,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
-from pipeline.synth.bvh_writer import ROOT_CHANNELS, BvhJoint
+from pipeline.io.bvh import JOINT_CHANNELS, ROOT_CHANNELS, BvhSkeleton, make_skeleton
 
 UP = np.array([0.0, 1.0, 0.0])
 
@@ -98,7 +97,7 @@ def _rounded(v: Sequence[float], scale: float, precision: int) -> tuple[float, f
 
 
 def build_skeleton(body: Body, naming: str = "motive", unit: str = "m",
-                   precision: int = 6) -> list[BvhJoint]:
+                   precision: int = 6) -> BvhSkeleton:
     """The 21-joint Motive skeleton of a body, offsets in file units rounded as written.
 
     Parameters
@@ -152,69 +151,17 @@ def build_skeleton(body: Body, naming: str = "motive", unit: str = "m",
              (0.0, 0.0, 0.25 * body.foot_length_m)),
         ]
     index = {key: i for i, (key, *_rest) in enumerate(spec)}
-    joints = []
-    for key, parent, offset, end in spec:
-        joints.append(BvhJoint(
-            name=key if naming == "motive" else MOTIVE_TO_FBX[key],
-            parent=index[parent] if parent else -1,
-            offset=_rounded(offset, s, precision),
-            channels=ROOT_CHANNELS if not parent else ("Zrotation", "Xrotation", "Yrotation"),
-            end_site=None if end is None else _rounded(end, s, precision)))
-    return joints
+    rows = [(key if naming == "motive" else MOTIVE_TO_FBX[key], index[parent] if parent else -1,
+             _rounded(offset, s, precision), JOINT_CHANNELS if parent else ROOT_CHANNELS)
+            for key, parent, offset, _end in spec]
+    ends = {i: _rounded(end, s, precision) for i, (*_rest, end) in enumerate(spec)
+            if end is not None}
+    return make_skeleton(rows, ends)
 
 
-def joint_index(joints: Sequence[BvhJoint], key: str) -> int:
+def joint_index(skeleton: BvhSkeleton, key: str) -> int:
     """Index of a joint by its canonical (Motive) key, whatever the naming of the skeleton."""
-    names = [j.name for j in joints]
     for candidate in (key, MOTIVE_TO_FBX.get(key, key)):
-        if candidate in names:
-            return names.index(candidate)
-    raise KeyError(f"joint {key!r} not in the skeleton ({', '.join(names)})")
-
-
-def forward_kinematics(joints: Sequence[BvhJoint], motion: NDArray[np.float64]
-                       ) -> tuple[NDArray[np.float64], Rotation, NDArray[np.float64]]:
-    """World positions and rotations of every joint, and End Site positions (file units).
-
-    Local rotation = Rz·Rx·Ry of the channels (intrinsic, in channel order); world pose =
-    parent world pose · translate(offset) · local rotation.
-
-    Returns
-    -------
-    positions
-        (N, J, 3) joint positions.
-    rotations
-        World rotations, a Rotation of shape (N·J,) ordered frame-major, joint-minor.
-    end_sites
-        (N, J, 3) End Site positions (NaN for joints without one).
-    """
-    motion = np.asarray(motion, dtype=np.float64)
-    n, n_j = motion.shape[0], len(joints)
-    pos = np.zeros((n, n_j, 3))
-    ends = np.full((n, n_j, 3), np.nan)
-    world: list[Rotation] = []
-    col = 0
-    for i, joint in enumerate(joints):
-        chans = list(joint.channels)
-        vals = motion[:, col:col + len(chans)]
-        col += len(chans)
-        rot_names = [c[0].upper() for c in chans if c.endswith("rotation")]
-        rot_vals = np.stack([vals[:, k] for k, c in enumerate(chans) if c.endswith("rotation")],
-                            axis=1)
-        local = Rotation.from_euler("".join(rot_names), rot_vals, degrees=True)
-        offset = np.asarray(joint.offset, dtype=np.float64)
-        if joint.parent < 0:
-            trans = np.zeros((n, 3)) + offset
-            for k, c in enumerate(chans):
-                if c.endswith("position"):
-                    trans[:, "XYZ".index(c[0].upper())] += vals[:, k]
-            pos[:, i] = trans
-            world.append(local)
-        else:
-            parent = world[joint.parent]
-            pos[:, i] = pos[:, joint.parent] + parent.apply(offset)
-            world.append(parent * local)
-        if joint.end_site is not None:
-            ends[:, i] = pos[:, i] + world[i].apply(np.asarray(joint.end_site))
-    quats = np.stack([w.as_quat() for w in world], axis=1).reshape(-1, 4)
-    return pos, Rotation.from_quat(quats), ends
+        if candidate in skeleton.names:
+            return skeleton.index(candidate)
+    raise KeyError(f"joint {key!r} not in the skeleton ({', '.join(skeleton.names)})")
