@@ -2,9 +2,12 @@
 
 Run: ``.venv/bin/python benchmarks/plan.py [--repeats N]``. The planners are timed end to end
 (``plan_motion``: postures, HAMP decision, durations, profiles, analytic arm-angle IK at every
-sample, speed check). For comparison the same 240 flange poses are solved by numerical IK
-with the arm angle left free: pybullet's ``calculateInverseKinematics`` (damped least
-squares, C++) and ikpy (scipy optimisation), each warm-started from the previous sample.
+sample, speed check) on the paper-number model (``tests/paper_model.py``), parsed once into a
+:class:`pipeline.model.types.Model` so that the times are planning only (a dict would be
+schema-checked and parsed on every call). For comparison the same 240 flange poses are
+solved by numerical IK with the arm angle left free: pybullet's
+``calculateInverseKinematics`` (damped least squares, C++) and ikpy (scipy optimisation),
+each warm-started from the previous sample.
 """
 
 from __future__ import annotations
@@ -18,12 +21,14 @@ from pathlib import Path
 
 # benchmarks/pipeline.py would shadow the package when this file runs as a script
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
+sys.path.append(str(Path(__file__).resolve().parents[1] / "tests"))  # tests/paper_model.py
 
 import numpy as np  # noqa: E402
+from paper_model import paper_model  # noqa: E402
 
+from pipeline.model.types import Model  # noqa: E402
 from pipeline.planner import plan_motion  # noqa: E402
 from pipeline.planner.kinematics import forward_kinematics  # noqa: E402
-from pipeline.planner.paper_model import paper_model  # noqa: E402
 
 START, TARGET = (0.7, 0.0, 0.45), (0.6, 0.35, 0.75, 0.3574, -0.0958, 0.8924, 0.2391)
 N_SAMPLES = 240
@@ -96,7 +101,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--no-ikpy", action="store_true", help="skip the (slow) ikpy run")
     args = parser.parse_args()
-    model = paper_model()
+    model = Model.from_json(paper_model(), "paper_model()")
     rate_hz = 120.0
     for _ in range(3):  # the rate that gives N_SAMPLES samples (the stretch depends on it)
         first = plan_motion(model, "delivery", START, TARGET, rate_hz=rate_hz)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from paper_model import paper_model
 
 from pipeline.domain.profiles import (
     cosine_bell_progress,
@@ -27,7 +28,6 @@ from pipeline.planner.kinematics import (
     QD_LIMIT_RADPS,
     forward_kinematics,
 )
-from pipeline.planner.paper_model import paper_model
 from pipeline.planner.poses import DEFAULT_ORIENTATION_WXYZ
 from pipeline.planner.posture import human_like_swivel_rad
 from pipeline.planner.timing import band_interval

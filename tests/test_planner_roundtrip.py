@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import duckdb
 import pytest
+from paper_model import paper_model
 
 from pipeline.config import Config
 from pipeline.planner import plan_motion
 from pipeline.planner.export import write_robot_bvh
-from pipeline.planner.paper_model import paper_model
 from pipeline.stages import STAGES
 from pipeline.stages.ingest import run_ingest
 

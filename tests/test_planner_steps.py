@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from paper_model import paper_model
 
 from pipeline.errors import PlanningError
 from pipeline.model import Model, PhaseModel, Phases, RPhiBand
@@ -15,7 +16,6 @@ from pipeline.planner.config import PlannerConfig
 from pipeline.planner.decision import HampDecision, MovementRatios, decide_hamps, movement_ratios
 from pipeline.planner.diagnostics import PlanDiagnostics, StaticReport
 from pipeline.planner.kinematics import QD_LIMIT_RADPS
-from pipeline.planner.paper_model import paper_model
 from pipeline.planner.plan import STRATEGIES
 from pipeline.planner.timing import PhiRatios, Timing, allocate, draw_phi_ratios, retime
 from pipeline.planner.trajectory import FlangePath, JointSolution, SampledMotion

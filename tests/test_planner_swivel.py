@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from paper_model import paper_model
 
 from pipeline.domain.profiles import cosine_bell_progress
 from pipeline.errors import PlanningError
@@ -28,7 +29,6 @@ from pipeline.planner.ik import (
     swivel_from_joints,
 )
 from pipeline.planner.kinematics import Q_LIMIT_RAD, forward_kinematics
-from pipeline.planner.paper_model import paper_model
 from pipeline.planner.poses import pose_matrices
 
 TOL_RAD = np.deg2rad(0.5)

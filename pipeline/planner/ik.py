@@ -53,8 +53,6 @@ GLOBAL_CONFIGURATIONS: tuple[tuple[int, int, int], ...] = tuple(
 #: Base-frame up direction used for the swivel angle of the robot.
 UP = np.array([0.0, 0.0, 1.0])
 
-_EPS = 1e-12
-
 #: A joint this close to its limit marks a feasible arm angle that may lie within the
 #: projection margin of the feasible set's boundary (:func:`project_to_feasible_arm_angle`).
 NEAR_LIMIT_RAD = np.deg2rad(10.0)

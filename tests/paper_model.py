@@ -1,4 +1,4 @@
-"""A model dict built from the paper's published numbers, for tests, demos and benchmarks.
+"""A model dict built from the paper's published numbers, for the tests and benchmarks.
 
 It follows ``pipeline/model/schema.json`` and is *not* fitted to data: Fitts' a = 0.3625 s,
 b = 0.1325 s/bit and W = 20 mm (paper §5.3); R_Φ saturation thresholds R_d = 1.8
