@@ -57,7 +57,9 @@ _FRAMES_LINE = re.compile(r"\s*Frames:\s*(\S+)[ \t]*\n\s*Frame\s+Time:\s*(\S+)[ 
 
 @dataclass(frozen=True)
 class BvhSkeleton:
-    """The hierarchy of a BVH file, joints in file (= channel) order.
+    """The joint tree of a BVH file, read or to be written, joints in file (= channel) order.
+
+    Made by :func:`parse_bvh` and by :func:`make_skeleton`; :func:`format_bvh` writes it.
 
     Attributes
     ----------
@@ -108,21 +110,12 @@ class BvhSkeleton:
         return slice(start, start + len(self.channels[joint]))
 
     def index(self, name: str) -> int:
-        """Index of the joint named exactly ``name`` (KeyError if absent)."""
+        """Index of the joint named exactly ``name`` (ValueError if absent)."""
         return self.names.index(name)
 
     def children(self, joint: int) -> list[int]:
         """Indices of the direct children of ``joint``."""
         return [int(i) for i in np.flatnonzero(self.parents == joint)]
-
-    def is_ancestor(self, ancestor: int, joint: int) -> bool:
-        """Whether ``ancestor`` lies on the chain from the root to ``joint`` (exclusive)."""
-        j = int(self.parents[joint])
-        while j >= 0:
-            if j == ancestor:
-                return True
-            j = int(self.parents[j])
-        return False
 
 
 @dataclass(frozen=True)
@@ -473,7 +466,7 @@ def _numbers(values: Sequence[float], precision: int) -> str:
     return " ".join(f"{float(v) + 0.0:.{precision}f}" for v in values)
 
 
-def format_hierarchy(skeleton: BvhSkeleton, precision: int = 6) -> str:
+def _format_hierarchy(skeleton: BvhSkeleton, precision: int = 6) -> str:
     """The ``HIERARCHY`` section: tab-indented joint blocks, each joint's End Site first.
 
     OFFSETs (file units) are written with ``precision`` decimals; children follow in joint
@@ -501,7 +494,7 @@ def format_hierarchy(skeleton: BvhSkeleton, precision: int = 6) -> str:
     return "\n".join(lines) + "\n"
 
 
-def format_motion(values: FloatArray, frame_time_s: float, precision: int = 6,
+def _format_motion(values: FloatArray, frame_time_s: float, precision: int = 6,
                   frame_time_decimals: int = 8) -> str:
     """The ``MOTION`` section: frame count, frame time, one line of ``precision`` decimals a frame.
 
@@ -545,8 +538,8 @@ def format_bvh(skeleton: BvhSkeleton, frame_time_s: float, values: FloatArray,
     c = skeleton.n_channels
     if np.ndim(values) != 2 or np.shape(values)[1] != c:
         raise ValueError(f"values must have {c} columns, got shape {np.shape(values)}")
-    return (format_hierarchy(skeleton, precision)
-            + format_motion(values, frame_time_s, precision, frame_time_decimals))
+    return (_format_hierarchy(skeleton, precision)
+            + _format_motion(values, frame_time_s, precision, frame_time_decimals))
 
 
 def write_bvh(path: str | Path, skeleton: BvhSkeleton, frame_time_s: float, values: FloatArray,
