@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from assertions import assert_same_angle
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -129,9 +130,9 @@ def test_vertical_shoulder_wrist_line_takes_the_q1_zero_reference_plane():
     for gc2, q1_shift, q3 in [(1, 0.0, 0.0), (-1, np.pi, np.pi)]:
         pose, sol = _solutions(q, (gc2, 1, 1))
         np.testing.assert_allclose(forward_kinematics(sol) - pose, 0.0, atol=1e-9)  # every ψ
-        np.testing.assert_allclose(wrap(sol[:, 0] - PSI_GRID - q1_shift), 0.0, atol=1e-9)
+        assert_same_angle(sol[:, 0] - PSI_GRID - q1_shift, 0.0, atol=1e-9)
         np.testing.assert_allclose(sol[:, 1], gc2 * beta, atol=1e-9)
-        np.testing.assert_allclose(wrap(sol[:, 2] - q3), 0.0, atol=1e-9)
+        assert_same_angle(sol[:, 2] - q3, 0.0, atol=1e-9)
         np.testing.assert_allclose(sol[:, 3], q4, atol=1e-9)
 
 
@@ -157,8 +158,8 @@ def test_straight_arm_has_q4_zero_and_psi_turns_joint_3_against_joint_5():
         assert np.all(np.abs(sol[:, 3]) < 1e-7) and np.all(gc4 * sol[:, 3] >= 0.0)
         np.testing.assert_allclose(sol[:, [0, 1, 5, 6]], np.tile(q[[0, 1, 5, 6]], (25, 1)),
                                    atol=1e-7)
-        np.testing.assert_allclose(wrap(sol[:, 2] + sol[:, 4] - q[2] - q[4]), 0.0, atol=1e-7)
-        np.testing.assert_allclose(wrap(np.diff(sol[:, 2]) - np.diff(PSI_GRID)), 0.0,
+        assert_same_angle(sol[:, 2] + sol[:, 4] - q[2] - q[4], 0.0, atol=1e-7)
+        assert_same_angle(np.diff(sol[:, 2]) - np.diff(PSI_GRID), 0.0,
                                    atol=1e-7)
 
 
@@ -187,7 +188,7 @@ def test_swivel_at_plus_and_minus_pi_gives_one_solution():
     assert abs(wrap(psi[0] - psi[1])) < 1e-12
     sol = inverse_kinematics(poses, psi, (1, 1, 1), check_limits=False)
     np.testing.assert_allclose(sol[0], sol[1], atol=1e-12)
-    np.testing.assert_allclose(wrap(swivel_from_joints(sol) - phi), 0.0, atol=1e-9)
+    assert_same_angle(swivel_from_joints(sol) - phi, 0.0, atol=1e-9)
     np.testing.assert_allclose(sol[2:], np.tile(sol[0], (2, 1)), atol=1e-7)
     # ψ = ±π directly: one solution
     np.testing.assert_allclose(*inverse_kinematics(poses[:2], [np.pi, -np.pi], (1, 1, 1),

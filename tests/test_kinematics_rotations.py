@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from assertions import assert_same_rotation
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -42,8 +43,7 @@ def test_euler_known_answer_and_gimbal_lock() -> None:
 def test_quaternion_round_trip_and_order(seed) -> None:
     r = Rotation.random(6, random_state=seed)
     q = quaternion_from_matrix(r.as_matrix())
-    np.testing.assert_allclose(np.abs(np.sum(q * np.roll(r.as_quat(), 1, axis=1), axis=1)), 1,
-                               atol=1e-12)  # same rotation, w first (up to sign)
+    assert_same_rotation(q, np.roll(r.as_quat(), 1, axis=1), atol=1e-12)  # w first
     np.testing.assert_allclose(matrix_from_quaternion(q), r.as_matrix(), atol=1e-12)
     np.testing.assert_allclose(matrix_from_quaternion(-q), r.as_matrix(), atol=1e-12)
 
@@ -59,7 +59,7 @@ def test_sign_continuity_undoes_random_flips(signs) -> None:
     smooth = np.stack([np.cos(t / 2), np.sin(t / 2), 0 * t, 0 * t], axis=1)  # about x
     fixed = make_sign_continuous(smooth * signs[:, None])
     assert (np.einsum("ij,ij->i", fixed[1:], fixed[:-1]) >= 0).all()
-    np.testing.assert_allclose(np.abs(np.sum(fixed * smooth, axis=1)), 1, atol=1e-12)
+    assert_same_rotation(fixed, smooth, atol=1e-12)
     assert fixed[0, 0] >= 0
 
 

@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from arm_frames_of import arm_frames_of
+from assertions import assert_same_rotation
 from shared_data import SHARED_DATA
 
 from pipeline.config import Config, IngestConfig
@@ -147,8 +148,7 @@ def test_hand_rotation_and_fingertip_of_a_synthetic_recording(tmp_path) -> None:
     prefix = _write_person(tmp_path, n, quaternions_xyzw={"RHand": np.roll(wxyz, -1, axis=1)})
 
     read = motive_csv.read_motive_bones(prefix).quaternions_wxyz["RHand"]
-    # unit quaternions equal up to sign ⇔ |q_read · q| = 1
-    np.testing.assert_allclose(np.abs(np.sum(read * wxyz, axis=1)), 1.0, atol=1e-9)
+    assert_same_rotation(read, wxyz, atol=1e-9)
     np.testing.assert_allclose(np.abs(read), np.abs(wxyz), atol=1e-9)
 
     arm = read_recording(prefix, "motive-csv",
