@@ -1,26 +1,33 @@
-"""``hamp run`` and ``hamp export``: ingest, every analysis stage in order, the model file.
+"""``hamp run`` and ``hamp export``: every stage of the registry in order, the model file.
 
-A stage is skipped when its inputs did not change since its last successful run: the input
-hash covers the content of every table it reads (row count, column names and types, and the
-order-free sum of DuckDB's row hashes), its config sections, its code and the pipeline
-version. Runs are recorded in ``stage_runs``; ``--force`` reruns every stage. The effective
-config is stored in ``run_config`` (key ``config``), from where ``hamp export`` takes the
-provenance.
+:func:`run_stages` is the one loop over the declared stages (:mod:`pipeline.stages.base`).
+Stage 0, ingest, reads the run's recordings; it skips unchanged files itself (by their
+``ingest_hash``) and records its runs in ``run_config`` (key ``ingest``). Every analysis
+stage is run the same way — read its declared input columns, ``compute``, write all its
+outputs and its ``stage_runs`` row in one transaction — unless its inputs did not change
+since its last successful run: the input hash covers the content of every table it reads
+(row count, column names and types, and the order-free sum of DuckDB's row hashes), its
+config sections, its code and the pipeline version. ``--force`` reruns every stage. The
+effective config is stored in ``run_config`` (key ``config``), from where ``hamp export``
+takes the provenance. The same loop runs on an in-memory DuckDB for the held-out
+comparison trials and the handover report (``duckdb.connect()`` and a
+:class:`~pipeline.stages.base.Recordings` of the files).
 
 The code key of a stage is the sha256 of the sorted (module name, sha256 of the file's bytes)
-pairs of the module holding the stage's ``run`` and of every ``pipeline`` module it depends
-on, transitively, by the static import graph (:class:`ImportGraph`): every ``import`` and
-``from … import`` statement in a module, wherever it stands (module level, inside functions,
-under ``if TYPE_CHECKING``), relative ones resolved; for ``from pkg import name`` both
-``pkg`` and, when it is a submodule, ``pkg.name``. So editing a helper that a stage imports
-from another module reruns that stage (and the later stages whose input tables it changes),
-while editing a module it does not reach leaves it skipped. Two deliberate gaps: parent
-packages are not added implicitly (``import a.b`` depends on ``a.b``, not on
-``a/__init__.py``, unless ``a`` is imported by name), and a package's ``__init__`` binding
-one of its own submodules as a module (``from pipeline.stages import movements`` inside
-``pipeline/stages/__init__.py``, the stage registry) is not an edge: a module that uses a
-submodule imports it by name, and following the registry would make every stage depend on
-every other. Code reached only
+pairs of the module holding the stage's ``compute`` (ingest: its ``ingest`` function) and
+of every ``pipeline`` module it depends on (among them :mod:`pipeline.stages.base` and
+:mod:`pipeline.store`, which read and write its tables), transitively, by the static
+import graph (:class:`ImportGraph`): every ``import`` and ``from … import`` statement in a
+module, wherever it stands (module level, inside functions, under ``if TYPE_CHECKING``),
+relative ones resolved; for ``from pkg import name`` both ``pkg`` and, when it is a
+submodule, ``pkg.name``. So editing a helper that a stage imports from another module
+reruns that stage (and the later stages whose input tables it changes), while editing a
+module it does not reach leaves it skipped. Two deliberate gaps: parent packages are not
+added implicitly (``import a.b`` depends on ``a.b``, not on ``a/__init__.py``, unless
+``a`` is imported by name), and a package's ``__init__`` binding one of its own submodules
+as a module (``from pipeline.stages import movements`` inside ``pipeline/stages/__init__.py``,
+the stage registry) is not an edge: a module that uses a submodule imports it by name, and
+following the registry would make every stage depend on every other. Code reached only
 through such a binding, or through ``importlib``/``__import__`` calls, is not seen.
 The graph is built once per :func:`run_stages` call, each file read and parsed once (about
 25 ms for all the analysis stages, mostly the parsing).
@@ -49,19 +56,24 @@ from pipeline import __version__, tables
 from pipeline.config import Config, config_json, config_to_dict, load_config
 from pipeline.errors import ConfigError, InputError
 from pipeline.export import export_model, stored_config
-from pipeline.stages import STAGES, Stage
-from pipeline.store import ensure_run_config, store_run_config
+from pipeline.stages import REGISTRY
+from pipeline.stages.base import IngestStage, Recordings, Stage
+from pipeline.store import ensure_run_config, ensure_stage_runs, store_run_config
 
 
 @dataclass(frozen=True)
 class StageReport:
-    """What happened to one stage in one run."""
+    """What happened to one stage in one run.
+
+    ``summary`` is ingest's own account (its ``format()``); "" for the analysis stages.
+    """
 
     name: str
     skipped: bool
     rows: dict[str, int]
     duration_s: float
     input_hash: str
+    summary: str = ""
 
 
 def table_fingerprint(con: duckdb.DuckDBPyConnection, name: str) -> str:
@@ -228,9 +240,10 @@ class ImportGraph:
         return hashlib.sha256(json.dumps(pairs).encode()).hexdigest()
 
 
-def stage_code_sha256(stage: Stage, graph: ImportGraph | None = None) -> str:
-    """Code key of a stage: its ``run``'s module and every ``pipeline`` module it imports."""
-    module = inspect.getmodule(stage.run)
+def stage_code_sha256(stage: Stage | IngestStage, graph: ImportGraph | None = None) -> str:
+    """Code key of a stage: its function's module and every ``pipeline`` module it imports."""
+    function = stage.ingest if isinstance(stage, IngestStage) else stage.compute
+    module = inspect.getmodule(function)
     if module is None:  # pragma: no cover - built-in or generated callables
         return ""
     graph = graph if graph is not None else ImportGraph()
@@ -252,56 +265,115 @@ def stage_input_hash(stage: Stage, fingerprints: dict[str, str], config: Config,
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 
-def _ensure_bookkeeping(con: duckdb.DuckDBPyConnection) -> None:
-    con.execute(f"CREATE TABLE IF NOT EXISTS {tables.STAGE_RUNS} (stage VARCHAR PRIMARY KEY, "
-                "input_hash VARCHAR, rows VARCHAR, duration_s DOUBLE, finished_at TIMESTAMP)")
-    ensure_run_config(con)
-
-
 def _existing_tables(con: duckdb.DuckDBPyConnection) -> set[str]:
     return {n for (n,) in con.execute("SELECT table_name FROM information_schema.tables"
                                       ).fetchall()}
 
 
+def _row_counts(con: duckdb.DuckDBPyConnection, names: Sequence[str]) -> dict[str, int]:
+    return {n: int((con.execute(f'SELECT count(*) FROM "{n}"').fetchone() or (0,))[0])
+            for n in names}
+
+
+def _ingest(stage: IngestStage, con: duckdb.DuckDBPyConnection, config: Config,
+            recordings: Recordings | None, workers: int | None, progress: bool,
+            db_path: str) -> StageReport:
+    """Stage 0 on the run's recordings (it skips unchanged files by itself)."""
+    if recordings is None:
+        raise InputError(db_path, f"stage {stage.name!r} needs recordings: give the run "
+                                  "a Recordings (hamp run --raw)")
+    start = time.perf_counter()
+    summary = stage.ingest(recordings, con, config, workers=workers, progress=progress)
+    elapsed = time.perf_counter() - start
+    return StageReport(stage.name, False, _row_counts(con, stage.writes), elapsed, "",
+                       summary.format())
+
+
+class _Run:
+    """The state of one :func:`run_stages` call: stored hashes, table fingerprints, graph."""
+
+    def __init__(self, con: duckdb.DuckDBPyConnection, config: Config, force: bool,
+                 db_path: str) -> None:
+        self.con, self.config, self.force, self.db_path = con, config, force, db_path
+        ensure_stage_runs(con)
+        ensure_run_config(con)
+        self.last = dict(con.execute(f"SELECT stage, input_hash FROM {tables.STAGE_RUNS}"
+                                     ).fetchall())
+        self.graph = ImportGraph()  # read once per run: an edit between runs is seen next
+        self.fingerprints: dict[str, str] = {}
+
+    def input_hash(self, stage: Stage) -> str:
+        """The stage's input hash; InputError when it reads a table nobody wrote."""
+        existing = _existing_tables(self.con)
+        for name in stage.reads:
+            if name not in existing:
+                raise InputError(self.db_path, f"stage {stage.name!r} reads table {name!r}, "
+                                               "which neither ingest nor an earlier stage "
+                                               "wrote")
+            if name not in self.fingerprints:
+                self.fingerprints[name] = table_fingerprint(self.con, name)
+        return stage_input_hash(stage, self.fingerprints, self.config, self.graph)
+
+    def stage(self, stage: Stage) -> StageReport:
+        """Skip the stage when unchanged, else run it and record the run.
+
+        Unchanged: its hash is the stored one and its outputs exist. Run: inputs read,
+        computed, outputs and its ``stage_runs`` row written in one transaction.
+        """
+        digest = self.input_hash(stage)
+        present = set(stage.writes) <= _existing_tables(self.con)
+        if not self.force and self.last.get(stage.name) == digest and present:
+            return StageReport(stage.name, True, _row_counts(self.con, stage.writes), 0.0,
+                               digest)
+        start = time.perf_counter()
+
+        def record(rows: dict[str, int]) -> None:
+            self.con.execute(
+                f"INSERT OR REPLACE INTO {tables.STAGE_RUNS} VALUES (?, ?, ?, ?, ?)",
+                [stage.name, digest, json.dumps(rows, sort_keys=True),
+                 time.perf_counter() - start, dt.datetime.now(tz=dt.UTC).replace(tzinfo=None)])
+
+        rows = stage.run(self.con, self.config, before_commit=record)
+        return StageReport(stage.name, False, rows, time.perf_counter() - start, digest)
+
+    def written(self, stage: Stage | IngestStage) -> None:
+        """Forget the fingerprints of the tables the stage wrote (their content may differ)."""
+        for name in stage.writes:
+            self.fingerprints.pop(name, None)
+
+
 def run_stages(con: duckdb.DuckDBPyConnection, config: Config,
-               stages: Sequence[Stage] = STAGES, *, force: bool = False, db_path: str = "",
-               log: Callable[[str], None] | None = None) -> list[StageReport]:
-    """Run ``stages`` in order, skipping those whose input hash matches their last run.
+               stages: Sequence[Stage | IngestStage] = REGISTRY, *,
+               recordings: Recordings | None = None, force: bool = False,
+               db_path: str = "", log: Callable[[str], None] | None = None,
+               workers: int | None = None, progress: bool = True) -> list[StageReport]:
+    """Run ``stages`` in order: ingest from ``recordings``, the others skipped when unchanged.
+
+    Parameters
+    ----------
+    con
+        The database; ``duckdb.connect()`` for an in-memory run.
+    stages
+        Stages of the registry, in order (default: all of :data:`pipeline.stages.REGISTRY`).
+    recordings
+        Ingest's input; needed when ``stages`` holds the ingest stage.
+    workers, progress
+        Ingest's process pool size (default ``[ingest] workers``) and progress bar.
 
     Raises
     ------
     InputError
-        When a stage reads a table that neither ingest nor an earlier stage wrote.
+        When a stage reads a table that neither ingest nor an earlier stage wrote, or the
+        ingest stage is given no recordings.
     """
-    _ensure_bookkeeping(con)
-    last = dict(con.execute(f"SELECT stage, input_hash FROM {tables.STAGE_RUNS}").fetchall())
-    graph = ImportGraph()  # read once per run: an edit between runs is seen by the next
-    fingerprints: dict[str, str] = {}
+    run = _Run(con, config, force, db_path)
     reports: list[StageReport] = []
     for stage in stages:
-        existing = _existing_tables(con)
-        for name in stage.reads:
-            if name not in existing:
-                raise InputError(db_path, f"stage {stage.name!r} reads table {name!r}, "
-                                          "which neither ingest nor an earlier stage wrote")
-            if name not in fingerprints:
-                fingerprints[name] = table_fingerprint(con, name)
-        digest = stage_input_hash(stage, fingerprints, config, graph)
-        outputs_present = all(name in existing for name in stage.writes)
-        if not force and last.get(stage.name) == digest and outputs_present:
-            rows = {n: int((con.execute(f'SELECT count(*) FROM "{n}"').fetchone() or (0,))[0])
-                    for n in stage.writes}
-            report = StageReport(stage.name, True, rows, 0.0, digest)
+        if isinstance(stage, IngestStage):
+            report = _ingest(stage, con, config, recordings, workers, progress, db_path)
         else:
-            start = time.perf_counter()
-            rows = stage.run(con, config)
-            elapsed = time.perf_counter() - start
-            con.execute(f"INSERT OR REPLACE INTO {tables.STAGE_RUNS} VALUES (?, ?, ?, ?, ?)",
-                        [stage.name, digest, json.dumps(rows, sort_keys=True), elapsed,
-                         dt.datetime.now(tz=dt.UTC).replace(tzinfo=None)])
-            report = StageReport(stage.name, False, rows, elapsed, digest)
-        for name in stage.writes:  # their content may have changed
-            fingerprints.pop(name, None)
+            report = run.stage(stage)
+        run.written(stage)
         reports.append(report)
         if log is not None:
             log(format_report(report))
@@ -309,32 +381,28 @@ def run_stages(con: duckdb.DuckDBPyConnection, config: Config,
 
 
 def format_report(report: StageReport) -> str:
-    """One printed line per stage: name, time or 'skipped', rows per written table."""
+    """One printed line per stage: name, time or 'skipped', rows per written table.
+
+    Ingest prints its time and its own summary instead of the row counts.
+    """
+    if report.summary:
+        return f"  {report.name:<11} {report.duration_s:7.2f} s   {report.summary}"
     rows = ", ".join(f"{name} {count:,}" for name, count in report.rows.items())
     when = "skipped (inputs unchanged)" if report.skipped else f"{report.duration_s:7.2f} s"
     return f"  {report.name:<11} {when:<27} {rows}"
 
 
-def _format_summary(summary: Any, duration_s: float) -> str:
-    """The ingest summary's own text (``IngestSummary.format``), timed here."""
-    text = summary.format() if hasattr(summary, "format") else str(summary)
-    return f"  {'ingest':<11} {duration_s:7.2f} s   {text}"
-
-
 def cli_run(args: argparse.Namespace) -> int:
-    """``hamp run``: ingest ``--raw`` into ``--db``, run every stage, export ``--model``."""
-    from pipeline.stages.ingest import run_ingest  # the heaviest import, only when run
-
+    """``hamp run``: every stage (ingest of ``--raw`` first) into ``--db``, then ``--model``."""
     config = load_config(args.config)
     db = Path(args.db)
     db.parent.mkdir(parents=True, exist_ok=True)
+    raw = Path(args.raw)
     with duckdb.connect(str(db)) as con:
-        start = time.perf_counter()
-        summary = run_ingest(Path(args.raw), con, config, workers=args.workers,
-                             progress=not args.no_progress)
-        print(_format_summary(summary, time.perf_counter() - start))
-        store_run_config(con, config, raw_dir=str(Path(args.raw).resolve()))
-        run_stages(con, config, force=args.force, db_path=str(db), log=print)
+        store_run_config(con, config, raw_dir=str(raw.resolve()))
+        run_stages(con, config, recordings=Recordings(raw), force=args.force,
+                   db_path=str(db), log=print, workers=args.workers,
+                   progress=not args.no_progress)
         model = export_model(con, args.model, config_to_dict(config), db)
     _print_model_summary(model, args.model)
     return 0

@@ -1,14 +1,16 @@
-"""The DuckDB store: the ``trials`` and ``arm_frames`` tables and the ``run_config`` table.
+"""The DuckDB store: typed reads and writes of the tables of :mod:`pipeline.schema`.
 
-Ingest writes whole trials in transactions (:func:`write_trials`): a trial's rows are
-deleted and inserted together, so a crash leaves every trial either fully present or
-absent. The runner and ingest record the effective config in ``run_config``
-(:func:`store_run_config`).
+Analysis stages read declared columns (:func:`read_table`) and replace their output tables
+in one transaction (:func:`write_tables`: each table created from its schema DDL, the
+frame's columns inserted by name). Ingest writes whole trials in transactions
+(:func:`write_trials`): a trial's rows are deleted and inserted together, so a crash leaves
+every trial either fully present or absent. The runner and ingest record the effective
+config in ``run_config`` (:func:`store_run_config`) and the runs in ``stage_runs``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
@@ -18,21 +20,9 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from pipeline import __version__, tables
+from pipeline import __version__, schema
 from pipeline.config import Config, config_json
 from pipeline.tables import ARM_FRAMES, ARM_FRAMES_COLUMNS, TRIALS, TRIALS_COLUMNS
-
-_TRIALS_TYPES = {
-    "trial_id": "VARCHAR PRIMARY KEY", "path": "VARCHAR", "sha256": "VARCHAR",
-    "participant": "VARCHAR", "task": "VARCHAR", "start_id": "VARCHAR",
-    "target_id": "VARCHAR", "repetition": "INTEGER", "target_width_m": "DOUBLE",
-    "source_format": "VARCHAR", "profile": "VARCHAR", "unit_scale_m": "DOUBLE",
-    "up_axis": "VARCHAR", "fwd_x": "DOUBLE", "fwd_y": "DOUBLE", "fwd_z": "DOUBLE",
-    "n_frames": "INTEGER", "frame_time_s": "DOUBLE", "status": "VARCHAR", "error": "VARCHAR",
-    "tip_source": "VARCHAR", "notes": "VARCHAR", "ingest_hash": "VARCHAR",
-}
-_ARM_TYPES = {c: "DOUBLE" for c in ARM_FRAMES_COLUMNS} | {
-    "trial_id": "VARCHAR", "frame": "INTEGER"}
 
 # DuckDB settings while ingest writes (restored after; both are database-wide):
 # - threads: the appends are below one row group and gained nothing from more threads, whose
@@ -46,8 +36,12 @@ WRITE_SETTINGS: dict[str, Any] = {"threads": 1, "checkpoint_threshold": "1KB"}
 
 def ensure_run_config(con: duckdb.DuckDBPyConnection) -> None:
     """Create ``run_config`` (key, value) if it is not there."""
-    con.execute(f"CREATE TABLE IF NOT EXISTS {tables.RUN_CONFIG} "
-                "(key VARCHAR PRIMARY KEY, value VARCHAR)")
+    con.execute(schema.RUN_CONFIG.ddl(if_not_exists=True))
+
+
+def ensure_stage_runs(con: duckdb.DuckDBPyConnection) -> None:
+    """Create ``stage_runs`` (stage, input_hash, rows, duration_s, finished_at) if needed."""
+    con.execute(schema.STAGE_RUNS.ddl(if_not_exists=True))
 
 
 def store_run_config(con: duckdb.DuckDBPyConnection, config: Config, **metadata: str) -> None:
@@ -55,7 +49,8 @@ def store_run_config(con: duckdb.DuckDBPyConnection, config: Config, **metadata:
     ensure_run_config(con)
     values = {"config": config_json(config), "pipeline_version": __version__} | metadata
     for key, value in values.items():
-        con.execute(f"INSERT OR REPLACE INTO {tables.RUN_CONFIG} VALUES (?, ?)", [key, value])
+        con.execute(f"INSERT OR REPLACE INTO {schema.RUN_CONFIG.name} VALUES (?, ?)",
+                    [key, value])
 
 
 @dataclass(frozen=True)
@@ -98,10 +93,8 @@ def create_tables(con: duckdb.DuckDBPyConnection) -> None:
                 con.execute(f"DROP TABLE IF EXISTS {TRIALS}")
                 con.execute(f"DROP TABLE IF EXISTS {ARM_FRAMES}")
                 break
-        cols = ", ".join(f"{c} {_TRIALS_TYPES[c]}" for c in TRIALS_COLUMNS)
-        con.execute(f"CREATE TABLE IF NOT EXISTS {TRIALS} ({cols})")
-        cols = ", ".join(f"{c} {_ARM_TYPES[c]}" for c in ARM_FRAMES_COLUMNS)
-        con.execute(f"CREATE TABLE IF NOT EXISTS {ARM_FRAMES} ({cols})")
+        con.execute(schema.TRIALS.ddl(if_not_exists=True))
+        con.execute(schema.ARM_FRAMES.ddl(if_not_exists=True))
         con.execute("COMMIT")
     except BaseException:
         con.execute("ROLLBACK")
@@ -172,6 +165,63 @@ def delete_trials(con: duckdb.DuckDBPyConnection, trial_ids: list[str]) -> None:
     except BaseException:
         con.execute("ROLLBACK")
         raise
+
+
+def _quoted(names: tuple[str, ...]) -> str:
+    return ", ".join(f'"{c}"' for c in names)
+
+
+def read_table(con: duckdb.DuckDBPyConnection, table: str, columns: tuple[str, ...],
+               order_by: tuple[str, ...] = ()) -> pd.DataFrame:
+    """``SELECT columns FROM table [ORDER BY order_by]`` as a DataFrame.
+
+    Raises
+    ------
+    KeyError
+        When the schema's table has no such column (a stage declaring a wrong input).
+    """
+    of = schema.table(table)
+    for name in (*columns, *order_by):
+        of.column(name)
+    order = f" ORDER BY {_quoted(order_by)}" if order_by else ""
+    return con.execute(f'SELECT {_quoted(columns)} FROM "{table}"{order}').df()
+
+
+def write_tables(con: duckdb.DuckDBPyConnection, frames: Mapping[str, pd.DataFrame], *,
+                 before_commit: Callable[[dict[str, int]], None] | None = None
+                 ) -> dict[str, int]:
+    """Replace each table with its frame inside one transaction; returns row counts.
+
+    Each table is created from its :mod:`pipeline.schema` DDL (so its columns, their order
+    and types are the schema's whether or not the frame has rows) and the frame's columns
+    are inserted by name, cast to those types. ``before_commit(rows)`` runs last inside the
+    transaction. On any error nothing is changed.
+
+    Raises
+    ------
+    ValueError
+        When a frame's columns are not exactly its table's (the message names both).
+    """
+    rows = {name: len(frame) for name, frame in frames.items()}
+    con.execute("BEGIN TRANSACTION")
+    try:
+        for name, frame in frames.items():
+            of = schema.table(name)
+            if sorted(map(str, frame.columns)) != sorted(of.column_names):
+                raise ValueError(f"{name}: frame columns {list(frame.columns)} are not the "
+                                 f"schema's {list(of.column_names)}")
+            con.register("_stage_frame", frame)
+            con.execute(of.ddl(replace=True))
+            con.execute(f'INSERT INTO "{name}" SELECT {_quoted(of.column_names)} '
+                        "FROM _stage_frame")
+            con.unregister("_stage_frame")
+        if before_commit is not None:
+            before_commit(rows)
+        con.execute("COMMIT")
+    except BaseException:
+        con.execute("ROLLBACK")
+        raise
+    return rows
 
 
 @contextmanager

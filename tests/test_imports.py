@@ -26,13 +26,7 @@ ROOT = Path(__file__).resolve().parents[1] / "pipeline"
 # Edges known to be wrong, each removed by a named next step; (importer, imported) module
 # pairs. test_known_todo_edges_still_exist fails once one of them is gone: then delete it
 # here, so the list cannot go stale.
-KNOWN_TODO: set[tuple[str, str]] = {
-    # The stage registry: pipeline/stages/__init__.py defines Stage and then imports the
-    # stage modules, which import Stage back from it (a cycle that works only because Stage
-    # is defined before the imports). Moving Stage into its own module removes these.
-    *{(f"pipeline.stages.{m}", "pipeline.stages") for m in (
-        "durations", "fitts", "hamps", "movements", "mpcsi", "posture", "primitives")},
-}
+KNOWN_TODO: set[tuple[str, str]] = set()
 
 Graph = dict[str, set[str]]
 

@@ -1,4 +1,5 @@
-"""The runner: stage order, skipping on unchanged inputs, --force, export from a database."""
+"""The runner: stage order, skipping on unchanged inputs, --force, one transaction per stage,
+the registry on an in-memory DuckDB, export from a database."""
 
 from __future__ import annotations
 
@@ -12,10 +13,11 @@ import time
 from pathlib import Path
 
 import duckdb
+import pandas as pd
 import pytest
 from test_export import _analysis_tables
 
-from pipeline import runner, tables
+from pipeline import runner, schema, tables
 from pipeline.config import Config, FittsConfig, config_json
 from pipeline.errors import ConfigError, InputError
 from pipeline.model import load_model
@@ -27,26 +29,32 @@ from pipeline.runner import (
     store_run_config,
     table_fingerprint,
 )
-from pipeline.stages import STAGES, Stage
+from pipeline.schema import Column, Table
+from pipeline.stages import REGISTRY, STAGES, Input, Recordings, Stage
+
+# toy tables, added to the schema for these tests only
+TOY_TABLES = (Table("src", "row", "toy input", (Column("x", "BIGINT"),)),
+              Table("a", "row", "x + 1", (Column("x", "BIGINT"),)),
+              Table("b", "row", "sum of a", (Column("total", "BIGINT"),)))
 
 
 def _toy_stages(calls: list[str]) -> list[Stage]:
-    def run_a(con, config):
+    def compute_a(inputs):
         calls.append("a")
-        con.execute("CREATE OR REPLACE TABLE a AS SELECT x + 1 AS x FROM src")
-        return {"a": con.execute("SELECT count(*) FROM a").fetchone()[0]}
+        return {"a": inputs["src"].assign(x=inputs["src"]["x"] + 1)}
 
-    def run_b(con, config):
+    def compute_b(inputs, fitts):
         calls.append("b")
-        con.execute("CREATE OR REPLACE TABLE b AS SELECT sum(x) AS total FROM a")
-        return {"b": 1}
+        return {"b": pd.DataFrame({"total": [int(inputs["a"]["x"].sum())]})}
 
-    return [Stage("a", ("src",), ("a",), (), run_a),
-            Stage("b", ("a",), ("b",), ("fitts",), run_b)]
+    return [Stage("a", (Input("src", ("x",)),), ("a",), (), compute_a),
+            Stage("b", (Input("a", ("x",)),), ("b",), ("fitts",), compute_b)]
 
 
 @pytest.fixture
-def con():
+def con(monkeypatch):
+    for toy in TOY_TABLES:
+        monkeypatch.setitem(schema.BY_NAME, toy.name, toy)
     connection = duckdb.connect()
     connection.execute("CREATE TABLE src AS SELECT range AS x FROM range(5)")
     return connection
@@ -95,9 +103,69 @@ def test_dropped_output_is_rebuilt_and_runs_are_recorded(con):
 
 
 def test_reading_an_unwritten_table_is_an_input_error(con):
-    stage = Stage("lonely", ("nowhere",), ("x",), (), lambda con, config: {})
+    stage = Stage("lonely", (Input("nowhere", ("x",)),), ("x",), (), lambda inputs: {})
     with pytest.raises(InputError, match="'lonely' reads table 'nowhere'"):
         run_stages(con, Config(), [stage], db_path="x.duckdb")
+
+
+def test_a_stage_writes_all_its_outputs_and_its_run_in_one_transaction(con):
+    """The second output has a column the schema does not know: nothing of the run stays."""
+    calls: list[str] = []
+    stages = _toy_stages(calls)
+    run_stages(con, Config(), stages)
+    before = {name: table_fingerprint(con, name) for name in ("a", "b", tables.STAGE_RUNS)}
+
+    def broken(inputs):
+        return {"a": inputs["src"].assign(x=100), "b": pd.DataFrame({"wrong": [1]})}
+
+    both = Stage("a", (Input("src", ("x",)),), ("a", "b"), (), broken)
+    with pytest.raises(ValueError, match="b: frame columns"):
+        run_stages(con, Config(), [both], force=True)
+    assert {name: table_fingerprint(con, name) for name in before} == before
+
+
+def test_compute_must_return_exactly_the_declared_outputs(con):
+    extra = Stage("a", (Input("src", ("x",)),), ("a",), (),
+                  lambda inputs: {"a": inputs["src"], "b": inputs["src"]})
+    with pytest.raises(ValueError, match=r"compute returned \['a', 'b'\], declared \['a'\]"):
+        run_stages(con, Config(), [extra])
+    assert "a" not in {n for (n,) in con.execute("SELECT table_name FROM "
+                                                 "information_schema.tables").fetchall()}
+
+
+def test_compute_gets_its_declared_columns_in_order_and_its_config_sections(con):
+    seen = {}
+
+    def compute(inputs, fitts, posture):
+        seen.update(frame=inputs["src"], sections=(fitts, posture))
+        return {"a": inputs["src"]}
+
+    con.execute("INSERT INTO src VALUES (-1)")
+    stage = Stage("a", (Input("src", ("x",), order_by=("x",)),), ("a",), ("fitts", "posture"),
+                  compute)
+    config = dataclasses.replace(Config(), fitts=FittsConfig(min_trials=9))
+    run_stages(con, config, [stage])
+    assert seen["frame"]["x"].tolist() == [-1, 0, 1, 2, 3, 4]
+    assert seen["sections"] == (config.fitts, config.posture)
+
+
+def test_the_ingest_stage_needs_recordings():
+    with pytest.raises(InputError, match="'ingest' needs recordings"):
+        run_stages(duckdb.connect(), Config(), REGISTRY[:1])
+
+
+def test_the_registry_on_an_in_memory_duckdb_gives_the_tables_of_hamp_run(analysed_set):
+    """One loop, any connection: ingest of the data set's files and every stage in memory."""
+    with duckdb.connect() as memory:
+        reports = run_stages(memory, Config(), recordings=Recordings(analysed_set["raw"]),
+                             workers=1, progress=False)
+        assert [r.name for r in reports] == [s.name for s in REGISTRY]
+        assert reports[0].summary.startswith("ingest: ")
+        names = [t.name for t in schema.TABLES if t not in (schema.RUN_CONFIG,
+                                                              schema.STAGE_RUNS)]
+        got = {name: table_fingerprint(memory, name) for name in names}
+    with duckdb.connect(str(analysed_set["db"]), read_only=True) as stored:
+        assert got == {name: table_fingerprint(stored, name) for name in names}
 
 
 def test_fingerprint_is_order_free_and_value_sensitive(con):
@@ -171,7 +239,7 @@ FAKE_FILES = {
     # the __init__ binds its submodules (a registry): not an edge, like pipeline.stages
     "__init__.py": f"from {FAKE} import stage_mod, unrelated\n",
     "stage_mod.py": (f"from {FAKE} import helper\n"
-                     "def run(con, config):\n"
+                     "def compute(inputs):\n"
                      "    from .late import VALUE  # function-level, relative\n"
                      "    return {'x': helper.twice(VALUE)}\n"),
     "helper.py": f"from {FAKE}.deep import K\n\ndef twice(x):\n    return 2 * x + K\n",
@@ -196,7 +264,7 @@ def fake_package(tmp_path, monkeypatch):
 
 def _fake_code_hash() -> str:
     module = importlib.import_module(f"{FAKE}.stage_mod")
-    return stage_code_sha256(Stage("fake", (), ("x",), (), module.run), ImportGraph(FAKE))
+    return stage_code_sha256(Stage("fake", (), ("x",), (), module.compute), ImportGraph(FAKE))
 
 
 def test_import_graph_follows_helpers_function_level_and_relative_imports(fake_package):
@@ -221,7 +289,7 @@ def test_editing_a_dependency_changes_the_code_hash_and_nothing_else_does(
 
 def test_the_graph_is_read_once_per_run(fake_package):
     module = importlib.import_module(f"{FAKE}.stage_mod")
-    stage = Stage("fake", (), ("x",), (), module.run)
+    stage = Stage("fake", (), ("x",), (), module.compute)
     graph = ImportGraph(FAKE)
     first = stage_code_sha256(stage, graph)
     (fake_package / "helper.py").write_text("def twice(x):\n    return x\n")
@@ -232,7 +300,7 @@ def test_the_graph_is_read_once_per_run(fake_package):
 def test_code_hash_of_every_stage_takes_milliseconds():
     start = time.perf_counter()
     graph = ImportGraph()
-    for stage in STAGES:
+    for stage in REGISTRY:
         stage_code_sha256(stage, graph)
     assert time.perf_counter() - start < 1.0  # measured ~25 ms on the 2-core build box
 
@@ -243,8 +311,8 @@ def test_editing_a_module_primitives_imports_reruns_the_stages_that_reach_it(
     shutil.copy(analysed_set["db"], db)
     by_name = {s.name: s for s in STAGES}
     graph = ImportGraph()
-    reach = {s.name: graph.closure(s.run.__module__) for s in STAGES}
-    own = by_name["primitives"].run.__module__
+    reach = {s.name: graph.closure(s.compute.__module__) for s in STAGES}
+    own = by_name["primitives"].compute.__module__
     helpers = sorted(reach["primitives"] - {own, "pipeline"})
     outside = [m for m in helpers if m not in reach["movements"]]
     target = (outside or helpers)[0]
@@ -252,7 +320,8 @@ def test_editing_a_module_primitives_imports_reruns_the_stages_that_reach_it(
     assert spec is not None and spec.origin is not None
     target_file = Path(spec.origin)
     with duckdb.connect(str(db)) as con:
-        assert all(r.skipped for r in run_stages(con, Config()))  # as `hamp run` left it
+        # as `hamp run` left it (the analysis stages: ingest reads files, not tables)
+        assert all(r.skipped for r in run_stages(con, Config(), STAGES))
         original = runner._module_source
 
         def edited(path: str) -> bytes:
@@ -260,7 +329,7 @@ def test_editing_a_module_primitives_imports_reruns_the_stages_that_reach_it(
             return data + b"\n# edited\n" if Path(path) == target_file else data
 
         monkeypatch.setattr(runner, "_module_source", edited)
-        reports = run_stages(con, Config())
+        reports = run_stages(con, Config(), STAGES)
     rerun = {r.name for r in reports if not r.skipped}
     assert "primitives" in rerun
     assert rerun == {name for name, modules in reach.items() if target in modules}

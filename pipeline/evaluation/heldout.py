@@ -2,9 +2,9 @@
 
 ``hamp synth`` writes one extra virtual participant per task into ``RAW/heldout/`` with its
 own ``manifest.csv`` (never named by ``RAW/manifest.csv``, so never analysed). Without
-``--trial``, ``hamp compare`` and ``hamp report`` ingest those files with the project's own
-ingest into an in-memory DuckDB, run the movements stage on them (with the config the main
-database was analysed with) and take one trial per task from there. Without that folder (a
+``--trial``, ``hamp compare`` and ``hamp report`` run the registry's ingest and movements
+stages on those files through the runner, into an in-memory DuckDB (with the config the
+main database was analysed with), and take one trial per task from there. Without that folder (a
 user's own recordings) they fall back to a trial of the analysed database and say that it
 was part of the data the model was fitted on.
 """
@@ -57,16 +57,18 @@ def analysis_config(con: duckdb.DuckDBPyConnection) -> Config:
 def open_heldout(folder: str | Path, config: Config) -> duckdb.DuckDBPyConnection:
     """An in-memory DuckDB with ``trials``, ``arm_frames`` and ``movements`` of ``folder``.
 
-    Ingest (``pipeline.stages.ingest.run_ingest``, one process) and the movements stage, as
-    ``hamp run`` does them, on the held-out manifest's recordings only.
+    The registry's ingest (one process) and movements stages through
+    :func:`pipeline.runner.run_stages`, as ``hamp run`` runs them, on the held-out
+    manifest's recordings only.
     """
-    from pipeline.stages import movements
-    from pipeline.stages.ingest import run_ingest
+    from pipeline.runner import run_stages
+    from pipeline.stages import INGEST, Recordings
+    from pipeline.stages.movements import STAGE as MOVEMENTS
 
     con = duckdb.connect(":memory:")
     try:
-        run_ingest(Path(folder), con, config, workers=1, progress=False)
-        movements.run(con, config)
+        run_stages(con, config, (INGEST, MOVEMENTS), recordings=Recordings(Path(folder)),
+                   workers=1, progress=False)
     except BaseException:
         con.close()
         raise

@@ -1,14 +1,16 @@
 """A real human–human handover through the same analysis as the trials.
 
-The KTH handover sample (Motive bone-pose CSVs of a giver and a taker, 120 Hz, 6.7 s) is read
-by the ingest reader into the same ``arm_frames`` rows as any trial. A recording of a
-handover holds more than one reach (approach, the exchange, withdrawal), so the reach is
-found first (:func:`find_reach`): the frames around the highest fingertip speed that stay
+The KTH handover sample (Motive bone-pose CSVs of a giver and a taker, 120 Hz, 6.7 s) goes
+through the registry's ingest stage, run by :func:`pipeline.runner.run_stages` on an
+in-memory DuckDB, into the same ``trials`` and ``arm_frames`` rows as any trial. A recording
+of a handover holds more than one reach (approach, the exchange, withdrawal), so the reach
+is found first (:func:`find_reach`): the frames around the highest fingertip speed that stay
 above ``reach_fraction`` of it, widened on each side to the slowest frame within
-``margin_s``. That crop then goes through the analysis stages — movement window (minimum-jerk fit,
-phases at peak speed; its onset threshold is ``reach_fraction``, as the hand of a handover
-never comes to rest), per-frame primitives, segments and HAMPs — and
-RULA is scored over the whole recording. The giver's reach carries the object to the
+``margin_s``. That crop then goes through the registry's movements, primitives and hamps
+stages, by the same runner on a second in-memory DuckDB — movement window (minimum-jerk
+fit, phases at peak speed; its onset threshold is ``reach_fraction``, as the hand of a
+handover never comes to rest), per-frame primitives, segments and HAMPs — and RULA is
+scored over the whole recording. The giver's reach carries the object to the
 exchange (a delivery), the taker's reaches for it (a pick-up).
 """
 
@@ -19,11 +21,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import duckdb
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
+from pipeline import tables
 from pipeline.config import Config
 from pipeline.domain.vocabulary import PHASES
 from pipeline.errors import InputError
@@ -83,31 +87,75 @@ class HandoverRole:
 
 def read_handover(sample_dir: str | Path, config: Config
                   ) -> dict[str, tuple[dict[str, Any], pd.DataFrame]]:
-    """``trials``-like row and ``arm_frames`` of the giver and the taker (ingest reader)."""
-    from pipeline.io.recording import read_recording
-    from pipeline.kinematics.arm_frames import compute_arm_frames
+    """``trials`` row and ``arm_frames`` of the giver and the taker (the ingest stage).
+
+    Raises
+    ------
+    InputError
+        When a role's recording is missing or ingest skipped it (with its reason).
+    """
+    from pipeline.io.manifest import RecordingEntry
+    from pipeline.runner import run_stages
+    from pipeline.stages import INGEST, Recordings
 
     root = Path(sample_dir)
-    cutoff = None if config.filter.kind == "none" else config.filter.cutoff_hz
-    out = {}
     for role in ROLE_TASKS:
         if not (root / f"{role}_RHand_pose_saved.csv").is_file():
             raise InputError(str(root), f"no {role}_RHand_pose_saved.csv: not a handover sample")
-        recording = read_recording(root / role, "motive-csv", config)
-        try:
-            frames = compute_arm_frames(
-                recording.shoulder, recording.elbow, recording.wrist, recording.fingertip,
-                recording.wrist_rotation, frame_time_s=recording.frame_time_s,
-                up=up_vector(recording.up_axis), cutoff_hz=cutoff, order=config.filter.order,
-                trial_id=role)
-        except ValueError as exc:
-            raise InputError(recording.path, str(exc)) from exc
-        trial = {"trial_id": role, "participant": role, "task": ROLE_TASKS[role],
-                 "target_width_m": None, "up_axis": recording.up_axis,
-                 "fwd_x": float(recording.forward[0]), "fwd_y": float(recording.forward[1]),
-                 "fwd_z": float(recording.forward[2]), "status": "ok"}
-        out[role] = (trial, frames)
+    entries = tuple(RecordingEntry(path=role, source_format="motive-csv", participant=role,
+                                   task=task) for role, task in ROLE_TASKS.items())
+    with duckdb.connect() as con:
+        run_stages(con, config, (INGEST,), recordings=Recordings(root, entries), workers=1,
+                   progress=False)
+        trials = con.execute(f"SELECT * FROM {tables.TRIALS}").df()
+        out = {}
+        for role in ROLE_TASKS:
+            trial = {str(k): v for k, v in
+                     trials[trials["participant"].eq(role)].iloc[0].to_dict().items()}
+            if trial["status"] != "ok":
+                raise InputError(str(root / role), str(trial["error"]))
+            frames = con.execute(f"SELECT * FROM {tables.ARM_FRAMES} WHERE trial_id = ? "
+                                 "ORDER BY frame", [trial["trial_id"]]).df()
+            out[role] = (trial, frames)
     return out
+
+
+def _crop_to_reach(recordings: dict[str, tuple[dict[str, Any], pd.DataFrame]],
+                   reach_fraction: float) -> tuple[pd.DataFrame, pd.DataFrame,
+                                                   dict[str, tuple[float, float]]]:
+    """``trials`` rows, the ``arm_frames`` inside each role's reach, and the reaches (s)."""
+    trials, crops, reaches = [], [], {}
+    for role, (trial, frames) in recordings.items():
+        t = frames["t_s"].to_numpy(dtype=np.float64)
+        reaches[role] = find_reach(t, frames["p_speed_mps"].to_numpy(dtype=np.float64),
+                                   reach_fraction)
+        crops.append(frames[(t >= reaches[role][0]) & (t <= reaches[role][1])])
+        trials.append({c: trial.get(c) for c in tables.TRIALS_COLUMNS})
+    return (pd.DataFrame(trials, columns=list(tables.TRIALS_COLUMNS)),
+            pd.concat(crops, ignore_index=True), reaches)
+
+
+def _analyse_reaches(trials: pd.DataFrame, frames: pd.DataFrame, config: Config
+                     ) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    """``movements``, ``segments``, ``hamps`` of the cropped reaches, by the runner.
+
+    The reaches are the ``trials`` and ``arm_frames`` of an in-memory DuckDB (written as
+    the schema types them) on which the registry's movements, primitives and hamps stages
+    run.
+    """
+    from pipeline.runner import run_stages
+    from pipeline.stages.hamps import STAGE as HAMPS
+    from pipeline.stages.movements import STAGE as MOVEMENTS
+    from pipeline.stages.primitives import STAGE as PRIMITIVES
+    from pipeline.store import write_tables
+
+    with duckdb.connect() as con:
+        write_tables(con, {tables.TRIALS: trials, tables.ARM_FRAMES: frames})
+        run_stages(con, config, (MOVEMENTS, PRIMITIVES, HAMPS))
+        movements, segments, hamps = (con.execute(f"SELECT * FROM {name}").df()
+                                      for name in (tables.MOVEMENTS, tables.SEGMENTS,
+                                                   tables.HAMPS))
+    return movements, segments, hamps
 
 
 def compute_handover(recordings: dict[str, tuple[dict[str, Any], pd.DataFrame]],
@@ -119,30 +167,24 @@ def compute_handover(recordings: dict[str, tuple[dict[str, Any], pd.DataFrame]],
     handover the hand never comes to rest between sub-movements, and the stage's
     minimum-jerk fit corrects its window for whatever threshold fraction it starts from.
     """
-    from pipeline.stages.hamps import compute_hamps
-    from pipeline.stages.movements import compute_movements
-    from pipeline.stages.primitives import compute_primitives
-
-    movement_config = dataclasses.replace(config.movement, onset_fraction=reach_fraction)
+    run_config = dataclasses.replace(config, movement=dataclasses.replace(
+        config.movement, onset_fraction=reach_fraction))
+    trials, crops, reaches = _crop_to_reach(recordings, reach_fraction)
+    movements, segments, hamps = _analyse_reaches(trials, crops, run_config)
     out = {}
     for role, (trial, frames) in recordings.items():
-        t = frames["t_s"].to_numpy(dtype=np.float64)
-        reach = find_reach(t, frames["p_speed_mps"].to_numpy(dtype=np.float64), reach_fraction)
-        crop = frames[(t >= reach[0]) & (t <= reach[1])].reset_index(drop=True)
-        trials = pd.DataFrame([{k: trial[k] for k in ("trial_id", "participant", "task",
-                                                      "target_width_m")}])
-        movements = compute_movements(crop, trials, movement_config)
-        primitives = compute_primitives(crop, movements, config.primitives)
-        hamps = compute_hamps(primitives.segments, movements).hamps
+        trial_id = trial["trial_id"]
+        movement = movements[movements["trial_id"].eq(trial_id)]
+        scopes = hamps[hamps["trial_id"].eq(trial_id)]
         motion: ArmMotion = human_motion(trial, frames)
         rula = compute_rula(motion.s, motion.e, motion.w, motion.f, motion.o_wxyz,
                             motion.trunk)
-        rula.insert(0, "t_s", t)
+        rula.insert(0, "t_s", frames["t_s"].to_numpy(dtype=np.float64))
         out[role] = HandoverRole(
-            role=role, task=str(trial["task"]), frames=frames, reach_s=reach,
-            movement={str(k): v for k, v in movements.iloc[0].to_dict().items()},
-            segments=primitives.segments,
-            hamps={str(r["scope"]): str(r["hamp"]) for _, r in hamps.iterrows()},
+            role=role, task=str(trial["task"]), frames=frames, reach_s=reaches[role],
+            movement={str(k): v for k, v in movement.iloc[0].to_dict().items()},
+            segments=segments[segments["trial_id"].eq(trial_id)].reset_index(drop=True),
+            hamps={str(r["scope"]): str(r["hamp"]) for _, r in scopes.iterrows()},
             rula=rula, up=up_vector(str(trial["up_axis"])))
     return out
 

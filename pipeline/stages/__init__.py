@@ -1,57 +1,28 @@
 """The pipeline's stages and their order.
 
-Each stage module exposes a pure ``compute_…`` function and a thin ``run(con, config)`` that
-reads its input tables from DuckDB and writes its output tables. ``STAGES`` is the registry:
-a literal, ordered list; ``tests/test_stages.py`` checks that every table a stage reads is
-written by an earlier stage.
+Each stage module declares its ``STAGE`` (:mod:`pipeline.stages.base`): the tables and
+columns it reads, a pure ``compute`` function, the tables it writes and its config
+sections. ``REGISTRY`` is the literal, ordered list that :func:`pipeline.runner.run_stages`
+runs: ingest (stage 0, recordings in) and then the analysis stages; ``STAGES`` is the
+analysis part. ``tests/test_stages.py`` checks, from the declarations, that every table and
+column a stage reads is written by an earlier stage.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    import duckdb
-
-    from pipeline.config import Config
-
-
-@dataclass(frozen=True)
-class Stage:
-    """One pipeline stage.
-
-    Attributes
-    ----------
-    name
-        Short name, printed and recorded in ``stage_runs``.
-    reads, writes
-        Table names (constants from :mod:`pipeline.tables`).
-    config_sections
-        The config sections whose values change the stage's output (hashed with its inputs).
-    run
-        ``run(con, config) -> {table: row count}``.
-    """
-
-    name: str
-    reads: tuple[str, ...]
-    writes: tuple[str, ...]
-    config_sections: tuple[str, ...]
-    run: Callable[[duckdb.DuckDBPyConnection, Config], dict[str, int]]
-
-
-# The analysis stages in order (issue 4); ingest runs before them from files. Imported here,
-# after ``Stage`` is defined, because each stage module builds its ``STAGE`` from it.
-from pipeline.stages import (  # noqa: E402
+from pipeline.stages import (
     durations,
     fitts,
     hamps,
+    ingest,
     movements,
     mpcsi,
     posture,
     primitives,
 )
+from pipeline.stages.base import IngestStage, Input, Recordings, Stage
+
+INGEST: IngestStage = ingest.STAGE
 
 STAGES: list[Stage] = [
     movements.STAGE,
@@ -62,3 +33,7 @@ STAGES: list[Stage] = [
     fitts.STAGE,
     posture.STAGE,
 ]
+
+REGISTRY: tuple[IngestStage | Stage, ...] = (INGEST, *STAGES)
+
+__all__ = ["INGEST", "REGISTRY", "STAGES", "IngestStage", "Input", "Recordings", "Stage"]

@@ -15,7 +15,8 @@ squares fit, with a bootstrap 95 % interval (paper §4.2 reads 1.8 and 1.6 off i
 from __future__ import annotations
 
 import warnings
-from typing import TYPE_CHECKING, Any
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -24,17 +25,12 @@ from scipy import stats
 from statsmodels.regression.quantile_regression import QuantReg
 from statsmodels.tools.sm_exceptions import IterationLimitWarning
 
-from pipeline import tables
+from pipeline import schema, tables
 from pipeline.config import BandsConfig
 from pipeline.domain import laws
 from pipeline.domain.vocabulary import SCOPES
-from pipeline.stages import Stage
-from pipeline.stages.movements import write_tables
-
-if TYPE_CHECKING:
-    import duckdb
-
-    from pipeline.config import Config
+from pipeline.schema import typed
+from pipeline.stages.base import Input, Stage
 
 # scope -> (R_d column, R_Φ column) of the durations table
 SCOPE_COLUMNS: dict[str, tuple[str, str]] = {
@@ -113,7 +109,7 @@ def compute_durations(movements: pd.DataFrame, element_durations: pd.DataFrame) 
     out.loc[no_range, "status"] = "no_r_d"
     out.loc[no_range, "reason"] = "Φ_M, P_M or ΔP is zero: R_d (eq. 7) is undefined"
     out = out.loc[:, list(tables.DURATIONS_COLUMNS)].reset_index(drop=True)
-    return typed(out, strings=("trial_id", "participant", "task", "status", "reason"))
+    return typed(out, schema.DURATIONS)
 
 
 def _hinge_basis(x: NDArray[np.float64], knots: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -308,40 +304,32 @@ def compute_r_phi_bands(durations: pd.DataFrame, config: BandsConfig
     bands = (pd.concat(band_rows, ignore_index=True) if band_rows
              else pd.DataFrame(columns=list(tables.R_PHI_BANDS_COLUMNS)))
     saturation = pd.DataFrame(sat_rows, columns=list(tables.R_PHI_SATURATION_COLUMNS))
-    return (typed(bands.loc[:, list(tables.R_PHI_BANDS_COLUMNS)], strings=("task", "scope"),
-                  integers=("knot",)),
-            typed(saturation, strings=("task", "scope", "status", "reason"),
-                  integers=("n", "n_outliers")))
+    return (typed(bands.loc[:, list(tables.R_PHI_BANDS_COLUMNS)], schema.R_PHI_BANDS),
+            typed(saturation, schema.R_PHI_SATURATION))
 
 
-def typed(frame: pd.DataFrame, strings: tuple[str, ...] = (), integers: tuple[str, ...] = ()
-          ) -> pd.DataFrame:
-    """Give every column a definite dtype: listed strings and nullable integers, else float.
-
-    DuckDB types an all-NULL object column as ``"NULL"``; typed columns keep the table's
-    schema stable even when a column is empty or entirely NULL (NaN is stored as NULL).
-    """
-    out = frame.copy()
-    for c in out.columns:
-        dtype: str = "string" if c in strings else "Int64" if c in integers else "float64"
-        out[c] = out[c].astype(dtype)  # type: ignore[call-overload]
-    return out
+#: movements columns this stage reads
+MOVEMENT_COLUMNS = ("trial_id", "participant", "task", "status", "reason", "T_s", "T1_s",
+                    "T2_s", "delta_phi_rad", "delta_phi1_rad", "delta_phi2_rad", "delta_p_m",
+                    "delta_p1_m", "delta_p2_m")
+#: element_durations columns this stage reads
+ELEMENT_COLUMNS = ("trial_id", "T_phi_s", "T_p_s", "T_o_s", "T_phi1_s", "T_phi2_s")
 
 
-def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
-    """Read ``movements`` and ``element_durations``; write the three duration tables."""
-    movements = con.execute(f"SELECT * FROM {tables.MOVEMENTS}").df()
-    elements = con.execute(f"SELECT * FROM {tables.ELEMENT_DURATIONS}").df()
-    durations = compute_durations(movements, elements)
-    bands, saturation = compute_r_phi_bands(durations, config.bands)
-    return write_tables(con, {tables.DURATIONS: durations, tables.R_PHI_BANDS: bands,
-                              tables.R_PHI_SATURATION: saturation})
+def compute(inputs: Mapping[str, pd.DataFrame], config: BandsConfig
+            ) -> dict[str, pd.DataFrame]:
+    """``durations`` (:func:`compute_durations`), its bands and saturation."""
+    durations = compute_durations(inputs[tables.MOVEMENTS], inputs[tables.ELEMENT_DURATIONS])
+    bands, saturation = compute_r_phi_bands(durations, config)
+    return {tables.DURATIONS: durations, tables.R_PHI_BANDS: bands,
+            tables.R_PHI_SATURATION: saturation}
 
 
 STAGE: Stage = Stage(
     name="durations",
-    reads=(tables.MOVEMENTS, tables.ELEMENT_DURATIONS),
-    writes=(tables.DURATIONS, tables.R_PHI_BANDS, tables.R_PHI_SATURATION),
+    inputs=(Input(tables.MOVEMENTS, MOVEMENT_COLUMNS, order_by=("trial_id",)),
+            Input(tables.ELEMENT_DURATIONS, ELEMENT_COLUMNS, order_by=("trial_id",))),
+    outputs=(tables.DURATIONS, tables.R_PHI_BANDS, tables.R_PHI_SATURATION),
     config_sections=("bands",),
-    run=run,
+    compute=compute,
 )

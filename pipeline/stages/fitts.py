@@ -8,23 +8,18 @@ where the manifest leaves it empty).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import pandas as pd
 import statsmodels.api as sm
 
-from pipeline import tables
+from pipeline import schema, tables
 from pipeline.config import FittsConfig
 from pipeline.domain.laws import index_of_difficulty
-from pipeline.stages import Stage
-from pipeline.stages.durations import typed
-from pipeline.stages.movements import write_tables
-
-if TYPE_CHECKING:
-    import duckdb
-
-    from pipeline.config import Config
+from pipeline.schema import typed
+from pipeline.stages.base import Input, Stage
 
 
 def compute_fitts(movements: pd.DataFrame, config: FittsConfig) -> pd.DataFrame:
@@ -70,19 +65,20 @@ def compute_fitts(movements: pd.DataFrame, config: FittsConfig) -> pd.DataFrame:
                            "b": fit.params[1], "a_lo": a_lo, "a_hi": a_hi, "b_lo": b_lo,
                            "b_hi": b_hi, "r2": fit.rsquared})
     out = pd.DataFrame(rows, columns=list(tables.FITTS_COLUMNS))
-    return typed(out, strings=("task", "status", "reason"), integers=("n",))
+    return typed(out, schema.FITTS)
 
 
-def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
-    """Read ``movements``; write ``fitts``."""
-    movements = con.execute(f"SELECT * FROM {tables.MOVEMENTS}").df()
-    return write_tables(con, {tables.FITTS: compute_fitts(movements, config.fitts)})
+def compute(inputs: Mapping[str, pd.DataFrame], config: FittsConfig
+            ) -> dict[str, pd.DataFrame]:
+    """``fitts`` (:func:`compute_fitts`)."""
+    return {tables.FITTS: compute_fitts(inputs[tables.MOVEMENTS], config)}
 
 
 STAGE: Stage = Stage(
     name="fitts",
-    reads=(tables.MOVEMENTS,),
-    writes=(tables.FITTS,),
+    inputs=(Input(tables.MOVEMENTS, ("trial_id", "task", "status", "T_s", "A_m",
+                                     "target_width_m"), order_by=("trial_id",)),),
+    outputs=(tables.FITTS,),
     config_sections=("fitts",),
-    run=run,
+    compute=compute,
 )

@@ -11,7 +11,8 @@ whole, 26/23 and 16/21 by phase). Trials with no task (no manifest) are not coun
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, NamedTuple
+from collections.abc import Mapping
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -19,23 +20,7 @@ import pandas as pd
 from pipeline import tables
 from pipeline.domain.patterns import format_hamp
 from pipeline.domain.vocabulary import SCOPES
-from pipeline.stages import Stage
-from pipeline.stages.movements import write_tables
-
-if TYPE_CHECKING:
-    import duckdb
-
-    from pipeline.config import Config
-
-#: DuckDB column types of the two tables
-TYPES: dict[str, dict[str, str]] = {
-    tables.HAMPS: {"trial_id": "VARCHAR", "participant": "VARCHAR", "task": "VARCHAR",
-                   "scope": "VARCHAR", "hamp": "VARCHAR", "n_primitives": "INTEGER",
-                   "durations_s": "DOUBLE[]", "duration_s": "DOUBLE"},
-    tables.HAMP_FREQUENCIES: {"task": "VARCHAR", "scope": "VARCHAR", "hamp": "VARCHAR",
-                              "count": "INTEGER", "frequency": "DOUBLE", "rank": "INTEGER",
-                              "n_distinct": "INTEGER", "n_trials": "INTEGER"},
-}
+from pipeline.stages.base import Input, Stage
 
 
 class Hamps(NamedTuple):
@@ -111,21 +96,21 @@ def compute_hamps(segments: pd.DataFrame, movements: pd.DataFrame) -> Hamps:
     return Hamps(h, hamp_frequencies(h))
 
 
-def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
-    """Read ``segments`` and ``movements``; write ``hamps`` and ``hamp_frequencies``."""
-    segments = con.execute(
-        f"SELECT trial_id, scope, seq, primitive, duration_s FROM {tables.SEGMENTS}").df()
-    movements = con.execute(
-        f"SELECT trial_id, participant, task FROM {tables.MOVEMENTS} WHERE status = 'ok'").df()
-    result = compute_hamps(segments, movements)
-    return write_tables(con, {tables.HAMPS: result.hamps,
-                              tables.HAMP_FREQUENCIES: result.hamp_frequencies}, TYPES)
+def compute(inputs: Mapping[str, pd.DataFrame]) -> dict[str, pd.DataFrame]:
+    """``hamps`` and ``hamp_frequencies`` of the ok movements (:func:`compute_hamps`)."""
+    movements = inputs[tables.MOVEMENTS]
+    ok = movements[movements["status"].eq("ok")].drop(columns="status")
+    result = compute_hamps(inputs[tables.SEGMENTS], ok.reset_index(drop=True))
+    return {tables.HAMPS: result.hamps, tables.HAMP_FREQUENCIES: result.hamp_frequencies}
 
 
 STAGE: Stage = Stage(
     name="hamps",
-    reads=(tables.SEGMENTS, tables.MOVEMENTS),
-    writes=(tables.HAMPS, tables.HAMP_FREQUENCIES),
+    inputs=(Input(tables.SEGMENTS, ("trial_id", "scope", "seq", "primitive", "duration_s"),
+                  order_by=("trial_id", "scope", "seq")),
+            Input(tables.MOVEMENTS, ("trial_id", "participant", "task", "status"),
+                  order_by=("trial_id",))),
+    outputs=(tables.HAMPS, tables.HAMP_FREQUENCIES),
     config_sections=(),
-    run=run,
+    compute=compute,
 )

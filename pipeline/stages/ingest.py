@@ -9,7 +9,9 @@ values (O, Φ of paper eq. 1, the speeds after a zero-lag low-pass), and
 new ones; several trials per commit, see ``WRITE_BATCH_FRAMES``), so a crash followed by a
 rerun leaves the same tables. :func:`run_ingest` reads the changed recordings in a process
 pool with a progress bar. A trial is unchanged when its ``ingest_hash`` (file bytes +
-manifest row + ingest-relevant config) is the same.
+manifest row + ingest-relevant config) is the same. :data:`STAGE` is stage 0 of the
+registry: :func:`ingest_recordings` on the run's :class:`~pipeline.stages.base.Recordings`
+(a dataset root, or given entries under a root).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from pipeline.io.profiles import PROFILES
 from pipeline.io.recording import ArmRecording, read_recording
 from pipeline.kinematics.arm_frames import arm_frame_columns
 from pipeline.kinematics.swivel import up_vector
+from pipeline.stages.base import IngestStage, Recordings
 from pipeline.store import (
     WRITE_SETTINGS,
     TrialFrames,
@@ -50,7 +53,7 @@ from pipeline.store import (
     trial_status,
     write_trials,
 )
-from pipeline.tables import TRIALS_COLUMNS
+from pipeline.tables import ARM_FRAMES, TRIALS, TRIALS_COLUMNS
 
 # Whole trials are committed together in batches of at most this many frames / trials: each
 # DuckDB commit syncs its log (tens of ms), which would dominate many short trials; the
@@ -235,6 +238,88 @@ def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Conf
                workers: int | None = None, progress: bool = True) -> IngestSummary:
     """Ingest every recording of ``raw_dir`` into ``trials`` and ``arm_frames``.
 
+    :func:`ingest_recordings` of ``Recordings(raw_dir)``: the root's manifest, or without
+    one every recording found below it.
+    """
+    return ingest_recordings(Recordings(Path(raw_dir)), con, config, workers=workers,
+                             progress=progress)
+
+
+def _entries(recordings: Recordings) -> tuple[list[RecordingEntry], bool]:
+    """The recordings to ingest and whether a manifest (or the caller) named them."""
+    root = Path(recordings.root)
+    if recordings.entries is None:
+        return discover_recordings(root)
+    if not root.is_dir():
+        raise InputError(str(root), "dataset root is not a folder")
+    return list(recordings.entries), True
+
+
+def _tasks(root: Path, entries: list[RecordingEntry], known: dict[str, str], config: Config
+           ) -> list[_Task]:
+    """One task per recording, with the salt of its ``ingest_hash`` and its stored hash."""
+    settings = _ingest_config_json(config)
+    tasks: list[_Task] = []
+    for entry in entries:
+        meta = json.dumps([entry.path, entry.source_format, entry.participant, entry.task,
+                           entry.start_id, entry.target_id, entry.repetition,
+                           entry.target_width_m, entry.error])
+        trial_id = trial_id_of(entry.path)
+        tasks.append(_Task(entry=entry, absolute=str(root / entry.path), trial_id=trial_id,
+                           hash_salt=f"{meta}|{settings}|{__version__}",
+                           known_hash=known.get(trial_id)))
+    return tasks
+
+
+class _Batch:
+    """Whole trials waiting for one commit (at most ``WRITE_BATCH_*`` frames / trials)."""
+
+    def __init__(self, con: duckdb.DuckDBPyConnection, known: dict[str, str]) -> None:
+        self.con, self.known = con, known
+        self.rows: list[dict[str, Any]] = []
+        self.frames: list[TrialFrames] = []
+        self.n_frames = 0
+
+    def add(self, row: dict[str, Any], frames: TrialFrames | None) -> None:
+        """Queue a trial; commit the batch when it is full."""
+        self.rows.append(row)
+        if frames is not None:
+            self.frames.append(frames)
+            self.n_frames += frames.n_frames
+        if self.n_frames >= WRITE_BATCH_FRAMES or len(self.rows) >= WRITE_BATCH_TRIALS:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the queued trials in one transaction (replacing their old rows)."""
+        if self.rows:
+            replace = [r["trial_id"] for r in self.rows if r["trial_id"] in self.known]
+            write_trials(self.con, self.rows, self.frames, replace)
+        self.rows, self.frames, self.n_frames = [], [], 0
+
+
+def _count(summary: IngestSummary, con: duckdb.DuckDBPyConnection, outcome: _Outcome) -> None:
+    """Add one outcome to the summary (an unchanged trial's stored status for skips)."""
+    row = outcome.row
+    if row is None:
+        summary.n_unchanged += 1
+        status = trial_status(con, outcome.trial_id)
+        if status is not None and status[0] == "skipped":
+            summary.skipped.append((outcome.path, f"{status[1]} (unchanged)"))
+    elif row["status"] == "ok":
+        summary.n_read += 1
+        summary.n_frames += int(row["n_frames"])
+    else:
+        summary.n_skipped += 1
+        summary.skipped.append((row["path"], row["error"]))
+
+
+def ingest_recordings(recordings: Recordings, con: duckdb.DuckDBPyConnection, config: Config,
+                      *, workers: int | None = None, progress: bool = True) -> IngestSummary:
+    """Ingest the recordings into ``trials`` and ``arm_frames``; stage 0's function.
+
+    ``recordings.entries`` None: the root's ``manifest.csv`` (without one, every recording
+    below the root, participant and task unknown); else exactly those entries.
+
     Every file is read once: its sha256 (with the manifest row and the ingest-relevant
     config, the ``ingest_hash``) decides whether the trial is unchanged, and a changed or new
     one is parsed from the same bytes (in a process pool of ``workers``, default ``[ingest]
@@ -256,64 +341,26 @@ def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Conf
     if config.ingest.profile != "auto" and config.ingest.profile not in PROFILES:
         raise ConfigError(f"[ingest] profile: unknown {config.ingest.profile!r} "
                           f"(known: auto, {', '.join(PROFILES)})")
-    root = Path(raw_dir)
-    entries, has_manifest = discover_recordings(root)
+    root = Path(recordings.root)
+    entries, has_manifest = _entries(recordings)
     create_tables(con)
     known = ingest_hashes(con)
     summary = IngestSummary()
     if not has_manifest:
         summary.notes.append(f"no manifest.csv in {root}: {len(entries)} recordings found, "
                              "participant and task unknown")
-    settings = _ingest_config_json(config)
-    tasks: list[_Task] = []
-    for entry in entries:
-        meta = json.dumps([entry.path, entry.source_format, entry.participant, entry.task,
-                           entry.start_id, entry.target_id, entry.repetition,
-                           entry.target_width_m, entry.error])
-        trial_id = trial_id_of(entry.path)
-        tasks.append(_Task(entry=entry, absolute=str(root / entry.path), trial_id=trial_id,
-                           hash_salt=f"{meta}|{settings}|{__version__}",
-                           known_hash=known.get(trial_id)))
-    n_workers = config.ingest.workers if workers is None else workers
-    n_workers = n_workers or (os.cpu_count() or 1)
+    tasks = _tasks(root, entries, known, config)
+    n_workers = (config.ingest.workers if workers is None else workers) or (os.cpu_count() or 1)
     bar = tqdm(total=len(tasks), desc="ingest", unit="file", disable=not progress,
                file=sys.stderr)
-    pending_rows: list[dict[str, Any]] = []
-    pending_frames: list[TrialFrames] = []
-    n_pending = 0
-
-    def flush() -> None:
-        nonlocal n_pending
-        if pending_rows:
-            replace = [r["trial_id"] for r in pending_rows if r["trial_id"] in known]
-            write_trials(con, pending_rows, pending_frames, replace)
-        pending_rows.clear()
-        pending_frames.clear()
-        n_pending = 0
-
+    batch = _Batch(con, known)
     with duckdb_settings(con, WRITE_SETTINGS):
         for outcome in _results(tasks, config, n_workers):
             bar.update(1)
-            row = outcome.row
-            if row is None:
-                summary.n_unchanged += 1
-                status = trial_status(con, outcome.trial_id)
-                if status is not None and status[0] == "skipped":
-                    summary.skipped.append((outcome.path, f"{status[1]} (unchanged)"))
-                continue
-            pending_rows.append(row)
-            if outcome.frames is not None:
-                pending_frames.append(outcome.frames)
-                n_pending += outcome.frames.n_frames
-            if n_pending >= WRITE_BATCH_FRAMES or len(pending_rows) >= WRITE_BATCH_TRIALS:
-                flush()
-            if row["status"] == "ok":
-                summary.n_read += 1
-                summary.n_frames += int(row["n_frames"])
-            else:
-                summary.n_skipped += 1
-                summary.skipped.append((row["path"], row["error"]))
-        flush()
+            if outcome.row is not None:
+                batch.add(outcome.row, outcome.frames)
+            _count(summary, con, outcome)
+        batch.flush()
         bar.close()
         current = {t.trial_id for t in tasks}
         stale = [t for t in known if t not in current]
@@ -325,6 +372,14 @@ def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Conf
               "raw_dir": str(root), "pipeline_version": __version__}
     store_run_config(con, config, ingest=json.dumps(record, sort_keys=True))
     return summary
+
+
+STAGE: IngestStage = IngestStage(
+    name="ingest",
+    outputs=(TRIALS, ARM_FRAMES),
+    config_sections=("ingest", "filter"),
+    ingest=ingest_recordings,
+)
 
 
 def cli_main(args: Any) -> int:

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -34,23 +33,15 @@ from scipy.signal import savgol_coeffs
 from pipeline import tables
 from pipeline.config import MovementConfig
 from pipeline.domain.profiles import MINIMUM_JERK, minimum_jerk_cut_fraction, unit_speed_shape
-from pipeline.stages import Stage
-
-if TYPE_CHECKING:
-    import duckdb
-
-    from pipeline.config import Config
+from pipeline.stages.base import Input, Stage
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
 #: arm_frames columns this stage reads
 FRAME_COLUMNS = ("trial_id", "frame", "t_s", "f_x", "f_y", "f_z", "phi_rad", "p_speed_mps")
-
-#: DuckDB column types of ``movements`` (every other column is DOUBLE)
-TYPES: dict[str, str] = {c: "DOUBLE" for c in tables.MOVEMENTS_COLUMNS} | {
-    c: "VARCHAR" for c in ("trial_id", "participant", "task", "status", "reason",
-                           "window_method")}
+#: trials columns this stage reads
+TRIAL_COLUMNS = ("trial_id", "participant", "task", "target_width_m", "status")
 
 
 # --- grouped-array helpers shared by the analysis stages ----------------------------------
@@ -306,61 +297,21 @@ def compute_movements(frames: pd.DataFrame, trials: pd.DataFrame,
     return out[list(tables.MOVEMENTS_COLUMNS)]
 
 
-# --- DuckDB I/O -----------------------------------------------------------------------
+# --- the stage ------------------------------------------------------------------------
 
-def read_ok_trials(con: duckdb.DuckDBPyConnection) -> pd.DataFrame:
-    """The ``trials`` rows with status 'ok' (trial_id, participant, task, target_width_m)."""
-    return con.execute(
-        f"SELECT trial_id, participant, task, target_width_m FROM {tables.TRIALS} "
-        "WHERE status = 'ok' ORDER BY trial_id").df()
-
-
-def read_arm_frames(con: duckdb.DuckDBPyConnection, columns: tuple[str, ...]) -> pd.DataFrame:
-    """``arm_frames`` columns of the trials with status 'ok', ordered by trial and frame."""
-    select = ", ".join(f"a.{c}" for c in columns)
-    return con.execute(
-        f"SELECT {select} FROM {tables.ARM_FRAMES} a JOIN {tables.TRIALS} t "
-        "USING (trial_id) WHERE t.status = 'ok' ORDER BY a.trial_id, a.frame").df()
-
-
-def write_tables(con: duckdb.DuckDBPyConnection, frames: dict[str, pd.DataFrame],
-                 types: Mapping[str, Mapping[str, str]] | None = None) -> dict[str, int]:
-    """Replace each table with its frame inside one transaction; returns row counts.
-
-    ``types`` optionally gives a table's DuckDB column types (``{"seq": "INTEGER", ...}``), so
-    the schema is the same whether or not the frame has rows.
-    """
-    con.execute("BEGIN TRANSACTION")
-    try:
-        for name, frame in frames.items():
-            con.register("_stage_frame", frame)
-            schema = (types or {}).get(name)
-            if schema is None:
-                con.execute(f"CREATE OR REPLACE TABLE {name} AS SELECT * FROM _stage_frame")
-            else:
-                columns = ", ".join(f'"{c}" {schema[c]}' for c in frame.columns)
-                con.execute(f"CREATE OR REPLACE TABLE {name} ({columns})")
-                con.execute(f"INSERT INTO {name} SELECT * FROM _stage_frame")
-            con.unregister("_stage_frame")
-        con.execute("COMMIT")
-    except Exception:
-        con.execute("ROLLBACK")
-        raise
-    return {name: len(frame) for name, frame in frames.items()}
-
-
-def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
-    """Read ``arm_frames`` and ``trials``, write ``movements``."""
-    trials = read_ok_trials(con)
-    frames = read_arm_frames(con, FRAME_COLUMNS)
-    movements = compute_movements(frames, trials, config.movement)
-    return write_tables(con, {tables.MOVEMENTS: movements}, {tables.MOVEMENTS: TYPES})
+def compute(inputs: Mapping[str, pd.DataFrame], config: MovementConfig
+            ) -> dict[str, pd.DataFrame]:
+    """``movements`` of the ok trials (:func:`compute_movements`)."""
+    trials = inputs[tables.TRIALS]
+    ok = trials[trials["status"].eq("ok")].drop(columns="status").reset_index(drop=True)
+    return {tables.MOVEMENTS: compute_movements(inputs[tables.ARM_FRAMES], ok, config)}
 
 
 STAGE: Stage = Stage(
     name="movements",
-    reads=(tables.TRIALS, tables.ARM_FRAMES),
-    writes=(tables.MOVEMENTS,),
+    inputs=(Input(tables.TRIALS, TRIAL_COLUMNS, order_by=("trial_id",)),
+            Input(tables.ARM_FRAMES, FRAME_COLUMNS, order_by=("trial_id", "frame"))),
+    outputs=(tables.MOVEMENTS,),
     config_sections=("movement",),
-    run=run,
+    compute=compute,
 )

@@ -21,8 +21,8 @@ number of distinct HAMPs and not with the number of trials.
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Sequence
-from typing import TYPE_CHECKING, NamedTuple
+from collections.abc import Mapping, Sequence
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -34,26 +34,9 @@ from pipeline import tables
 from pipeline.config import MpcsiConfig
 from pipeline.domain.patterns import connection_types, parse_hamp
 from pipeline.domain.vocabulary import SCOPES
-from pipeline.stages import Stage
-from pipeline.stages.movements import write_tables
-
-if TYPE_CHECKING:
-    import duckdb
-
-    from pipeline.config import Config
+from pipeline.stages.base import Input, Stage
 
 FloatArray = NDArray[np.float64]
-
-#: DuckDB column types of the three tables
-TYPES: dict[str, dict[str, str]] = {
-    tables.CONNECTION_FREQUENCIES: {"task": "VARCHAR", "scope": "VARCHAR",
-                                    "connection": "VARCHAR", "frequency": "DOUBLE"},
-    tables.MPCSI_MATRIX: {"task": "VARCHAR", "phase": "VARCHAR", "target": "VARCHAR",
-                          "original": "VARCHAR", "value": "DOUBLE"},
-    tables.MPCSI_MEANS: {"task": "VARCHAR", "phase": "VARCHAR", "hamp": "VARCHAR",
-                         "frequency": "DOUBLE", "mean_mpcsi": "DOUBLE",
-                         "similarity_mean": "DOUBLE", "selected": "BOOLEAN"},
-}
 
 
 class Mpcsi(NamedTuple):
@@ -192,22 +175,20 @@ def compute_mpcsi(frequencies: pd.DataFrame, config: MpcsiConfig) -> Mpcsi:
                  concat(means, tables.MPCSI_MEANS_COLUMNS))
 
 
-def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
-    """Read ``hamp_frequencies``; write the connection, matrix and means tables."""
-    frequencies = con.execute(
-        f"SELECT task, scope, hamp, frequency FROM {tables.HAMP_FREQUENCIES}").df()
-    result = compute_mpcsi(frequencies, config.mpcsi)
-    return write_tables(con, {
-        tables.CONNECTION_FREQUENCIES: result.connection_frequencies,
-        tables.MPCSI_MATRIX: result.mpcsi_matrix,
-        tables.MPCSI_MEANS: result.mpcsi_means,
-    }, TYPES)
+def compute(inputs: Mapping[str, pd.DataFrame], config: MpcsiConfig
+            ) -> dict[str, pd.DataFrame]:
+    """The connection, matrix and means tables (:func:`compute_mpcsi`)."""
+    result = compute_mpcsi(inputs[tables.HAMP_FREQUENCIES], config)
+    return {tables.CONNECTION_FREQUENCIES: result.connection_frequencies,
+            tables.MPCSI_MATRIX: result.mpcsi_matrix,
+            tables.MPCSI_MEANS: result.mpcsi_means}
 
 
 STAGE: Stage = Stage(
     name="mpcsi",
-    reads=(tables.HAMP_FREQUENCIES,),
-    writes=(tables.CONNECTION_FREQUENCIES, tables.MPCSI_MATRIX, tables.MPCSI_MEANS),
+    inputs=(Input(tables.HAMP_FREQUENCIES, ("task", "scope", "hamp", "frequency"),
+                  order_by=("task", "scope", "hamp")),),
+    outputs=(tables.CONNECTION_FREQUENCIES, tables.MPCSI_MATRIX, tables.MPCSI_MEANS),
     config_sections=("mpcsi",),
-    run=run,
+    compute=compute,
 )

@@ -16,49 +16,76 @@ shoulder–wrist line is within ``[posture] min_sw_tilt_deg`` of vertical are le
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from pipeline import tables
+from pipeline import schema, tables
 from pipeline.config import PostureConfig
 from pipeline.domain.angles import wrap_angle
 from pipeline.kinematics.swivel import swivel_angle, up_vector
-from pipeline.stages import Stage
-from pipeline.stages.durations import typed
-from pipeline.stages.movements import write_tables
-
-if TYPE_CHECKING:
-    import duckdb
-
-    from pipeline.config import Config
+from pipeline.schema import typed
+from pipeline.stages.base import Input, Stage
 
 TERMS: tuple[str, ...] = ("intercept", "forward", "left", "up")
 FORM = "phi_rad = intercept + forward*x_f + left*x_l + up*x_u; x = (W - S)/arm_length_m"
 INPUTS: tuple[str, ...] = ("x_f", "x_l", "x_u")
 
-# start and end posture of every ok movement (the frame at or just before t0 and t0 + T,
-# times clamped to the recording), with the trial's body axes
-_POSTURES_SQL = f"""
-WITH span AS (
-    SELECT trial_id, min(t_s) AS t_first, max(t_s) AS t_last
-    FROM {tables.ARM_FRAMES} GROUP BY trial_id
-), poses AS (
-    SELECT m.trial_id, m.task, p.pose, least(greatest(p.t, s.t_first), s.t_last) AS t
-    FROM {tables.MOVEMENTS} m
-    JOIN span s USING (trial_id)
-    CROSS JOIN LATERAL (VALUES ('start', m.t0_s), ('end', m.t0_s + m.T_s)) p(pose, t)
-    WHERE m.status = 'ok'
-)
-SELECT p.trial_id, p.task, p.pose, a.t_s, tr.up_axis, tr.fwd_x, tr.fwd_y, tr.fwd_z,
-       a.s_x, a.s_y, a.s_z, a.e_x, a.e_y, a.e_z, a.w_x, a.w_y, a.w_z
-FROM poses p
-JOIN {tables.TRIALS} tr USING (trial_id)
-ASOF JOIN {tables.ARM_FRAMES} a ON p.trial_id = a.trial_id AND a.t_s <= p.t + 1e-6
-ORDER BY p.trial_id, p.pose DESC
-"""
+_JOINTS = ("s_x", "s_y", "s_z", "e_x", "e_y", "e_z", "w_x", "w_y", "w_z")
+_BODY = ("up_axis", "fwd_x", "fwd_y", "fwd_z")
+#: a posture's time may pass its frame's by this much (s): the frame at or just before it
+_AT_OR_BEFORE_S = 1e-6
+
+
+def static_postures(movements: pd.DataFrame, trials: pd.DataFrame, frames: pd.DataFrame
+                    ) -> pd.DataFrame:
+    """The start and end posture of every ok movement, with the trial's body axes.
+
+    Parameters
+    ----------
+    movements
+        ``trial_id, task, status, t0_s, T_s`` (s).
+    trials
+        ``trial_id, up_axis, fwd_x, fwd_y, fwd_z``.
+    frames
+        ``arm_frames``: ``trial_id, t_s`` and the joints ``s_x .. w_z`` (m).
+
+    Returns
+    -------
+    DataFrame
+        ``trial_id, task, pose, t_s, up_axis, fwd_x..fwd_z, s_x..w_z``, two rows per ok
+        movement with frames (``pose`` 'start' at t0, then 'end' at t0 + T), by trial id. A
+        pose's frame is the last one at or before its time (the time clamped to the
+        recording; ``_AT_OR_BEFORE_S`` absorbs rounding), ``t_s`` that frame's time.
+    """
+    columns = ["trial_id", "task", "pose", "t_s", *_BODY, *_JOINTS]
+    ok = movements[movements["status"].eq("ok") & movements["trial_id"].isin(frames["trial_id"])]
+    if ok.empty:
+        return pd.DataFrame({c: pd.Series(dtype=np.float64 if c in ("t_s", *_JOINTS, *_BODY[1:])
+                                          else object) for c in columns})
+    t0 = ok["t0_s"].to_numpy(np.float64)
+    poses = pd.DataFrame({
+        "trial_id": ok["trial_id"].repeat(2).to_numpy(),  # same dtype as the frames' ids
+        "task": ok["task"].repeat(2).to_numpy(),
+        "pose": np.tile(np.array(["start", "end"], dtype=object), len(ok)),
+        "t": np.column_stack([t0, t0 + ok["T_s"].to_numpy(np.float64)]).ravel(),
+    })
+    span = frames.groupby("trial_id", sort=False)["t_s"].agg(["min", "max"])
+    first = span["min"].reindex(poses["trial_id"]).to_numpy(np.float64)
+    last = span["max"].reindex(poses["trial_id"]).to_numpy(np.float64)
+    poses = poses.assign(t=np.minimum(np.maximum(poses["t"].to_numpy(np.float64), first), last))
+    poses = poses.merge(trials[["trial_id", *_BODY]], on="trial_id", how="inner")
+    poses["t_key"] = poses["t"] + _AT_OR_BEFORE_S
+    joined = pd.merge_asof(
+        poses.sort_values("t_key", kind="stable"),
+        frames[["trial_id", "t_s", *_JOINTS]].sort_values("t_s", kind="stable"),
+        left_on="t_key", right_on="t_s", by="trial_id", direction="backward")
+    joined = joined.dropna(subset=["t_s"])
+    joined = joined.sort_values(["trial_id", "pose"], ascending=[True, False], kind="stable")
+    return joined[columns].reset_index(drop=True)
 
 
 def posture_features(postures: pd.DataFrame) -> tuple[NDArray[np.float64], NDArray[np.float64],
@@ -147,8 +174,8 @@ def compute_swivel_model(postures: pd.DataFrame, config: PostureConfig
     Parameters
     ----------
     postures
-        Static postures (see ``_POSTURES_SQL``): ``trial_id, task, up_axis, fwd_x..fwd_z,
-        s_x..w_z``.
+        Static postures (:func:`static_postures`): ``trial_id, task, up_axis,
+        fwd_x..fwd_z, s_x..w_z``.
     config
         The ``[posture]`` section.
 
@@ -186,21 +213,26 @@ def compute_swivel_model(postures: pd.DataFrame, config: PostureConfig
         fit_rows.append(base | fit | {"status": "ok", "reason": None})
     terms = pd.DataFrame(term_rows, columns=list(tables.SWIVEL_MODEL_COLUMNS))
     fits = pd.DataFrame(fit_rows, columns=list(tables.SWIVEL_MODEL_FIT_COLUMNS))
-    return (typed(terms, strings=("task", "term")),
-            typed(fits, strings=("task", "status", "reason"), integers=("n", "n_heldout")))
+    return typed(terms, schema.SWIVEL_MODEL), typed(fits, schema.SWIVEL_MODEL_FIT)
 
 
-def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
-    """Read the static postures of ok movements; write ``swivel_model`` and its fit."""
-    postures = con.execute(_POSTURES_SQL).df()
-    terms, fits = compute_swivel_model(postures, config.posture)
-    return write_tables(con, {tables.SWIVEL_MODEL: terms, tables.SWIVEL_MODEL_FIT: fits})
+def compute(inputs: Mapping[str, pd.DataFrame], config: PostureConfig
+            ) -> dict[str, pd.DataFrame]:
+    """``swivel_model`` and its fit from the static postures of the ok movements."""
+    postures = static_postures(inputs[tables.MOVEMENTS], inputs[tables.TRIALS],
+                               inputs[tables.ARM_FRAMES])
+    terms, fits = compute_swivel_model(postures, config)
+    return {tables.SWIVEL_MODEL: terms, tables.SWIVEL_MODEL_FIT: fits}
 
 
 STAGE: Stage = Stage(
     name="posture",
-    reads=(tables.MOVEMENTS, tables.ARM_FRAMES, tables.TRIALS),
-    writes=(tables.SWIVEL_MODEL, tables.SWIVEL_MODEL_FIT),
+    inputs=(Input(tables.MOVEMENTS, ("trial_id", "task", "status", "t0_s", "T_s"),
+                  order_by=("trial_id",)),
+            Input(tables.ARM_FRAMES, ("trial_id", "t_s", *_JOINTS),
+                  order_by=("trial_id", "frame")),
+            Input(tables.TRIALS, ("trial_id", *_BODY), order_by=("trial_id",))),
+    outputs=(tables.SWIVEL_MODEL, tables.SWIVEL_MODEL_FIT),
     config_sections=("posture",),
-    run=run,
+    compute=compute,
 )

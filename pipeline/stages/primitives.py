@@ -25,8 +25,8 @@ one segment.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import TYPE_CHECKING, NamedTuple
+from collections.abc import Callable, Mapping
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -41,19 +41,8 @@ from pipeline.domain.profiles import (
     minimum_jerk_cut_fraction,
 )
 from pipeline.domain.vocabulary import ACTIVITY_WEIGHTS, PRIMITIVE_TYPES, SCOPES
-from pipeline.stages import Stage
-from pipeline.stages.movements import (
-    fit_speed_profile,
-    group_starts,
-    read_arm_frames,
-    stacked_time,
-    write_tables,
-)
-
-if TYPE_CHECKING:
-    import duckdb
-
-    from pipeline.config import Config
+from pipeline.stages.base import Input, Stage
+from pipeline.stages.movements import fit_speed_profile, group_starts, stacked_time
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -61,18 +50,8 @@ IntArray = NDArray[np.intp]
 #: arm_frames columns this stage reads
 FRAME_COLUMNS = ("trial_id", "frame", "t_s", "phi_speed_radps", "p_speed_mps", "o_speed_radps")
 
-#: DuckDB column types of the three tables
-TYPES: dict[str, dict[str, str]] = {
-    tables.FRAME_PRIMITIVES: {"trial_id": "VARCHAR", "frame": "INTEGER", "t_s": "DOUBLE",
-                              "phase": "TINYINT", "phi_active": "BOOLEAN",
-                              "p_active": "BOOLEAN", "o_active": "BOOLEAN",
-                              "primitive": "VARCHAR"},
-    tables.SEGMENTS: {"trial_id": "VARCHAR", "scope": "VARCHAR", "seq": "INTEGER",
-                      "primitive": "VARCHAR", "t_start_s": "DOUBLE", "t_end_s": "DOUBLE",
-                      "duration_s": "DOUBLE"},
-    tables.ELEMENT_DURATIONS: {c: "VARCHAR" if c == "trial_id" else "DOUBLE"
-                               for c in tables.ELEMENT_DURATIONS_COLUMNS},
-}
+#: movements columns this stage reads
+MOVEMENT_COLUMNS = ("trial_id", "status", "t0_s", "T_s", "t_peak_s")
 _MAX_CUT_K = 0.5  # threshold/peak above this is not widened further (x_k = 1/4 for a bell)
 _FIT_MARGIN = 0.25  # frames this fraction of a run's duration either side enter its fit
 _COVER_TOLERANCE = 0.01  # a widened run this close to both window ends is not fitted
@@ -364,24 +343,20 @@ def compute_primitives(frames: pd.DataFrame, movements: pd.DataFrame,
                       durations[list(tables.ELEMENT_DURATIONS_COLUMNS)])
 
 
-def run(con: duckdb.DuckDBPyConnection, config: Config) -> dict[str, int]:
-    """Read ``arm_frames`` and ``movements``; write the three primitive tables."""
-    movements = con.execute(
-        f"SELECT trial_id, status, t0_s, T_s, t_peak_s FROM {tables.MOVEMENTS} "
-        "ORDER BY trial_id").df()
-    frames = read_arm_frames(con, FRAME_COLUMNS)
-    result = compute_primitives(frames, movements, config.primitives)
-    return write_tables(con, {
-        tables.FRAME_PRIMITIVES: result.frame_primitives,
-        tables.SEGMENTS: result.segments,
-        tables.ELEMENT_DURATIONS: result.element_durations,
-    }, TYPES)
+def compute(inputs: Mapping[str, pd.DataFrame], config: PrimitivesConfig
+            ) -> dict[str, pd.DataFrame]:
+    """The three primitive tables (:func:`compute_primitives`)."""
+    result = compute_primitives(inputs[tables.ARM_FRAMES], inputs[tables.MOVEMENTS], config)
+    return {tables.FRAME_PRIMITIVES: result.frame_primitives,
+            tables.SEGMENTS: result.segments,
+            tables.ELEMENT_DURATIONS: result.element_durations}
 
 
 STAGE: Stage = Stage(
     name="primitives",
-    reads=(tables.ARM_FRAMES, tables.MOVEMENTS),
-    writes=(tables.FRAME_PRIMITIVES, tables.SEGMENTS, tables.ELEMENT_DURATIONS),
+    inputs=(Input(tables.ARM_FRAMES, FRAME_COLUMNS, order_by=("trial_id", "frame")),
+            Input(tables.MOVEMENTS, MOVEMENT_COLUMNS, order_by=("trial_id",))),
+    outputs=(tables.FRAME_PRIMITIVES, tables.SEGMENTS, tables.ELEMENT_DURATIONS),
     config_sections=("primitives",),
-    run=run,
+    compute=compute,
 )
