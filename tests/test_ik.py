@@ -163,16 +163,171 @@ def test_straight_arm_has_q4_zero_and_psi_turns_joint_3_against_joint_5():
                                    atol=1e-7)
 
 
-@pytest.mark.xfail(strict=True, reason="at q2 = 0 or q6 = 0 exactly (joints 1/3 or 5/7 on one "
-                   "axis) the IK reads q1, q3 (or q5, q7) from atan2 of rounding noise and the "
-                   "joint vector misses the pose (0.3–1.4 m); the module defines no convention")
-@pytest.mark.parametrize("joint", [1, 5])
-def test_aligned_wrist_or_shoulder_axes_still_reach_the_pose(joint):
-    """q6 = 0 (or q2 = 0): only q5 + q7 (q1 + q3) is fixed by the pose; any split solves it."""
-    q = np.array([0.3, 0.5, 0.2, 1.0, 0.4, 0.6, 0.2])
+#: The joint pairs (a, b, c) of the aligned-axes singularities: (q1, q2, q3), (q5, q6, q7).
+ALIGNED = {1: (0, 1, 2), 5: (4, 5, 6)}
+Q_BENT = np.array([0.3, 0.5, 0.2, 1.0, 0.4, 0.6, 0.2])
+
+
+def rotation_error_rad(r_a: np.ndarray, r_b: np.ndarray) -> np.ndarray:
+    """Angle (rad) of the rotations r_aᵀ r_b (..., 3, 3): ‖R_a − R_b‖_F = 2√2 sin(θ/2), which
+    stays accurate for small θ (unlike the arccos of the trace)."""
+    frob = np.linalg.norm(np.asarray(r_a) - np.asarray(r_b), axis=(-2, -1))
+    return 2.0 * np.arcsin(np.minimum(frob / (2.0 * np.sqrt(2.0)), 1.0))
+
+
+def assert_reaches(q_ik: np.ndarray, pose: np.ndarray, atol: float = 1e-9) -> None:
+    """Every joint vector (n, 7) reaches the flange pose: position (m) and rotation angle
+    (rad) within ``atol``."""
+    flange = forward_kinematics(q_ik)
+    np.testing.assert_allclose(flange[:, :3, 3] - pose[:3, 3], 0.0, atol=atol)
+    np.testing.assert_array_less(rotation_error_rad(flange[:, :3, :3], pose[:3, :3]), atol)
+
+
+def _aligned(joint: int, gc_sign: int, gc4: int = 1) -> tuple[np.ndarray, tuple]:
+    """Q_BENT with q[joint] = 0 and q4 of sign ``gc4``; the GC has ``gc_sign`` for the joint."""
+    q = Q_BENT.copy()
     q[joint] = 0.0
-    pose, sol = _solutions(q, (1, 1, 1), arm_angle(q))
-    np.testing.assert_allclose(forward_kinematics(sol)[0], pose, atol=1e-9)
+    q[3] *= gc4
+    gc = [1, gc4, 1]
+    gc[0 if joint == 1 else 2] = gc_sign
+    return q, tuple(gc)
+
+
+@pytest.mark.parametrize("gc4", [1, -1])
+@pytest.mark.parametrize("gc_sign", [1, -1])
+@pytest.mark.parametrize("joint", [1, 5])
+def test_aligned_wrist_or_shoulder_axes_still_reach_the_pose(joint, gc_sign, gc4):
+    """q2 = 0 (or q6 = 0): only q1 + q3 (q5 + q7) is fixed by the pose. At the arm angle ψ*
+    of q (the singularity itself) the IK returns b = 0 (1e-12), the other joints of q, the
+    sum a + c of q (1e-9, mod 2π), and reaches the pose; so does every ψ around it
+    (± 1e-12 … 1e-3) and on a grid (1e-9 m, 1e-9 rad).
+
+    The split is the documented ψ → ψ*⁺ limit, in closed form: dR/dψ = [u]× R, so at ψ* the
+    flange axis z7 = z4 (the forearm) moves, seen from frame 4, by −R_04ᵀ(u × z4) =
+    (0, u·x4, 0) per radian (u lies in the arm plane, y4 = −z3 is its normal): q5 =
+    atan2(GC6·u·x4, 0), with u·x4 ∝ d3 sin q4, i.e. q5 = GC4·GC6·π/2. Likewise the upper arm
+    y3 (vertical) tilts along u × y3 = α z3 with α ∝ −d5 sin q4: q3 = −GC2·GC4·π/2."""
+    q, gc = _aligned(joint, gc_sign, gc4)
+    pose = forward_kinematics(q)
+    psi_star = arm_angle(q)[0]
+    offsets = np.array([0.0, 1e-12, -1e-12, 1e-9, -1e-9, 1e-6, -1e-6, 1e-3, -1e-3])
+    psi = np.concatenate([psi_star + offsets, PSI_GRID])
+    _, sol = _solutions(q, gc, psi)
+    assert_reaches(sol, pose)
+    a, b, c = ALIGNED[joint]
+    assert abs(sol[0, b]) <= 1e-12
+    others = [j for j in range(7) if j not in (a, b, c)]
+    np.testing.assert_allclose(sol[0, others], q[others], atol=1e-9)
+    assert_same_angle(sol[0, a] + sol[0, c], q[a] + q[c], atol=1e-9)
+    if joint == 5:
+        assert_same_angle(sol[0, 4], gc4 * gc_sign * np.pi / 2, atol=1e-12)
+    else:
+        assert_same_angle(sol[0, 2], -gc_sign * gc4 * np.pi / 2, atol=1e-12)
+
+
+@pytest.mark.parametrize("delta", [1e-9, 1e-6])
+@pytest.mark.parametrize("gc_sign", [1, -1])
+@pytest.mark.parametrize("joint", [1, 5])
+def test_split_at_aligned_axes_is_the_limit_from_above_in_the_arm_angle(joint, gc_sign, delta):
+    """The documented convention: at ψ* the split (a, c) is the limit of the regular solution
+    as ψ decreases to ψ*; from below, the same GC's solution is (a + π, c + π) (mod 2π).
+
+    ψ* ± δ turns joint 3's (5's) axis off joint 1's (7's) by |b| ≤ δ (a rotation by δ about
+    the shoulder–wrist line moves a unit axis by at most δ), b of the GC's sign. The jumps
+    of a and c against the limit are bounded by the rounding of their atan2 arguments
+    (~1e-15) over their size |sin b|, plus a drift 10·δ; the other joints move by ≤ 10·δ."""
+    q, gc = _aligned(joint, gc_sign)
+    pose = forward_kinematics(q)
+    psi_star = arm_angle(q)[0]
+    _, sol = _solutions(q, gc, psi_star + np.array([0.0, delta, -delta]))
+    assert_reaches(sol, pose)
+    a, b, c = ALIGNED[joint]
+    above, below = sol[1], sol[2]
+    for side in (above, below):
+        assert 0.0 < gc_sign * side[b] <= delta * (1.0 + 1e-6)
+    tol = 1e-15 / np.abs(np.sin(sol[1:, b])) + 10.0 * delta
+    assert_same_angle(above[[a, c]], sol[0, [a, c]], atol=tol[0])
+    assert_same_angle(below[[a, c]], sol[0, [a, c]] + np.pi, atol=tol[1])
+    others = [j for j in range(7) if j not in (a, c)]
+    np.testing.assert_allclose(sol[1:, others], np.tile(sol[0, others], (2, 1)),
+                               atol=10.0 * delta)
+
+
+@pytest.mark.parametrize("b_rad", [1e-9, -1e-9, 1e-6, -1e-6])
+@pytest.mark.parametrize("joint", [1, 5])
+def test_nearly_aligned_axes_round_trip(joint, b_rad):
+    """q2 (or q6) = ±1e-9, ±1e-6 in q's own GC: the IK reaches the pose (1e-9 m, 1e-9 rad),
+    returns b to 1e-12 (the arccos alone loses √1e-16 ≈ 1e-8 there) and the other joints and
+    a + c to 1e-9; a and c themselves within the pose's own conditioning, 1e-15/|sin b|
+    (+ 1e-9): no jump away from the regular neighbourhood."""
+    q = Q_BENT.copy()
+    q[joint] = b_rad
+    gc = tuple(int(x) for x in global_configuration(q))
+    pose, sol = _solutions(q, gc, arm_angle(q))
+    assert_reaches(sol, pose)
+    a, b, c = ALIGNED[joint]
+    assert abs(sol[0, b] - b_rad) <= 1e-12
+    others = [j for j in range(7) if j not in (a, b, c)]
+    np.testing.assert_allclose(sol[0, others], q[others], atol=1e-9)
+    assert_same_angle(sol[0, a] + sol[0, c], q[a] + q[c], atol=1e-9)
+    assert_same_angle(sol[0, [a, c]], q[[a, c]], atol=1e-15 / abs(np.sin(b_rad)) + 1e-9)
+
+
+@pytest.mark.parametrize("joint", [1, 5])
+def test_anti_aligned_axes_reach_the_pose(joint):
+    """q2 (or q6) = π, beyond the ±120° limit (check_limits off): joints 1 and 3 (5 and 7)
+    point opposite ways, only a − c is fixed; the IK reaches the pose (1e-9 m, 1e-9 rad)
+    with |b| = π (1e-12) and a − c of q (1e-9, mod 2π), at ψ* and around it."""
+    q = Q_BENT.copy()
+    q[joint] = np.pi
+    pose = forward_kinematics(q)
+    psi = arm_angle(q)[0] + np.array([0.0, 1e-9, -1e-9, 1e-6])
+    _, sol = _solutions(q, (1, 1, 1), psi)
+    assert_reaches(sol, pose)
+    a, b, c = ALIGNED[joint]
+    assert abs(sol[0, b] - np.pi) <= 1e-12
+    assert_same_angle(sol[0, a] - sol[0, c], q[a] - q[c], atol=1e-9)
+
+
+def test_feasibility_at_aligned_axes_agrees_with_the_ik():
+    """Poses with q3 = 0 and q6 = 0 (or q2 = 0) have their singular arm angle ψ* on the
+    feasibility grid: q3 = 0 puts the elbow in the vertical plane through S and W, the
+    reference plane (ψ* = 0) or that plane turned half round (ψ* = ±π, the grid's −π). ψ*
+    is inside the feasible intervals exactly when the IK's joint vector there is inside the
+    limits."""
+    rng = np.random.default_rng(7)
+    n = 120
+    q = rng.uniform(-1.0, 1.0, (n, 7)) * np.minimum(Q_LIMIT_RAD, 3.0)
+    q[:, 3] = np.sign(q[:, 3]) * (0.3 + 0.8 * np.abs(q[:, 3]) / 3.0)  # elbow bent
+    q[:, 1] = np.sign(q[:, 1]) * (0.3 + 0.8 * np.abs(q[:, 1]) / 3.0)
+    q[:, 2] = 0.0
+    q[n // 2:, 1] = 0.0  # the shoulder pair aligned in half, the wrist pair in the other
+    q[:n // 2, 5] = 0.0
+    member = np.empty(n, dtype=bool)
+    inside = np.empty(n, dtype=bool)
+    for i in range(n):
+        gc = tuple(int(x) for x in global_configuration(q[i]))
+        pose = forward_kinematics(q[i])
+        psi_star = 0.0 if abs(arm_angle(q[i])[0]) < 1.0 else -np.pi
+        q0 = inverse_kinematics(pose, psi_star, gc, check_limits=False)[0]
+        assert min(abs(q0[1]), abs(q0[5])) <= 1e-12  # the singularity
+        inside[i] = np.all(np.abs(q0) <= Q_LIMIT_RAD)
+        intervals = feasible_arm_angle_intervals(pose, gc)[0]
+        # an interval end from bisection may lie ~1e-16 past the grid point: 1e-12 slack
+        member[i] = any((psi_star - lo + 1e-12) % (2 * np.pi) <= hi - lo + 2e-12
+                        for lo, hi in intervals)
+    assert 0 < inside.sum() < n  # both kinds occur
+    np.testing.assert_array_equal(member, inside)
+
+
+def test_swivel_of_minus_pi_from_the_offset_is_pi():
+    """A wrist in the base x–z plane has Φ° = 0 (the reference elbow in that vertical plane,
+    exactly); Φ = −π is then ψ = −π, returned as π: the documented range is (−π, π]."""
+    pose = np.eye(4)
+    pose[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    pose[:3, 3] = [0.5, 0.0, 0.4]
+    assert swivel_offset_rad(pose, 1)[0] == 0.0
+    assert arm_angle_from_swivel(np.array([-np.pi]), pose, 1)[0] == np.pi
 
 
 def test_swivel_at_plus_and_minus_pi_gives_one_solution():

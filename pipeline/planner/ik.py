@@ -14,6 +14,39 @@ and singularity avoidance", Mech. Mach. Theory 121, 2018).
   ``R_47 = R_34ᵀ R_03ᵀ R_07 = A_w sin ψ + B_w cos ψ + C_w``.
 - The *global configuration* GC = (sign q2, sign q4, sign q6) picks one of the 8 solutions
   of a given (pose, ψ).
+- The joints are read from R_03 = Z(q1, q2, q3) Rx(π/2) and R_47 = Z(q5, q6, q7), with
+  Z(a, b, c) = Rz(a) Ry(b) Rz(c): a = atan2(GC·Z₁₂, GC·Z₀₂), c = atan2(GC·Z₂₁, −GC·Z₂₀),
+  b = GC·arccos Z₂₂ (GC = GC2 for the shoulder, GC6 for the wrist).
+
+*Aligned axes* (q2 = 0: joints 1 and 3 on one axis, the upper arm vertical; q6 = 0: joints
+5 and 7 on one axis, the flange along the forearm). There the pose fixes only the sum
+σ = a + c, and the atan2 arguments of a and c (all ∝ sin b) sink into rounding noise: read
+as before, a and c are off by ~1e-16/|sin b| each, and the arccos by ~√1e-16. So where
+|b| < ``ALIGNED_RAD`` (and likewise where π − |b| < ``ALIGNED_RAD``, outside the limits):
+
+- b = GC·atan2(|sin b|, cos b), |sin b| from the four atan2 arguments (exact to ~1e-16);
+- a keeps its atan2 value (the branch of the regular neighbourhood, to ~1e-16/|sin b|);
+- c = σ − a wrapped to (−π, π], σ = atan2((1 + cos b) sin σ, (1 + cos b) cos σ) from
+  Z₁₀ − Z₀₁ and Z₀₀ + Z₁₁, well conditioned there: the pose is reached to rounding for
+  every a (likewise near b = ±π, outside the joint limits, with a − c from Z₁₀ + Z₀₁ and
+  Z₀₀ − Z₁₁).
+
+*The free split* at the singularity itself (a's atan2 arguments below ``SPLIT_NOISE``: the
+singular arm angle ψ* of a singular pose): a is the atan2 of the arguments' ψ-derivatives
+K0 cos ψ − K1 sin ψ, i.e. the limit of the regular solution as ψ decreases to ψ*
+(ψ → ψ*⁺), and c = σ − a. Turning the arm by ψ about u tilts joint 3's axis (the upper
+arm) and joint 5's (the forearm) normal to the arm plane S–E–W, so this limit is
+q3 = −GC2·GC4·π/2 at q2 = 0 and q5 = GC4·GC6·π/2 at q6 = 0. The joints of a pose are thus
+continuous in ψ from above at ψ*; from below the same GC's solution tends to
+(a + π, b, c + π): in one GC a path through b = 0 flips a and c by π on one side whatever
+the split (the continuous motion through it changes the sign of b, i.e. GC2 or GC6). Where
+|sin b| < ``SPLIT_NOISE`` this limit is taken on both sides of ψ* (off the pose by about
+``SPLIT_NOISE`` at most; the pose fixes the split to no better than ~1e-4 there). A path
+that reaches a singular pose along a direction other than ψ can see a jump of a and c (not
+of the pose) at that one sample: the pose alone does not fix the split. Where the
+ψ-derivatives vanish too (the arm also straight, q4 = 0: ψ moves neither axis) a = 0 is
+taken. :func:`_feasible` reads the same joints, so the feasible arm angles agree with the
+IK.
 
 The human swivel angle Φ (SPEC §2, vertical reference, up = base z) of the robot triangle
 S–E–W is ``Φ = Φ°(W) + ψ``, where Φ° is the swivel angle of the reference-plane elbow: both
@@ -52,6 +85,11 @@ GLOBAL_CONFIGURATIONS: tuple[tuple[int, int, int], ...] = tuple(
 
 #: Base-frame up direction used for the swivel angle of the robot.
 UP = np.array([0.0, 0.0, 1.0])
+
+#: |q2| or |q6| (rad) within this of 0 or π: the aligned-axes reading of the module docstring.
+ALIGNED_RAD = 1e-4
+#: The atan2 arguments of q1 (q5) below this are rounding noise: the split is the ψ-limit.
+SPLIT_NOISE = 1e-12
 
 #: A joint this close to its limit marks a feasible arm angle that may lie within the
 #: projection margin of the feasible set's boundary (:func:`project_to_feasible_arm_angle`).
@@ -158,7 +196,7 @@ def arm_angle_coefficients(pose: ArrayLike, gc: GcLike) -> dict[str, FloatArray]
     dict
         ``As, Bs, Cs, Aw, Bw, Cw`` (N, 3, 3), ``q4`` (N,), ``u`` (N, 3) unit SW, ``S``, ``W``,
         ``gc`` (N, 3), ``R_ref`` (N, 3, 3) = ``R_03°``, and the entries the joints are read
-        from (``K``, signs). Pass it as ``coef`` to the functions below to reuse it for the
+        from (``K``, ``L``, signs). Pass it as ``coef`` to the functions below to reuse it for the
         same poses and GC.
     """
     t = _as_poses(pose)
@@ -192,7 +230,16 @@ _FLAT = 9 * _WHICH + 3 * _ROWS + _COLS  # into R_03, R_47 flattened side by side
 _LIMIT_ATAN, _LIMIT_ACOS = Q_LIMIT_RAD[[0, 2, 4, 6]], Q_LIMIT_RAD[[1, 5]]
 
 
-_COMPACT_KEYS = ("K0", "K1", "K2", "acos_sign", "q4", "q4_ok")
+#: Rows: (1 ± cos b)·(sin, cos) of σ = a + c and δ = a − c of the shoulder (R_03, q1 ± q3)
+#: and the wrist (R_47, q5 ± q7) as combinations of R_03, R_47 flattened side by side: with
+#: Z = R_03 Rx(−π/2) (Z₀₁ = −R03[0,2], Z₁₁ = −R03[1,2]) and Z = R_47, the sum rows are
+#: Z₁₀ − Z₀₁, Z₀₀ + Z₁₁ and the difference rows −(Z₁₀ + Z₀₁), Z₁₁ − Z₀₀.
+_SPLIT_MAP = np.zeros((8, 18))
+_SPLIT_MAP[[0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7],
+           [3, 2, 0, 5, 3, 2, 0, 5, 12, 10, 9, 13, 12, 10, 9, 13]] = [
+    1, 1, 1, -1, -1, 1, -1, -1, 1, -1, 1, 1, -1, -1, -1, 1]
+
+_COMPACT_KEYS = ("K0", "K1", "K2", "L0", "L1", "L2", "acos_sign", "q4", "q4_ok")
 
 
 def _compact(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
@@ -205,17 +252,18 @@ def _compact_entries(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
 
     ``K0 sin ψ + K1 cos ψ + K2`` are those entries of R_03, R_47 with the GC signs of the
     atan2 arguments already applied (exact: they are ±1); ``acos_sign`` multiplies the
-    arccos results.
+    arccos results. ``L0 sin ψ + L1 cos ψ + L2`` (N, 8) are the ``_SPLIT_MAP`` rows, read
+    only at aligned axes (:func:`_aligned_axes`).
     """
     n = coef["q4"].shape[0]
     gc2, gc6 = coef["gc"][:, 0:1], coef["gc"][:, 2:3]
     atan_sign = np.concatenate([gc2, -gc2, gc6, gc6, gc2, -gc2, gc6, -gc6], axis=1)
     k = {}
-    for name, (a, b) in zip(("K0", "K1", "K2"), (("As", "Aw"), ("Bs", "Bw"), ("Cs", "Cw")),
-                            strict=True):
+    for i, (a, b) in enumerate((("As", "Aw"), ("Bs", "Bw"), ("Cs", "Cw"))):
         flat = np.concatenate([coef[a].reshape(n, 9), coef[b].reshape(n, 9)], axis=1)
-        k[name] = np.take(flat, _FLAT, axis=1)
-        k[name][:, :8] *= atan_sign
+        k[f"K{i}"] = np.take(flat, _FLAT, axis=1)
+        k[f"K{i}"][:, :8] *= atan_sign
+        k[f"L{i}"] = flat @ _SPLIT_MAP.T
     return {**k, "acos_sign": np.concatenate([gc2, gc6], axis=1),
             "q4": coef["q4"], "q4_ok": np.abs(coef["q4"]) <= Q_LIMIT_RAD[3]}
 
@@ -235,14 +283,60 @@ def _entries(compact: dict[str, FloatArray], psi: FloatArray,
                       * cos[..., None] + compact["K2"][extra])
 
 
+def _any_aligned(acos: FloatArray) -> bool:
+    """Whether some |q2| or |q6| (``acos``, ≥ 0) is within ``ALIGNED_RAD`` of 0 or π."""
+    return bool(acos.size) and bool(acos.min() < ALIGNED_RAD
+                                    or acos.max() > np.pi - ALIGNED_RAD)
+
+
+def _aligned_axes(compact: dict[str, FloatArray], psi: FloatArray, r: FloatArray,
+                  atan: FloatArray, acos: FloatArray) -> None:
+    """Re-read the joints of aligned axes (|q2| or |q6| within ``ALIGNED_RAD`` of 0 or π).
+
+    The module docstring's rule, in place: for each such joint pair (a, b, c) of ψ (N,) or
+    (N, M), with ``r`` its :func:`_entries`, ``atan`` = (q1, q3, q5, q7) and ``acos`` =
+    (|q2|, |q6|) as read regularly (arccos, no GC sign): |b| = atan2(|sin b|, cos b), a its
+    atan2 value or, where that is noise (< ``SPLIT_NOISE``), the ψ → ψ*⁺ limit, and c = σ − a
+    (cos b > 0) or a − δ (cos b < 0), wrapped to (−π, π]. Vectorised over the pairs found.
+    """
+    lead_pair = np.nonzero((acos < ALIGNED_RAD) | (acos > np.pi - ALIGNED_RAD))
+    lead, pair = lead_pair[:-1], lead_pair[-1]
+    rows, k = lead[0], np.arange(pair.size)
+    ra = 2 * pair  # a = q1 or q5 in ``atan``; c = q3 or q7 next to it
+    rr = r[lead]
+    cos_b = rr[k, 8 + pair]
+    sin_b = np.sqrt(0.5 * (rr[k, ra] ** 2 + rr[k, 4 + ra] ** 2 + rr[k, ra + 1] ** 2
+                           + rr[k, 5 + ra] ** 2))
+    psi_k = np.broadcast_to(psi, r.shape[:-1])[lead]
+    sin, cos = np.sin(psi_k), np.cos(psi_k)
+    a = atan[(*lead, ra)]
+    noise = np.hypot(rr[k, ra], rr[k, 4 + ra]) < SPLIT_NOISE
+    if noise.any():  # at ψ*: the ψ-derivatives K0 cos ψ − K1 sin ψ of a's arguments
+        i, j = rows[noise], ra[noise]
+        d_num = compact["K0"][i, j] * cos[noise] - compact["K1"][i, j] * sin[noise]
+        d_den = compact["K0"][i, 4 + j] * cos[noise] - compact["K1"][i, 4 + j] * sin[noise]
+        a[noise] = np.where(np.hypot(d_num, d_den) < SPLIT_NOISE, 0.0,
+                            np.arctan2(d_num, d_den))
+    col = 4 * pair[:, None] + np.arange(4)[None, :]  # sin σ, cos σ, sin δ, cos δ
+    m = (compact["L0"][rows[:, None], col] * sin[:, None]
+         + compact["L1"][rows[:, None], col] * cos[:, None] + compact["L2"][rows[:, None], col])
+    c = np.where(cos_b > 0.0, np.arctan2(m[:, 0], m[:, 1]) - a,
+                 a - np.arctan2(m[:, 2], m[:, 3]))
+    atan[(*lead, ra)] = a
+    atan[(*lead, ra + 1)] = wrap_angle(c)
+    acos[(*lead, pair)] = np.arctan2(sin_b, cos_b)
+
+
 def _joint_parts(compact: dict[str, FloatArray], psi: FloatArray
                  ) -> tuple[FloatArray, FloatArray]:
     """(q1, q3, q5, q7) and (q2, q6) for ψ (N,) or (N, M), shapes (..., 4) and (..., 2)."""
     r = _entries(compact, psi)
     atan = np.arctan2(r[..., 0:4], r[..., 4:8])
+    acos = np.arccos(np.clip(r[..., 8:10], -1.0, 1.0))
+    if _any_aligned(acos):
+        _aligned_axes(compact, psi, r, atan, acos)
     extra = (slice(None),) + (None,) * (psi.ndim - 1)
-    acos = compact["acos_sign"][extra] * np.arccos(np.clip(r[..., 8:10], -1.0, 1.0))
-    return atan, acos
+    return atan, compact["acos_sign"][extra] * acos
 
 
 def _joints_from_coefficients(coef: dict[str, FloatArray], psi: FloatArray) -> FloatArray:
@@ -365,11 +459,17 @@ def _feasible(coef: dict[str, FloatArray], psi: FloatArray,
               trig: tuple[FloatArray, FloatArray] | None = None) -> NDArray[np.bool_]:
     """Whether every joint at ψ (N,) or (N, M) is inside its limit; ``coef`` compact.
 
-    The same test as on :func:`_joints_from_coefficients`: |GC · arccos x| = arccos x.
+    The same test as on :func:`_joints_from_coefficients`: |GC · arccos x| = arccos x, and
+    aligned axes re-read alike (:func:`_aligned_axes`).
     """
     r = _entries(coef, psi, trig)
     ok = np.all(np.abs(np.arctan2(r[..., 0:4], r[..., 4:8])) <= _LIMIT_ATAN, axis=-1)
-    ok &= np.all(np.arccos(np.clip(r[..., 8:10], -1.0, 1.0)) <= _LIMIT_ACOS, axis=-1)
+    acos = np.arccos(np.clip(r[..., 8:10], -1.0, 1.0))
+    if _any_aligned(acos):  # rare: read (q1, q3, q5, q7) again, as the IK does
+        atan = np.arctan2(r[..., 0:4], r[..., 4:8])
+        _aligned_axes(coef, psi, r, atan, acos)
+        ok = np.all(np.abs(atan) <= _LIMIT_ATAN, axis=-1)
+    ok &= np.all(acos <= _LIMIT_ACOS, axis=-1)
     return np.asarray(ok & coef["q4_ok"][(slice(None),) + (None,) * (psi.ndim - 1)])
 
 
