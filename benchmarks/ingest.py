@@ -1,4 +1,4 @@
-"""Ingest benchmark (issue 2 item 9): frames/s and MB/s of the whole ingest.
+"""Ingest benchmark: frames/s and MB/s of the whole ingest.
 
 Generates an OptiTrack-style file set (Motive bone names, 21 joints, 120 Hz, metres, Y up,
 root 6 channels, ``Zrotation Xrotation Yrotation`` elsewhere), then times, in one process

@@ -1,6 +1,6 @@
 """Time `hamp run` per stage on the `paper` preset (8,190 trials) and measure peak memory.
 
-Targets (issue 4, item 9): end to end under 2 minutes on a 2-core machine, peak memory (the
+Targets: end to end under 2 minutes on a 2-core machine, peak memory (the
 resident set of `hamp run` and its worker processes together) under 2 GB.
 
     .venv/bin/python benchmarks/pipeline.py [--data DIR] [--preset paper] [--workers N]

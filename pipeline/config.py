@@ -22,7 +22,7 @@ from pipeline.errors import ConfigError
 
 @dataclass(frozen=True)
 class IngestConfig:
-    """Reading recordings (SPEC §1–2)."""
+    """Reading recordings (docs/method.md §Arm points)."""
 
     profile: str = "auto"  # skeleton profile name, or "auto" to detect from joint names
     unit: str = "auto"  # "auto" (from bone lengths), "m", "cm", "mm", "in", "cmu"
@@ -34,7 +34,7 @@ class IngestConfig:
 
 @dataclass(frozen=True)
 class FilterConfig:
-    """Zero-lag low-pass filter applied before speeds are taken (SPEC §2)."""
+    """Zero-lag low-pass filter applied before speeds are taken (docs/method.md §Swivel angle)."""
 
     kind: str = "butterworth"  # "butterworth" or "none"
     order: int = 4
@@ -43,7 +43,7 @@ class FilterConfig:
 
 @dataclass(frozen=True)
 class MovementConfig:
-    """Movement window detection (SPEC §3)."""
+    """Movement window detection (docs/method.md §Movement window)."""
 
     onset_fraction: float = 0.05  # of the peak fingertip speed
     min_peak_speed_mps: float = 0.05  # below this a trial has no detectable movement
@@ -55,7 +55,7 @@ class MovementConfig:
 
 @dataclass(frozen=True)
 class PrimitivesConfig:
-    """Per-frame element activity and segment merging (SPEC §4)."""
+    """Per-frame element activity and segment merging (docs/method.md §Segments)."""
 
     active_fraction: float = 0.05  # element active above this fraction of its own peak speed
     phi_floor_radps: float = 0.05  # absolute noise floors

@@ -1,4 +1,4 @@
-"""The model file from the analysed tables (SPEC §5): ``hamp export`` and ``hamp run``'s end.
+"""The model file from the analysed tables: ``hamp export`` and ``hamp run``'s end.
 
 :func:`build_model` is pure — DataFrames of the analysis tables in, the model mapping out —
 and :func:`export_model` reads the tables from DuckDB and writes the file with
@@ -6,7 +6,7 @@ and :func:`export_model` reads the tables from DuckDB and writes the file with
 provenance and each task are built as the typed model objects readers parse
 (:mod:`pipeline.model.types`) and written with their ``to_json``.
 
-Choices the SPEC leaves open (docs/decisions.md, "Duration laws, Fitts, posture, export"):
+Choices the paper leaves open (docs/decisions.md, "Duration laws, Fitts, posture, export"):
 ``ranges`` are the medians over participants of their Φ_M and P_M (participants with at
 least two ok trials of the task); ``provenance.dataset_sha256`` is the sha256 of the sorted
 file hashes of every trial row, one per line; ``n_trials`` counts the trials read,
@@ -93,7 +93,7 @@ def _ranges(durations: pd.DataFrame) -> Ranges:
     return Ranges(phi_M_rad=_num(per_participant["phi_M_rad"].median()),
                   p_M_m=_num(per_participant["p_M_m"].median()),
                   n_participants=len(per_participant),
-                  statistic="median over participants of their largest change (SPEC §3)")
+                  statistic="median over participants of their largest change")
 
 
 _SWIVEL_FRAME = ("body frame of the participant: x_f forward, x_l left, x_u up; S shoulder, "
@@ -168,7 +168,7 @@ def _duration_ratios(durations: pd.DataFrame) -> dict[str, Any]:
 
 
 def build_model(t: Mapping[str, pd.DataFrame], config: Mapping[str, Any]) -> dict[str, Any]:
-    """The model mapping (SPEC §5) from the analysis tables.
+    """The model mapping (docs/method.md §Model file) from the analysis tables.
 
     Parameters
     ----------

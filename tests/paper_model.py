@@ -4,7 +4,7 @@ It follows ``pipeline/model/schema.json`` and is *not* fitted to data: Fitts' a 
 b = 0.1325 s/bit and W = 20 mm (paper §5.3); R_Φ saturation thresholds R_d = 1.8
 (pick-up) and 1.6 (delivery), R_d1 = 1.8 and R_d2 = 1.6 in the delivery phases, with the
 saturated R_Φ of (90 ± 4) %, (92 ± 4) %, (95 ± 5) %, (93 ± 4) % (§4.2); pick-up phase 1
-R_Φ1 ≈ 1 and phase 2 at most ≈ 0.8 (§4.2); the selected HAMPs of SPEC §4's check. The
+R_Φ1 ≈ 1 and phase 2 at most ≈ 0.8 (§4.2); the selected HAMPs of method.md §Segments's check. The
 band shapes below saturation, the ranges Φ_M, P_M and the swivel model's coefficients are
 illustrative values of a plausible size, not the paper's.
 """

@@ -32,7 +32,7 @@ BVH_DIR = SHARED_DATA / "bvh"
 BVH_FILES = sorted(BVH_DIR.rglob("*.bvh")) if BVH_DIR.is_dir() else []
 ROT = ("Zrotation", "Xrotation", "Yrotation")
 POS = ("Xposition", "Yposition", "Zposition")
-FK_TOLERANCE_M = 1e-5  # SPEC §2: agreement with bvhio after unit scaling
+FK_TOLERANCE_M = 1e-5  # docs/method.md §Swivel angle: agreement with bvhio after unit scaling
 
 
 def _unit_scale(path: Path) -> float:

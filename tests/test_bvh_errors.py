@@ -1,4 +1,4 @@
-"""Every bad-input case of issue 2 item 7 for BVH files, and a mutation property test."""
+"""Every bad-input case for BVH files, and a mutation property test."""
 
 import re
 import tempfile

@@ -1,4 +1,4 @@
-"""Model export (SPEC §5): keys, schema, determinism, tasks the data cannot support."""
+"""Model export: keys, schema, determinism, tasks the data cannot support."""
 
 from __future__ import annotations
 
@@ -18,9 +18,9 @@ from pipeline.model import load_model, validate_model
 from pipeline.model.io import SCHEMA_VERSION
 from pipeline.stages.durations import compute_r_phi_bands
 
-SPEC_PHASE_KEYS = {"hamp_frequencies", "connection_frequencies", "mpcsi", "selected",
+PHASE_KEYS = {"hamp_frequencies", "connection_frequencies", "mpcsi", "selected",
                    "r_phi_band"}
-SPEC_BAND_KEYS = {"r_d", "lo", "median", "hi", "saturation_r_d"}
+BAND_KEYS = {"r_d", "lo", "median", "hi", "saturation_r_d"}
 
 
 def _analysis_tables(n: int = 60, tasks: tuple[str, ...] = ("pickup", "delivery")
@@ -98,8 +98,8 @@ def test_model_has_the_spec_keys_and_validates(tmp_path):
         assert entry["swivel_model"]["intercept_rad"] == 0.4
         assert set(entry["phases"]) == {"whole", "1", "2"}
         for scope, phase in entry["phases"].items():
-            assert SPEC_PHASE_KEYS <= set(phase)
-            assert SPEC_BAND_KEYS <= set(phase["r_phi_band"])
+            assert PHASE_KEYS <= set(phase)
+            assert BAND_KEYS <= set(phase["r_phi_band"])
             assert len(phase["r_phi_band"]["r_d"]) == 3  # 60 trials: the minimum of 3 knots
             assert phase["selected"] == (["ΦPO-PO"] if scope == "2" else ["ΦPO"])
             assert sum(phase["hamp_frequencies"].values()) == pytest.approx(1.0)

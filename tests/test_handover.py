@@ -76,7 +76,7 @@ def test_real_handover_findings(handover: dict) -> None:
         # the arm is near-straight / near-vertical at some point of each reach (Φ there is
         # ill-conditioned; the report says so)
         assert min(found["elbow_flexion_min_deg"], found["sw_from_vertical_min_deg"]) < 20.0
-        # phases split at the peak fingertip speed (SPEC §3)
+        # phases split at the peak fingertip speed (docs/method.md §Movement window)
         assert found["T1_s"] == pytest.approx(found["t_peak_s"] - found["t0_s"], abs=1e-9)
 
 

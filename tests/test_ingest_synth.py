@@ -11,7 +11,7 @@ from pipeline.config import Config
 from pipeline.stages.ingest import run_ingest, trial_id_of
 from pipeline.tables import ARM_FRAMES, TRIALS
 
-pytest.importorskip("pipeline.synth.cli", reason="the generator (issue 3) is not installed")
+pytest.importorskip("pipeline.synth.cli", reason="the generator is not installed")
 
 
 @pytest.mark.slow

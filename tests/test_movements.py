@@ -1,4 +1,4 @@
-"""Movement window and phases (SPEC §3) on generated minimum-jerk reaches with known T."""
+"""Movement window and phases on generated minimum-jerk reaches with known T."""
 
 from __future__ import annotations
 
@@ -98,7 +98,7 @@ def test_minimum_jerk_speed_integrates_to_the_amplitude():
     np.testing.assert_allclose(v.max(), 1.875 * 0.4 / 1.2, rtol=1e-6)
 
 
-# tolerance: SPEC §3 asks for T within 2 %; t0 within 1 % of T
+# tolerance: docs/method.md §Movement window asks for T within 2 %; t0 within 1 % of T
 @pytest.mark.parametrize("T_s", [0.5, 0.8, 1.2])
 @pytest.mark.parametrize(("filtered", "noise_m"), [(False, 0.0), (True, 0.0), (True, 0.0005)])
 def test_fit_recovers_T_within_2_percent(T_s, filtered, noise_m):

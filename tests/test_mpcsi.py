@@ -32,7 +32,7 @@ PAPER_TABLES = {
     ("delivery", "2"): {"ΦPO-PO": 41.20, "ΦPO": 25.00, "ΦPO-PO-ΦPO": 10.71,
                         "ΦPO-PO-ΦPO-PO": 8.52, "PO-ΦPO-PO": 3.96},
 }
-SPEC_PICKS = {("pickup", "1"): "ΦPO", ("pickup", "2"): "ΦPO-PO",
+PAPER_PICKS = {("pickup", "1"): "ΦPO", ("pickup", "2"): "ΦPO-PO",
               ("delivery", "1"): "PO-ΦPO", ("delivery", "2"): "ΦPO-PO"}
 
 
@@ -73,7 +73,7 @@ def test_similarity_and_mpcsi_by_hand():
 def test_paper_tables_give_the_spec_picks():
     res = compute_mpcsi(_paper_frequencies(), MpcsiConfig())
     means = res.mpcsi_means
-    for (task, phase), pick in SPEC_PICKS.items():
+    for (task, phase), pick in PAPER_PICKS.items():
         m = means[(means["task"] == task) & (means["phase"] == phase)]
         assert m.loc[m["selected"], "hamp"].tolist() == [pick], (task, phase)
         assert m.loc[m["mean_mpcsi"].idxmax(), "hamp"] == pick
@@ -138,4 +138,4 @@ def test_run_reads_frequencies_and_writes_three_tables():
     assert counts[tables.MPCSI_MATRIX] == 100
     picks = con.execute(f"SELECT task, phase, hamp FROM {tables.MPCSI_MEANS} WHERE selected "
                         "ORDER BY task, phase").fetchall()
-    assert {(t, p): h for t, p, h in picks} == SPEC_PICKS
+    assert {(t, p): h for t, p, h in picks} == PAPER_PICKS

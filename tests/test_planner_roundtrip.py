@@ -1,4 +1,4 @@
-"""Round trip (issue 5 item 7): a planned motion written as BVH and analysed by the pipeline
+"""Round trip: a planned motion written as BVH and analysed by the pipeline
 gives back T within 2 % and the decided HAMP of each phase."""
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Where the iiwa's joint limits allow the human-like Φ at start and target the pl
 (within 0.5°), and along the path Φ(t) is the planned bell wherever the bell is feasible;
 where they do not, the sidecar says so and the move is the least any global configuration
 allows. The reference is a brute force independent of the planner's projection: every GC on
-a 0.05° arm-angle grid, Φ of each feasible joint vector by SPEC §2.
+a 0.05° arm-angle grid, Φ of each feasible joint vector by docs/method.md §Swivel angle.
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ PLANTED = np.array([0.4, -0.5, 0.3, 0.8])  # intercept, forward, left, up (rad)
 
 
 def _elbow(s: np.ndarray, w: np.ndarray, phi: np.ndarray, up: np.ndarray) -> np.ndarray:
-    """Elbow position giving swivel angle phi (SPEC §2 construction, inverted)."""
+    """Elbow position giving swivel angle phi (method.md §Swivel angle construction, inverted)."""
     sw = w - s
     d = np.linalg.norm(sw, axis=1, keepdims=True)
     u = sw / d

@@ -1,4 +1,4 @@
-"""Element activity, primitive types, segments and element durations (SPEC §3–4)."""
+"""Element activity, primitive types, segments and element durations."""
 
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ def hamp_of(segments: pd.DataFrame, trial: str, scope: str) -> str:
     return "-".join(s.sort_values("seq")["primitive"])
 
 
-# tolerance: SPEC §3 asks for element durations within 2 % of the generated ones
+# tolerance: method.md §Movement window asks for element durations within 2 % of the generated ones
 @pytest.mark.parametrize(("filtered", "noise_m"), [(False, 0.0), (True, 0.0), (True, 0.0003)])
 @pytest.mark.parametrize(("T_s", "phi_frac"), [(0.8, 0.7), (1.1, 0.55), (0.6, 0.85), (0.6, 0.7)])
 def test_element_durations_recovered_within_2_percent(T_s, phi_frac, filtered, noise_m):
@@ -157,7 +157,7 @@ def test_activity_before_t0_does_not_set_the_peak(fast_before):
     # an element's threshold is 5 % of its peak inside the window (module docstring); a fast
     # turn before t0 (peak 13.3 rad/s) would lift it to 0.67 rad/s, above the slow in-window
     # bell's peak, and the slow bell would vanish.
-    # tolerance: SPEC §3's 2 % of the generated durations; segment bounds lie between frames,
+    # tolerance: 2 % of the generated durations (method.md); segment bounds lie between frames,
     # so their durations within one frame
     frames, mv = _pre_window_trial("pre", fast_before)
     res = compute_primitives(frames, mv, PrimitivesConfig())

@@ -4,7 +4,7 @@ One small data set (the demo design: 4 + 4 participants, 416 trials, zero marker
 generated and analysed once per session; the same checks run on the generator's default
 0.5 mm noise as a slow test (``-m slow``). Tolerances and why:
 
-- T within 2 % per trial: SPEC §3's own requirement of the movement window at zero noise
+- T within 2 % per trial: the movement window's requirement (method.md) at zero noise
   (checked with noise too: the window is a fit of the whole speed profile).
 - Fitts a, b within 5 % of an OLS fit of the *planted* per-trial durations on the planted
   index of difficulty: both fits see the same sampling noise, so the difference is the

@@ -198,7 +198,7 @@ def test_truth_has_the_keys_outside_checks_read(clean_set):
 def _manifest(path: Path) -> list[dict[str, str]]:
     with path.open(newline="", encoding="utf-8") as handle:
         reader = csv.DictReader(handle)
-        assert tuple(reader.fieldnames or ()) == MANIFEST_HEADER  # SPEC §1 header
+        assert tuple(reader.fieldnames or ()) == MANIFEST_HEADER  # README §Input layout header
         return list(reader)
 
 
@@ -244,7 +244,7 @@ def test_heldout_participants_are_listed_apart_and_readable(clean_set):
 
 
 def test_heldout_trials_follow_the_planted_laws(clean_set):
-    """Same population: Fitts' law within the planted scatter, R_d and ranges per SPEC §3."""
+    """Same population: Fitts' law within the planted scatter, R_d and ranges per method.md."""
     _out, truth = clean_set
     held = truth["heldout"]
     for pid, info in held["participants"].items():
@@ -406,7 +406,7 @@ def test_any_seed_gives_windows_inside_the_movement_and_a_reachable_arm(seed, ta
     reach = np.linalg.norm(data.frames["W_m"] - geo.shoulder_m, axis=1) / geo.arm_m
     assert reach.min() > 0.15 and reach.max() < 0.985
     phi_deg = np.degrees(np.r_[tr["phi0_rad"], tr["phif_rad"]])
-    assert np.all((phi_deg >= -80.0) & (phi_deg <= -5.0))  # right elbow out (SPEC §2 sign)
+    assert np.all((phi_deg >= -80.0) & (phi_deg <= -5.0))  # right elbow out
 
 
 def _task_trials(params, task: str, seed: int) -> dict[str, np.ndarray]:
@@ -424,7 +424,7 @@ def _frequencies(labels: np.ndarray) -> dict[str, float]:
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_pickup_phase_2_has_a_planted_mix_with_a_dominant_pattern(seed):
-    """Issue 3: not 100 % ΦPO-PO in pick-up phase 2; the dominant pattern of each phase of
+    """Not 100 % ΦPO-PO in pick-up phase 2; the dominant pattern of each phase of
     both tasks, and of the whole pick-up movement, keeps at least half (demo, 3 seeds;
     the whole delivery movement is a mix of the phases' patterns, ≈ 40 % PO-ΦPO-PO)."""
     params = preset("demo")

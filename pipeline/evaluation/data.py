@@ -78,7 +78,7 @@ def human_motion(trial: dict[str, Any], frames: pd.DataFrame) -> ArmMotion:
 
 def robot_motion_from_joints(t_s: np.ndarray, q_rad: np.ndarray,
                              trunk: TrunkFrame | None = None) -> ArmMotion:
-    """Robot arm motion from joints: S, E, W, F and the flange orientation by FK, Φ (SPEC §2)."""
+    """Robot arm motion from joints: S, E, W, F and the flange orientation by FK, Φ."""
     from pipeline.planner.kinematics import arm_points, forward_kinematics
 
     q = np.asarray(q_rad, dtype=np.float64)

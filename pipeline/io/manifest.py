@@ -1,4 +1,4 @@
-"""The dataset manifest (SPEC §1) and the recordings of a raw folder.
+"""The dataset manifest (README §Input layout) and the recordings of a raw folder.
 
 ``manifest.csv`` has exactly the columns ``path,participant,task,start_id,target_id,
 repetition,target_width_m``. ``path`` (relative to the dataset root) names a BVH file or a

@@ -1,4 +1,4 @@
-"""Swivel angle Φ of the arm triangle S–E–W about the shoulder–wrist line (SPEC §2)."""
+"""Swivel angle Φ of the arm triangle S–E–W about the shoulder–wrist line."""
 
 from __future__ import annotations
 

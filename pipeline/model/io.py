@@ -1,4 +1,4 @@
-"""Read, validate and write the model file (SPEC §5).
+"""Read, validate and write the model file (docs/method.md §Model file).
 
 The file is JSON validated against ``schema.json`` (shipped in this package) on write and
 on read. ``write_model`` is deterministic: sorted keys, floats rounded to 10 significant

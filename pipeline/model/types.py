@@ -523,7 +523,7 @@ class Provenance:
 
 @dataclass(frozen=True, slots=True)
 class Model:
-    """The model file (SPEC §5): versions, provenance and one :class:`TaskModel` per task."""
+    """The model file: versions, provenance and one :class:`TaskModel` per task."""
 
     schema_version: str
     pipeline_version: str

@@ -1,6 +1,6 @@
 """KUKA LBR iiwa 14 R820 planner: kinematics, arm-angle IK, human-like planner, MTPE.
 
-Reads only the model file (SPEC §5–6). Public API (docs/architecture.md "Planner API"):
+Reads only the model file. Public API (docs/architecture.md "Planner API"):
 :func:`plan_motion` → :class:`PlannedMotion`, and :func:`pipeline.planner.kinematics.arm_points`.
 
 The steps of paper Fig. 7, one module each: :mod:`.posture` (static human-like postures),

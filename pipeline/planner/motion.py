@@ -24,7 +24,7 @@ class PlannedMotion:
     q_rad
         Joint angles q1…q7 (rad), shape (N, 7).
     phi_rad
-        Swivel angle Φ of the robot triangle (SPEC §2, up = base z), shape (N,).
+        Swivel angle Φ of the robot triangle (method.md §Swivel angle, up = base z), shape (N,).
     p_m
         Flange position (m, base frame), shape (N, 3).
     o_wxyz

@@ -103,7 +103,7 @@ def plan_motion(model: Mapping[str, Any] | Model, task: str, start: Sequence[flo
     seed
         Seed of the R_Φ draws (eq. 9–10).
     start_joints_rad
-        A start joint vector (7,) instead of a start pose (SPEC §6): the HMP plan starts
+        A start joint vector (7,) instead of a start pose (method.md §Planner): the HMP plan starts
         exactly there, in its global configuration and with its swivel angle as Φ0; MTPE
         takes only its flange pose (its joints follow the least-energy posture).
     config

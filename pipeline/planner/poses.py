@@ -1,7 +1,7 @@
 """Flange poses of a planning request: parsing, homogeneous matrices, reachability.
 
 A pose is ``X, Y, Z[, QW, QX, QY, QZ]`` in the robot base frame (m; unit quaternion w, x,
-y, z), or a start joint vector whose flange pose is computed (SPEC §6).
+y, z), or a start joint vector whose flange pose is computed (docs/method.md §Planner).
 """
 
 from __future__ import annotations

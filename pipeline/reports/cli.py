@@ -56,7 +56,7 @@ def analysis_sections(con: duckdb.DuckDBPyConnection, out: Path, config: Config
         data.tables.append(("Trials read", counts.reset_index()))
     if not movements.empty:
         status = movements.groupby(["task", "status"], dropna=False).size().rename("movements")
-        data.tables.append(("Movement windows (SPEC §3)", status.reset_index()))
+        data.tables.append(("Movement windows (method.md §Movement window)", status.reset_index()))
     sections.append(data)
 
     freq = t[tables.HAMP_FREQUENCIES]

@@ -192,7 +192,7 @@ def compute_handover(recordings: dict[str, tuple[dict[str, Any], pd.DataFrame]],
 def swivel_conditioning(frames: pd.DataFrame, up: NDArray[np.float64]) -> dict[str, float]:
     """How well Φ is defined over frames: the smallest elbow flexion and SW tilt (deg).
 
-    Φ (SPEC §2) is undefined for a straight arm and for a vertical shoulder–wrist line, and
+    Φ is undefined for a straight arm and for a vertical shoulder–wrist line, and
     changes fast near either; values under ~20° make ΔΦ of those frames unreliable.
     """
     s = frames[["s_x", "s_y", "s_z"]].to_numpy(dtype=np.float64)

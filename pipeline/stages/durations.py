@@ -1,4 +1,4 @@
-"""Duration laws of the swivel-angle primitive (paper §4, eq. 7; SPEC §3).
+"""Duration laws of the swivel-angle primitive (paper §4, eq. 7; docs/method.md §Movement window).
 
 Per trial: the duration ratios R_Φ = T_Φ/T, R_P = T_P/T, R_O = T_O/T and per phase
 R_Φ1 = T_Φ1/T1, R_Φ2 = T_Φ2/T2; the ranges Φ_M, P_M (largest ΔΦ, ΔP among a participant's
@@ -54,7 +54,7 @@ def _ratio(num: pd.Series, den: pd.Series) -> pd.Series:
 
 
 def compute_durations(movements: pd.DataFrame, element_durations: pd.DataFrame) -> pd.DataFrame:
-    """Duration ratios and R_d per trial (paper §4.1, eq. 7; SPEC §3).
+    """Duration ratios and R_d per trial (paper §4.1, eq. 7; docs/method.md §Movement window).
 
     Parameters
     ----------

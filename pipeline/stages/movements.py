@@ -1,4 +1,4 @@
-"""Movement window and phases of each trial (paper §2.2, §3.1; SPEC §3).
+"""Movement window and phases of each trial (paper §2.2, §3.1; docs/method.md §Movement window).
 
 The movement runs from t0 to t0 + T. A plain threshold on the fingertip speed (5 % of its
 peak) keeps only ~88.1 % of a minimum-jerk movement, so the window is made consistent with
@@ -10,7 +10,7 @@ and ``window_method = "fit"`` fits (t0, T, A) to the measured speed by least squ
 (``scipy.optimize.least_squares``), started from the analytically corrected threshold window
 (``"corrected"``: the crossings of k·peak lie at τ_k = (1 − √(1 − √k)) / 2 and 1 − τ_k;
 the profiles are those of :mod:`pipeline.domain.profiles`).
-Phase 1 ends at the peak fingertip speed (SPEC §3): T1 = t_peak − t0, T2 = T − T1, with t_peak
+Phase 1 ends at the peak fingertip speed: T1 = t_peak − t0, T2 = T − T1, with t_peak
 the vertex of a least-squares parabola through the measured speed around its fastest frame.
 
 Every trial gets a row; trials whose movement cannot be measured carry a status and a reason:
@@ -120,7 +120,7 @@ def fit_speed_profile(t_s: FloatArray, speed: FloatArray, start: tuple[float, fl
 
 def compute_movements(frames: pd.DataFrame, trials: pd.DataFrame,
                       config: MovementConfig) -> pd.DataFrame:
-    """Movement window, phases and end-point quantities of every trial (SPEC §3).
+    """Movement window, phases and end-point quantities of every trial (method.md §Movement window).
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
 """Connection types (eq. 2), HAMP similarity (eq. 3) and MPCSI selection (eq. 4–6), paper §3.2.
 
 For a HAMP p1-…-pk the connection types are the ordered pairs ``pi-pi+1`` (i < k) and the
-terminal ``pk-`` (SPEC §4; :func:`pipeline.domain.patterns.connection_types`), so N_ci = k.
+terminal ``pk-``, so N_ci = k.
 Within a task and scope with distinct HAMPs i of relative frequency f_mi (eq. 2):
 
     f_Lj = Σ_i N_ij f_mi / Σ_i N_ci f_mi.

@@ -1,4 +1,4 @@
-"""Per-frame primitive types, their segments and the element durations (paper §2.1–2.2; SPEC §4).
+"""Per-frame primitive types, segments and element durations (paper §2.1–2.2; method.md §Segments).
 
 Element activity. Inside the movement window an element (Φ, P, O) is active on a frame when
 its speed exceeds max(active_fraction × the element's own peak in the window, its absolute
@@ -199,7 +199,7 @@ def _merge_short(g: IntArray, typ: IntArray, start: FloatArray, end: FloatArray,
 
 def compute_segments(frame_primitives: pd.DataFrame, movements: pd.DataFrame,
                      min_segment_s: float) -> pd.DataFrame:
-    """Segments of equal primitive type per trial and scope (SPEC §4).
+    """Segments of equal primitive type per trial and scope (docs/method.md §Segments).
 
     Parameters
     ----------

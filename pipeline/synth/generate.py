@@ -1,4 +1,4 @@
-"""Virtual participants: planted design, per-trial truth and BVH motion (issue 3).
+"""Virtual participants: planted design, per-trial truth and BVH motion.
 
 ``compute_participant`` is the pure core: for one participant of one task it draws the body,
 the start/target postures (planted swivel model), the durations (Fitts, eq. 8), the Φ window
@@ -250,7 +250,7 @@ def compute_participant(params: SynthParams, task: str, index: int, seed: int,
                           + tp.fitts_b_s_per_bit * fitts_id
                           + rng.normal(0.0, tp.duration_sd_s, n), 0.25)
 
-    # --- pass 2: ranges (SPEC §3), R_d, Φ window from the planted relations ------------
+    # --- pass 2: ranges, R_d, Φ window from the planted relations ------------
     delta_phi = np.abs(phif - phi0)
     phi_m = float(delta_phi.max())
     p_m = float(amplitude.max())

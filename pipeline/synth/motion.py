@@ -117,7 +117,7 @@ def solve_phase_ratios(
 
 def hamp_from_windows(t_start: float, t_end: float, windows: dict[str, tuple[float, float]],
                       min_segment_s: float) -> str:
-    """The HAMP (SPEC §4) an ideal observer sees in [t_start, t_end] given element windows.
+    """The HAMP an ideal observer sees in [t_start, t_end] given element windows.
 
     ``windows`` maps ``"Φ"``, ``"P"``, ``"O"`` to (on, off) times. The frame types are the
     active sets in the order Φ, P, O; adjacent equal types merge; then, while a segment is
@@ -164,7 +164,7 @@ def _merge_equal(kinds: list[str], durations: list[float]) -> tuple[list[str], l
 
 def elbow_position(s: ArrayLike, w: ArrayLike, phi_rad: ArrayLike, upper_arm_m: float,
                    forearm_m: float, up: ArrayLike) -> Array:
-    """Elbow E from S, W and the swivel angle Φ (SPEC §2), inverse of ``swivel_angle``.
+    """Elbow E from S, W and the swivel angle Φ, inverse of ``swivel_angle``.
 
     E lies on the circle of the arm triangle about SW: centre C = S + c·u with
     c = (L1² − L2² + d²)/(2d), radius √(L1² − c²); E = C + r·(cos Φ·r_ref + sin Φ·(u × r_ref)),

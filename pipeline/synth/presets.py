@@ -35,7 +35,7 @@ class SwivelModel:
 
     Φ = intercept + forward·w_f + left·w_l + up·w_u (degrees), with (w_f, w_l, w_u) the wrist
     relative to the shoulder, divided by the arm length (upper arm + forearm), in the body
-    frame. Negative Φ = right elbow out (SPEC §2 sign: + turns the elbow toward the body).
+    frame. Negative Φ = right elbow out.
     """
 
     intercept_deg: float = -50.0
@@ -259,7 +259,7 @@ def validate_params(params: SynthParams) -> None:
         raise ConfigError("invalid synth parameters:\n  " + "\n  ".join(problems))
 
 
-# --- the held-out virtual participant (issue 6: the "human" of `hamp compare`) -----------
+# --- the held-out virtual participant (the "human" of `hamp compare`) -----------
 HELDOUT_INDEX = 89  # 0-based: P90 / D90, outside any preset's participants
 HELDOUT_TRIALS = {"pickup": (1, 6), "delivery": (3, 2)}  # (starts, targets) per task
 

@@ -33,7 +33,7 @@ RELATION_FORM = ("r0 + (r_sat - r0) * min(r_d / r_d_sat, 1) + participant offset
                  "probability phi_to_end_probability): 1 instead")
 SWIVEL_FORM = ("phi_deg = intercept_deg + forward_deg*w_f + left_deg*w_l + up_deg*w_u "
                "(+ participant habit + noise), (w_f, w_l, w_u) = (W - S) / (upper_arm + "
-               "forearm) in the body frame (forward, left, up); SPEC section 2 sign")
+               "forearm) in the body frame (forward, left, up); sign as in method.md")
 PLANTED_FORMS: dict[str, str] = {
     "r_phi1, r_phi2 (per task: r_phi1, r_phi2 = Relation)": RELATION_FORM,
     "swivel (per task: swivel)": SWIVEL_FORM,
@@ -191,7 +191,7 @@ def format_ground_truth(truth: dict[str, Any]) -> str:
 
 
 def format_manifest(rows: Iterable[dict[str, Any]]) -> str:
-    """``manifest.csv`` text (SPEC §1 header), one line per trial."""
+    """``manifest.csv`` text (README §Input layout header), one line per trial."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(MANIFEST_HEADER)
