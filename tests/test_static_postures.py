@@ -26,8 +26,9 @@ trial = st.tuples(
 
 
 @settings(max_examples=60, deadline=None)
-@given(trials=st.lists(trial, min_size=1, max_size=5))
-def test_each_ok_movement_gets_its_start_and_end_frame(trials):
+@given(trials=st.lists(trial, min_size=1, max_size=5), shuffle_seed=st.integers(0, 2**16))
+def test_each_ok_movement_gets_its_start_and_end_frame(trials, shuffle_seed):
+    """Frames given in any row order (the stage reads them by trial and frame)."""
     frames, movements = [], []
     for i, (ticks, t0, duration, status) in enumerate(trials):
         tid = f"t{i:02d}"
@@ -37,7 +38,8 @@ def test_each_ok_movement_gets_its_start_and_end_frame(trials):
                           "T_s": duration})
     trial_rows = pd.DataFrame({"trial_id": [m["trial_id"] for m in movements], "up_axis": "+z",
                                "fwd_x": 1.0, "fwd_y": 0.0, "fwd_z": 0.0})
-    got = static_postures(pd.DataFrame(movements), trial_rows, pd.DataFrame(frames))
+    shuffled = pd.DataFrame(frames).sample(frac=1.0, random_state=shuffle_seed)
+    got = static_postures(pd.DataFrame(movements), trial_rows, shuffled)
 
     expected = []
     for (ticks, t0, duration, status), m in zip(trials, movements, strict=True):

@@ -129,9 +129,6 @@ class IngestSummary(Protocol):
 #: ``ingest(recordings, con, config, workers=..., progress=...) -> summary``
 Ingest = Callable[..., IngestSummary]
 
-#: the pseudo-table name of ingest's input in messages and declarations
-FILES = "files"
-
 
 @dataclass(frozen=True)
 class IngestStage:
@@ -140,7 +137,8 @@ class IngestStage:
     Attributes
     ----------
     name, outputs, config_sections
-        As for :class:`Stage`; its input is :data:`FILES`.
+        As for :class:`Stage`; its input is the run's :class:`Recordings` (files, no
+        tables).
     ingest
         ``ingest(recordings, con, config, workers=None, progress=True) -> summary``; it
         skips unchanged files by their hash, reads the others per file and writes whole
@@ -154,7 +152,7 @@ class IngestStage:
 
     @property
     def inputs(self) -> tuple[Input, ...]:
-        """No tables: it reads files (:data:`FILES`)."""
+        """No tables: it reads files."""
         return ()
 
     @property
@@ -167,5 +165,3 @@ class IngestStage:
         """The names of the tables it writes."""
         return self.outputs
 
-
-AnyStage = Stage | IngestStage

@@ -62,30 +62,37 @@ def static_postures(movements: pd.DataFrame, trials: pd.DataFrame, frames: pd.Da
         recording; ``_AT_OR_BEFORE_S`` absorbs rounding), ``t_s`` that frame's time.
     """
     columns = ["trial_id", "task", "pose", "t_s", *_BODY, *_JOINTS]
-    ok = movements[movements["status"].eq("ok") & movements["trial_id"].isin(frames["trial_id"])]
-    if ok.empty:
-        return pd.DataFrame({c: pd.Series(dtype=np.float64 if c in ("t_s", *_JOINTS, *_BODY[1:])
-                                          else object) for c in columns})
+    codes, ids = pd.factorize(frames["trial_id"])
+    t = frames["t_s"].to_numpy(np.float64)
+    step, dt = np.diff(codes), np.diff(t)
+    order = (np.arange(codes.size) if np.all((step > 0) | ((step == 0) & (dt >= 0)))
+             else np.lexsort((t, codes)))  # frames by trial, then time
+    codes, t = codes[order], t[order]
+    first = np.searchsorted(codes, np.arange(len(ids)), side="left")
+    last = np.searchsorted(codes, np.arange(len(ids)), side="right") - 1
+
+    ok = movements[movements["status"].eq("ok") & movements["trial_id"].isin(ids)
+                   & movements["trial_id"].isin(trials["trial_id"])]
+    ok = ok.sort_values("trial_id", kind="stable")
+    code = np.repeat(pd.Index(ids).get_indexer(pd.Index(ok["trial_id"])), 2)
     t0 = ok["t0_s"].to_numpy(np.float64)
-    poses = pd.DataFrame({
-        "trial_id": ok["trial_id"].repeat(2).to_numpy(),  # same dtype as the frames' ids
+    when = np.column_stack([t0, t0 + ok["T_s"].to_numpy(np.float64)]).ravel()
+    when = np.minimum(np.maximum(when, t[first[code]]), t[last[code]]) + _AT_OR_BEFORE_S
+    picked = np.array([lo + int(np.searchsorted(t[lo:hi + 1], w, side="right")) - 1
+                       for lo, hi, w in zip(first[code], last[code], when, strict=True)],
+                      dtype=np.intp)
+    rows = order[picked]
+    body = trials.drop_duplicates("trial_id").set_index("trial_id").loc[
+        ok["trial_id"].repeat(2), list(_BODY)]
+    out = pd.DataFrame({
+        "trial_id": ok["trial_id"].repeat(2).to_numpy(),
         "task": ok["task"].repeat(2).to_numpy(),
         "pose": np.tile(np.array(["start", "end"], dtype=object), len(ok)),
-        "t": np.column_stack([t0, t0 + ok["T_s"].to_numpy(np.float64)]).ravel(),
+        "t_s": t[picked],
+        **{c: body[c].to_numpy() for c in _BODY},
+        **{c: frames[c].to_numpy(np.float64)[rows] for c in _JOINTS},
     })
-    span = frames.groupby("trial_id", sort=False)["t_s"].agg(["min", "max"])
-    first = span["min"].reindex(poses["trial_id"]).to_numpy(np.float64)
-    last = span["max"].reindex(poses["trial_id"]).to_numpy(np.float64)
-    poses = poses.assign(t=np.minimum(np.maximum(poses["t"].to_numpy(np.float64), first), last))
-    poses = poses.merge(trials[["trial_id", *_BODY]], on="trial_id", how="inner")
-    poses["t_key"] = poses["t"] + _AT_OR_BEFORE_S
-    joined = pd.merge_asof(
-        poses.sort_values("t_key", kind="stable"),
-        frames[["trial_id", "t_s", *_JOINTS]].sort_values("t_s", kind="stable"),
-        left_on="t_key", right_on="t_s", by="trial_id", direction="backward")
-    joined = joined.dropna(subset=["t_s"])
-    joined = joined.sort_values(["trial_id", "pose"], ascending=[True, False], kind="stable")
-    return joined[columns].reset_index(drop=True)
+    return out[columns]
 
 
 def posture_features(postures: pd.DataFrame) -> tuple[NDArray[np.float64], NDArray[np.float64],
