@@ -15,7 +15,6 @@ from pathlib import Path
 import duckdb
 import pandas as pd
 import pytest
-from test_export import _analysis_tables
 
 from pipeline import runner, schema, tables
 from pipeline.config import Config, FittsConfig, config_json
@@ -31,6 +30,7 @@ from pipeline.runner import (
 )
 from pipeline.schema import Column, Table
 from pipeline.stages import REGISTRY, STAGES, Input, Recordings, Stage
+from tests.test_export import _analysis_tables
 
 # toy tables, added to the schema for these tests only
 TOY_TABLES = (Table("src", "row", "toy input", (Column("x", "BIGINT"),)),

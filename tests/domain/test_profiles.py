@@ -108,13 +108,19 @@ def test_unknown_profile_is_refused():
     assert MINIMUM_JERK in PROFILES
 
 
+ROUNDING = 32 * np.finfo(float).eps  # 4 ulps of 15, the largest term of the polynomial
+
+
 @settings(max_examples=60, deadline=None)
 @given(start=st.floats(-2, 2), duration=st.floats(0.05, 3.0))
 def test_progress_rises_from_0_to_1(start, duration):
     t = np.linspace(start - 1, start + duration + 1, 401)
     for progress in (cosine_bell_progress, minimum_jerk_progress):
         s = progress(t, start, duration)
-        assert np.all(np.diff(s) >= -1e-15) and s[0] == 0.0 and s[-1] == 1.0
+        # rounding: τ³(10 − 15τ + 6τ²) near τ = 1 sums terms up to 15 in size, so its value
+        # can sit an ulp or two of 15 (1.8e-15 each) above 1 just before the clipped end
+        assert np.all(np.diff(s) >= -ROUNDING) and s[0] == 0.0 and s[-1] == 1.0
+        assert np.all((s >= 0.0) & (s <= 1.0 + ROUNDING))
 
 
 def test_planner_profiles_move_between_the_end_points():

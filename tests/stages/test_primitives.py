@@ -10,7 +10,6 @@ import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_movements import RATE_HZ, make_trial_frames, make_trials
 
 from pipeline import tables
 from pipeline.config import Config, MovementConfig, PrimitivesConfig
@@ -19,6 +18,7 @@ from pipeline.stages import movements as movements_stage
 from pipeline.stages import primitives as primitives_stage
 from pipeline.stages.movements import compute_movements
 from pipeline.stages.primitives import compute_primitives, compute_segments
+from tests.stages.test_movements import RATE_HZ, make_trial_frames, make_trials
 
 
 def analyse(frames: pd.DataFrame, **overrides):

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from assertions import assert_same_rotation
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -15,6 +14,7 @@ from pipeline.kinematics.rotations import (
     quaternion_from_matrix,
     rotation_angle_between,
 )
+from tests.assertions import assert_same_rotation
 
 ORDERS = ["ZXY", "ZYX", "XYZ", "YXZ", "XZY", "YZX", "ZX", "Y", "ZXZ"]
 

@@ -7,13 +7,13 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
-from paper_model import paper_model
 
 from pipeline.cli import main
 from pipeline.config import Config
 from pipeline.model.io import write_model
 from pipeline.planner.export import CSV_COLUMNS
 from pipeline.planner.kinematics import arm_points, forward_kinematics
+from tests.paper_model import paper_model
 
 SIDECAR_KEYS = {"method", "task", "seed", "duration_s", "T1_s", "T2_s", "hamp_1", "hamp_2",
                 "r_phi1", "r_phi2", "stretch_factor", "phi_start_rad", "phi_target_rad"}

@@ -15,7 +15,6 @@ from typing import Any
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_export import _analysis_tables
 
 from pipeline.config import Config, config_to_dict
 from pipeline.export import build_model
@@ -23,6 +22,7 @@ from pipeline.io.files import write_atomic
 from pipeline.model.io import load_model, write_model
 from pipeline.synth.dataset import generate_dataset
 from pipeline.synth.presets import apply_overrides, preset
+from tests.test_export import _analysis_tables
 
 EXPECTED_MODE = {0o022: 0o644, 0o077: 0o600, 0o027: 0o640}
 TINY = ["pickup.n_participants=1", "delivery.n_participants=1", "pickup.target_ids=1,20",

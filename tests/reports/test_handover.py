@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from shared_data import SHARED_DATA
 
 from pipeline.config import Config
 from pipeline.reports.handover import (
@@ -21,6 +20,7 @@ from pipeline.reports.handover import (
     plot_handover,
     read_handover,
 )
+from tests.shared_data import SHARED_DATA
 
 SAMPLE = SHARED_DATA / "motive-csv" / "kth-handover-sample"
 

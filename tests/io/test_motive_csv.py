@@ -4,15 +4,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from arm_frames_of import arm_frames_of
-from assertions import assert_same_rotation
-from shared_data import SHARED_DATA
 
 from pipeline.config import Config, IngestConfig
 from pipeline.errors import InputError
 from pipeline.io import motive_csv
 from pipeline.io.recording import read_recording
 from pipeline.kinematics.rotations import matrix_from_quaternion
+from tests.arm_frames_of import arm_frames_of
+from tests.assertions import assert_same_rotation
+from tests.shared_data import SHARED_DATA
 
 KTH = SHARED_DATA / "motive-csv" / "kth-handover-sample"
 needs_kth = pytest.mark.skipif(not KTH.is_dir(), reason=f"Motive CSV sample not found at {KTH}")

@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from paper_model import paper_model
 
 from pipeline.domain.profiles import cosine_bell_progress
 from pipeline.errors import PlanningError
@@ -30,6 +29,7 @@ from pipeline.planner.ik import (
 )
 from pipeline.planner.kinematics import Q_LIMIT_RAD, forward_kinematics
 from pipeline.planner.poses import pose_matrices
+from tests.paper_model import paper_model
 
 TOL_RAD = np.deg2rad(0.5)
 GRID = np.linspace(-np.pi, np.pi, 7200, endpoint=False)  # 0.05° of arm angle

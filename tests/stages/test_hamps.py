@@ -5,7 +5,6 @@ from __future__ import annotations
 import duckdb
 import numpy as np
 import pandas as pd
-from test_movements import make_trial_frames, make_trials
 
 from pipeline import tables
 from pipeline.config import Config
@@ -13,6 +12,7 @@ from pipeline.stages import hamps as hamps_stage
 from pipeline.stages import movements as movements_stage
 from pipeline.stages import primitives as primitives_stage
 from pipeline.stages.hamps import compute_hamps, hamp_frequencies
+from tests.stages.test_movements import make_trial_frames, make_trials
 
 
 def _segments(rows):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from paper_model import paper_model
 
 from pipeline.planner import plan_motion
 from pipeline.planner.ik import arm_angle, global_configuration, inverse_kinematics
@@ -17,6 +16,7 @@ from pipeline.planner.mtpe import (
     potential_energy_j,
     track_local_minimum,
 )
+from tests.paper_model import paper_model
 
 pybullet = pytest.importorskip("pybullet")
 pybullet_data = pytest.importorskip("pybullet_data")

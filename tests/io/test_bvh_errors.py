@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from arm_frames_of import arm_frames_of
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -14,6 +13,7 @@ from pipeline.config import Config
 from pipeline.errors import InputError
 from pipeline.io.bvh import format_bvh, make_skeleton, read_bvh
 from pipeline.io.recording import read_recording
+from tests.arm_frames_of import arm_frames_of
 
 ROT = ("Zrotation", "Xrotation", "Yrotation")
 POS = ("Xposition", "Yposition", "Zposition")

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import duckdb
 import pytest
-from paper_model import paper_model
 
 from pipeline.config import Config
 from pipeline.planner import plan_motion
 from pipeline.planner.export import write_robot_bvh
 from pipeline.stages import STAGES
 from pipeline.stages.ingest import run_ingest
+from tests.paper_model import paper_model
 
 TURNED = (0.3574, -0.0958, 0.8924, 0.2391)
 CASES = [

@@ -198,10 +198,9 @@ def test_cli_rula_of_a_trial_and_a_robot_csv(tmp_path: Path) -> None:
 def test_planned_comparison_with_the_paper_model(tmp_path: Path) -> None:
     """End to end with the planner and the paper-number model: HMP planned, numbers finite;
     the plan's trajectory CSV (``hamp plan`` format) scores with ``hamp rula --robot-csv``."""
-    from paper_model import paper_model
-
     from pipeline.evaluation.compare import compare_human_trial
     from pipeline.planner.export import write_trajectory
+    from tests.paper_model import paper_model
 
     run = compare_human_trial(reach(), paper_model(), "delivery", seed=0)
     csv = tmp_path / "plan.csv"

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from assertions import assert_same_angle
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -21,6 +20,7 @@ from pipeline.planner.ik import (
     swivel_offset_rad,
 )
 from pipeline.planner.kinematics import D_EW_M, D_SE_M, Q_LIMIT_RAD, arm_points, forward_kinematics
+from tests.assertions import assert_same_angle
 
 #: Distance (rad) of the generated joint vectors from the singularities: |q2|, |q4|, |q6| and
 #: the angle between the shoulder–wrist line and the vertical (either way) are ≥ this.

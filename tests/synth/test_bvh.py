@@ -12,7 +12,6 @@ from pathlib import Path
 import bvhio
 import numpy as np
 import pytest
-from shared_data import SHARED_DATA
 
 from pipeline.io.bvh import JOINT_CHANNELS, ROOT_CHANNELS, BvhRecording, forward_kinematics
 from pipeline.synth.skeleton import (
@@ -22,6 +21,7 @@ from pipeline.synth.skeleton import (
     draw_body,
     joint_index,
 )
+from tests.shared_data import SHARED_DATA
 
 OPTITRACK = SHARED_DATA / "bvh" / "optitrack" / "test_optitrack_frames0000-2199.bvh"
 

@@ -9,10 +9,10 @@ import json
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from paper_model import paper_model
 
 from pipeline.errors import ModelError
 from pipeline.model import Fitts, Model, PhaseModel, RPhiBand, SwivelModel, load_model, write_model
+from tests.paper_model import paper_model
 
 # optional keys of the schema that may also be null: absent and null must both come back
 NULLABLE_OPTIONAL = {

@@ -7,7 +7,6 @@ import duckdb
 import numpy as np
 import pandas as pd
 import pytest
-from arm_frames_of import arm_frames_of
 
 from pipeline import cli
 from pipeline.config import Config, FilterConfig, IngestConfig
@@ -19,6 +18,7 @@ from pipeline.kinematics.arm_frames import arm_frame_columns, compute_arm_frames
 from pipeline.stages import ingest
 from pipeline.stages.ingest import run_ingest
 from pipeline.tables import ARM_FRAMES, ARM_FRAMES_COLUMNS, RUN_CONFIG, TRIALS, TRIALS_COLUMNS
+from tests.arm_frames_of import arm_frames_of
 
 ROT = ("Zrotation", "Xrotation", "Yrotation")
 POS = ("Xposition", "Yposition", "Zposition")

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from paper_model import paper_model
 
 from pipeline.errors import PlanningError
 from pipeline.model import Model, PhaseModel, Phases, RPhiBand
@@ -19,6 +18,7 @@ from pipeline.planner.kinematics import QD_LIMIT_RADPS
 from pipeline.planner.plan import STRATEGIES
 from pipeline.planner.timing import PhiRatios, Timing, allocate, draw_phi_ratios, retime
 from pipeline.planner.trajectory import FlangePath, JointSolution, SampledMotion
+from tests.paper_model import paper_model
 
 PICKUP = ((0.55, -0.35, 0.2), (0.7, 0.0, 0.45))
 

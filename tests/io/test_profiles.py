@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from shared_data import SHARED_DATA
 
 from pipeline.config import Config, IngestConfig
 from pipeline.errors import InputError
@@ -20,6 +19,7 @@ from pipeline.io.profiles import (
     up_axis_from_points,
 )
 from pipeline.io.recording import read_recording
+from tests.shared_data import SHARED_DATA
 
 BVH_DIR = SHARED_DATA / "bvh"
 needs_shared = pytest.mark.skipif(not BVH_DIR.is_dir(),

@@ -11,7 +11,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-from shared_data import SHARED_DATA
 
 from pipeline.io.bvh import (
     CHANNEL_NAMES,
@@ -27,6 +26,7 @@ from pipeline.io.bvh import (
     write_bvh,
 )
 from pipeline.io.profiles import detect_profile, detect_unit
+from tests.shared_data import SHARED_DATA
 
 BVH_DIR = SHARED_DATA / "bvh"
 BVH_FILES = sorted(BVH_DIR.rglob("*.bvh")) if BVH_DIR.is_dir() else []

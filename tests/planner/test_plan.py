@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from paper_model import paper_model
 
 from pipeline.domain.profiles import (
     cosine_bell_progress,
@@ -31,6 +30,7 @@ from pipeline.planner.kinematics import (
 from pipeline.planner.poses import DEFAULT_ORIENTATION_WXYZ
 from pipeline.planner.posture import human_like_swivel_rad
 from pipeline.planner.timing import band_interval
+from tests.paper_model import paper_model
 
 PICKUP = ((0.55, -0.35, 0.2), (0.7, 0.0, 0.45))
 DELIVERY = ((0.7, 0.0, 0.45), (0.6, 0.35, 0.75))
