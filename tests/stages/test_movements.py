@@ -8,6 +8,7 @@ import pandas as pd
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.optimize import brentq
 from scipy.signal import butter, filtfilt
 
 from pipeline import tables
@@ -17,6 +18,7 @@ from pipeline.domain.profiles import (
     minimum_jerk_cut_fraction,
     minimum_jerk_speed,
 )
+from pipeline.stages import movements
 from pipeline.stages.movements import STAGE, compute_movements
 
 RATE_HZ = 120.0
@@ -228,3 +230,138 @@ def test_peak_time_is_robust_to_noise():
             errors[w].append(abs(row["t_peak_s"] - (0.5 + T_s / 2)))
     assert max(errors[11]) < 0.03 * T_s / 2
     assert np.mean(errors[11]) < np.mean(errors[3])
+
+
+# --- the steps of compute_movements, on hand-made arrays --------------------------------
+
+def _layout(t_s: np.ndarray, codes: np.ndarray, n_trials: int):
+    return movements._trial_layout(codes, t_s, n_trials)
+
+
+def _closed_form_minimum_jerk_speed(t: np.ndarray, t0: float, T: float, A: float) -> np.ndarray:
+    """Eq. 13 differentiated: (A/T)·30τ²(1 − τ)², τ = (t − t0)/T in [0, 1], else 0."""
+    tau = np.clip((t - t0) / T, 0.0, 1.0)
+    return A / T * 30 * tau**2 * (1 - tau) ** 2
+
+
+def test_run_around_peak_and_its_crossings_on_triangles():
+    # trial a: 0 0 1 2 3 4 3 2 1 0 0 at 10 Hz, threshold 2.5 -> run = frames 4..6,
+    # crossings midway: 0.35 s and 0.65 s. Trial b: an earlier blip (3 at frame 1) above its
+    # threshold 2.75 is not part of the run around the peak 5.5 (frames 5, 6); crossings at
+    # t4 + 0.1 * (2.75 - 1)/(5 - 1) and t6 + 0.1 * (5.5 - 2.75)/(5.5 - 1). Trial c is not ok.
+    va = [0, 0, 1, 2, 3, 4, 3, 2, 1, 0, 0]
+    vb = [0, 3, 0, 0, 1, 5, 5.5, 1, 0, 0, 0]
+    vc = [0, 1, 2, 1, 0]
+    v = np.array(va + vb + vc, dtype=float)
+    codes = np.repeat([0, 1, 2], [11, 11, 5])
+    t = np.r_[np.arange(11) * 0.1, 10 + np.arange(11) * 0.1, 20 + np.arange(5) * 0.1]
+    threshold = np.array([2.5, 2.75, 1.0])
+    ipeak = np.array([5, 11 + 6, 22 + 2])
+    ok = np.array([True, True, False])
+    first, last = movements._run_around_peak(v, codes, threshold, ipeak, ok)
+    np.testing.assert_array_equal(first, [4, 11 + 5, 0])
+    np.testing.assert_array_equal(last, [6, 11 + 6, 0])
+    ta, tb = movements._threshold_crossings(t, v, threshold, first, last, ok)
+    # tolerance: rounding of a few float operations on times of order 10 s
+    np.testing.assert_allclose(ta[:2], [0.35, 10.4 + 0.1 * 1.75 / 4], atol=1e-12)
+    np.testing.assert_allclose(tb[:2], [0.65, 10.6 + 0.1 * 2.75 / 4.5], atol=1e-12)
+    assert np.isnan(ta[2]) and np.isnan(tb[2])
+
+
+@settings(max_examples=60, deadline=None)
+@given(speeds=st.lists(st.lists(st.floats(0.0, 2.0), min_size=1, max_size=15),
+                       min_size=1, max_size=4),
+       fraction=st.floats(0.01, 1.0))
+def test_run_around_peak_is_the_maximal_run_above_threshold(speeds, fraction):
+    # the documented rule: every frame of the run is >= its trial's threshold, it contains the
+    # fastest frame, and the frames just before and after it (if any) are below threshold
+    v = np.concatenate([np.asarray(s, dtype=float) for s in speeds])
+    codes = np.repeat(np.arange(len(speeds)), [len(s) for s in speeds])
+    starts = np.r_[0, np.cumsum([len(s) for s in speeds])[:-1]]
+    ipeak = np.array([st_ + int(np.argmax(s)) for st_, s in zip(starts, speeds, strict=True)])
+    threshold = fraction * v[ipeak]
+    ok = np.ones(len(speeds), dtype=bool)
+    first, last = movements._run_around_peak(v, codes, threshold, ipeak, ok)
+    frame_threshold = threshold[codes]
+    for i in range(len(speeds)):
+        assert first[i] <= ipeak[i] <= last[i]
+        assert (v[first[i]:last[i] + 1] >= frame_threshold[first[i]:last[i] + 1]).all()
+        if first[i] > 0:
+            assert v[first[i] - 1] < frame_threshold[first[i] - 1]
+        if last[i] < v.size - 1:
+            assert v[last[i] + 1] < frame_threshold[last[i] + 1]
+
+
+@pytest.mark.parametrize("k", [0.02, 0.05, 0.2])
+def test_corrected_window_inverts_the_minimum_jerk_crossings(k):
+    # τ_k solved numerically from the normalised speed 16τ²(1 − τ)² = k of eq. 13
+    t0, T = 0.3, 0.8
+    tau = brentq(lambda x: 16 * x**2 * (1 - x) ** 2 - k, 0.0, 0.5, xtol=1e-15)
+    got_t0, got_T = movements._corrected_window(np.array([t0 + tau * T]),
+                                                np.array([t0 + (1 - tau) * T]), k)
+    # tolerance: brentq's 1e-15 root and rounding
+    np.testing.assert_allclose(got_T, [T], rtol=1e-12)
+    np.testing.assert_allclose(got_t0, [t0], atol=1e-12)
+
+
+def test_peak_time_is_the_vertex_of_a_sampled_parabola():
+    # a degree-2 least-squares fit reproduces a parabola exactly: the vertex, 0.37 frame
+    # after frame 20, comes back to rounding; a flat speed keeps the fastest frame's time
+    t = 2.0 + np.arange(41) / RATE_HZ
+    vertex = t[20] + 0.37 / RATE_HZ
+    v = np.r_[2.0 - 50.0 * (t - vertex) ** 2, np.ones(41)]
+    t2 = np.r_[t, 5.0 + np.arange(41) / RATE_HZ]
+    codes = np.repeat([0, 1], 41)
+    layout = _layout(t2, codes, 2)
+    ipeak = np.array([20, 41 + 20])
+    ok = np.array([True, True])
+    t_peak = movements._peak_time(t2, v, ipeak, layout, ok, 11)
+    np.testing.assert_allclose(t_peak, [vertex, t2[41 + 20]], atol=1e-9)  # 1 ns: rounding
+
+
+def test_fit_is_kept_only_within_half_to_twice_the_start_duration():
+    # exact minimum-jerk samples (T = 0.8 s): started at T = 0.84 s the fit finds 0.8 s and is
+    # kept; started at 0.35 s it also finds 0.8 s (> 2 × 0.35), so the start window stands;
+    # started at 0.01 s fewer than 4 frames enter the fit and the start window stands
+    t = np.arange(0.0, 2.0, 1 / RATE_HZ)
+    v = _closed_form_minimum_jerk_speed(t, 0.5, 0.8, 0.3)
+    t3 = np.r_[t, 10 + t, 20 + t]
+    v3 = np.r_[v, v, v]
+    codes = np.repeat([0, 1, 2], t.size)
+    layout = _layout(t3, codes, 3)
+    t0 = np.array([0.51, 10.5, 20.5])
+    T = np.array([0.84, 0.35, 0.01])
+    ok = np.ones(3, dtype=bool)
+    got_t0, got_T, fitted = movements._fitted_window(t3, v3, layout, t0, T, ok, 0.25)
+    np.testing.assert_array_equal(fitted, [True, False, False])
+    np.testing.assert_allclose([got_t0[0], got_T[0]], [0.5, 0.8], atol=1e-6)  # exact data
+    np.testing.assert_array_equal(got_t0[1:], t0[1:])
+    np.testing.assert_array_equal(got_T[1:], T[1:])
+
+
+def test_window_may_reach_one_frame_beyond_the_recording():
+    # recording 0..1 s at 100 Hz; the rule: incomplete when the window reaches more than one
+    # frame (0.01 s) beyond it; then too_few_frames when round(T/dt) + 1 < 10
+    t = np.arange(101) * 0.01
+    cases = [(-0.009, 0.5, "ok"), (-0.011, 0.5, "incomplete"), (0.6, 0.409, "ok"),
+             (0.6, 0.42, "incomplete"), (0.2, 0.08, "too_few_frames"), (0.2, 0.09, "ok")]
+    n = len(cases)
+    codes = np.repeat(np.arange(n), t.size)
+    t_all = np.tile(t, n)
+    layout = _layout(t_all, codes, n)
+    status = np.full(n, "ok", dtype=object)
+    reason = np.full(n, None, dtype=object)
+    t0 = np.array([c[0] for c in cases])
+    T = np.array([c[1] for c in cases])
+    got, why = movements._window_status(status, reason, t0, T, layout, 10)
+    assert list(got) == [c[2] for c in cases]
+    assert [r is None for r in why] == [c[2] == "ok" for c in cases]
+    assert list(status) == ["ok"] * n  # the input is not changed
+
+
+def test_trials_without_any_frames_are_too_few_frames():
+    frames = make_trial_frames("a").iloc[:0]
+    out = compute_movements(frames, make_trials(["a", "b"]), MovementConfig())
+    assert list(out["status"]) == ["too_few_frames", "too_few_frames"]
+    assert list(out["reason"]) == ["0 frames in the recording, need at least 10"] * 2
+    assert out["T_s"].isna().all()
