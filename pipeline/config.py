@@ -2,19 +2,21 @@
 
 Every setting of the pipeline lives here, one dataclass per section. ``load_config`` reads a
 TOML file whose tables are the section names (``[filter]``, ``[movement]`` ...) and rejects
-unknown sections, unknown keys and wrongly typed values, listing every problem at once.
-The effective config (``config_to_dict``) is stored in the database and in the model's
-provenance. Nothing is read at import time.
+unknown sections, unknown keys, wrongly typed values and numbers outside their range
+(:data:`RANGES`: every number finite and bounded), listing every problem at once, before
+any file or database is opened. The effective config (``config_to_dict``) is stored in the
+database and in the model's provenance. Nothing is read at import time.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, get_type_hints
+from typing import Any, NamedTuple, get_type_hints
 
 from pipeline.domain.vocabulary import UP_AXIS_LABELS
 from pipeline.errors import ConfigError
@@ -120,6 +122,103 @@ class Config:
     posture: PostureConfig = field(default_factory=PostureConfig)
 
 
+class Range(NamedTuple):
+    """An interval of allowed values: ``lo ≤ v ≤ hi``, with ``<`` at an open end."""
+
+    lo: float
+    hi: float
+    lo_open: bool = False
+    hi_open: bool = False
+
+    def contains(self, value: float) -> bool:
+        """Whether ``value`` is a finite number inside the interval (NaN and ±inf are not)."""
+        if not math.isfinite(value):
+            return False
+        above = value > self.lo if self.lo_open else value >= self.lo
+        below = value < self.hi if self.hi_open else value <= self.hi
+        return above and below
+
+    def rule(self) -> str:
+        """The check in words, e.g. ``>= 1 and <= 8``."""
+        return (f"{'>' if self.lo_open else '>='} {_number(self.lo)} and "
+                f"{'<' if self.hi_open else '<='} {_number(self.hi)}")
+
+
+def _number(value: float) -> str:
+    """A bound as written in the docs: whole numbers without a decimal point."""
+    return str(int(value)) if float(value).is_integer() else repr(float(value))
+
+
+_SEED = Range(0, 2**32 - 1)
+_COUNT = Range(1, 1_000_000)
+
+#: The allowed range of every numeric setting, by (section, key); a list or tuple setting's
+#: range holds for each of its values. Written once here and quoted in
+#: ``default_config.toml``'s comments. The bounds keep every setting finite and keep the
+#: memory and time of a run bounded by the data, not by the setting:
+#:
+#: - ``[filter] cutoff_hz`` in (0, 60] Hz: 60 Hz is the Nyquist frequency of 120 Hz, the lowest
+#:   frame rate expected (Motive's). At ingest each recording is checked again against its
+#:   own rate (cutoff < fs/2, else the file is skipped with that reason).
+#: - ``[filter] order`` in [1, 8]: higher Butterworth orders are numerically fragile and
+#:   ring; 8 is already steeper than any motion-capture smoothing needs.
+#: - ``[bands] n_bootstrap`` in [40, 2000]: at least 40 resamples, so the 2.5 % and 97.5 %
+#:   percentiles of the interval are distinct resamples; at most 2,000, because the resample
+#:   weights are held at once (about 90 bytes × n_bootstrap × trials of a phase: 0.9 GB at
+#:   the paper design's 4,950 delivery trials).
+#: - ``[movement] peak_window_frames`` odd in [3, 1001] (8.3 s at 120 Hz, longer than any
+#:   reach; the window is clipped to the recording), ``min_frames`` in [3, 10000].
+#: - ``[bands] n_knots`` in [3, 50] (fewer than 3 is raised to 3 by the fit; each knot is a
+#:   column of the quantile regression).
+#: - Fractions and probabilities in (0, 1); noise floors and margins ≥ 0 and bounded;
+#:   ``min_segment_s`` in [0, 10] s (0: no merging), the Motive frame time in (0, 1] s; trial
+#:   counts in [1, 10⁶]; seeds in [0, 2³² − 1]; ``[ingest] workers`` in [0, 256] (0 = CPUs).
+#:
+#: ``default_config.toml`` writes each as ``range [lo, hi]`` (a round bracket: that end
+#: excluded) and messages as ``must be >= lo and <= hi, got VALUE``.
+RANGES: dict[tuple[str, str], Range] = {
+    ("ingest", "workers"): Range(0, 256),
+    ("ingest", "motive_hand_length_m"): Range(0, 0.5),
+    ("ingest", "motive_frame_time_s"): Range(0, 1, lo_open=True),
+    ("filter", "order"): Range(1, 8),
+    ("filter", "cutoff_hz"): Range(0, 60, lo_open=True),
+    ("movement", "onset_fraction"): Range(0, 1, lo_open=True, hi_open=True),
+    ("movement", "min_peak_speed_mps"): Range(0, 10),
+    ("movement", "fit_margin_fraction"): Range(0, 1),
+    ("movement", "min_frames"): Range(3, 10_000),
+    ("movement", "peak_window_frames"): Range(3, 1001),
+    ("primitives", "active_fraction"): Range(0, 1, lo_open=True, hi_open=True),
+    ("primitives", "phi_floor_radps"): Range(0, 10),
+    ("primitives", "p_floor_mps"): Range(0, 10),
+    ("primitives", "o_floor_radps"): Range(0, 10),
+    ("primitives", "min_segment_s"): Range(0, 10),
+    ("mpcsi", "selection_margin"): Range(0, 1),
+    ("bands", "quantiles"): Range(0, 1, lo_open=True, hi_open=True),
+    ("bands", "n_knots"): Range(3, 50),
+    ("bands", "min_trials"): _COUNT,
+    ("bands", "knot_quantile_range"): Range(0, 1),
+    ("bands", "min_trials_per_knot"): _COUNT,
+    ("bands", "n_bootstrap"): Range(40, 2000),
+    ("bands", "saturation_alpha"): Range(0, 1, lo_open=True, hi_open=True),
+    ("bands", "outlier_mad"): Range(1, 100),
+    ("bands", "seed"): _SEED,
+    ("fitts", "default_width_m"): Range(0, 1, lo_open=True),
+    ("fitts", "min_trials"): _COUNT,
+    ("posture", "holdout_fraction"): Range(0, 1, lo_open=True, hi_open=True),
+    ("posture", "seed"): _SEED,
+    ("posture", "min_sw_tilt_deg"): Range(0, 90, hi_open=True),
+    ("posture", "min_postures"): _COUNT,
+}
+
+#: String settings and their allowed values (``[ingest] profile`` is checked at ingest).
+CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
+    ("ingest", "unit"): ("auto", "m", "cm", "mm", "in", "cmu"),
+    ("ingest", "up_axis"): ("auto", *UP_AXIS_LABELS),
+    ("filter", "kind"): ("butterworth", "none"),
+    ("movement", "window_method"): ("fit", "corrected"),
+}
+
+
 def _coerce(value: Any, expected: Any, where: str, problems: list[str]) -> Any:
     """Check one TOML value against the field's annotated type; ints are accepted as floats."""
     if expected is float and isinstance(value, int) and not isinstance(value, bool):
@@ -142,12 +241,16 @@ def _coerce(value: Any, expected: Any, where: str, problems: list[str]) -> Any:
 
 
 def config_from_dict(data: dict[str, Any], source: str = "<dict>") -> Config:
-    """Build a :class:`Config` from nested mappings, validating every key and type.
+    """Build a :class:`Config` from nested mappings, validating every key, type and range.
+
+    A wrongly typed value is reported and its default used for the remaining checks, so
+    that one error lists the type problems and the range problems together.
 
     Raises
     ------
     ConfigError
-        Listing every unknown section or key and every wrongly typed value.
+        Listing every unknown section or key, every wrongly typed value and every number
+        outside its :data:`RANGES` entry (key, value and range).
     """
     problems: list[str] = []
     sections: dict[str, Any] = {}
@@ -166,64 +269,53 @@ def config_from_dict(data: dict[str, Any], source: str = "<dict>") -> Config:
             if key not in hints:
                 problems.append(f"[{name}] unknown key {key!r} (known: {', '.join(hints)})")
                 continue
-            values[key] = _coerce(value, hints[key], f"[{name}] {key}", problems)
-        try:
-            sections[name] = cls(**values)
-        except (TypeError, ValueError) as exc:  # pragma: no cover - guarded above
-            problems.append(f"[{name}]: {exc}")
+            before = len(problems)
+            coerced = _coerce(value, hints[key], f"[{name}] {key}", problems)
+            if len(problems) == before:
+                values[key] = coerced
+        sections[name] = cls(**values)
+    config = Config(**sections)
+    problems += config_problems(config)
     if problems:
         raise ConfigError(f"{source}: invalid config:\n  " + "\n  ".join(problems))
-    config = Config(**sections)
-    validate_config(config, source)
     return config
 
 
-def validate_config(config: Config, source: str = "<config>") -> None:
-    """Check value ranges that types alone cannot express."""
+def config_problems(config: Config) -> list[str]:
+    """Every value outside :data:`RANGES` or :data:`CHOICES`, and the ordering rules.
+
+    Each problem names the key, the rule and the value, e.g. ``[filter] order must be >= 1
+    and <= 8, got 1000``.
+    """
     problems: list[str] = []
-    if config.filter.kind not in ("butterworth", "none"):
-        problems.append(
-            f"[filter] kind must be 'butterworth' or 'none', got {config.filter.kind!r}")
-    if config.filter.order < 1:
-        problems.append("[filter] order must be >= 1")
-    if config.filter.cutoff_hz <= 0:
-        problems.append("[filter] cutoff_hz must be > 0")
-    if config.ingest.workers < 0:
-        problems.append("[ingest] workers must be >= 0")
-    if config.ingest.unit not in ("auto", "m", "cm", "mm", "in", "cmu"):
-        problems.append(f"[ingest] unit must be auto, m, cm, mm, in or cmu, "
-                        f"got {config.ingest.unit!r}")
-    if config.ingest.up_axis not in ("auto", *UP_AXIS_LABELS):
-        problems.append(f"[ingest] up_axis must be auto or one of {' '.join(UP_AXIS_LABELS)}, "
-                        f"got {config.ingest.up_axis!r}")
-    if config.ingest.motive_hand_length_m < 0:
-        problems.append("[ingest] motive_hand_length_m must be >= 0")
-    if config.ingest.motive_frame_time_s <= 0:
-        problems.append("[ingest] motive_frame_time_s must be > 0")
-    if not 0 < config.movement.onset_fraction < 1:
-        problems.append("[movement] onset_fraction must be in (0, 1)")
-    if config.movement.window_method not in ("fit", "corrected"):
-        problems.append("[movement] window_method must be 'fit' or 'corrected', got "
-                        f"{config.movement.window_method!r}")
-    if config.movement.fit_margin_fraction < 0:
-        problems.append("[movement] fit_margin_fraction must be >= 0")
-    if config.movement.min_frames < 3:
-        problems.append("[movement] min_frames must be >= 3")
-    if config.movement.peak_window_frames < 3 or config.movement.peak_window_frames % 2 == 0:
-        problems.append("[movement] peak_window_frames must be odd and >= 3")
-    if not 0 < config.primitives.active_fraction < 1:
-        problems.append("[primitives] active_fraction must be in (0, 1)")
-    if config.primitives.min_segment_s < 0:
-        problems.append("[primitives] min_segment_s must be >= 0")
-    if config.mpcsi.selection_margin < 0:
-        problems.append("[mpcsi] selection_margin must be >= 0")
+    for (section, key), allowed in CHOICES.items():
+        value = getattr(getattr(config, section), key)
+        if value not in allowed:
+            names = [repr(a) for a in allowed]
+            problems.append(f"[{section}] {key} must be {', '.join(names[:-1])} or "
+                            f"{names[-1]}, got {value!r}")
+    for (section, key), bounds in RANGES.items():
+        value = getattr(getattr(config, section), key)
+        items = list(enumerate(value)) if isinstance(value, tuple) else [(None, value)]
+        for i, item in items:
+            if not bounds.contains(item):
+                where = key if i is None else f"{key}[{i}]"
+                problems.append(f"[{section}] {where} must be {bounds.rule()}, got {item!r}")
+    if config.movement.peak_window_frames % 2 == 0:
+        problems.append("[movement] peak_window_frames must be odd, got "
+                        f"{config.movement.peak_window_frames}")
     q = config.bands.quantiles
-    if not (0 < q[0] < q[1] < q[2] < 1):
-        problems.append(f"[bands] quantiles must be increasing inside (0, 1), got {q}")
-    if config.fitts.default_width_m <= 0:
-        problems.append("[fitts] default_width_m must be > 0")
-    if not 0 < config.posture.holdout_fraction < 1:
-        problems.append("[posture] holdout_fraction must be in (0, 1)")
+    if all(map(math.isfinite, q)) and not q[0] < q[1] < q[2]:
+        problems.append(f"[bands] quantiles must be increasing, got {list(q)}")
+    lo, hi = config.bands.knot_quantile_range
+    if math.isfinite(lo) and math.isfinite(hi) and not lo < hi:
+        problems.append(f"[bands] knot_quantile_range must be increasing, got {[lo, hi]}")
+    return problems
+
+
+def validate_config(config: Config, source: str = "<config>") -> None:
+    """Raise :class:`ConfigError` listing every :func:`config_problems` entry, if any."""
+    problems = config_problems(config)
     if problems:
         raise ConfigError(f"{source}: invalid config:\n  " + "\n  ".join(problems))
 
