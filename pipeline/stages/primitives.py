@@ -26,7 +26,7 @@ one segment.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -264,6 +264,83 @@ def compute_segments(frame_primitives: pd.DataFrame, movements: pd.DataFrame,
     return out[list(tables.SEGMENTS_COLUMNS)].reset_index(drop=True)
 
 
+def _movement_frames(frames: pd.DataFrame, ids: pd.Index) -> pd.DataFrame:
+    """The frames of the trials ``ids`` in trial and frame order."""
+    return frames[frames["trial_id"].isin(ids)].sort_values(["trial_id", "frame"],
+                                                            kind="stable")
+
+
+def _active_frames(tt: FloatArray, a: FloatArray, b: FloatArray,
+                   in_window: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Whether each frame lies in one of an element's united active intervals.
+
+    ``tt`` are the frames' stacked times (s, :func:`.movements.stacked_time`), [a, b] the
+    sorted, disjoint stacked intervals of :func:`_active_intervals` (ends included); frames
+    outside the movement window are never active (docs/method.md §Element activity and
+    durations).
+    """
+    if not a.size:
+        return in_window & False
+    j = np.searchsorted(a, tt, side="right") - 1
+    return (j >= 0) & (tt <= b[np.maximum(j, 0)]) & in_window
+
+
+def _element_durations(name: str, a: FloatArray, b: FloatArray, rc: IntArray,
+                       bounds: tuple[FloatArray, FloatArray, FloatArray],
+                       n_trials: int) -> dict[str, NDArray[Any]]:
+    """T_x, T_x1, T_x2 (s) of one element: its active time in the window and in each phase.
+
+    ``a``, ``b`` are its united active intervals (stacked times, s) of trials ``rc``;
+    ``bounds`` the stacked t0, t_peak and t0 + T of every trial. Phase 1 is [t0, t_peak),
+    phase 2 [t_peak, t0 + T] (docs/method.md §Element activity and durations, §Phases).
+    """
+    lo, pk, hi = (x[rc] for x in bounds)
+    return {f"T_{name}_s": np.bincount(rc, b - a, minlength=n_trials),
+            f"T_{name}1_s": np.bincount(rc, _overlap(a, b, lo, pk), minlength=n_trials),
+            f"T_{name}2_s": np.bincount(rc, _overlap(a, b, pk, hi), minlength=n_trials)}
+
+
+def _onset_offset(a: FloatArray, b: FloatArray, rc: IntArray, shift: NDArray[np.floating[Any]],
+                  t0: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Start of the first and end of the last active interval of each trial, from t0 (s).
+
+    ``a``, ``b`` are stacked times (s) sorted by trial ``rc``, ``shift`` each trial's stacking
+    offset (s), ``t0`` its window onset (s). NaN for a trial without an interval
+    (``phi_onset_s``, ``phi_offset_s``; docs/method.md §Element activity and durations).
+    """
+    n_trials = t0.size
+    onset = np.full(n_trials, np.nan)
+    offset = np.full(n_trials, np.nan)
+    if rc.size:
+        firsts = group_starts(rc)
+        lasts = np.r_[firsts[1:], rc.size] - 1
+        onset[rc[firsts]] = a[firsts] - shift[rc[firsts]] - t0[rc[firsts]]
+        offset[rc[lasts]] = b[lasts] - shift[rc[lasts]] - t0[rc[lasts]]
+    return onset, offset
+
+
+def _frame_table(frames: pd.DataFrame, in_window: NDArray[np.bool_], bits: IntArray,
+                 active: Mapping[str, NDArray[np.bool_]], phase: NDArray[np.int8]) -> pd.DataFrame:
+    """``frame_primitives`` rows of the movement frames (docs/method.md §Primitive types).
+
+    ``bits`` is the per-frame sum of :data:`ACTIVITY_WEIGHTS` of the active elements, an
+    index into :data:`PRIMITIVE_TYPES`; no active element gives primitive None.
+    """
+    w = in_window
+    prim = np.asarray(PRIMITIVE_TYPES, dtype=object)[bits[w]]  # a new array
+    prim[prim == ""] = None
+    return pd.DataFrame({
+        "trial_id": frames["trial_id"].to_numpy()[w],
+        "frame": frames["frame"].to_numpy()[w],
+        "t_s": frames["t_s"].to_numpy(np.float64)[w],
+        "phase": phase[w],
+        "phi_active": active["phi"][w],
+        "p_active": active["p"][w],
+        "o_active": active["o"][w],
+        "primitive": prim,
+    })[list(tables.FRAME_PRIMITIVES_COLUMNS)]
+
+
 def compute_primitives(frames: pd.DataFrame, movements: pd.DataFrame,
                        config: PrimitivesConfig) -> Primitives:
     """Element activity, per-frame primitive types, segments and element durations.
@@ -286,8 +363,8 @@ def compute_primitives(frames: pd.DataFrame, movements: pd.DataFrame,
     """
     mv = movements[movements["status"] == "ok"].reset_index(drop=True)
     ids = pd.Index(mv["trial_id"])
-    frames = frames[frames["trial_id"].isin(ids)].sort_values(["trial_id", "frame"],
-                                                              kind="stable")
+    n_ids = len(ids)
+    frames = _movement_frames(frames, ids)
     codes = ids.get_indexer(frames["trial_id"])
     t = frames["t_s"].to_numpy(np.float64)
     t0 = mv["t0_s"].to_numpy(np.float64)
@@ -295,52 +372,28 @@ def compute_primitives(frames: pd.DataFrame, movements: pd.DataFrame,
     t_pk = mv["t_peak_s"].to_numpy(np.float64)
     in_window = (t >= t0[codes]) & (t <= t1[codes])
     tt, span = stacked_time(t, codes)
-    shift = np.arange(len(ids)) * span
+    shift = np.arange(n_ids) * span
+    stacked_bounds = (t0 + shift, t_pk + shift, t1 + shift)
 
     bits = np.zeros(len(t), dtype=np.intp)
     active: dict[str, NDArray[np.bool_]] = {}
-    durations = pd.DataFrame({"trial_id": ids.to_numpy()})
+    durations: dict[str, NDArray[np.generic]] = {"trial_id": ids.to_numpy()}
     for weight, element in zip(ACTIVITY_WEIGHTS, _elements(config), strict=True):
         speed = np.nan_to_num(frames[element.column].to_numpy(np.float64), nan=0.0)
         a, b, rc = _active_intervals(t, tt, speed, codes, in_window, t0, t1, element, config,
                                      span)
-        j = np.searchsorted(a, tt, side="right") - 1
-        on = (j >= 0) & (tt <= b[np.maximum(j, 0)]) & in_window if a.size else in_window & False
-        active[element.name] = on
-        bits += weight * on
-        n_ids = len(ids)
-        lo, pk, hi = t0[rc] + shift[rc], t_pk[rc] + shift[rc], t1[rc] + shift[rc]
-        durations[f"T_{element.name}_s"] = np.bincount(rc, b - a, minlength=n_ids)
-        durations[f"T_{element.name}1_s"] = np.bincount(rc, _overlap(a, b, lo, pk),
-                                                        minlength=n_ids)
-        durations[f"T_{element.name}2_s"] = np.bincount(rc, _overlap(a, b, pk, hi),
-                                                        minlength=n_ids)
+        active[element.name] = _active_frames(tt, a, b, in_window)
+        bits += weight * active[element.name]
+        durations.update(_element_durations(element.name, a, b, rc, stacked_bounds, n_ids))
         if element.name == "phi":
-            onset = np.full(n_ids, np.nan)
-            offset = np.full(n_ids, np.nan)
-            if rc.size:
-                firsts = group_starts(rc)
-                lasts = np.r_[firsts[1:], rc.size] - 1
-                onset[rc[firsts]] = a[firsts] - shift[rc[firsts]] - t0[rc[firsts]]
-                offset[rc[lasts]] = b[lasts] - shift[rc[lasts]] - t0[rc[lasts]]
-            durations["phi_onset_s"] = onset
-            durations["phi_offset_s"] = offset
+            durations["phi_onset_s"], durations["phi_offset_s"] = _onset_offset(
+                a, b, rc, shift, t0)
 
-    w = in_window
-    prim = np.asarray(PRIMITIVE_TYPES, dtype=object)[bits[w]]
-    frame_primitives = pd.DataFrame({
-        "trial_id": frames["trial_id"].to_numpy()[w],
-        "frame": frames["frame"].to_numpy()[w],
-        "t_s": t[w],
-        "phase": np.where(t[w] < t_pk[codes[w]], 1, 2).astype(np.int8),
-        "phi_active": active["phi"][w],
-        "p_active": active["p"][w],
-        "o_active": active["o"][w],
-        "primitive": np.where(prim == "", None, prim),
-    })
+    phase = np.where(t < t_pk[codes], 1, 2).astype(np.int8)
+    frame_primitives = _frame_table(frames, in_window, bits, active, phase)
     segments = compute_segments(frame_primitives, mv, config.min_segment_s)
-    return Primitives(frame_primitives[list(tables.FRAME_PRIMITIVES_COLUMNS)], segments,
-                      durations[list(tables.ELEMENT_DURATIONS_COLUMNS)])
+    return Primitives(frame_primitives, segments,
+                      pd.DataFrame(durations)[list(tables.ELEMENT_DURATIONS_COLUMNS)])
 
 
 def compute(inputs: Mapping[str, pd.DataFrame], config: PrimitivesConfig

@@ -287,3 +287,47 @@ def test_run_writes_the_three_tables():
     assert n == counts[tables.FRAME_PRIMITIVES] > 0
     cols = [c[0] for c in con.execute(f"DESCRIBE {tables.SEGMENTS}").fetchall()]
     assert cols == list(tables.SEGMENTS_COLUMNS)
+
+
+# --- the steps of compute_primitives, on hand-made intervals ----------------------------
+
+def test_active_frames_are_those_inside_an_interval_ends_included():
+    # frames every 0.125 s (exact in binary); intervals [0.2, 0.5] and the single instant
+    # [0.625, 0.625]: frames 0.25, 0.375, 0.5 and 0.625 are inside, 0.375 is outside the window
+    tt = np.arange(11) * 0.125
+    in_window = np.ones(11, dtype=bool)
+    in_window[3] = False
+    on = primitives_stage._active_frames(tt, np.array([0.2, 0.625]), np.array([0.5, 0.625]),
+                                         in_window)
+    np.testing.assert_array_equal(np.flatnonzero(on), [2, 4, 5])
+    none = primitives_stage._active_frames(tt, np.zeros(0), np.zeros(0), in_window)
+    assert not none.any()
+
+
+def test_element_durations_split_at_the_peak():
+    # trial 0: window [0, 1], peak 0.4, runs [0.1, 0.3] and [0.35, 0.6] -> T = 0.45,
+    # T1 = 0.2 + 0.05, T2 = 0.2; trial 1 (stacked +10): window [10.2, 11], peak 10.5, run
+    # [10.6, 10.9] -> T = T2 = 0.3, T1 = 0; trial 2 has no run -> zeros
+    a = np.array([0.1, 0.35, 10.6])
+    b = np.array([0.3, 0.6, 10.9])
+    rc = np.array([0, 0, 1])
+    bounds = (np.array([0.0, 10.2, 20.0]), np.array([0.4, 10.5, 20.5]),
+              np.array([1.0, 11.0, 21.0]))
+    got = primitives_stage._element_durations("phi", a, b, rc, bounds, 3)
+    assert list(got) == ["T_phi_s", "T_phi1_s", "T_phi2_s"]
+    # tolerance: rounding of differences of stacked times of order 10 s
+    np.testing.assert_allclose(got["T_phi_s"], [0.45, 0.3, 0.0], atol=1e-12)
+    np.testing.assert_allclose(got["T_phi1_s"], [0.25, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(got["T_phi2_s"], [0.2, 0.3, 0.0], atol=1e-12)
+
+
+def test_onset_and_offset_are_the_first_start_and_last_end_from_t0():
+    a = np.array([0.1, 0.35, 10.6])
+    b = np.array([0.3, 0.6, 10.9])
+    rc = np.array([0, 0, 1])
+    onset, offset = primitives_stage._onset_offset(a, b, rc, np.array([0.0, 10.0, 20.0]),
+                                                   np.array([0.0, 0.2, 0.3]))
+    # tolerance: rounding of differences of stacked times of order 10 s
+    np.testing.assert_allclose(onset[:2], [0.1, 0.4], atol=1e-12)
+    np.testing.assert_allclose(offset[:2], [0.6, 0.7], atol=1e-12)
+    assert np.isnan(onset[2]) and np.isnan(offset[2])
