@@ -6,19 +6,23 @@ parents, OFFSETs, channel layouts, End Sites); :func:`make_skeleton` builds one 
 write one with its (N, C) channel values (``hamp synth``'s participants, ``hamp plan
 --bvh``'s robot arm).
 
-Reading: the hierarchy (joint names, parents, channels, End Sites) comes from
-``bvhio.readAsBvh`` (without key frames). Before bvhio sees a file, :func:`read_bvh` checks
-what bvhio's parser cannot survive (empty or binary files, unbalanced braces, a missing
-MOTION / ``Frames:`` / ``Frame Time:`` header: bvhio loops forever at an unexpected end of
-file) so every bad file ends in one :class:`~pipeline.errors.InputError`. OFFSET values are
-re-read from the text in float64 (bvhio keeps them in float32). The MOTION block is
-tokenised by one ``numpy.loadtxt`` call (with ``delimiter=" "`` first, about 25 % faster on
-the usual single-space frame lines, and with any whitespace when that fails; the values are
-the same, see :func:`_tokenise_motion`); forward kinematics then runs over all frames at
-once, joint by joint, each rotation channel applied to every frame in one vectorised step
-(:func:`forward_kinematics`). Position channels *replace* the matching OFFSET component
-(bvhio's reading); rotation channels compose intrinsically in file order (see
-:mod:`pipeline.kinematics.rotations`).
+Reading: the bytes are checked first (size, empty, binary, UTF-8; a UTF-8 byte order mark
+is dropped), then the HIERARCHY text is read line by line, without recursion, into joint
+names, parents, float64 OFFSETs, channels and End Sites (:func:`_parse_hierarchy`, the
+grammar bvhio reads). Every bound on a hostile file is a module constant and is checked
+before the work it protects: the file size from ``os.stat`` before the file is read
+(:data:`MAX_FILE_BYTES`), the count and length of HIERARCHY lines before they are split,
+the nesting depth, joint count and name length while the tree is read, the ``Frames:``
+count, the ``Frame Time`` range and the length of every frame line before the MOTION block
+is tokenised. The MOTION block is tokenised by one ``numpy.loadtxt`` call (with
+``delimiter=" "`` first, about 25 % faster on the usual single-space frame lines, and with
+any whitespace when that fails; the values are the same, see :func:`_tokenise_motion`);
+forward kinematics then runs over all frames at once, joint by joint, each rotation channel
+applied to every frame in one vectorised step (:func:`forward_kinematics`). Position
+channels *replace* the matching OFFSET component (bvhio's reading); rotation channels
+compose intrinsically in file order (see :mod:`pipeline.kinematics.rotations`). Every bad
+file ends in one :class:`~pipeline.errors.InputError` whose reason quotes file content only
+through :func:`sanitise`.
 
 Writing (the conventions of OptiTrack Motive and bvhio): rotation channels are Euler angles
 in degrees composed in channel order as intrinsic rotations (``Zrotation Xrotation
@@ -28,14 +32,13 @@ of decimals, so the same arrays always give the same bytes.
 
 from __future__ import annotations
 
-import math
+import os
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import bvhio
 import numpy as np
 from numpy.typing import NDArray
 
@@ -50,9 +53,77 @@ CHANNEL_NAMES = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation"
 ROOT_CHANNELS: tuple[str, ...] = (
     "Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")
 JOINT_CHANNELS: tuple[str, ...] = ("Zrotation", "Xrotation", "Yrotation")
+
+#: Largest recording file read (BVH, and each Motive CSV bone file), bytes: 512 MiB, about
+#: 800,000 frames of a 66-channel skeleton at ~10 characters a value. A larger file is
+#: refused from its ``os.stat`` size before it is read.
+MAX_FILE_BYTES = 512 * 2**20
+#: Joint blocks nested in one another (the root is level 1; End Sites do not count).
+MAX_DEPTH = 256
+#: Joints in one HIERARCHY.
+MAX_JOINTS = 1000
+#: Characters of one joint name.
+MAX_NAME_CHARS = 256
+#: Characters of one HIERARCHY line (a JOINT line at the deepest level with 4-space indents
+#: and the longest name has 1,286).
+MAX_HEADER_LINE_CHARS = 4096
+#: Lines of the HIERARCHY section, blank ones included (a joint with an End Site takes 9).
+MAX_HEADER_LINES = 16 * MAX_JOINTS
+#: Frames of one recording (2.3 h at 120 Hz).
+MAX_FRAMES = 1_000_000
+#: Characters a frame line may spend on one value with its separator: a frame line longer
+#: than (channels × this) is refused before it is tokenised.
+MAX_VALUE_CHARS = 64
+#: The accepted ``Frame Time``, seconds: 1e-4 s to 1 s, i.e. 10 kHz down to 1 Hz.
+FRAME_TIME_RANGE_S = (1e-4, 1.0)
+#: Characters of file content (a name, a token) quoted in a message.
+MESSAGE_CHARS = 80
+
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
 _MOTION_LINE = re.compile(r"^[ \t]*MOTION[ \t]*$", re.MULTILINE)
 _FRAMES_LINE = re.compile(r"\s*Frames:\s*(\S+)[ \t]*\n\s*Frame\s+Time:\s*(\S+)[ \t]*(?:\n|\Z)")
+_LONG_HEADER_LINE = re.compile(rf"^[^\n]{{{MAX_HEADER_LINE_CHARS + 1}}}", re.MULTILINE)
+_JOINT_LINE_START = re.compile(r"[ \t]*(?:ROOT|JOINT)[ \t]+")
+_EXPECTED = {  # what the HIERARCHY reader expects next, for messages
+    "HIERARCHY": "'HIERARCHY'", "ROOT": "'ROOT <name>'", "member": "JOINT, End Site or '}'",
+    "{joint": "'{'", "{end": "'{'", "offset joint": "'OFFSET x y z'",
+    "offset end": "'OFFSET x y z'", "CHANNELS": "'CHANNELS <n> <names>'",
+    "}end": "'}' closing the End Site", "done": "MOTION after the ROOT joint's block",
+}
+
+
+def sanitise(text: str, limit: int = MESSAGE_CHARS) -> str:
+    r"""``text`` (a name or token from a file) quoted for a one-line message.
+
+    Written as by ``repr``: control and other non-printable characters (ANSI escape codes,
+    newlines, bidirectional overrides) appear escaped (``\x1b``, ``\n``, ``\u202e``), so
+    a file cannot write to the terminal through a message; a text longer than ``limit``
+    characters is cut to its first ``limit``, followed by ``…``.
+    """
+    if len(text) <= limit:
+        return repr(text)
+    return f"{text[:limit]!r}…"
+
+
+def check_file_size(path: str | Path, size: int | None = None) -> None:
+    """Refuse a file of more than :data:`MAX_FILE_BYTES` bytes, before it is read.
+
+    ``size`` is the length of bytes already read; without it the size comes from
+    ``os.stat`` (a file that cannot be stat'ed passes: its read reports why).
+
+    Raises
+    ------
+    InputError
+        The file is too large.
+    """
+    if size is None:
+        try:
+            size = os.stat(path).st_size
+        except OSError:
+            return
+    if size > MAX_FILE_BYTES:
+        raise InputError(str(path), f"file of {size} bytes, more than the {MAX_FILE_BYTES} "
+                         f"bytes ({MAX_FILE_BYTES / 2**20:g} MiB) read from one file")
 
 
 @dataclass(frozen=True)
@@ -132,28 +203,50 @@ class BvhRecording:
         """Number of frames."""
         return int(self.values.shape[0])
 
-
-def _decode(path: Path, data: bytes) -> str:
-    if not data or data.isspace():  # isspace stops at the first other byte
-        raise InputError(str(path), "empty file")
+def _decode(path: str, data: bytes) -> str:
+    """The file's text: UTF-8 without a byte order mark, LF line ends."""
+    check_file_size(path, len(data))
     if b"\x00" in data:
-        raise InputError(str(path), "binary data (NUL bytes), not BVH text")
+        raise InputError(path, "binary data (NUL bytes), not BVH text")
     try:
-        text = data.decode("utf-8")
+        text = data.decode("utf-8-sig")  # drops a leading byte order mark
     except UnicodeDecodeError as exc:
-        raise InputError(str(path), f"not UTF-8 text (byte {exc.start})") from exc
+        raise InputError(path, f"not UTF-8 text (byte {exc.start})") from exc
+    if not text or text.isspace():  # isspace stops at the first other character
+        raise InputError(path, "empty file")
     if "\r" in text:
         text = text.replace("\r\n", "\n").replace("\r", "\n")
     return text
 
 
-def _scan_header(path: str, header: str) -> list[tuple[str, str, FloatArray]]:
-    """Check the HIERARCHY text before bvhio reads it; collect float64 OFFSETs.
+def _check_header_text(path: str, text: str, end: int) -> None:
+    """Bound the HIERARCHY text ``text[:end]`` before it is split into lines.
 
-    Returns ``[(kind, joint, offset)]`` in file order, ``kind`` being ``"joint"`` (the
-    joint's own OFFSET) or ``"end"`` (the End Site of ``joint``).
+    At most :data:`MAX_HEADER_LINES` lines of at most :data:`MAX_HEADER_LINE_CHARS`
+    characters; a ROOT/JOINT line that is too long is reported as a too-long joint name.
     """
-    lines = header.split("\n")
+    n_lines = text.count("\n", 0, end)
+    if n_lines > MAX_HEADER_LINES:
+        raise InputError(path, f"HIERARCHY of {n_lines} lines, more than the "
+                         f"{MAX_HEADER_LINES} that {MAX_JOINTS} joints can take")
+    long = _LONG_HEADER_LINE.search(text, 0, end)
+    if long is None:
+        return
+    start = long.start()
+    stop = text.find("\n", start, end)
+    stop = end if stop < 0 else stop
+    number = text.count("\n", 0, start) + 1
+    joint = _JOINT_LINE_START.match(text, start, stop)
+    if joint is not None:
+        name = text[joint.end():stop].rstrip()
+        raise InputError(path, f"line {number}: joint name of {len(name)} characters (at "
+                         f"most {MAX_NAME_CHARS}): {sanitise(name)}")
+    raise InputError(path, f"line {number}: HIERARCHY line of {stop - start} characters "
+                     f"(at most {MAX_HEADER_LINE_CHARS}): {sanitise(text[start:start + 81])}")
+
+
+def _check_braces(path: str, lines: list[str]) -> None:
+    """The first word is ``HIERARCHY`` and the braces balance (a quick look before parsing)."""
     first = next((ln.split() for ln in lines if ln.split()), [])
     if first != ["HIERARCHY"]:
         raise InputError(path, "line 1: expected 'HIERARCHY'")
@@ -164,83 +257,133 @@ def _scan_header(path: str, header: str) -> list[tuple[str, str, FloatArray]]:
             raise InputError(path, f"line {number}: unbalanced braces ('}}' without '{{')")
     if depth != 0:
         raise InputError(path, f"unbalanced braces in HIERARCHY ({depth} '{{' not closed)")
-    offsets: list[tuple[str, str, FloatArray]] = []
-    stack: list[str] = []  # names of the open joint blocks
-    opener: tuple[str, str] | None = None  # (kind, joint) of the block about to open
-    pending: tuple[str, str] | None = None  # (kind, joint) whose OFFSET comes next
+
+
+def _joint_name(path: str, number: int, tokens: list[str]) -> str:
+    """The name of a ``ROOT <name>`` / ``JOINT <name>`` line: one word, ≤ MAX_NAME_CHARS."""
+    if len(tokens) != 2:
+        what = "without a name" if len(tokens) < 2 else (
+            f"with a name of several words: {sanitise(' '.join(tokens[1:]))}")
+        raise InputError(path, f"line {number}: {tokens[0]} {what}")
+    name = tokens[1]
+    if len(name) > MAX_NAME_CHARS:
+        raise InputError(path, f"line {number}: joint name of {len(name)} characters (at "
+                         f"most {MAX_NAME_CHARS}): {sanitise(name)}")
+    return name
+
+
+def _offset(path: str, number: int, tokens: list[str]) -> FloatArray:
+    """The float64 values of an ``OFFSET x y z`` line."""
+    try:
+        values = np.array([float(t) for t in tokens[1:]], dtype=np.float64)
+    except ValueError as exc:
+        raise InputError(path, f"line {number}: OFFSET is not numeric") from exc
+    if values.shape != (3,) or not np.isfinite(values).all():
+        raise InputError(path, f"line {number}: OFFSET needs 3 finite numbers")
+    return values
+
+
+def _channels(path: str, number: int, tokens: list[str], joint: str) -> tuple[str, ...]:
+    """The channel names of a ``CHANNELS <n> <names>`` line, checked against CHANNEL_NAMES."""
+    try:
+        count = int(tokens[1]) if len(tokens) > 1 else -1
+    except ValueError:
+        count = -1
+    if count < 0:
+        raise InputError(path, f"line {number}: joint {sanitise(joint)}: CHANNELS needs a "
+                         "channel count")
+    chans = tuple(tokens[2:])
+    if count != len(chans):
+        raise InputError(path, f"line {number}: joint {sanitise(joint)}: CHANNELS {count} "
+                         f"but {len(chans)} channel names")
+    unknown = [c for c in chans if c not in CHANNEL_NAMES]
+    if unknown:
+        listed = ", ".join(sanitise(c) for c in unknown[:6]) + (", …" if len(unknown) > 6
+                                                                 else "")
+        raise InputError(path, f"line {number}: joint {sanitise(joint)}: unknown channel "
+                         f"name(s) [{listed}] (known: {', '.join(CHANNEL_NAMES)})")
+    if len(set(chans)) != len(chans):
+        raise InputError(path, f"line {number}: joint {sanitise(joint)}: repeated channel "
+                         f"in {list(chans)}")
+    return chans
+
+
+def _parse_hierarchy(path: str, header: str) -> BvhSkeleton:
+    """The joint tree of the HIERARCHY text, read line by line (no recursion).
+
+    The grammar bvhio reads: ``HIERARCHY``; ``ROOT <name>`` and its block ``{``, ``OFFSET x
+    y z``, ``CHANNELS <n> <names>``, then in any order ``JOINT <name>`` blocks (the same
+    layout) and ``End Site`` blocks ``{ OFFSET x y z }``, then ``}``; nothing after the
+    root's block. OFFSETs are float64 from the text; a joint with several End Sites keeps
+    the last. Nesting, joint count and names are bounded by :data:`MAX_DEPTH`,
+    :data:`MAX_JOINTS` and :data:`MAX_NAME_CHARS`; names must be unique.
+    """
+    lines = header.split("\n")
+    _check_braces(path, lines)
+    names: list[str] = []
+    parents: list[int] = []
+    offsets: list[FloatArray] = []
+    channels: list[tuple[str, ...]] = []
+    end_sites: dict[int, FloatArray] = {}
+    seen: set[str] = set()
+    stack: list[int] = []  # the open joint blocks, innermost last
+    expect = "HIERARCHY"
     for number, line in enumerate(lines, start=1):
         tokens = line.split()
         if not tokens:
             continue
         head = tokens[0]
-        if head in ("ROOT", "JOINT") and len(tokens) >= 2:
-            opener = ("joint", " ".join(tokens[1:]))
-        elif head == "End":
-            opener = ("end", stack[-1] if stack else "")
-        elif tokens == ["{"]:
-            stack.append(opener[1] if opener and opener[0] == "joint" else "<end>")
-            pending, opener = opener, None
-        elif tokens == ["}"] and stack:
+        if expect == "HIERARCHY" and tokens == ["HIERARCHY"]:
+            expect = "ROOT"
+        elif head == ("ROOT" if expect == "ROOT" else "JOINT") and expect in ("ROOT", "member"):
+            name = _joint_name(path, number, tokens)
+            if len(names) == MAX_JOINTS:
+                raise InputError(path, f"line {number}: more than {MAX_JOINTS} joints")
+            if len(stack) == MAX_DEPTH:
+                raise InputError(path, f"line {number}: hierarchy nested deeper than "
+                                 f"{MAX_DEPTH} joints")
+            if name in seen:
+                raise InputError(path, f"line {number}: duplicate joint name {sanitise(name)}")
+            seen.add(name)
+            names.append(name)
+            parents.append(stack[-1] if stack else -1)
+            expect = "{joint"
+        elif expect == "member" and head == "End":
+            expect = "{end"
+        elif expect == "member" and tokens == ["}"]:
             stack.pop()
-        elif head == "OFFSET":
-            if pending is None:
-                raise InputError(path, f"line {number}: OFFSET outside a joint")
-            try:
-                values = np.array([float(t) for t in tokens[1:]], dtype=np.float64)
-            except ValueError as exc:
-                raise InputError(path, f"line {number}: OFFSET is not numeric") from exc
-            if values.shape != (3,) or not np.isfinite(values).all():
-                raise InputError(path, f"line {number}: OFFSET needs 3 finite numbers")
-            offsets.append((pending[0], pending[1], values))
-            pending = None
-    if not offsets:
+            expect = "member" if stack else "done"
+        elif expect in ("{joint", "{end") and tokens == ["{"]:
+            if expect == "{joint":
+                stack.append(len(names) - 1)
+            expect = "offset " + expect[1:]
+        elif expect in ("offset joint", "offset end") and head == "OFFSET":
+            values = _offset(path, number, tokens)
+            if expect == "offset joint":
+                offsets.append(values)
+                expect = "CHANNELS"
+            else:
+                end_sites[stack[-1]] = values
+                expect = "}end"
+        elif expect == "CHANNELS" and head == "CHANNELS":
+            channels.append(_channels(path, number, tokens, names[-1]))
+            expect = "member"
+        elif expect == "}end" and tokens == ["}"]:
+            expect = "member"
+        else:
+            raise InputError(path, f"line {number}: expected {_EXPECTED[expect]}, found "
+                             f"{sanitise(line.strip())}")
+    if not names:
         raise InputError(path, "HIERARCHY defines no joint")
-    return offsets
-
-
-def _skeleton_from_bvhio(path: str, offsets: list[tuple[str, str, FloatArray]]) -> BvhSkeleton:
-    """Build the skeleton from bvhio's parse, with float64 offsets from the text."""
-    try:
-        container = bvhio.readAsBvh(path, loadKeyFrames=False)
-    except (SyntaxError, ValueError, IndexError, TypeError, UnicodeDecodeError) as exc:
-        detail = exc.args[0] if exc.args else type(exc).__name__
-        line = ""
-        if isinstance(exc, SyntaxError) and len(exc.args) > 1 and len(exc.args[1]) > 1:
-            line = f"line {exc.args[1][1]}: "
-        raise InputError(path, f"{line}invalid HIERARCHY: {detail}") from exc
-    layout = container.Root.layout()
-    joints = [entry[0] for entry in layout]
-    position = {id(j): i for i, j in enumerate(joints)}
-    names = tuple(str(j.Name) for j in joints)
-    seen: set[str] = set()
-    for name in names:
-        if name in seen:
-            raise InputError(path, f"duplicate joint name {name!r}")
-        seen.add(name)
-    parents = np.full(len(joints), -1, dtype=np.int64)
-    for j in joints:
-        for child in j.Children:
-            parents[position[id(child)]] = position[id(j)]
-    # float64 offsets, matched to bvhio's joints by file order of the OFFSET lines
-    joint_offsets = [(j, v) for kind, j, v in offsets if kind == "joint"]
-    if [j for j, _ in joint_offsets] != list(names):
-        raise InputError(path, "HIERARCHY: OFFSET lines do not match the joints bvhio read")
-    offset_array = np.stack([v for _, v in joint_offsets])
-    end_sites = {names.index(j): v for kind, j, v in offsets if kind == "end" and j in names}
-    channels: list[tuple[str, ...]] = []
-    for name, j in zip(names, joints, strict=True):
-        chans = tuple(str(c) for c in j.Channels)
-        unknown = [c for c in chans if c not in CHANNEL_NAMES]
-        if unknown:
-            raise InputError(path, f"joint {name!r}: unknown channel name(s) {unknown} "
-                             f"(known: {', '.join(CHANNEL_NAMES)})")
-        if len(set(chans)) != len(chans):
-            raise InputError(path, f"joint {name!r}: repeated channel in {list(chans)}")
-        channels.append(chans)
+    if expect != "done":
+        raise InputError(path, f"HIERARCHY ends before MOTION where {_EXPECTED[expect]} was "
+                         "expected")
     counts = np.array([len(c) for c in channels], dtype=np.int64)
-    start = np.concatenate(([0], np.cumsum(counts)[:-1])).astype(np.int64)
-    return BvhSkeleton(names=names, parents=parents, offsets=offset_array,
-                       channels=tuple(channels), channel_start=start, end_sites=end_sites)
+    return BvhSkeleton(
+        names=tuple(names), parents=np.array(parents, dtype=np.int64),
+        offsets=np.stack(offsets), channels=tuple(channels),
+        channel_start=np.concatenate(([0], np.cumsum(counts)[:-1])).astype(np.int64),
+        end_sites=end_sites)
 
 
 def _first_bad_line(lines: list[str], first_line: int, n_channels: int) -> str:
@@ -256,8 +399,38 @@ def _first_bad_line(lines: list[str], first_line: int, n_channels: int) -> str:
             try:
                 float(token)
             except ValueError:
-                return f"line {first_line + k}: value {col} is not a number: {token[:20]!r}"
+                return (f"line {first_line + k}: value {col} is not a number: "
+                        f"{sanitise(token, 20)}")
     return "MOTION data cannot be read as numbers"
+
+
+def check_line_lengths(path: str, text: str, start: int, first_line: int, n_values: int
+                       ) -> None:
+    """Refuse a line of ``text[start:]`` longer than ``n_values`` × :data:`MAX_VALUE_CHARS`.
+
+    Run on the data lines (BVH frame lines, Motive CSV rows; ``first_line`` is the file line
+    number of the first) before anything is split or tokenised, and without copying: each
+    step finds the last line end within the next ``limit + 1`` characters, so a line longer
+    than the limit is a step without a line end, and a file of one 200 MB line costs no
+    more memory than its text.
+
+    Raises
+    ------
+    InputError
+        Naming the first line that is too long and its length.
+    """
+    limit = n_values * MAX_VALUE_CHARS
+    pos, end = start, len(text)
+    while end - pos > limit:
+        newline = text.rfind("\n", pos, pos + limit + 1)
+        if newline < 0:
+            stop = text.find("\n", pos)
+            length = (end if stop < 0 else stop) - pos
+            number = first_line + text.count("\n", start, pos)
+            raise InputError(path, f"line {number}: line of {length} characters, more than "
+                             f"{n_values} values take (at most {MAX_VALUE_CHARS} characters "
+                             "each)")
+        pos = newline + 1
 
 
 def _tokenise_motion(path: str, lines: list[str], first_line: int, n_channels: int
@@ -291,22 +464,27 @@ def _tokenise_motion(path: str, lines: list[str], first_line: int, n_channels: i
 def parse_bvh(path: str | Path, data: bytes) -> BvhRecording:
     """Parse BVH bytes (already read from ``path``, which names the file in errors).
 
-    bvhio re-reads ``path`` for the hierarchy, so ``data`` must be that file's content.
-
     Raises
     ------
     InputError
-        Empty or binary file, malformed HIERARCHY, unknown channel names, duplicate joint
-        names, missing or bad ``Frames:``/``Frame Time:``, zero frames, wrong count of values
-        per frame, non-numeric or non-finite values, ``Frames:`` disagreeing with the data.
+        A file of more than :data:`MAX_FILE_BYTES`; empty or binary file, not UTF-8;
+        malformed HIERARCHY (unbalanced braces, a line out of place, more than
+        :data:`MAX_HEADER_LINES` lines or a line of more than :data:`MAX_HEADER_LINE_CHARS`
+        characters, nesting deeper than :data:`MAX_DEPTH`, more than :data:`MAX_JOINTS`
+        joints, a name longer than :data:`MAX_NAME_CHARS`, unknown channel names, duplicate
+        joint names); missing or bad ``Frames:`` / ``Frame Time:``, zero or more than
+        :data:`MAX_FRAMES` frames, a frame time outside :data:`FRAME_TIME_RANGE_S`; a frame
+        line longer than channels × :data:`MAX_VALUE_CHARS`, wrong count of values per
+        frame, non-numeric or non-finite values, ``Frames:`` disagreeing with the data.
     """
     name = str(path)
-    text = _decode(Path(path), data)
+    text = _decode(name, data)
     motion = _MOTION_LINE.search(text)
     if motion is None:
         raise InputError(name, "no MOTION line (truncated file or not BVH)")
+    _check_header_text(name, text, motion.start())
     header = text[: motion.start()]
-    offsets = _scan_header(name, header)
+    skeleton = _parse_hierarchy(name, header)
     counts = _FRAMES_LINE.match(text, motion.end() + 1)
     if counts is None:
         raise InputError(name, "MOTION must be followed by 'Frames: N' and 'Frame Time: T'")
@@ -316,13 +494,24 @@ def parse_bvh(path: str | Path, data: bytes) -> BvhRecording:
         frame_time_s = float(counts.group(2))
     except ValueError as exc:
         raise InputError(name, f"line {motion_line + 1}: bad 'Frames:' or 'Frame Time:' "
-                         f"value ({counts.group(1)!r}, {counts.group(2)!r})") from exc
-    if not (math.isfinite(frame_time_s) and frame_time_s > 0):
-        raise InputError(name, f"Frame Time must be a positive number, got {frame_time_s!r}")
+                         f"value ({sanitise(counts.group(1))}, "
+                         f"{sanitise(counts.group(2))})") from exc
+    low, high = FRAME_TIME_RANGE_S
+    if not low <= frame_time_s <= high:  # also NaN
+        raise InputError(name, f"Frame Time {frame_time_s!r} s outside {low:g} s to "
+                         f"{high:g} s ({1 / high:g} Hz to {1 / low:g} Hz)")
     if n_declared <= 0:
         raise InputError(name, f"zero frames (Frames: {n_declared})")
-    skeleton = _skeleton_from_bvhio(name, offsets)
+    if n_declared > MAX_FRAMES:
+        raise InputError(name, f"Frames: {n_declared}, more than the {MAX_FRAMES} frames "
+                         "read from one file")
     first_data_line = motion_line + 1 + counts.group(0).count("\n")
+    data_start = counts.end()
+    n_lines = text.count("\n", data_start) + 1
+    if n_lines > 2 * n_declared + 100:  # bounds the list of lines below
+        raise InputError(name, f"{n_lines} lines after 'Frame Time:' for Frames: "
+                         f"{n_declared} (blank lines included)")
+    check_line_lengths(name, text, data_start, first_data_line, skeleton.n_channels)
     # the frame lines, split from the whole text (a copy of the MOTION block costs more)
     lines = text.split("\n")[first_data_line - 1:] if counts.group(0).endswith("\n") else []
     values = _tokenise_motion(name, lines, first_data_line, skeleton.n_channels)
@@ -338,13 +527,14 @@ def parse_bvh(path: str | Path, data: bytes) -> BvhRecording:
         frame_lines = [k for k, ln in enumerate(lines) if ln.strip()]
         line = first_data_line + frame_lines[row]
         raise InputError(name, f"frame {row} (line {line}): non-finite value "
-                         f"{values[row, col]} in {skeleton.names[joint]}.{channel}")
+                         f"{values[row, col]} in {sanitise(skeleton.names[joint])}.{channel}")
     return BvhRecording(path=name, skeleton=skeleton, frame_time_s=frame_time_s, values=values)
 
 
 def read_bvh(path: str | Path) -> BvhRecording:
-    """Read a BVH file; see :func:`parse_bvh` for what is checked."""
+    """Read a BVH file (its size checked first); see :func:`parse_bvh` for what is checked."""
     p = Path(path)
+    check_file_size(p)
     try:
         data = p.read_bytes()
     except OSError as exc:

@@ -24,6 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.errors import InputError
+from pipeline.io import bvh
+from pipeline.io.bvh import MAX_FRAMES, check_file_size, check_line_lengths, sanitise
 
 FloatArray = NDArray[np.float64]
 
@@ -32,6 +34,9 @@ SUFFIX = "_pose_saved.csv"
 ARM_BONES = ("RUArm", "RFArm", "RHand", "LUArm", "head", "hip")
 HAND_AXIS_LOCAL = np.array([-1.0, 0.0, 0.0])  # wrist -> fingertip in the RHand bone frame
 UNIT_QUATERNION_TOLERANCE = 1e-3
+#: Largest |x|, |y|, |z| of a bone position accepted, in the file's unit (metres in
+#: Motive's export: 10 km, far beyond any capture volume, also in mm, 10 m).
+MAX_ABS_POSITION = 1e4
 
 
 @dataclass(frozen=True)
@@ -64,45 +69,89 @@ def prefix_of(path: str | Path) -> Path | None:
     return None
 
 
-def _read_bone(path: Path) -> FloatArray:
+def _read_bone(path: Path) -> tuple[FloatArray, bytes]:
+    """The (N, 7) values of one bone file and its bytes.
+
+    The size is checked before the file is read (:func:`pipeline.io.bvh.check_file_size`), a
+    UTF-8 byte order mark is dropped, and every row is bounded in length before it is
+    tokenised (:func:`pipeline.io.bvh.check_line_lengths`); a position beyond
+    :data:`MAX_ABS_POSITION` or a non-finite value is refused with its line and column.
+    """
+    name = str(path)
+    check_file_size(path)
     try:
         data = path.read_bytes()
     except FileNotFoundError as exc:
-        raise InputError(str(path), "bone file missing") from exc
+        raise InputError(name, "bone file missing") from exc
     except OSError as exc:
-        raise InputError(str(path), f"cannot read file: {exc.strerror or exc}") from exc
-    if not data.strip():
-        raise InputError(str(path), "empty file")
+        raise InputError(name, f"cannot read file: {exc.strerror or exc}") from exc
+    check_file_size(path, len(data))  # it may have grown since the stat
     try:
-        text = data.decode("utf-8")
+        text = data.decode("utf-8-sig")  # drops a leading byte order mark
     except UnicodeDecodeError as exc:
-        raise InputError(str(path), f"not UTF-8 text (byte {exc.start})") from exc
-    first, _, body = text.partition("\n")
-    header = tuple(t.strip() for t in first.strip().split(","))
-    if header != HEADER:
-        raise InputError(str(path), f"line 1: expected header {','.join(HEADER)}, "
-                         f"got {first.strip()[:60]!r}")
-    if not body.strip():
-        raise InputError(str(path), "zero frames")
+        raise InputError(name, f"not UTF-8 text (byte {exc.start})") from exc
+    if not text or text.isspace():
+        raise InputError(name, "empty file")
+    if "\r" in text:
+        text = text.replace("\r\n", "\n").replace("\r", "\n")
+    check_line_lengths(name, text, 0, 1, len(HEADER))  # the header line is shorter
+    n_lines = text.count("\n")
+    if n_lines > 2 * MAX_FRAMES + 100:  # bounds the list of lines below
+        raise InputError(name, f"{n_lines} lines, more than the {MAX_FRAMES} frames read "
+                         "from one file take")
+    first, *lines = text.split("\n")
+    if tuple(t.strip() for t in first.split(",")) != HEADER:
+        raise InputError(name, f"line 1: expected header {','.join(HEADER)}, "
+                         f"got {sanitise(first.strip())}")
+    rows = [k for k, line in enumerate(lines) if line]  # loadtxt skips empty lines only
+    if not rows:
+        raise InputError(name, "zero frames")
+    if len(rows) > MAX_FRAMES:
+        raise InputError(name, f"{len(rows)} frames, more than the {MAX_FRAMES} read from one "
+                         "file")
     try:
-        values = np.loadtxt(body.splitlines(), delimiter=",", dtype=np.float64, ndmin=2,
-                            comments=None)
+        values = np.loadtxt(lines, delimiter=",", dtype=np.float64, ndmin=2, comments=None)
     except ValueError as exc:
-        raise InputError(str(path), f"bad data: {str(exc).split(';')[0]}") from exc
-    if values.shape[0] == 0:
-        raise InputError(str(path), "zero frames")
-    if values.shape[1] != len(HEADER):
-        raise InputError(str(path), f"expected {len(HEADER)} values per row, "
+        raise InputError(name, f"bad data: {_first_bad_row(lines)}") from exc
+    if values.shape != (len(rows), len(HEADER)):
+        raise InputError(name, f"expected {len(HEADER)} values per row, "
                          f"found {values.shape[1]}")
     bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
     if bad.size:
-        raise InputError(str(path), f"line {bad[0] + 2}: non-finite value (lost tracking?)")
+        row = int(bad[0])
+        col = int(np.flatnonzero(~np.isfinite(values[row]))[0])
+        raise InputError(name, f"line {rows[row] + 2}: non-finite {HEADER[col]} = "
+                         f"{values[row, col]} (lost tracking?)")
+    far = np.abs(values[:, :3]) > MAX_ABS_POSITION
+    bad = np.flatnonzero(far.any(axis=1))
+    if bad.size:
+        row = int(bad[0])
+        col = int(np.flatnonzero(far[row])[0])
+        raise InputError(name, f"line {rows[row] + 2}: {HEADER[col]} = {values[row, col]:g}, "
+                         f"beyond ±{MAX_ABS_POSITION:g} (metres in Motive's export): not a "
+                         "tracked position")
     norms = np.linalg.norm(values[:, 3:], axis=1)
     off = np.flatnonzero(np.abs(norms - 1.0) > UNIT_QUATERNION_TOLERANCE)
     if off.size:
-        raise InputError(str(path), f"line {off[0] + 2}: quaternion norm {norms[off[0]]:.4f},"
-                         " expected 1")
-    return values
+        raise InputError(name, f"line {rows[int(off[0])] + 2}: quaternion norm "
+                         f"{norms[off[0]]:.4f}, expected 1")
+    return values, data
+
+
+def _first_bad_row(lines: list[str]) -> str:
+    """Describe the first malformed data row (only called once loadtxt has failed)."""
+    for k, line in enumerate(lines):
+        if not line:
+            continue
+        fields = line.split(",")
+        if len(fields) != len(HEADER):
+            return f"line {k + 2}: expected {len(HEADER)} values, found {len(fields)}"
+        for column, field in zip(HEADER, fields, strict=True):
+            try:
+                float(field)
+            except ValueError:
+                return f"line {k + 2}: {column} is not a number: {sanitise(field, 20)}"
+    return "rows cannot be read as numbers"
 
 
 def read_motive_bones(prefix: str | Path, bones: tuple[str, ...] = ARM_BONES) -> MotiveBones:
@@ -122,8 +171,8 @@ def read_motive_bones(prefix: str | Path, bones: tuple[str, ...] = ARM_BONES) ->
     counts: dict[str, int] = {}
     for bone in bones:
         path = bone_path(prefix, bone)
-        values = _read_bone(path)
-        digest.update(path.read_bytes())
+        values, data = _read_bone(path)
+        digest.update(data)
         positions[bone] = values[:, :3]
         # q0..q3 = x, y, z, w in this export (module docstring): reorder to w, x, y, z
         quaternions[bone] = np.concatenate([values[:, 6:7], values[:, 3:6]], axis=1)
@@ -135,10 +184,19 @@ def read_motive_bones(prefix: str | Path, bones: tuple[str, ...] = ARM_BONES) ->
 
 
 def motive_sha256(prefix: str | Path, bones: tuple[str, ...] = ARM_BONES) -> str:
-    """sha256 over the bytes of the bone files of a recording (missing files: skipped)."""
+    """sha256 over the bytes of the bone files of a recording.
+
+    Missing files are skipped; a file larger than :data:`~pipeline.io.bvh.MAX_FILE_BYTES` is
+    not read (its name and size are hashed instead, and the reader refuses it).
+    """
     digest = hashlib.sha256()
     for bone in bones:
         path = bone_path(prefix, bone)
-        if path.is_file():
+        if not path.is_file():
+            continue
+        size = path.stat().st_size
+        if size > bvh.MAX_FILE_BYTES:  # not read: the reader refuses it
+            digest.update(f"{bone}: {size} bytes".encode())
+        else:
             digest.update(path.read_bytes())
     return digest.hexdigest()

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.errors import InputError
+from pipeline.io.bvh import sanitise
 
 FloatArray = NDArray[np.float64]
 
@@ -182,7 +183,8 @@ def detect_profile(path: str, names: tuple[str, ...], parents: NDArray[np.int64]
     fits = [p for p in PROFILES.values() if _matches(p, names, parents)]
     if not fits:
         raise InputError(path, "no right arm: no skeleton profile matches the joint names "
-                         f"({', '.join(names[:6])}{' …' if len(names) > 6 else ''})")
+                         f"({', '.join(sanitise(n) for n in names[:6])}"
+                         f"{' …' if len(names) > 6 else ''})")
     best = max(len(p.signature) for p in fits)
     top = [p for p in fits if len(p.signature) == best]
     if len(top) > 1:

@@ -215,7 +215,7 @@ def read_recording(path: str | Path, source_format: str, config: Config,
         ``[ingest]`` gives profile, unit, up axis and the Motive hand length.
     data
         The BVH file's bytes when the caller has read them already (the file is then not
-        read again, apart from bvhio's parse of the hierarchy); ignored for Motive CSV.
+        read again); ignored for Motive CSV.
 
     Raises
     ------

@@ -112,7 +112,7 @@ BAD_CASES = [
     ("truncated MOTION", _truncated, r"line \d+: expected 36 values .*, found \d+"),
     ("wrong count of values", _wrong_count, r"line 77: expected 36 values .*, found 35"),
     ("non-numeric token", _non_numeric, r"line 75: value 1 is not a number: 'abc'"),
-    ("NaN value", _nan, r"frame 7 \(line 79\): non-finite value nan in Hip\.Xposition"),
+    ("NaN value", _nan, r"frame 7 \(line 79\): non-finite value nan in 'Hip'\.Xposition"),
     ("inf value", _inf, r"non-finite value -inf"),
     ("Frames: too many", _frames_disagree, r"Frames: 31 but 30 frame lines"),
     ("Frames: too few", _fewer_frames_declared, r"Frames: 29 but 30 frame lines"),
