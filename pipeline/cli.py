@@ -78,6 +78,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="trajectory CSV (a .json sidecar is written)")
     p.add_argument("--bvh", default=None, help="also write the motion as a BVH of the arm")
+    p.add_argument("--ignore-checksum", action="store_true",
+                   help="read a model whose content_sha256 does not match (an edited file)")
 
     p = sub.add_parser("rula", help="per-frame RULA scores of a human trial or a robot CSV")
     p.add_argument("--db", default=DEFAULT_DB)
@@ -97,6 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--task", choices=("pickup", "delivery"), default=None)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="reports")
+    p.add_argument("--ignore-checksum", action="store_true",
+                   help="read a model whose content_sha256 does not match (an edited file)")
 
     p = sub.add_parser("report", help="figures and index.html of the analysis")
     p.add_argument("--db", default=DEFAULT_DB)
@@ -109,6 +113,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Motive handover sample folder (default: ../shared/data/motive-csv/"
                         "kth-handover-sample next to the project)")
     p.add_argument("--seed", type=int, default=0, help="seed of the comparison's plans")
+    p.add_argument("--ignore-checksum", action="store_true",
+                   help="read a model whose content_sha256 does not match (an edited file)")
     return parser
 
 

@@ -15,6 +15,7 @@ import hashlib
 import json
 import math
 import os
+import re
 from functools import cache
 from importlib import resources
 from pathlib import Path
@@ -75,7 +76,13 @@ def _content_hash(model: dict[str, Any]) -> str:
 
 
 def validate_model(model: dict[str, Any], source: str = "<model>") -> None:
-    """Validate against the schema; raise :class:`ModelError` listing every problem."""
+    """Validate against the schema; raise :class:`ModelError` listing every problem.
+
+    Non-finite numbers are refused first, by key path (the JSON Schema ``number`` type and
+    its ``minimum``/``maximum`` let NaN through); then the schema, whose ``minimum`` and
+    ``maximum`` hold the plausibility ranges of the numbers the planner uses.
+    """
+    check_finite(model, source)
     validator = jsonschema.Draft202012Validator(model_schema())
     errors = sorted(validator.iter_errors(model), key=lambda e: list(e.absolute_path))
     if errors:
@@ -109,17 +116,128 @@ def write_model(model: dict[str, Any], path: str | Path) -> dict[str, Any]:
     return out
 
 
-def load_model(path: str | Path) -> dict[str, Any]:
-    """Read and validate a model file; refuse an unknown major ``schema_version``."""
+#: Deepest nesting of JSON arrays and objects a model file may have (a valid one has 7).
+MAX_NESTING_DEPTH = 64
+
+#: Largest model file read (bytes); a model file is some tens of kB.
+MAX_MODEL_BYTES = 64 * 1024 * 1024
+
+_STRINGS_AND_BRACKETS = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')
+
+
+def _nesting_depth(text: str) -> int:
+    """The deepest nesting of ``[`` and ``{`` in JSON text, brackets inside strings ignored."""
+    depth = deepest = 0
+    for match in _STRINGS_AND_BRACKETS.finditer(text):
+        token = match.group()
+        if token in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif token in "]}":
+            depth -= 1
+    return deepest
+
+
+class _NonFinite:
+    """Stands for a JSON number that is not finite (``NaN``, ``Infinity``, ``1e999``)."""
+
+    def __init__(self, text: str) -> None:
+        self.text = text
+
+
+def _parse_float(text: str) -> float | _NonFinite:
+    value = float(text)
+    return value if math.isfinite(value) else _NonFinite(text)
+
+
+def _non_finite_paths(model: Any) -> list[str]:
+    """Key paths (dot-separated) of every non-finite number in a parsed model, in order.
+
+    Walks with an explicit stack, so that no nesting depth can exhaust the call stack.
+    """
+    found: list[str] = []
+    stack: list[tuple[str, Any]] = [("", model)]
+    while stack:
+        path, value = stack.pop()
+        if isinstance(value, _NonFinite):
+            found.append(f"{path or '<root>'}: {value.text}")
+        elif isinstance(value, float) and not math.isfinite(value):
+            found.append(f"{path or '<root>'}: {value}")
+        elif isinstance(value, dict | list | tuple):
+            items = value.items() if isinstance(value, dict) else enumerate(value)
+            children = [(f"{path}.{key}" if path else str(key), item) for key, item in items]
+            stack.extend(reversed(children))
+    return found
+
+
+def check_finite(model: dict[str, Any], where: str = "model") -> None:
+    """Refuse NaN, ±inf (and numbers beyond the float range), naming each key path."""
+    bad = _non_finite_paths(model)
+    if bad:
+        raise ModelError(f"{where}: non-finite numbers (a model holds finite numbers or "
+                         f"null): {'; '.join(bad[:5])}"
+                         + (f" and {len(bad) - 5} more" if len(bad) > 5 else ""))
+
+
+def check_content_sha256(model: dict[str, Any], where: str = "model") -> None:
+    """Refuse a model whose ``content_sha256`` is not the hash of its content.
+
+    The hash is the one :func:`write_model` stamps (canonical JSON without ``created`` and
+    ``content_sha256``); a file edited after export no longer matches. A model without the
+    key (it is optional in the schema) is accepted.
+    """
+    stored = model.get("content_sha256")
+    if stored is None:
+        return
+    actual = _content_hash(model)
+    if stored != actual:
+        raise ModelError(f"{where}: content_sha256 does not match the content (stored "
+                         f"{str(stored)[:12]}…, computed {actual[:12]}…): the file was "
+                         "changed after export; re-export it, or pass --ignore-checksum to "
+                         "read it anyway")
+
+
+def load_model(path: str | Path, *, verify_checksum: bool = True) -> dict[str, Any]:
+    """Read and validate a model file, refusing anything the planner could not use.
+
+    Checked in this order: size (at most :data:`MAX_MODEL_BYTES`), UTF-8, nesting depth
+    (at most :data:`MAX_NESTING_DEPTH`, scanned before the JSON is parsed), JSON syntax, no
+    non-finite number (``NaN``, ``Infinity``, a literal beyond the float range; each named
+    by its key path), a known major ``schema_version``, the schema with its plausibility
+    ranges (:func:`validate_model`), ``content_sha256`` (:func:`check_content_sha256`,
+    unless ``verify_checksum`` is False).
+
+    Raises
+    ------
+    ModelError
+        Naming the file and the first check it fails.
+    """
     path = Path(path)
     try:
-        model = json.loads(path.read_text(encoding="utf-8"))
+        if path.stat().st_size > MAX_MODEL_BYTES:
+            raise ModelError(f"{path}: larger than {MAX_MODEL_BYTES} bytes, not a model file")
+        text = path.read_text(encoding="utf-8")
     except FileNotFoundError as exc:
         raise ModelError(f"{path}: model file not found") from exc
+    except IsADirectoryError as exc:
+        raise ModelError(f"{path}: a folder, not a model file") from exc
+    except UnicodeDecodeError as exc:
+        raise ModelError(f"{path}: not UTF-8 text: {exc}") from exc
+    depth = _nesting_depth(text)
+    if depth > MAX_NESTING_DEPTH:
+        raise ModelError(f"{path}: JSON nested {depth} levels deep (a model file has at "
+                         f"most {MAX_NESTING_DEPTH})")
+    try:
+        model = json.loads(text, parse_constant=_NonFinite, parse_float=_parse_float)
     except json.JSONDecodeError as exc:
         raise ModelError(f"{path}: not valid JSON: {exc}") from exc
+    except RecursionError as exc:  # pragma: no cover - the depth check comes first
+        raise ModelError(f"{path}: JSON nested too deeply") from exc
     if not isinstance(model, dict):
         raise ModelError(f"{path}: a model file is a JSON object")
+    check_finite(model, str(path))
     check_schema_version(model, str(path))
     validate_model(model, str(path))
+    if verify_checksum:
+        check_content_sha256(model, str(path))
     return model

@@ -26,13 +26,31 @@ DEFAULT_ORIENTATION_WXYZ = (float(np.cos(3 * np.pi / 8)), 0.0, float(np.sin(3 * 
                             0.0)
 
 
+#: Largest |X|, |Y|, |Z| (m) of a pose: ten times the iiwa's reach, so that a typo is told
+#: apart from an unreachable pose without overflowing the arithmetic.
+MAX_POSITION_M = 10.0
+
+
 def parse_pose(values: Sequence[float], name: str) -> tuple[FloatArray, FloatArray]:
-    """Position (3,) and unit quaternion w, x, y, z (4,) of ``X,Y,Z[,QW,QX,QY,QZ]``."""
+    """Position (3,) and unit quaternion w, x, y, z (4,) of ``X,Y,Z[,QW,QX,QY,QZ]``.
+
+    Raises
+    ------
+    PlanningError
+        Not 3 or 7 values, a value not finite, a coordinate beyond ±:data:`MAX_POSITION_M`,
+        or a quaternion of (nearly) zero length.
+    """
     v = np.asarray(values, dtype=np.float64).ravel()
     if v.size not in (3, 7) or not np.all(np.isfinite(v)):
         raise PlanningError(f"{name}: expected X,Y,Z or X,Y,Z,QW,QX,QY,QZ (finite), got "
-                            f"{v.size} values")
+                            f"{v.size} values {v.tolist()}")
+    if np.any(np.abs(v[:3]) > MAX_POSITION_M):
+        raise PlanningError(f"{name}: position {v[:3].tolist()} m is beyond ±{MAX_POSITION_M:g} "
+                            "m of the robot base")
     quat = np.asarray(DEFAULT_ORIENTATION_WXYZ) if v.size == 3 else v[3:]
+    scale = float(np.max(np.abs(quat)))
+    if scale > 1e150:  # components so large that the sum of squares would overflow
+        quat = quat / scale
     norm = float(np.linalg.norm(quat))
     if norm < 1e-9:
         raise PlanningError(f"{name}: orientation quaternion has zero length")

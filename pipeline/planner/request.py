@@ -7,16 +7,50 @@ and the constants to every step.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from pipeline.errors import ModelError
+from pipeline.domain import laws
+from pipeline.errors import ModelError, PlanningError
 from pipeline.model.types import Model, Phases, SwivelModel
 from pipeline.planner.config import PlannerConfig
 
 FloatArray = NDArray[np.float64]
+
+#: Sample rates (Hz) the planner accepts: 1 Hz (a sample per second) to 1 kHz (the iiwa's
+#: fastest control cycle); with :data:`MAX_SAMPLES` this bounds a plan's arrays.
+RATE_RANGE_HZ = (1.0, 1000.0)
+
+#: Seeds of the R_Φ draws are in [0, SEED_LIMIT) (one 32-bit word).
+SEED_LIMIT = 2**32
+
+#: The analysis' ``[primitives] min_segment_s`` range (s), as its config allows it.
+MIN_SEGMENT_RANGE_S = (0.0, 10.0)
+
+#: Most samples a plan may have (rate × duration + 1): 100,000 is 100 s at 1 kHz or 14 min at
+#: 120 Hz, far beyond a reach (an MTPE plan stretched 12× at 1 kHz has ~36,000), and bounds
+#: the memory of the per-sample arrays whatever the model's Fitts coefficients and the rate
+#: (measured: 0.55 GB for MTPE, 0.35 GB for HMP at 99,000 samples).
+MAX_SAMPLES = 100_000
+
+
+def check_sample_count(duration_s: float, rate_hz: float) -> None:
+    """Refuse a sampling of ``duration_s`` (s) at ``rate_hz`` (Hz) beyond :data:`MAX_SAMPLES`.
+
+    Raises
+    ------
+    PlanningError
+        Naming the duration, the rate and the limit, before anything is allocated.
+    """
+    n_samples = duration_s * rate_hz + 1
+    if not n_samples <= MAX_SAMPLES:
+        raise PlanningError(f"the plan would have {n_samples:.0f} samples ({duration_s:.3g} s "
+                            f"at {rate_hz:g} Hz), more than {MAX_SAMPLES}: lower the rate "
+                            "or check the model's Fitts coefficients")
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,6 +102,9 @@ def task_inputs(model: Model, task: str) -> TaskInputs:
     if missing:
         raise ModelError(f"task {task!r}: the model lacks {', '.join(missing)}")
     assert fitts.a is not None and fitts.b is not None and ranges.phi_M_rad is not None
+    if not fitts.b > 0:
+        raise ModelError(f"task {task!r}: fitts.b must be positive to plan (a longer reach "
+                         f"takes longer, eq. 8), got {fitts.b}")
     assert ranges.p_M_m is not None and swivel.arm_length_m is not None
     return TaskInputs(task=task, fitts_a_s=float(fitts.a), fitts_b_s_per_bit=float(fitts.b),
                       fitts_w_m=float(fitts.W_m), phi_M_rad=float(ranges.phi_M_rad),
@@ -80,9 +117,43 @@ def min_segment_s(model: Model, default_s: float) -> float:
 
     The provenance stores the analysis config as a free-form object; ``default_s`` when it
     does not give the value.
+
+    Raises
+    ------
+    ModelError
+        A value that is not a number in the analysis config's range [0, 10] s.
     """
     primitives = model.provenance.config.get("primitives", {})
-    return float(primitives.get("min_segment_s", default_s))
+    value = primitives.get("min_segment_s", default_s) if isinstance(primitives, Mapping) \
+        else default_s
+    lo, hi = MIN_SEGMENT_RANGE_S
+    if (not isinstance(value, int | float) or isinstance(value, bool)
+            or not lo <= value <= hi):
+        raise ModelError(f"provenance.config.primitives.min_segment_s must be a number in "
+                         f"[{lo:g}, {hi:g}] s, got {value!r}")
+    return float(value)
+
+
+def check_rate_and_seed(rate_hz: float, seed: int, rate_name: str = "rate_hz",
+                        seed_name: str = "seed") -> None:
+    """Refuse a sample rate outside :data:`RATE_RANGE_HZ` or a seed outside [0, 2³²).
+
+    ``rate_name`` and ``seed_name`` are what the message calls them (``--rate``, ``--seed``
+    on the command line).
+
+    Raises
+    ------
+    PlanningError
+        Naming the value and the allowed range.
+    """
+    lo, hi = RATE_RANGE_HZ
+    if (isinstance(rate_hz, bool) or not isinstance(rate_hz, int | float)
+            or not math.isfinite(rate_hz) or not lo <= rate_hz <= hi):
+        raise PlanningError(f"{rate_name} must be a finite number of samples per second in "
+                            f"[{lo:g}, {hi:g}] Hz, got {rate_hz!r}")
+    if (isinstance(seed, bool) or not isinstance(seed, int | np.integer)
+            or not 0 <= seed < SEED_LIMIT):
+        raise PlanningError(f"{seed_name} must be an integer in [0, 2**32 - 1], got {seed!r}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -129,6 +200,19 @@ class PlanRequest:
     min_segment_s: float
     margin_rad: float
     config: PlannerConfig
+
+    def __post_init__(self) -> None:
+        """Check the rate, the seed and the samples of Fitts' duration at the rate.
+
+        The duration is T of eq. 8 before any re-timing (the re-timing checks its own
+        samplings); a T that is not positive is refused later, by the timing step.
+        """
+        check_rate_and_seed(self.rate_hz, self.seed)
+        duration_s = float(laws.fitts_duration(
+            self.inputs.fitts_a_s, self.inputs.fitts_b_s_per_bit, self.a_human_m,
+            self.inputs.fitts_w_m))
+        if duration_s > 0:
+            check_sample_count(duration_s, self.rate_hz)
 
     @property
     def a_human_m(self) -> float:

@@ -23,7 +23,7 @@ from pipeline.errors import ModelError, PlanningError
 from pipeline.model.types import Phases, RPhiBand
 from pipeline.planner.config import PlannerConfig
 from pipeline.planner.decision import HampDecision, MovementRatios
-from pipeline.planner.request import TaskInputs
+from pipeline.planner.request import TaskInputs, check_sample_count
 from pipeline.planner.trajectory import SampledMotion, joint_speed_ratio
 
 
@@ -149,12 +149,15 @@ def retime(sample: Callable[[Timing, SampledMotion | None], SampledMotion],
     Raises
     ------
     PlanningError
-        The stretch needed exceeds ``max_stretch``, or the joints are still too fast after
-        ``config.retime_attempts`` samplings.
+        The stretch needed exceeds ``max_stretch``, the joints are still too fast after
+        ``config.retime_attempts`` samplings, or a sampling would have more than
+        :data:`~pipeline.planner.request.MAX_SAMPLES` samples
+        (:func:`~pipeline.planner.request.check_sample_count`).
     """
     stretch = 1.0
     previous: SampledMotion | None = None
     for _ in range(config.retime_attempts):
+        check_sample_count(fitts_duration_s * stretch, rate_hz)
         duration_s = max(round(fitts_duration_s * stretch * rate_hz), 2) / rate_hz
         timing = allocate(duration_s, phi)
         previous = sample(timing, previous)

@@ -131,7 +131,8 @@ def analysis_sections(con: duckdb.DuckDBPyConnection, out: Path, config: Config
 
 
 def comparison_section(con: duckdb.DuckDBPyConnection, model_path: str, out: Path, seed: int,
-                       animation: bool, raw_dir: str | Path = "data/raw") -> Section:
+                       animation: bool, raw_dir: str | Path = "data/raw", *,
+                       verify_checksum: bool = True) -> Section:
     """Fig. 10, Fig. 12, the comparison numbers and the GIF.
 
     The human trials are those of ``hamp compare`` without ``--trial``: held out
@@ -152,7 +153,7 @@ def comparison_section(con: duckdb.DuckDBPyConnection, model_path: str, out: Pat
         "ingested and windowed like the rest but never part of the fit) when there is one, "
         "else a trial of the analysed database, which the model was fitted with.")
     try:
-        model = load_model(model_path)
+        model = load_model(model_path, verify_checksum=verify_checksum)
     except HampError as exc:
         section.notes.append(f"no comparison: {exc}")
         return section
@@ -252,18 +253,21 @@ def handover_section(handover_dir: Path, out: Path, config: Config) -> tuple[Sec
 
 def build_report(db: str, model: str, out_dir: str | Path, *, animation: bool = True,
                  handover_dir: Path | None = None, config: Config | None = None,
-                 seed: int = 0, raw_dir: str | Path = "data/raw") -> Path:
+                 seed: int = 0, raw_dir: str | Path = "data/raw",
+                 verify_checksum: bool = True) -> Path:
     """Make every figure and ``index.html`` in ``out_dir``; returns the page's path.
 
     ``raw_dir`` is the data set's root: its ``heldout/`` folder gives the comparison's
-    human trials.
+    human trials. ``verify_checksum=False`` (``--ignore-checksum``) lets the comparison read
+    a model whose ``content_sha256`` does not match its content.
     """
     config = config or Config()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with connect(db) as con:
         sections = analysis_sections(con, out, config)
-        sections.append(comparison_section(con, model, out, seed, animation, raw_dir))
+        sections.append(comparison_section(con, model, out, seed, animation, raw_dir,
+                                           verify_checksum=verify_checksum))
     section, _ = handover_section(handover_dir or default_handover_dir(), out, config)
     sections.append(section)
     intro = [f"Database {db}, model {model}. Figures follow the paper's numbering; "
@@ -283,7 +287,8 @@ def cli_main(args: argparse.Namespace) -> int:
                         handover_dir=Path(handover) if handover else None,
                         config=load_config(getattr(args, "config", None)),
                         seed=int(getattr(args, "seed", 0)),
-                        raw_dir=getattr(args, "raw", "data/raw"))
+                        raw_dir=getattr(args, "raw", "data/raw"),
+                        verify_checksum=not getattr(args, "ignore_checksum", False))
     n_png = len(list(Path(args.out).glob("*.png")))
     print(f"wrote {page} ({n_png} figures)")
     return 0
@@ -298,7 +303,7 @@ def cli_compare(args: argparse.Namespace) -> int:
     """
     from pipeline.model.io import load_model
 
-    model = load_model(args.model)
+    model = load_model(args.model, verify_checksum=not getattr(args, "ignore_checksum", False))
     with connect(args.db) as con:
         if args.trial is not None:
             choice = given_trial(con, args.trial, args.db)
