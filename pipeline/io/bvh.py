@@ -219,16 +219,39 @@ def _decode(path: str, data: bytes) -> str:
     return text
 
 
+def _find_motion(path: str, text: str) -> re.Match[str]:
+    """The ``MOTION`` line: the first line that is that word alone, blanks around it.
+
+    Line by line, at most :data:`MAX_HEADER_LINES` + 1 of them (the HIERARCHY is bounded):
+    each line is matched from its start (a few characters unless it opens with MOTION) and
+    ``str.find`` jumps to the next, so a long line or a flood of lines costs one pass in C.
+
+    Raises
+    ------
+    InputError
+        No MOTION line, or none within the lines a HIERARCHY may take.
+    """
+    pos = 0
+    for _ in range(MAX_HEADER_LINES + 1):
+        line = _MOTION_LINE.match(text, pos)
+        if line is not None:
+            return line
+        newline = text.find("\n", pos)
+        if newline < 0:
+            raise InputError(path, "no MOTION line (truncated file or not BVH)")
+        pos = newline + 1
+    raise InputError(path, f"no MOTION line in the first {MAX_HEADER_LINES + 1} lines (a "
+                     f"HIERARCHY of at most {MAX_JOINTS} joints takes at most "
+                     f"{MAX_HEADER_LINES})")
+
+
 def _check_header_text(path: str, text: str, end: int) -> None:
     """Bound the HIERARCHY text ``text[:end]`` before it is split into lines.
 
-    At most :data:`MAX_HEADER_LINES` lines of at most :data:`MAX_HEADER_LINE_CHARS`
-    characters; a ROOT/JOINT line that is too long is reported as a too-long joint name.
+    Lines of at most :data:`MAX_HEADER_LINE_CHARS` characters (their count is bounded by
+    :func:`_find_motion`); a ROOT/JOINT line that is too long is reported as a too-long
+    joint name.
     """
-    n_lines = text.count("\n", 0, end)
-    if n_lines > MAX_HEADER_LINES:
-        raise InputError(path, f"HIERARCHY of {n_lines} lines, more than the "
-                         f"{MAX_HEADER_LINES} that {MAX_JOINTS} joints can take")
     long = _LONG_HEADER_LINE.search(text, 0, end)
     if long is None:
         return
@@ -237,10 +260,13 @@ def _check_header_text(path: str, text: str, end: int) -> None:
     stop = end if stop < 0 else stop
     number = text.count("\n", 0, start) + 1
     joint = _JOINT_LINE_START.match(text, start, stop)
-    if joint is not None:
-        name = text[joint.end():stop].rstrip()
-        raise InputError(path, f"line {number}: joint name of {len(name)} characters (at "
-                         f"most {MAX_NAME_CHARS}): {sanitise(name)}")
+    if joint is not None:  # the name's length and head, without copying the line
+        name_end = stop
+        while name_end > joint.end() and text[name_end - 1] in " \t":
+            name_end -= 1
+        head = text[joint.end():min(name_end, joint.end() + MESSAGE_CHARS + 1)]
+        raise InputError(path, f"line {number}: joint name of {name_end - joint.end()} "
+                         f"characters (at most {MAX_NAME_CHARS}): {sanitise(head)}")
     raise InputError(path, f"line {number}: HIERARCHY line of {stop - start} characters "
                      f"(at most {MAX_HEADER_LINE_CHARS}): {sanitise(text[start:start + 81])}")
 
@@ -479,9 +505,7 @@ def parse_bvh(path: str | Path, data: bytes) -> BvhRecording:
     """
     name = str(path)
     text = _decode(name, data)
-    motion = _MOTION_LINE.search(text)
-    if motion is None:
-        raise InputError(name, "no MOTION line (truncated file or not BVH)")
+    motion = _find_motion(name, text)
     _check_header_text(name, text, motion.start())
     header = text[: motion.start()]
     skeleton = _parse_hierarchy(name, header)

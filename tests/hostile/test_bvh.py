@@ -214,7 +214,9 @@ def test_a_flood_of_blank_lines_is_refused_before_it_is_split(tmp_path) -> None:
 
 def test_a_flood_of_hierarchy_lines_is_refused(tmp_path) -> None:
     text = motive_text().replace("HIERARCHY\n", "HIERARCHY\n" + "\n" * 20_000, 1)
-    assert _reason(_write(tmp_path, text)).startswith("HIERARCHY of 20")  # > 16,000 lines
+    assert _reason(_write(tmp_path, text)) == ("no MOTION line in the first 16001 lines (a "
+                                               "HIERARCHY of at most 1000 joints takes at "
+                                               "most 16000)")
 
 
 def test_a_long_hierarchy_line_is_refused(tmp_path) -> None:
