@@ -175,8 +175,9 @@ def test_load_model_reads_only_its_own_major_version(tmp_path, version, accepted
     model = export_model_from(_analysis_tables(), path)
     model["schema_version"] = version
     path.write_text(json.dumps(model), encoding="utf-8")
+    # the edit invalidates content_sha256; this test is about the version gate alone
     if accepted:
-        assert load_model(path)["schema_version"] == version
+        assert load_model(path, verify_checksum=False)["schema_version"] == version
     else:
         with pytest.raises(ModelError, match="major version"):
-            load_model(path)
+            load_model(path, verify_checksum=False)
