@@ -69,3 +69,14 @@ def test_band_lookup_is_linear_between_knots_and_constant_beyond():
     assert band_interval(0.5, knots, lo, hi) == pytest.approx((0.4, 0.65), abs=1e-15)
     # curves given the other way round still give [lower, upper]
     assert band_interval(0.5, knots, hi, lo) == pytest.approx((0.4, 0.65), abs=1e-15)
+
+
+def test_fitts_distance_widens_float32_durations_before_the_arithmetic():
+    # A = (W/2)·2^((T − a)/b) at the float32 durations' exact float64 values, to 1e-13
+    # relative; float32 arithmetic would be off by ~1e-7 (the float32 epsilon)
+    t32 = np.array([0.5, 0.7], dtype=np.float32)
+    a, b, w = 0.3, 0.1, 0.02
+    got = fitts_distance(a, b, t32, w)
+    assert got.dtype == np.float64
+    np.testing.assert_allclose(got, [w / 2 * 2.0 ** ((float(t) - a) / b) for t in t32],
+                               rtol=1e-13)

@@ -91,3 +91,12 @@ def test_merge_is_idempotent_and_leaves_no_equal_neighbours(labels):
     # every label is kept in order: expanding each merged run gives the labels back
     assert [m for m, _ in itertools.groupby(labels)] == list(merged)
     assert merge_adjacent(np.asarray(labels, dtype=np.str_)) == merged
+
+
+def test_primitive_labels_take_0_1_numbers_and_empty_inputs():
+    # flags as 0/1 floats (a table column) give the labels of the same booleans, code
+    # 4·Φ + 2·P + O: (1, 1, 0) → ΦP, (0, 1, 1) → PO, (0, 0, 0) → ""; no frames, no labels
+    got = primitive_labels(np.array([1.0, 0.0, 0.0]), np.array([1.0, 1.0, 0.0]),
+                           [0.0, 1.0, 0.0])
+    assert got.tolist() == ["ΦP", "PO", ""]
+    assert primitive_labels([], [], []).tolist() == []

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from pipeline.domain.profiles import (
@@ -113,14 +113,17 @@ ROUNDING = 32 * np.finfo(float).eps  # 4 ulps of 15, the largest term of the pol
 
 @settings(max_examples=60, deadline=None)
 @given(start=st.floats(-2, 2), duration=st.floats(0.05, 3.0))
+@example(start=-1.0004346690001653e-63, duration=2.0)  # a sample at x = 5e-64 gives -7e-80
 def test_progress_rises_from_0_to_1(start, duration):
     t = np.linspace(start - 1, start + duration + 1, 401)
     for progress in (cosine_bell_progress, minimum_jerk_progress):
         s = progress(t, start, duration)
         # rounding: τ³(10 − 15τ + 6τ²) near τ = 1 sums terms up to 15 in size, so its value
-        # can sit an ulp or two of 15 (1.8e-15 each) above 1 just before the clipped end
+        # can sit an ulp or two of 15 (1.8e-15 each) above 1 just before the clipped end, and
+        # x − sin(2πx)/(2π) at a tiny x is the difference of two nearly equal numbers, which
+        # can round to a value below 0 by an ulp of x
         assert np.all(np.diff(s) >= -ROUNDING) and s[0] == 0.0 and s[-1] == 1.0
-        assert np.all((s >= 0.0) & (s <= 1.0 + ROUNDING))
+        assert np.all((s >= -ROUNDING) & (s <= 1.0 + ROUNDING))
 
 
 def test_planner_profiles_move_between_the_end_points():
@@ -135,3 +138,92 @@ def test_planner_profiles_move_between_the_end_points():
                             [np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)], 1.0)
     np.testing.assert_allclose(o[1], [np.cos(np.pi / 8), 0, 0, np.sin(np.pi / 8)], atol=1e-15)
     np.testing.assert_allclose(np.linalg.norm(o, axis=1), 1.0, atol=1e-15)
+
+
+def _bell_progress(x: float) -> float:
+    """s = x − sin(2πx)/(2π) for x in [0, 1] (eq. 11–12), written out for the tests below."""
+    return x - np.sin(2.0 * np.pi * x) / (2.0 * np.pi)
+
+
+def _z_turn(angle_rad: float) -> list[float]:
+    """Unit quaternion w, x, y, z of a turn by ``angle_rad`` about z."""
+    return [np.cos(angle_rad / 2), 0.0, 0.0, np.sin(angle_rad / 2)]
+
+
+def test_cosine_bell_speed_is_exactly_zero_outside_its_window():
+    # the bell rests before t0 and after t0 + T (x clipped to [0, 1], 1 − cos 0 = 0); the
+    # points 0.3 T before and 0.25 T, 0.5 T after lie where the unclipped 1 − cos 2πx is 1 or 2
+    t0, T, A = 0.4, 0.8, 0.6
+    t = np.array([t0 - 0.3 * T, t0 + 1.25 * T, t0 + 1.5 * T])
+    assert cosine_bell_speed(t, t0, T, A).tolist() == [0.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize("t_dtype", [np.float32, np.float16])
+def test_speeds_widen_low_precision_times_before_the_arithmetic(t_dtype):
+    # the closed forms at the times' exact float64 values, to 1e-13 relative; arithmetic in
+    # the input's precision would be off by its epsilon (1e-7 for float32)
+    t = np.array([0.1, 0.37, 0.55], dtype=t_dtype)
+    t0, T, A = 0.05, 0.6, 0.3
+    x = (t.astype(np.float64) - t0) / T
+    mj, bell = minimum_jerk_speed(t, t0, T, A), cosine_bell_speed(t, t0, T, A)
+    assert mj.dtype == bell.dtype == np.float64
+    np.testing.assert_allclose(mj, A / T * 30.0 * x**2 * (1 - x) ** 2, rtol=1e-13)
+    np.testing.assert_allclose(bell, A / T * (1 - np.cos(2 * np.pi * x)), rtol=1e-13)
+
+
+def test_minimum_jerk_position_from_a_start_away_from_the_origin():
+    # P = P0 + s·(Pf − P0), s = 10τ³ − 15τ⁴ + 6τ⁵: at τ = 1/4 s = 0.103515625, at τ = 1/2 the
+    # midpoint of P0 and Pf (exact binary fractions, 1e-15)
+    p0, pf = np.array([0.1, -0.2, 0.3]), np.array([0.5, 0.2, -0.1])
+    p = minimum_jerk_position(np.array([0.0, 0.5, 1.0, 2.0, 2.5]), p0, pf, 2.0)
+    np.testing.assert_allclose(
+        p, [p0, p0 + 0.103515625 * (pf - p0), (p0 + pf) / 2, pf, pf], rtol=0, atol=1e-15)
+
+
+def test_swivel_profile_over_a_window_other_than_one_second():
+    # Φ = Φ0 + s·(Φf − Φ0), s the bell progress of x = (t − 0.5)/2 over [0.5, 2.5] s
+    t = np.array([0.0, 1.0, 1.5, 2.0, 3.0])
+    expected = [0.2 + _bell_progress(min(max((ti - 0.5) / 2.0, 0.0), 1.0)) * 0.8 for ti in t]
+    np.testing.assert_allclose(swivel_profile(t, 0.2, 1.0, 0.5, 2.0), expected, rtol=0,
+                               atol=1e-15)
+
+
+def test_orientation_profile_takes_the_short_way_when_the_dot_product_is_negative():
+    # Of = −(90° about z) is the same rotation as +(90° about z): the slerp from the identity
+    # turns s·90° about z (s the bell progress over 2 s) and ends at +(90° about z) (1e-15)
+    t = np.array([0.0, 0.5, 1.0, 1.5, 2.0])
+    o = orientation_profile(t, [1, 0, 0, 0], [-q for q in _z_turn(np.pi / 2)], 2.0)
+    expected = [_z_turn(_bell_progress(ti / 2.0) * np.pi / 2) for ti in t]
+    np.testing.assert_allclose(o, expected, rtol=0, atol=1e-15)
+
+
+def test_orientation_profile_normalises_its_end_points():
+    # O0 = 2·identity, Of = 3·(90° about z): the same turn as for the unit quaternions (1e-15)
+    t = np.array([0.0, 0.25, 0.5, 1.0])
+    o = orientation_profile(t, [2, 0, 0, 0], [3 * q for q in _z_turn(np.pi / 2)], 1.0)
+    expected = [_z_turn(_bell_progress(ti) * np.pi / 2) for ti in t]
+    np.testing.assert_allclose(o, expected, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_identical_end_orientations_give_the_constant(sign):
+    # O0 = ±Of: no turn, every sample is O0/|O0| = (1, 2, 2, 4)/5 as given (1e-15);
+    # normalised, this quaternion's dot product with itself rounds to 1 + 2⁻⁵² (> 1)
+    q = np.array([1.0, 2.0, 2.0, 4.0])
+    o = orientation_profile(np.linspace(0.0, 1.5, 5), q, sign * q, 1.5)
+    assert o.shape == (5, 4)
+    np.testing.assert_allclose(o, np.tile([0.2, 0.4, 0.4, 0.8], (5, 1)), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("which", ["o0", "of"])
+def test_orientation_profile_widens_float32_end_points(which):
+    # float32 end points give the slerp of their exact float64 values (1e-15 absolute);
+    # normalising in float32 would be off by ~1e-8
+    o0, of = np.array([0.9, 0.1, 0.3, 0.2]), np.array([0.3, 0.2, 0.1, 0.9])
+    ends = {"o0": o0, "of": of}
+    ends[which] = ends[which].astype(np.float32)
+    t = np.array([0.0, 0.3, 0.7, 1.0])
+    widened = {k: np.asarray(v, dtype=np.float64) for k, v in ends.items()}
+    np.testing.assert_allclose(orientation_profile(t, ends["o0"], ends["of"], 1.0),
+                               orientation_profile(t, widened["o0"], widened["of"], 1.0),
+                               rtol=0, atol=1e-15)
