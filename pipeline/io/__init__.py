@@ -1,1 +1,1 @@
-"""Reading recordings: BVH (bvhio hierarchy + NumPy FK), skeleton profiles, Motive CSV."""
+"""Recordings in and out: BVH (reader, writer, NumPy FK), skeleton profiles, Motive CSV."""
