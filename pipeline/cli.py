@@ -7,12 +7,13 @@ problem in one part of the toolkit does not stop the others.
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import sys
 from collections.abc import Sequence
 
 from pipeline import __version__
-from pipeline.errors import HampError
+from pipeline.errors import HampError, printable
 
 # command -> "module:function"; the function takes the parsed namespace, returns an exit code
 COMMANDS: dict[str, str] = {
@@ -30,10 +31,34 @@ DEFAULT_DB = "data/processed/hamp.duckdb"
 DEFAULT_MODEL = "data/processed/model.json"
 
 
+def _share(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"a share from 0 to 1, got {text!r}")
+    return value
+
+
+def _add_raw_guard_flags(p: argparse.ArgumentParser) -> None:
+    """The ingest flags that guard the raw folder and the stored trials."""
+    p.add_argument("--allow-outside-raw", action="store_true",
+                   help="read manifest paths that resolve outside --raw (links, ../, /abs)")
+    p.add_argument("--prune", action="store_true",
+                   help="let the run remove trials: an empty --raw, or more than "
+                        "--max-removed-share of the stored trials")
+    p.add_argument("--max-removed-share", type=_share, default=0.5, metavar="SHARE",
+                   help="largest share of the stored trials a run may remove without "
+                        "--prune (default 0.5)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     parser = argparse.ArgumentParser(prog="hamp", description=__doc__)
     parser.add_argument("--version", action="version", version=f"hamp {__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the traceback of an internal error")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("ingest", help="read BVH / Motive CSV recordings into DuckDB arm tables")
@@ -42,6 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", default=None, help="TOML config file")
     p.add_argument("--workers", type=int, default=None, help="process-pool size (0 = CPUs)")
     p.add_argument("--no-progress", action="store_true")
+    _add_raw_guard_flags(p)
 
     p = sub.add_parser("synth", help="generate virtual participants with planted truth")
     p.add_argument("--out", required=True)
@@ -59,13 +85,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", default=DEFAULT_MODEL)
     p.add_argument("--config", default=None)
     p.add_argument("--workers", type=int, default=None)
-    p.add_argument("--force", action="store_true", help="rerun stages whose inputs did not change")
+    p.add_argument("--force", action="store_true",
+                   help="rerun stages whose inputs did not change; replace a model with tasks "
+                        "by one without")
     p.add_argument("--no-progress", action="store_true")
+    _add_raw_guard_flags(p)
 
     p = sub.add_parser("export", help="write the model file from an analysed database")
     p.add_argument("--db", default=DEFAULT_DB)
     p.add_argument("--model", default=DEFAULT_MODEL)
     p.add_argument("--config", default=None)
+    p.add_argument("--force", action="store_true",
+                   help="replace a model with tasks by one without")
 
     p = sub.add_parser("plan", help="plan a human-like iiwa joint trajectory from a model file")
     p.add_argument("--model", default=DEFAULT_MODEL)
@@ -128,3 +159,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     except HampError as exc:
         print(f"hamp {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"hamp {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        if args.debug:
+            raise
+        if isinstance(exc, OSError) and exc.errno in _ENVIRONMENT_ERRNOS:
+            where = f"{printable(str(exc.filename), 200)}: " if exc.filename else ""
+            print(f"hamp {args.command}: error: {where}{exc.strerror}; the file being "
+                  "written was not replaced", file=sys.stderr)
+            return 2
+        if "duckdb" in sys.modules:  # a database error of a command that did not name it
+            from pipeline.store import database_error
+
+            known = database_error("", exc)
+            if known is not None:
+                print(f"hamp {args.command}: error: {known}", file=sys.stderr)
+                return 2
+        print(f"hamp {args.command}: internal error: {type(exc).__name__}: "
+              f"{printable(str(exc), 300)}; rerun with --debug for the traceback",
+              file=sys.stderr)
+        return 1
+
+
+#: OS errors of the machine, not of the toolkit: one line, exit 2
+_ENVIRONMENT_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES,
+                                 errno.EPERM})

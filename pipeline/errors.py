@@ -2,6 +2,33 @@
 
 from __future__ import annotations
 
+import unicodedata
+
+#: longest file name (in characters, after escaping) that a message shows in full
+NAME_LIMIT = 200
+
+
+def printable(text: str, limit: int | None = None) -> str:
+    r"""``text`` safe to print on one line: control characters escaped, optionally cut.
+
+    Every character of Unicode category ``Cc`` (C0/C1 controls: newline, escape, NUL ...)
+    or ``Cf`` (format characters such as the bidirectional overrides) is written as its
+    Python escape (``\n``, ``\x1b``, ``\u202e``), so a file name cannot break a line,
+    move the cursor or reorder the text of a message. With ``limit``, a longer result is cut
+    to its first ``limit`` characters followed by ``…(N chars)``, N the escaped length.
+    """
+    escaped = "".join(
+        ch.encode("unicode_escape").decode("ascii")
+        if unicodedata.category(ch) in ("Cc", "Cf") else ch for ch in text)
+    if limit is not None and len(escaped) > limit:
+        return f"{escaped[:limit]}…({len(escaped)} chars)"
+    return escaped
+
+
+def printable_name(name: str) -> str:
+    """A file name for a message: :func:`printable` cut at :data:`NAME_LIMIT` characters."""
+    return printable(str(name), NAME_LIMIT)
+
 
 class HampError(Exception):
     """Base class of the toolkit's documented errors."""
@@ -16,12 +43,17 @@ class InputError(HampError):
         The file concerned (or ``""`` when there is none).
     reason
         What is wrong, in one line (e.g. ``"line 212: expected 66 values, found 65"``).
+
+    ``path`` and ``reason`` are kept as given; the message shows the path through
+    :func:`printable_name` and the reason through :func:`printable` (control characters
+    escaped), so it is one line whatever the file is called.
     """
 
     def __init__(self, path: str, reason: str) -> None:
         self.path = str(path)
         self.reason = reason
-        super().__init__(f"{self.path}: {reason}" if self.path else reason)
+        shown = printable(reason)
+        super().__init__(f"{printable_name(self.path)}: {shown}" if self.path else shown)
 
 
 class ConfigError(HampError):

@@ -16,6 +16,7 @@ file hashes of every trial row, one per line; ``n_trials`` counts the trials rea
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import math
@@ -28,7 +29,7 @@ import pandas as pd
 
 from pipeline import __version__, tables
 from pipeline.domain.vocabulary import SCOPES, TASKS
-from pipeline.errors import InputError
+from pipeline.errors import InputError, ModelError
 from pipeline.model import (
     Fitts,
     PhaseModel,
@@ -40,6 +41,7 @@ from pipeline.model import (
     TaskModel,
     write_model,
 )
+from pipeline.model.io import existing_model
 from pipeline.stages import posture
 
 MPCSI_MEANS_PHASE = "phase"  # mpcsi_means names its scope column "phase" (eq. 4-6 wording)
@@ -240,7 +242,43 @@ def stored_config(con: duckdb.DuckDBPyConnection) -> dict[str, Any] | None:
     return None if row is None else dict(json.loads(row[0]))
 
 
+def check_replacement(new: Mapping[str, Any], model_path: str | Path, *,
+                      force: bool = False) -> None:
+    """Refuse to replace the model at ``model_path`` when the new one would lose every task.
+
+    A model file with tasks is never replaced by one without tasks (an analysis of an empty
+    or wrong raw folder) unless ``force``; a file there that is not a model is never
+    replaced (:func:`pipeline.model.io.existing_model`).
+
+    Raises
+    ------
+    ModelError
+        Naming the file and the tasks it would lose.
+    """
+    old = existing_model(model_path)
+    old_tasks = old.get("tasks") if old is not None else None
+    if force or not isinstance(old_tasks, dict) or not old_tasks or new.get("tasks"):
+        return
+    raise ModelError(f"{model_path}: not replaced: it has the tasks "
+                     f"{', '.join(sorted(map(str, old_tasks)))} and the new model has none "
+                     "(rerun with --force to replace it anyway)")
+
+
 def export_model(con: duckdb.DuckDBPyConnection, model_path: str | Path,
-                 config: Mapping[str, Any], db_path: str | Path = "") -> dict[str, Any]:
-    """Build the model from the database and write it to ``model_path``; return it."""
-    return write_model(build_model(read_model_tables(con, db_path), config), model_path)
+                 config: Mapping[str, Any], db_path: str | Path = "", *,
+                 force: bool = False) -> dict[str, Any]:
+    """Build the model from the database and write it to ``model_path``; return it.
+
+    :func:`check_replacement` first: a model with tasks is not replaced by one without
+    (unless ``force``), a file that is not a model never. A full disk is an
+    :class:`~pipeline.errors.InputError` naming the file (the old file is kept).
+    """
+    model = build_model(read_model_tables(con, db_path), config)
+    check_replacement(model, model_path, force=force)
+    try:
+        return write_model(model, model_path)
+    except OSError as exc:
+        if exc.errno not in (errno.ENOSPC, errno.EDQUOT):
+            raise
+        raise InputError(str(model_path), f"disk full ({exc.strerror}): the model file was "
+                                          "not replaced; free some space and rerun") from exc

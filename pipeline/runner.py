@@ -44,7 +44,7 @@ import importlib.util
 import inspect
 import json
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from importlib.machinery import ModuleSpec
 from pathlib import Path
@@ -56,9 +56,17 @@ from pipeline import __version__, tables
 from pipeline.config import Config, config_json, config_to_dict, load_config
 from pipeline.errors import ConfigError, InputError
 from pipeline.export import export_model, stored_config
+from pipeline.model.io import existing_model
 from pipeline.stages import REGISTRY
 from pipeline.stages.base import IngestStage, Recordings, Stage
-from pipeline.store import ensure_run_config, ensure_stage_runs, store_run_config
+from pipeline.stages.ingest import exit_on_sigterm, ingest_options
+from pipeline.store import (
+    ensure_run_config,
+    ensure_stage_runs,
+    open_database,
+    remove_stale_temps,
+    store_run_config,
+)
 
 
 @dataclass(frozen=True)
@@ -277,13 +285,14 @@ def _row_counts(con: duckdb.DuckDBPyConnection, names: Sequence[str]) -> dict[st
 
 def _ingest(stage: IngestStage, con: duckdb.DuckDBPyConnection, config: Config,
             recordings: Recordings | None, workers: int | None, progress: bool,
-            db_path: str) -> StageReport:
+            db_path: str, options: Mapping[str, Any]) -> StageReport:
     """Stage 0 on the run's recordings (it skips unchanged files by itself)."""
     if recordings is None:
         raise InputError(db_path, f"stage {stage.name!r} needs recordings: give the run "
                                   "a Recordings (hamp run --raw)")
     start = time.perf_counter()
-    summary = stage.ingest(recordings, con, config, workers=workers, progress=progress)
+    summary = stage.ingest(recordings, con, config, workers=workers, progress=progress,
+                           **options)
     elapsed = time.perf_counter() - start
     return StageReport(stage.name, False, _row_counts(con, stage.writes), elapsed, "",
                        summary.format())
@@ -346,7 +355,8 @@ def run_stages(con: duckdb.DuckDBPyConnection, config: Config,
                stages: Sequence[Stage | IngestStage] = REGISTRY, *,
                recordings: Recordings | None = None, force: bool = False,
                db_path: str = "", log: Callable[[str], None] | None = None,
-               workers: int | None = None, progress: bool = True) -> list[StageReport]:
+               workers: int | None = None, progress: bool = True,
+               ingest_options: Mapping[str, Any] | None = None) -> list[StageReport]:
     """Run ``stages`` in order: ingest from ``recordings``, the others skipped when unchanged.
 
     Parameters
@@ -359,6 +369,10 @@ def run_stages(con: duckdb.DuckDBPyConnection, config: Config,
         Ingest's input; needed when ``stages`` holds the ingest stage.
     workers, progress
         Ingest's process pool size (default ``[ingest] workers``) and progress bar.
+    ingest_options
+        Further keyword arguments of the ingest stage's function (for the registry's:
+        ``allow_outside_raw``, ``prune``, ``max_removed_share``, ``require_recordings`` of
+        :func:`pipeline.stages.ingest.ingest_recordings`).
 
     Raises
     ------
@@ -370,7 +384,8 @@ def run_stages(con: duckdb.DuckDBPyConnection, config: Config,
     reports: list[StageReport] = []
     for stage in stages:
         if isinstance(stage, IngestStage):
-            report = _ingest(stage, con, config, recordings, workers, progress, db_path)
+            report = _ingest(stage, con, config, recordings, workers, progress, db_path,
+                             ingest_options or {})
         else:
             report = run.stage(stage)
         run.written(stage)
@@ -393,17 +408,28 @@ def format_report(report: StageReport) -> str:
 
 
 def cli_run(args: argparse.Namespace) -> int:
-    """``hamp run``: every stage (ingest of ``--raw`` first) into ``--db``, then ``--model``."""
+    """``hamp run``: every stage (ingest of ``--raw`` first) into ``--db``, then ``--model``.
+
+    Refused with nothing changed (:class:`~pipeline.errors.HampError`, exit 2): a ``--model``
+    that names a file other than a model, a ``--db`` that is not a DuckDB database or is in
+    use, a ``--raw`` without recordings or one that would remove too many stored trials
+    (``--prune``, ``--max-removed-share``). A model with tasks is not replaced by one
+    without unless ``--force``. Temporary files of interrupted writes of the database and
+    model are removed once the database is open (and so locked).
+    """
     config = load_config(args.config)
     db = Path(args.db)
-    db.parent.mkdir(parents=True, exist_ok=True)
     raw = Path(args.raw)
-    with duckdb.connect(str(db)) as con:
-        store_run_config(con, config, raw_dir=str(raw.resolve()))
+    existing_model(args.model)  # a file that is not a model: refused before any work
+    db.parent.mkdir(parents=True, exist_ok=True)
+    with exit_on_sigterm(), open_database(db) as con:
+        for path in (db, Path(args.model)):
+            remove_stale_temps(path)
         run_stages(con, config, recordings=Recordings(raw), force=args.force,
                    db_path=str(db), log=print, workers=args.workers,
-                   progress=not args.no_progress)
-        model = export_model(con, args.model, config_to_dict(config), db)
+                   progress=not args.no_progress, ingest_options=ingest_options(args))
+        store_run_config(con, config, raw_dir=str(raw.resolve()))
+        model = export_model(con, args.model, config_to_dict(config), db, force=args.force)
     _print_model_summary(model, args.model)
     return 0
 
@@ -429,7 +455,8 @@ def cli_export(args: argparse.Namespace) -> int:
     db = Path(args.db)
     if not db.exists():
         raise InputError(str(db), "database not found: run `hamp run` first")
-    with duckdb.connect(str(db), read_only=True) as con:
+    existing_model(args.model)
+    with open_database(db, read_only=True) as con:
         stored = stored_config(con)
         if args.config is not None:
             given = config_to_dict(load_config(args.config))
@@ -437,6 +464,7 @@ def cli_export(args: argparse.Namespace) -> int:
                 raise ConfigError(f"{args.config}: differs from the config the database "
                                   f"{db} was analysed with; rerun `hamp run --config`")
             stored = stored or given
-        model = export_model(con, args.model, stored or config_to_dict(Config()), db)
+        model = export_model(con, args.model, stored or config_to_dict(Config()), db,
+                             force=bool(getattr(args, "force", False)))
     _print_model_summary(model, args.model)
     return 0

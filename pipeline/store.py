@@ -6,13 +6,22 @@ frame's columns inserted by name). Ingest writes whole trials in transactions
 (:func:`write_trials`): a trial's rows are deleted and inserted together, so a crash leaves
 every trial either fully present or absent. The runner and ingest record the effective
 config in ``run_config`` (:func:`store_run_config`) and the runs in ``stage_runs``.
+
+The command line opens the database with :func:`open_database`: a file that is not a
+DuckDB database is refused before DuckDB touches it, and DuckDB's errors for a database
+locked by another process, a corrupt file or a full disk become one-line
+:class:`~pipeline.errors.InputError` messages (:func:`database_error`). Temporary files of
+interrupted atomic writes beside a file are removed by :func:`remove_stale_temps`.
 """
 
 from __future__ import annotations
 
+import os
+import re
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import duckdb
@@ -22,6 +31,7 @@ from numpy.typing import NDArray
 
 from pipeline import __version__, schema
 from pipeline.config import Config, config_json
+from pipeline.errors import HampError, InputError
 from pipeline.tables import ARM_FRAMES, ARM_FRAMES_COLUMNS, TRIALS, TRIALS_COLUMNS
 
 # DuckDB settings while ingest writes (restored after; both are database-wide):
@@ -32,6 +42,18 @@ from pipeline.tables import ARM_FRAMES, ARM_FRAMES_COLUMNS, TRIALS, TRIALS_COLUM
 #   close then writes a second time); ~20 % less DuckDB time for the benchmark's 36,000
 #   frames, equally durable.
 WRITE_SETTINGS: dict[str, Any] = {"threads": 1, "checkpoint_threshold": "1KB"}
+
+
+def _rollback(con: duckdb.DuckDBPyConnection) -> None:
+    """Roll the open transaction back; nothing to do when a failed COMMIT already ended it.
+
+    DuckDB ends the transaction itself when its COMMIT fails (a full disk); a ROLLBACK then
+    raises and would hide the error that matters.
+    """
+    try:
+        con.execute("ROLLBACK")
+    except duckdb.TransactionException:
+        pass
 
 
 def ensure_run_config(con: duckdb.DuckDBPyConnection) -> None:
@@ -97,13 +119,18 @@ def create_tables(con: duckdb.DuckDBPyConnection) -> None:
         con.execute(schema.ARM_FRAMES.ddl(if_not_exists=True))
         con.execute("COMMIT")
     except BaseException:
-        con.execute("ROLLBACK")
+        _rollback(con)
         raise
 
 
 def ingest_hashes(con: duckdb.DuckDBPyConnection) -> dict[str, str]:
     """Trial id → the ``ingest_hash`` stored with it in ``trials``."""
     return dict(con.execute(f"SELECT trial_id, ingest_hash FROM {TRIALS}").fetchall())
+
+
+def known_trials(con: duckdb.DuckDBPyConnection) -> dict[str, str]:
+    """Trial id → its stored ``status`` (``ok`` | ``skipped``) for every row of ``trials``."""
+    return dict(con.execute(f"SELECT trial_id, status FROM {TRIALS}").fetchall())
 
 
 def trial_status(con: duckdb.DuckDBPyConnection, trial_id: str) -> tuple[str, str | None] | None:
@@ -148,7 +175,7 @@ def write_trials(con: duckdb.DuckDBPyConnection, rows: list[dict[str, Any]],
             con.unregister("_ingest_frames")
         con.execute("COMMIT")
     except BaseException:
-        con.execute("ROLLBACK")
+        _rollback(con)
         raise
 
 
@@ -163,7 +190,7 @@ def delete_trials(con: duckdb.DuckDBPyConnection, trial_ids: list[str]) -> None:
             con.execute(f"DELETE FROM {TRIALS} WHERE trial_id = ?", [trial_id])
         con.execute("COMMIT")
     except BaseException:
-        con.execute("ROLLBACK")
+        _rollback(con)
         raise
 
 
@@ -219,7 +246,7 @@ def write_tables(con: duckdb.DuckDBPyConnection, frames: Mapping[str, pd.DataFra
             before_commit(rows)
         con.execute("COMMIT")
     except BaseException:
-        con.execute("ROLLBACK")
+        _rollback(con)
         raise
     return rows
 
@@ -240,3 +267,133 @@ def duckdb_settings(con: duckdb.DuckDBPyConnection, settings: dict[str, Any]
     finally:
         for name, value in before.items():
             con.execute(f"SET {name} = ?", [value])
+
+
+#: the first bytes of a DuckDB database file: 8 bytes of checksum, then this magic
+DUCKDB_MAGIC = b"DUCK"
+_LOCK_HOLDER = re.compile(r"Conflicting lock is held in (.*?) \(PID (\d+)\)")
+_CORRUPT = ("Corrupt database file", "not a valid DuckDB database file",
+            "Could not read enough bytes", "database file with version number",
+            "Serialization Error")
+
+
+def check_database_file(path: str | Path) -> None:
+    """Refuse an existing ``path`` that is not a DuckDB database file (before connecting).
+
+    A DuckDB file has :data:`DUCKDB_MAGIC` at bytes 8-11. Anything else (an empty file, a
+    SQLite or CSV file, a folder) would be refused by DuckDB with a traceback, or, for a
+    SQLite file, opened through an extension; it is left untouched.
+
+    Raises
+    ------
+    InputError
+        Naming the file and what it is.
+    """
+    path = Path(path)
+    if not os.path.lexists(path):
+        return
+    what = "not a DuckDB database"
+    hint = "nothing was changed; give another --db or move the file away"
+    if path.is_dir():
+        raise InputError(str(path), f"a folder, {what}; {hint}")
+    try:
+        with path.open("rb") as handle:
+            head = handle.read(12)
+    except OSError as exc:
+        raise InputError(str(path), f"cannot read the database: {exc.strerror or exc}") from exc
+    if head[8:12] != DUCKDB_MAGIC:
+        kind = "an empty file" if not head else "no DuckDB header"
+        raise InputError(str(path), f"{what} ({kind}); {hint}")
+
+
+def database_error(path: str | Path, exc: BaseException) -> InputError | None:
+    """The one-line error for a DuckDB error that is not a bug, else None.
+
+    A lock held by another process (with its program and PID when DuckDB's message names
+    them), a full disk (the failed transaction was rolled back), a corrupt or foreign file.
+    """
+    if not isinstance(exc, duckdb.Error):
+        return None
+    text = str(exc)
+    if "Could not set lock on file" in text:
+        holder = _LOCK_HOLDER.search(text)
+        who = f" (PID {holder.group(2)}, {holder.group(1)})" if holder else ""
+        return InputError(str(path), f"the database is in use by another process{who}: "
+                                     "close its connection (a notebook, another hamp command) "
+                                     "and retry; nothing was changed")
+    if "No space left on device" in text or "Disk full" in text:
+        return InputError(str(path), "disk full (No space left on device): the transaction "
+                                     "was rolled back; free some space and rerun")
+    if any(marker in text for marker in _CORRUPT):
+        first = text.splitlines()[0]
+        return InputError(str(path), f"not a readable DuckDB database ({first}); restore it "
+                                     "from a backup or give a new --db")
+    return None
+
+
+@contextmanager
+def open_database(path: str | Path, *, read_only: bool = False
+                  ) -> Iterator[duckdb.DuckDBPyConnection]:
+    """A connection to the database file ``path`` for a command, closed after the block.
+
+    The file is checked first (:func:`check_database_file`). In the block, the errors
+    :func:`database_error` knows become its :class:`~pipeline.errors.InputError`; others
+    propagate unchanged. A database this call created is deleted again when the block ends
+    in a :class:`~pipeline.errors.HampError` (a refused run leaves no new file behind).
+    """
+    path = Path(path)
+    check_database_file(path)
+    fresh = not os.path.lexists(path)
+    try:
+        try:
+            con = duckdb.connect(str(path), read_only=read_only)
+        except duckdb.Error as exc:
+            known = database_error(path, exc)
+            if known is None:
+                raise
+            raise known from exc
+        try:
+            yield con
+        finally:
+            con.close()
+    except duckdb.Error as exc:
+        known = database_error(path, exc)
+        if known is None:
+            raise
+        if fresh:
+            _remove_database(path)
+        raise known from exc
+    except HampError:
+        if fresh:
+            _remove_database(path)
+        raise
+
+
+def _remove_database(path: Path) -> None:
+    for name in (path, path.with_name(path.name + ".wal")):
+        name.unlink(missing_ok=True)
+
+
+def remove_stale_temps(path: str | Path) -> list[Path]:
+    """Remove the temporary files of interrupted atomic writes of ``path``; return them.
+
+    Those are ``.{name}.{12 hex digits}.tmp`` beside it
+    (:func:`pipeline.io.files.temp_name`). Call it while holding the database lock, so that
+    no other ``hamp`` command of the same database is writing one.
+    """
+    path = Path(path)
+    pattern = re.compile(rf"\.{re.escape(path.name)}\.[0-9a-f]{{12}}\.tmp")
+    removed: list[Path] = []
+    try:
+        names = os.listdir(path.parent if str(path.parent) else ".")
+    except OSError:
+        return removed
+    for name in names:
+        if pattern.fullmatch(name):
+            stale = path.with_name(name)
+            try:
+                stale.unlink()
+            except FileNotFoundError:
+                continue
+            removed.append(stale)
+    return removed

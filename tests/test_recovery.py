@@ -194,8 +194,9 @@ def test_bad_data_gets_statuses_and_the_model_says_what_it_could_not_fit(demo_da
                             "target_width_m": ""}])
     pd.concat([keep, broken]).to_csv(root / "manifest.csv", index=False)
     db, model_path = tmp_path / "hamp.duckdb", tmp_path / "model.json"
+    # the folders are links to the generated set elsewhere: reading them needs the flag
     assert hamp(["run", "--raw", str(root), "--db", str(db), "--model", str(model_path),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--allow-outside-raw"]) == 0
     printed = capsys.readouterr().out
     model = load_model(model_path)
     assert model["provenance"]["n_skipped"] == 1 and "1 skipped" in printed

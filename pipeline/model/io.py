@@ -99,14 +99,54 @@ def _created_now() -> str:
     return when.isoformat().replace("+00:00", "Z")
 
 
+#: an existing file larger than this (bytes) is not taken for a model file (a model is KBs)
+MAX_REPLACED_BYTES = 64 * 1024 * 1024
+
+
+def existing_model(path: str | Path) -> dict[str, Any] | None:
+    """The model file already at ``path`` (parsed JSON, not validated), or None if none.
+
+    A file that is there but is not a model — not a regular file, larger than
+    :data:`MAX_REPLACED_BYTES`, not JSON, or not an object with ``schema_version`` — is
+    refused, so that :func:`write_model` never overwrites something else (a CSV, a notebook,
+    ``/etc/passwd``) named by mistake.
+
+    Raises
+    ------
+    ModelError
+        Naming the file, when it exists and is not a model file.
+    """
+    path = Path(path)
+    if not os.path.lexists(path):
+        return None
+    refusal = f"{path}: exists and is not a model file"
+    hint = "; not overwritten (give another --model or move the file away)"
+    if path.is_dir():
+        raise ModelError(f"{refusal} (a folder){hint}")
+    if not path.is_file():
+        raise ModelError(f"{refusal} (not a regular file){hint}")
+    try:
+        if path.stat().st_size > MAX_REPLACED_BYTES:
+            raise ModelError(f"{refusal} (larger than {MAX_REPLACED_BYTES} bytes){hint}")
+        value = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        value = None
+    if not (isinstance(value, dict) and "schema_version" in value):
+        raise ModelError(f"{refusal} (no JSON object with schema_version){hint}")
+    return value
+
+
 def write_model(model: dict[str, Any], path: str | Path) -> dict[str, Any]:
     """Stamp ``schema_version``, ``created`` and ``content_sha256``, validate, write atomically.
 
-    The file is written with :func:`pipeline.io.files.write_atomic` (mode ``0o666 & ~umask``).
+    The file is written with :func:`pipeline.io.files.write_atomic` (mode ``0o666 & ~umask``);
+    an existing file at ``path`` is replaced only when it is a model file
+    (:func:`existing_model`, else :class:`ModelError` and nothing is written).
 
     Returns the model as written (floats rounded).
     """
     path = Path(path)
+    existing_model(path)
     body = _round_floats({k: v for k, v in model.items()
                           if k not in ("created", "content_sha256")})
     body.setdefault("schema_version", SCHEMA_VERSION)

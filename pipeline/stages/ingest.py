@@ -12,18 +12,32 @@ pool with a progress bar. A trial is unchanged when its ``ingest_hash`` (file by
 manifest row + ingest-relevant config) is the same. :data:`STAGE` is stage 0 of the
 registry: :func:`ingest_recordings` on the run's :class:`~pipeline.stages.base.Recordings`
 (a dataset root, or given entries under a root).
+
+Hostile or mistaken input is refused rather than guessed at. Every recording path must
+resolve inside the root (:mod:`pipeline.io.manifest`; ``allow_outside_raw`` lifts it). A run
+never wipes the database by accident: a root with no recordings, or one that would remove
+(or turn into manifest refusals) more than ``max_removed_share`` of the trials stored, is
+refused with nothing changed unless ``prune``. The pool's workers die with the run: they
+ignore SIGINT (the parent stops them), ask the kernel for SIGTERM when the parent dies
+(Linux ``PR_SET_PDEATHSIG``), and are terminated when the parent stops for any reason;
+:func:`exit_on_sigterm` turns the parent's SIGTERM into ``SystemExit`` so that this happens
+and the open transaction is rolled back.
 """
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import json
 import os
+import signal
 import sys
+import threading
 import time
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Generator, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
+from contextlib import closing, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,9 +48,9 @@ from tqdm import tqdm
 
 from pipeline import __version__
 from pipeline.config import Config, FilterConfig, config_json, load_config
-from pipeline.errors import ConfigError, InputError
+from pipeline.errors import ConfigError, InputError, printable, printable_name
 from pipeline.io import motive_csv
-from pipeline.io.manifest import RecordingEntry, discover_recordings
+from pipeline.io.manifest import MANIFEST_NAME, RecordingEntry, confine, discover_recordings
 from pipeline.io.profiles import PROFILES
 from pipeline.io.recording import ArmRecording, read_recording
 from pipeline.kinematics.arm_frames import arm_frame_columns
@@ -49,6 +63,9 @@ from pipeline.store import (
     delete_trials,
     duckdb_settings,
     ingest_hashes,
+    known_trials,
+    open_database,
+    remove_stale_temps,
     store_run_config,
     trial_status,
     write_trials,
@@ -60,6 +77,9 @@ from pipeline.tables import ARM_FRAMES, TRIALS, TRIALS_COLUMNS
 # batch bounds the memory held beyond the file being read (~20 MB at 100,000 frames).
 WRITE_BATCH_FRAMES = 100_000
 WRITE_BATCH_TRIALS = 256
+#: default largest share of the stored trials a run may remove without ``prune``
+MAX_REMOVED_SHARE = 0.5
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 def recording_columns(recording: ArmRecording, filter_config: FilterConfig
@@ -121,8 +141,8 @@ class IngestSummary:
         lines = [f"ingest: {self.n_read} trials read ({self.n_frames} frames), "
                  f"{self.n_skipped} skipped, {self.n_unchanged} unchanged, "
                  f"{self.n_removed} removed, {self.duration_s:.1f} s"]
-        lines += [f"  note: {n}" for n in self.notes]
-        lines += [f"  skipped {p}: {r}" for p, r in self.skipped]
+        lines += [f"  note: {printable(n)}" for n in self.notes]
+        lines += [f"  skipped {printable_name(p)}: {printable(r)}" for p, r in self.skipped]
         return "\n".join(lines)
 
 
@@ -212,11 +232,49 @@ def _process_chunk(tasks: list[_Task], config: Config) -> list[_Outcome]:
     return [_process(task, config) for task in tasks]
 
 
-def _results(tasks: list[_Task], config: Config, workers: int) -> Iterator[_Outcome]:
+def _die_with_parent() -> None:
+    """Ask the kernel to send this process SIGTERM when its parent dies (Linux only)."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    except (OSError, AttributeError):  # pragma: no cover - no prctl in this libc
+        pass
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Set up a pool worker: SIGINT ignored, default SIGTERM, dies with its parent.
+
+    Ctrl-C reaches the whole process group; the parent then stops the workers itself, so
+    they print no traceback of their own. The parent's SIGTERM handler (inherited through
+    ``fork``) is reset. When the parent died before ``prctl`` took effect, exit at once.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _die_with_parent()
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Cancel the queued chunks and terminate the pool's workers now (no waiting)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    for process in processes:
+        process.join(timeout=5)
+
+
+def _results(tasks: list[_Task], config: Config, workers: int) -> Generator[_Outcome]:
     """Per-task outcomes in task order, serially or from a process pool.
 
     With a pool at most ``2 × workers`` chunks are in flight, so memory stays bounded by a
-    few files whatever the size of the data set.
+    few files whatever the size of the data set. When the consumer stops early (an
+    exception, ``close()``, SIGTERM through :func:`exit_on_sigterm`) the workers are
+    terminated instead of finishing their chunks.
     """
     if workers <= 1 or len(tasks) <= 1:
         for task in tasks:
@@ -224,7 +282,9 @@ def _results(tasks: list[_Task], config: Config, workers: int) -> Iterator[_Outc
         return
     size = max(1, min(16, len(tasks) // (4 * workers)))  # fewer round trips per file
     chunks = [tasks[i:i + size] for i in range(0, len(tasks), size)]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
+                               initargs=(os.getpid(),))
+    try:
         in_flight: deque[Future[list[_Outcome]]] = deque()
         for chunk in chunks:
             in_flight.append(pool.submit(_process_chunk, chunk, config))
@@ -232,27 +292,87 @@ def _results(tasks: list[_Task], config: Config, workers: int) -> Iterator[_Outc
                 yield from in_flight.popleft().result()
         while in_flight:
             yield from in_flight.popleft().result()
+    except BaseException:
+        _stop(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+@contextmanager
+def exit_on_sigterm() -> Iterator[None]:
+    """In the block, SIGTERM raises ``SystemExit(143)`` in the main thread.
+
+    So a terminated ``hamp`` command unwinds like an interrupted one: the pool's workers
+    are stopped, the open DuckDB transaction rolled back, temporary files removed. Outside
+    the main thread (where Python cannot set handlers) the block runs unchanged.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, _frame: object) -> None:
+        raise SystemExit(128 + signum)
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Config, *,
-               workers: int | None = None, progress: bool = True) -> IngestSummary:
+               workers: int | None = None, progress: bool = True,
+               allow_outside_raw: bool = False, prune: bool = False,
+               max_removed_share: float = MAX_REMOVED_SHARE,
+               require_recordings: bool = False) -> IngestSummary:
     """Ingest every recording of ``raw_dir`` into ``trials`` and ``arm_frames``.
 
     :func:`ingest_recordings` of ``Recordings(raw_dir)``: the root's manifest, or without
     one every recording found below it.
     """
     return ingest_recordings(Recordings(Path(raw_dir)), con, config, workers=workers,
-                             progress=progress)
+                             progress=progress, allow_outside_raw=allow_outside_raw,
+                             prune=prune, max_removed_share=max_removed_share,
+                             require_recordings=require_recordings)
 
 
-def _entries(recordings: Recordings) -> tuple[list[RecordingEntry], bool]:
+def _entries(recordings: Recordings, allow_outside: bool) -> tuple[list[RecordingEntry], bool]:
     """The recordings to ingest and whether a manifest (or the caller) named them."""
     root = Path(recordings.root)
     if recordings.entries is None:
-        return discover_recordings(root)
+        return discover_recordings(root, allow_outside=allow_outside)
     if not root.is_dir():
         raise InputError(str(root), "dataset root is not a folder")
-    return list(recordings.entries), True
+    return [confine(root, e, allow_outside) for e in recordings.entries], True
+
+
+def _check_removal(root: Path, tasks: list[_Task], known: dict[str, str], has_manifest: bool,
+                   max_removed_share: float, require_recordings: bool) -> None:
+    """Refuse (InputError) a run that would empty or mostly wipe the stored trials.
+
+    A root without recordings is refused when trials are stored (or ``require_recordings``).
+    Counted as lost: stored trials the run no longer names, and stored ``ok`` trials whose
+    manifest row is now refused (a missing, outside or malformed entry). Called before
+    anything is written.
+    """
+    keep = "nothing was changed; rerun with --prune to"
+    if not tasks and (known or require_recordings):
+        where = (f"{MANIFEST_NAME} names no recordings" if has_manifest else
+                 f"no {MANIFEST_NAME} and no *.bvh or *_RHand_pose_saved.csv files below it")
+        stored = f"remove the {len(known)} stored trials" if known else "run on nothing"
+        raise InputError(str(root), f"{where}; {keep} {stored}")
+    current = {t.trial_id: t for t in tasks}
+    removed = [t for t in known if t not in current]
+    refused = [t for t, status in known.items() if status == "ok" and t in current
+               and current[t].entry.error is not None]
+    lost = len(removed) + len(refused)
+    if known and lost > max_removed_share * len(known):
+        parts = [f"{len(removed)} no longer named" if removed else "",
+                 f"{len(refused)} now refused by the manifest" if refused else ""]
+        raise InputError(str(root), f"this run would remove {lost} of the {len(known)} "
+                                    f"stored trials ({', '.join(p for p in parts if p)}; "
+                                    f"{100 * lost / len(known):.0f} % > --max-removed-share "
+                                    f"{100 * max_removed_share:g} %); {keep} remove them")
 
 
 def _tasks(root: Path, entries: list[RecordingEntry], known: dict[str, str], config: Config
@@ -314,7 +434,10 @@ def _count(summary: IngestSummary, con: duckdb.DuckDBPyConnection, outcome: _Out
 
 
 def ingest_recordings(recordings: Recordings, con: duckdb.DuckDBPyConnection, config: Config,
-                      *, workers: int | None = None, progress: bool = True) -> IngestSummary:
+                      *, workers: int | None = None, progress: bool = True,
+                      allow_outside_raw: bool = False, prune: bool = False,
+                      max_removed_share: float = MAX_REMOVED_SHARE,
+                      require_recordings: bool = False) -> IngestSummary:
     """Ingest the recordings into ``trials`` and ``arm_frames``; stage 0's function.
 
     ``recordings.entries`` None: the root's ``manifest.csv`` (without one, every recording
@@ -330,10 +453,17 @@ def ingest_recordings(recordings: Recordings, con: duckdb.DuckDBPyConnection, co
     effective config is stored in ``run_config`` (key ``config``), with this run's summary
     (key ``ingest``).
 
+    A recording path that resolves outside the root is a skipped trial, never opened
+    (unless ``allow_outside_raw``). Without ``prune`` the run is refused, before anything is
+    written, when it finds no recordings while trials are stored (or at all, with
+    ``require_recordings``), or would lose more than ``max_removed_share`` of the stored
+    trials (:func:`_check_removal`).
+
     Raises
     ------
     InputError
-        When the dataset root is not a folder or its manifest header is bad.
+        When the dataset root is not a folder or cannot be listed, its manifest header is
+        bad, or the run is refused as above.
     ConfigError
         For an unknown ``[ingest] profile``.
     """
@@ -342,20 +472,24 @@ def ingest_recordings(recordings: Recordings, con: duckdb.DuckDBPyConnection, co
         raise ConfigError(f"[ingest] profile: unknown {config.ingest.profile!r} "
                           f"(known: auto, {', '.join(PROFILES)})")
     root = Path(recordings.root)
-    entries, has_manifest = _entries(recordings)
+    entries, has_manifest = _entries(recordings, allow_outside_raw)
     create_tables(con)
     known = ingest_hashes(con)
+    tasks = _tasks(root, entries, known, config)
+    if not prune:
+        _check_removal(root, tasks, known_trials(con), has_manifest, max_removed_share,
+                       require_recordings)
     summary = IngestSummary()
     if not has_manifest:
         summary.notes.append(f"no manifest.csv in {root}: {len(entries)} recordings found, "
                              "participant and task unknown")
-    tasks = _tasks(root, entries, known, config)
     n_workers = (config.ingest.workers if workers is None else workers) or (os.cpu_count() or 1)
     bar = tqdm(total=len(tasks), desc="ingest", unit="file", disable=not progress,
                file=sys.stderr)
     batch = _Batch(con, known)
-    with duckdb_settings(con, WRITE_SETTINGS):
-        for outcome in _results(tasks, config, n_workers):
+    with duckdb_settings(con, WRITE_SETTINGS), \
+            closing(_results(tasks, config, n_workers)) as results:
+        for outcome in results:
             bar.update(1)
             if outcome.row is not None:
                 batch.add(outcome.row, outcome.frames)
@@ -382,16 +516,30 @@ STAGE: IngestStage = IngestStage(
 )
 
 
+def ingest_options(args: Any) -> dict[str, Any]:
+    """The keyword options of :func:`ingest_recordings` for a command line's ``args``.
+
+    ``--allow-outside-raw``, ``--prune`` and ``--max-removed-share``; a command line always
+    requires recordings (an empty ``--raw`` is refused even on a new database).
+    """
+    return {"allow_outside_raw": bool(getattr(args, "allow_outside_raw", False)),
+            "prune": bool(getattr(args, "prune", False)),
+            "max_removed_share": float(getattr(args, "max_removed_share", MAX_REMOVED_SHARE)),
+            "require_recordings": True}
+
+
 def cli_main(args: Any) -> int:
-    """``hamp ingest``: args ``raw``, ``db``, ``config``, ``workers``, ``no_progress``."""
+    """``hamp ingest``: ``--raw`` into ``--db``.
+
+    Args ``raw``, ``db``, ``config``, ``workers``, ``no_progress`` and those of
+    :func:`ingest_options`; a root without recordings is refused.
+    """
     config = load_config(args.config)
     db = Path(args.db)
     db.parent.mkdir(parents=True, exist_ok=True)
-    con = duckdb.connect(str(db))
-    try:
+    with exit_on_sigterm(), open_database(db) as con:
+        remove_stale_temps(db)
         summary = run_ingest(args.raw, con, config, workers=args.workers,
-                             progress=not args.no_progress)
-    finally:
-        con.close()
+                             progress=not args.no_progress, **ingest_options(args))
     print(summary.format())
     return 0

@@ -242,7 +242,8 @@ def test_trials_leaving_the_dataset_are_removed(tmp_path) -> None:
     con = duckdb.connect()
     run_ingest(root, con, Config(), workers=1, progress=False)
     (root / "manifest.csv").write_text(HEADER + GOOD_ROWS[0] + "\n")
-    summary = run_ingest(root, con, Config(), workers=1, progress=False)
+    # 2 of 3 is more than the default max_removed_share: removing them needs prune
+    summary = run_ingest(root, con, Config(), workers=1, progress=False, prune=True)
     assert summary.n_removed == 2
     assert con.execute(f"SELECT count(*) FROM {TRIALS}").fetchone()[0] == 1
 
