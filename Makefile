@@ -56,8 +56,7 @@ mutate: install
 	mkdir -p mutants mutation && cp -r mutation/. mutants/
 	HAMP_SHARED_DATA=$(abspath ../shared/data) timeout --signal=INT $(MUTATE_MINUTES)m \
 		$(BIN)/mutmut run --max-children 2 || true
-	cd mutants && find . \( -name '*.meta' -o -name 'mutmut-stats.json' \) \
-		-exec cp --parents {} ../mutation \;
+	cd mutants && find . -name '*.meta' -exec cp --parents {} ../mutation \;
 	$(BIN)/python benchmarks/mutation_summary.py
 
 clean:
