@@ -48,7 +48,7 @@ of the pose) at that one sample: the pose alone does not fix the split. Where th
 taken. :func:`_feasible` reads the same joints, so the feasible arm angles agree with the
 IK.
 
-The human swivel angle Φ (SPEC §2, vertical reference, up = base z) of the robot triangle
+The human swivel angle Φ (docs/method.md §Swivel angle; up = base z) of the robot triangle
 S–E–W is ``Φ = Φ°(W) + ψ``, where Φ° is the swivel angle of the reference-plane elbow: both
 measure the elbow's turn about the same line u with the same right-hand sign, so their
 offset depends on the wrist position (and GC4) only (:func:`swivel_offset_rad`).
@@ -412,7 +412,7 @@ def arm_angle(q: ArrayLike) -> FloatArray:
 
 def swivel_offset_rad(pose: ArrayLike, gc4: int | NDArray[np.int_],
                       coef: dict[str, FloatArray] | None = None) -> FloatArray:
-    """Φ° = the SPEC §2 swivel angle of the reference-plane elbow, so that Φ = Φ° + ψ.
+    """Φ° = the swivel angle (method.md) of the reference-plane elbow, so that Φ = Φ° + ψ.
 
     Parameters
     ----------
@@ -450,7 +450,7 @@ def arm_angle_from_swivel(phi_rad: ArrayLike, pose: ArrayLike, gc4: int | NDArra
 
 
 def swivel_from_joints(q: ArrayLike) -> FloatArray:
-    """SPEC §2 swivel angle Φ (rad, unwrapped) of the robot triangle, joint vectors (N, 7)."""
+    """Swivel angle Φ (method.md; rad, unwrapped) of the robot triangle, joint vectors (N, 7)."""
     pos = link_frames(np.atleast_2d(np.asarray(q, dtype=np.float64)), 5)[..., :3, 3]
     return swivel_angle(pos[:, 0], pos[:, 2], pos[:, 4], UP)  # S, E, W (as arm_points)
 

@@ -7,7 +7,7 @@ target. Model (in the spirit of Zanchettin et al. 2013, linear in the wrist posi
 
 with S and W the shoulder and wrist, L = |E − S| + |W − E| the arm length of that posture,
 and (x_f, x_l, x_u) the components along the trial's body axes forward, left (= up ×
-forward) and up (docs/architecture.md "Frames"). Φ is the SPEC §2 swivel angle
+forward) and up (docs/architecture.md "Frames"). Φ is the swivel angle (docs/method.md)
 (:func:`pipeline.kinematics.swivel.swivel_angle`) of the posture. The static postures are
 the frames at the start and end of every ok movement (t0 and t0 + T). Postures whose
 shoulder–wrist line is within ``[posture] min_sw_tilt_deg`` of vertical are left out: there

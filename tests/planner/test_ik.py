@@ -421,7 +421,7 @@ def test_feasible_intervals_contain_feasible_and_exclude_infeasible_arm_angles(q
 @settings(max_examples=100, deadline=None)
 @given(regular_joint_vectors(), st.floats(-np.pi, np.pi))
 def test_human_swivel_maps_to_the_arm_angle(q, phi):
-    """Φ (SPEC §2, up = z) of the IK solution for ψ = Φ − Φ°(W) is the wanted Φ."""
+    """Φ (method.md §Swivel angle, up = z) of the IK solution for ψ = Φ − Φ°(W) is the wanted Φ."""
     pose = forward_kinematics(q)
     gc = tuple(int(x) for x in global_configuration(q))
     psi = arm_angle_from_swivel(np.array([phi]), pose, gc[1])
