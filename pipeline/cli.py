@@ -41,6 +41,20 @@ def _share(text: str) -> float:
     return value
 
 
+def _workers(text: str) -> int:
+    """``--workers``: the pool size, inside the ``[ingest] workers`` range of the config."""
+    from pipeline.config import RANGES
+
+    allowed = RANGES[("ingest", "workers")]
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a whole number, got {text!r}") from None
+    if not allowed.contains(value):
+        raise argparse.ArgumentTypeError(f"must be {allowed.rule()} (0 = one per CPU), got {value}")
+    return value
+
+
 def _add_raw_guard_flags(p: argparse.ArgumentParser) -> None:
     """The ingest flags that guard the raw folder and the stored trials."""
     p.add_argument("--allow-outside-raw", action="store_true",
@@ -65,7 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--raw", default="data/raw", help="dataset root (manifest.csv + files)")
     p.add_argument("--db", default=DEFAULT_DB)
     p.add_argument("--config", default=None, help="TOML config file")
-    p.add_argument("--workers", type=int, default=None, help="process-pool size (0 = CPUs)")
+    p.add_argument("--workers", type=_workers, default=None, help="process-pool size (0 = CPUs)")
     p.add_argument("--no-progress", action="store_true")
     _add_raw_guard_flags(p)
 
@@ -84,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--db", default=DEFAULT_DB)
     p.add_argument("--model", default=DEFAULT_MODEL)
     p.add_argument("--config", default=None)
-    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--workers", type=_workers, default=None)
     p.add_argument("--force", action="store_true",
                    help="rerun stages whose inputs did not change; replace a model with tasks "
                         "by one without")

@@ -50,6 +50,7 @@ from pipeline import __version__
 from pipeline.config import Config, FilterConfig, config_json, load_config
 from pipeline.errors import ConfigError, InputError, printable, printable_name
 from pipeline.io import motive_csv
+from pipeline.io.bvh import check_file_size
 from pipeline.io.manifest import MANIFEST_NAME, RecordingEntry, confine, discover_recordings
 from pipeline.io.profiles import PROFILES
 from pipeline.io.recording import ArmRecording, read_recording
@@ -154,14 +155,15 @@ def trial_id_of(rel_path: str) -> str:
 def _recording_bytes(task: _Task) -> bytes | None:
     """The bytes of a one-file recording, or None.
 
-    None for a Motive CSV prefix, a manifest error or an unreadable file (which the reader
-    then reports).
+    None for a Motive CSV prefix, a manifest error, a file larger than the reader takes or an
+    unreadable file (the reader then reports why, without this read having taken the memory).
     """
     if task.entry.error is not None or task.entry.source_format == "motive-csv":
         return None
     try:
+        check_file_size(task.absolute)
         return Path(task.absolute).read_bytes()
-    except OSError:
+    except (OSError, InputError):
         return None
 
 

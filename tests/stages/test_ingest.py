@@ -425,3 +425,36 @@ def test_duckdb_settings_are_restored_and_the_wal_is_not_left_behind(tmp_path) -
     with duckdb.connect(str(db)) as reopened:
         for a, b in zip(tables(reference), tables(reopened), strict=True):
             pd.testing.assert_frame_equal(a, b)
+
+
+def test_a_file_over_the_size_limit_is_not_read_into_memory(tmp_path, monkeypatch) -> None:
+    """Ingest checks the size before it reads the bytes: the big file is skipped with the
+    reader's reason, its bytes never read; the others go through."""
+    root = make_dataset(tmp_path / "raw", None)
+    big = root / "p01" / "b.bvh"
+    limit = big.stat().st_size - 1  # b.bvh (50 frames) is the largest of the three
+    assert all(p.stat().st_size <= limit for p in (root / "p01").glob("*.bvh") if p != big)
+    monkeypatch.setattr("pipeline.io.bvh.MAX_FILE_BYTES", limit)
+    read: list[str] = []
+    original = Path.read_bytes
+
+    def spy(self: Path) -> bytes:
+        read.append(self.name)
+        return original(self)
+
+    monkeypatch.setattr(Path, "read_bytes", spy)
+    summary = run_ingest(root, duckdb.connect(), Config(), workers=1, progress=False)
+    assert "b.bvh" not in read
+    assert "more than the" in dict(summary.skipped)["p01/b.bvh"]
+    assert summary.n_read == 1  # a.bvh; bad.bvh is skipped for its frame count
+
+
+@pytest.mark.parametrize("value", ["-1", "257", "100000000", "many"])
+def test_workers_outside_its_range_is_refused_before_anything_runs(tmp_path, capsys,
+                                                                   value) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(["ingest", "--raw", str(tmp_path), "--db", str(tmp_path / "x.duckdb"),
+                  "--workers", value])
+    assert exit_info.value.code == 2
+    assert "--workers" in capsys.readouterr().err
+    assert not (tmp_path / "x.duckdb").exists()
