@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import math
 import os
-from pathlib import Path
 from typing import Any
 
 import pytest
@@ -24,21 +23,8 @@ from pipeline.model import Model
 from pipeline.model.io import load_model, validate_model, write_model
 from pipeline.planner.plan import plan_motion
 from pipeline.reports.cli import comparison_section
+from tests.hostile.planning import START, TARGET, plan_cli
 from tests.paper_model import paper_model
-
-START, TARGET = "0.55,-0.35,0.2", "0.7,0.0,0.45"
-
-
-@pytest.fixture
-def written(tmp_path) -> Path:
-    path = tmp_path / "model.json"
-    write_model(paper_model(), path)
-    return path
-
-
-def _plan(model: Path, out: Path, *extra: str, task: str = "pickup") -> int:
-    return main(["plan", "--model", str(model), "--task", task, "--start", START,
-                 "--target", TARGET, "--out", str(out), *extra])
 
 
 def _one_line_error(capsys) -> str:
@@ -67,15 +53,15 @@ def _set(model: dict[str, Any], path: tuple[Any, ...], value: Any) -> None:
 # --- non-finite numbers ------------------------------------------------------------------
 
 @pytest.mark.parametrize("literal", ["NaN", "Infinity", "-Infinity", "1e999", "-1e999"])
-def test_non_finite_literal_is_refused_with_its_key_path(written, tmp_path, capsys,
+def test_non_finite_literal_is_refused_with_its_key_path(model_file, tmp_path, capsys,
                                                          literal) -> None:
-    text = written.read_text(encoding="utf-8")
+    text = model_file.read_text(encoding="utf-8")
     bad = tmp_path / "bad.json"
     bad.write_text(text.replace('"b": 0.1325', f'"b": {literal}', 1), encoding="utf-8")
     with pytest.raises(ModelError, match=r"tasks\.delivery\.fitts\.b: " + literal) as info:
         load_model(bad)
     assert "\n" not in str(info.value)
-    assert _plan(bad, tmp_path / "o.csv", "--ignore-checksum") == 2
+    assert plan_cli(bad, tmp_path / "o.csv", "--ignore-checksum") == 2
     assert "tasks.delivery.fitts.b" in _one_line_error(capsys)
 
 
@@ -111,7 +97,7 @@ def test_deep_nesting_is_a_one_line_error(tmp_path, capsys) -> None:
     bad.write_text('{"a": ' * 100_000 + "1" + "}" * 100_000, encoding="utf-8")
     with pytest.raises(ModelError, match="nested 100000 levels deep"):
         load_model(bad)
-    assert _plan(bad, tmp_path / "o.csv") == 2
+    assert plan_cli(bad, tmp_path / "o.csv") == 2
     assert "nested 100000 levels deep" in _one_line_error(capsys)
 
 
@@ -147,7 +133,7 @@ def test_brackets_inside_strings_do_not_count(tmp_path) -> None:
 def test_oversized_and_non_utf8_files_are_refused(tmp_path) -> None:
     big = tmp_path / "big.json"
     big.write_bytes(b"")
-    os.truncate(big, 64 * 1024 * 1024 + 1)  # sparse: nothing is written or read
+    os.truncate(big, 64 * 1024 * 1024 + 1)  # sparse: nothing is model_file or read
     with pytest.raises(ModelError, match="larger than 67108864 bytes"):
         load_model(big)
     latin = tmp_path / "latin.json"
@@ -158,31 +144,31 @@ def test_oversized_and_non_utf8_files_are_refused(tmp_path) -> None:
 
 # --- content_sha256 ----------------------------------------------------------------------
 
-def test_edited_file_is_refused_unless_ignore_checksum(written, tmp_path, capsys) -> None:
+def test_edited_file_is_refused_unless_ignore_checksum(model_file, tmp_path, capsys) -> None:
     """An edited fitts.b: refused; with --ignore-checksum the plan uses the edited value.
 
     Expected T from eq. 8 with the edited b: T = a + b·log2(2A/W), A = |pf − p0|·L_h/L_r
     with L_h = 0.6 m (the model) and L_r = 0.82 m (the iiwa's d3 + d5).
     """
     edited = tmp_path / "edited.json"
-    edited.write_text(written.read_text(encoding="utf-8").replace('"b": 0.1325', '"b": 0.4', 1),
+    edited.write_text(model_file.read_text(encoding="utf-8").replace('"b": 0.1325', '"b": 0.4', 1),
                       encoding="utf-8")
     with pytest.raises(ModelError, match="content_sha256 does not match"):
         load_model(edited)
     assert load_model(edited, verify_checksum=False)["tasks"]["delivery"]["fitts"]["b"] == 0.4
     out = tmp_path / "plan.csv"
-    assert _plan(edited, out, task="delivery") == 2
+    assert plan_cli(edited, out, task="delivery") == 2
     err = _one_line_error(capsys)
     assert "content_sha256" in err and "--ignore-checksum" in err and not out.exists()
-    assert _plan(edited, out, "--ignore-checksum", task="delivery") == 0
+    assert plan_cli(edited, out, "--ignore-checksum", task="delivery") == 0
     info = json.loads(out.with_suffix(".json").read_text(encoding="utf-8"))
     a_human = math.dist([0.55, -0.35, 0.2], [0.7, 0.0, 0.45]) * 0.6 / 0.82
     assert info["fitts_duration_s"] == pytest.approx(
         0.3625 + 0.4 * math.log2(2 * a_human / 0.02), rel=1e-9)
 
 
-def test_unedited_file_and_file_without_checksum_are_read(written, tmp_path) -> None:
-    assert load_model(written)["content_sha256"]
+def test_unedited_file_and_file_without_checksum_are_read(model_file, tmp_path) -> None:
+    assert load_model(model_file)["content_sha256"]
     plain = tmp_path / "plain.json"
     plain.write_text(json.dumps(paper_model()), encoding="utf-8")  # optional in the schema
     assert "content_sha256" not in load_model(plain)
@@ -191,9 +177,9 @@ def test_unedited_file_and_file_without_checksum_are_read(written, tmp_path) -> 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow,
           HealthCheck.function_scoped_fixture])
 @given(data=st.data())
-def test_any_edited_number_is_refused(written, tmp_path, data) -> None:
-    """Changing any number of a written model: refused (checksum, or schema if implausible)."""
-    model = json.loads(written.read_text(encoding="utf-8"))
+def test_any_edited_number_is_refused(model_file, tmp_path, data) -> None:
+    """Changing any number of a model_file model: refused (checksum, or schema if implausible)."""
+    model = json.loads(model_file.read_text(encoding="utf-8"))
     leaf = data.draw(st.sampled_from(_numeric_leaves(
         {k: v for k, v in model.items() if k not in ("created", "content_sha256")})))
     target = model

@@ -15,28 +15,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline.cli import main
 from pipeline.errors import PlanningError
 from pipeline.model.io import write_model
 from pipeline.planner.plan import plan_motion
 from pipeline.planner.request import check_rate_and_seed
+from tests.hostile.planning import START, TARGET, plan_cli
 from tests.paper_model import paper_model
-
-START, TARGET = "0.55,-0.35,0.2", "0.7,0.0,0.45"
-
-
-@pytest.fixture
-def model_path(tmp_path) -> Path:
-    path = tmp_path / "model.json"
-    write_model(paper_model(), path)
-    return path
-
-
-def _plan(model: Path, out: Path, *extra: str, start: str = START,
-          target: str = TARGET) -> int:
-    return main(["plan", "--model", str(model), "--task", "pickup", f"--start={start}",
-                 f"--target={target}", "--out", str(out), *extra])
-
 
 CASES = [
     (("--seed", "-1"), "--seed must be an integer in [0, 2**32 - 1], got -1"),
@@ -53,10 +37,10 @@ CASES = [
 
 
 @pytest.mark.parametrize(("extra", "message"), CASES, ids=[" ".join(e) for e, _ in CASES])
-def test_rate_and_seed_out_of_range(model_path, tmp_path, capsys, extra, message) -> None:
+def test_rate_and_seed_out_of_range(model_file, tmp_path, capsys, extra, message) -> None:
     out = tmp_path / "plan.csv"
     capsys.readouterr()
-    assert _plan(model_path, out, *extra) == 2
+    assert plan_cli(model_file, out, *extra) == 2
     err = capsys.readouterr().err
     assert err.startswith("hamp plan: error: --") and message in err and err.count("\n") == 1
     assert not out.exists()
@@ -64,8 +48,8 @@ def test_rate_and_seed_out_of_range(model_path, tmp_path, capsys, extra, message
 
 @pytest.mark.parametrize(("extra"), [("--seed", "0"), ("--seed", "4294967295"),
                                      ("--rate", "1000")])
-def test_range_ends_are_accepted(model_path, tmp_path, extra) -> None:
-    assert _plan(model_path, tmp_path / "plan.csv", *extra) == 0
+def test_range_ends_are_accepted(model_file, tmp_path, extra) -> None:
+    assert plan_cli(model_file, tmp_path / "plan.csv", *extra) == 0
 
 
 def test_lowest_rate_passes_the_argument_check() -> None:
@@ -82,19 +66,19 @@ def test_lowest_rate_passes_the_argument_check() -> None:
     (START, "1e308,0,0.45", "target: position [1e+308, 0.0, 0.45] m is beyond ±10 m"),
     (START, "0.7,0,-10.5", "target: position [0.7, 0.0, -10.5] m is beyond ±10 m"),
 ])
-def test_non_finite_or_far_poses(model_path, tmp_path, capsys, start, target,
+def test_non_finite_or_far_poses(model_file, tmp_path, capsys, start, target,
                                  message) -> None:
     capsys.readouterr()
-    assert _plan(model_path, tmp_path / "plan.csv", start=start, target=target) == 2
+    assert plan_cli(model_file, tmp_path / "plan.csv", start=start, target=target) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
 
 
-def test_huge_quaternion_components_are_normalised(model_path, tmp_path) -> None:
+def test_huge_quaternion_components_are_normalised(model_file, tmp_path) -> None:
     """(1e308, 1e308, 0, 0) is the rotation of (1, 1, 0, 0)/√2: no overflow, the same plan."""
     huge, unit = tmp_path / "huge.csv", tmp_path / "unit.csv"
-    assert _plan(model_path, huge, target="0.7,0.0,0.45,1e308,1e308,0,0") == 0
-    assert _plan(model_path, unit, target="0.7,0.0,0.45,1,1,0,0") == 0
+    assert plan_cli(model_file, huge, target="0.7,0.0,0.45,1e308,1e308,0,0") == 0
+    assert plan_cli(model_file, unit, target="0.7,0.0,0.45,1,1,0,0") == 0
     assert huge.read_text() == unit.read_text()
 
 
@@ -115,7 +99,7 @@ def test_sample_cap_is_a_one_line_error(tmp_path, capsys) -> None:
     a_human = math.dist([0.55, -0.35, 0.2], [0.7, 0.0, 0.45]) * 0.6 / 0.82
     duration_s = 10.0 + 10.0 * math.log2(2 * a_human / 1e-30)
     capsys.readouterr()
-    assert _plan(path, tmp_path / "plan.csv", "--rate", "1000") == 2
+    assert plan_cli(path, tmp_path / "plan.csv", "--rate", "1000") == 2
     err = capsys.readouterr().err
     assert f"the plan would have {duration_s * 1000 + 1:.0f} samples" in err
     assert "more than 100000" in err and err.count("\n") == 1
@@ -127,7 +111,7 @@ def test_arm_length_zero_is_refused(tmp_path, capsys) -> None:
     path = tmp_path / "arm0.json"
     path.write_text(json.dumps(model), encoding="utf-8")
     capsys.readouterr()
-    assert _plan(path, tmp_path / "plan.csv") == 2
+    assert plan_cli(path, tmp_path / "plan.csv") == 2
     err = capsys.readouterr().err
     assert "swivel_model/arm_length_m: 0 is less than or equal to the minimum of 0" in err
     assert "Traceback" not in err
@@ -139,7 +123,7 @@ def test_fitts_a_1e5_is_refused_before_planning(tmp_path, capsys) -> None:
     path = tmp_path / "a.json"
     path.write_text(json.dumps(model), encoding="utf-8")
     capsys.readouterr()
-    assert _plan(path, tmp_path / "plan.csv") == 2
+    assert plan_cli(path, tmp_path / "plan.csv") == 2
     assert "fitts/a: 100000.0 is greater than the maximum of 10" in capsys.readouterr().err
 
 
