@@ -121,7 +121,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", choices=("hmp", "mtpe"), default="hmp")
     p.add_argument("--rate", type=float, default=120.0, help="samples per second")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", required=True, help="trajectory CSV (a .json sidecar is written)")
+    p.add_argument("--out", required=True,
+                   help="trajectory file, CSV or --format (a .json sidecar is written)")
+    p.add_argument("--format", choices=("csv", "ros2-yaml"), default="csv",
+                   help="--out as CSV or as a ROS 2 trajectory_msgs/JointTrajectory YAML")
     p.add_argument("--bvh", default=None, help="also write the motion as a BVH of the arm")
     p.add_argument("--ignore-checksum", action="store_true",
                    help="read a model whose content_sha256 does not match (an edited file)")

@@ -4,7 +4,10 @@
 ``--start q=Q1,Q2,...,Q7`` gives a start joint vector (radians) instead. A value starting
 with a minus sign is written with ``=`` (``--target=-0.1,0.5,0.4``) so that argparse does
 not take it for an option. The model's ``content_sha256`` is checked
-(``--ignore-checksum`` reads an edited file anyway).
+(``--ignore-checksum`` reads an edited file anyway). ``--format ros2-yaml`` writes ``--out``
+as a ``trajectory_msgs/JointTrajectory``-shaped YAML instead of the CSV (same samples; joint
+velocities and accelerations by finite differences of the positions, see
+:func:`pipeline.planner.export.joint_derivatives`); the JSON sidecar is written either way.
 """
 
 from __future__ import annotations
@@ -14,7 +17,11 @@ import math
 
 from pipeline.errors import PlanningError
 from pipeline.model.io import load_model
-from pipeline.planner.export import write_robot_bvh, write_trajectory
+from pipeline.planner.export import (
+    write_joint_trajectory_yaml,
+    write_robot_bvh,
+    write_trajectory,
+)
 from pipeline.planner.plan import plan_motion
 from pipeline.planner.request import check_rate_and_seed
 
@@ -53,7 +60,7 @@ def parse_joints_argument(text: str, name: str) -> list[float]:
 
 
 def cli_main(args: argparse.Namespace) -> int:
-    """Plan, write ``--out`` (CSV), its ``.json`` sidecar and optionally ``--bvh``.
+    """Plan, write ``--out`` (CSV or ``--format ros2-yaml``), its sidecar, maybe ``--bvh``.
 
     The arguments are checked before the model is read: ``--rate`` finite in
     :data:`~pipeline.planner.request.RATE_RANGE_HZ`, ``--seed`` in [0, 2³²), start and
@@ -71,7 +78,10 @@ def cli_main(args: argparse.Namespace) -> int:
                        verify_checksum=not getattr(args, "ignore_checksum", False))
     motion = plan_motion(model, args.task, start_pose, target, method=args.method,
                          rate_hz=args.rate, seed=args.seed, start_joints_rad=start_joints)
-    write_trajectory(motion, args.out)
+    if getattr(args, "format", "csv") == "ros2-yaml":
+        write_joint_trajectory_yaml(motion, args.out)
+    else:
+        write_trajectory(motion, args.out)
     if args.bvh:
         write_robot_bvh(motion, args.bvh)
     return 0
