@@ -13,6 +13,7 @@ import sys
 from collections.abc import Sequence
 
 from pipeline import __version__
+from pipeline.domain.vocabulary import TASKS
 from pipeline.errors import HampError, printable
 
 # command -> "module:function"; the function takes the parsed namespace, returns an exit code
@@ -114,7 +115,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plan", help="plan a human-like iiwa joint trajectory from a model file")
     p.add_argument("--model", default=DEFAULT_MODEL)
-    p.add_argument("--task", choices=("pickup", "delivery"), required=True)
+    p.add_argument("--task", choices=TASKS, required=True)
     p.add_argument("--start", required=True,
                    help="X,Y,Z[,QW,QX,QY,QZ] (base frame, m), or q=Q1,...,Q7 (joints, rad)")
     p.add_argument("--target", required=True, help="X,Y,Z[,QW,QX,QY,QZ] (base frame, m)")
@@ -144,7 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="trial_id in the database (default: a held-out trial of RAW/heldout)")
     p.add_argument("--raw", default="data/raw",
                    help="dataset root whose heldout/ folder holds the held-out participants")
-    p.add_argument("--task", choices=("pickup", "delivery"), default=None)
+    p.add_argument("--task", choices=TASKS, default=None)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="reports")
     p.add_argument("--ignore-checksum", action="store_true",

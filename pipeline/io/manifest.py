@@ -35,6 +35,7 @@ import stat
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from pipeline.domain.vocabulary import TASKS
 from pipeline.errors import InputError, printable, printable_name
 from pipeline.io import motive_csv
 
@@ -44,7 +45,6 @@ MANIFEST_NAME = "manifest.csv"
 HELDOUT_DIR = "heldout"
 MANIFEST_COLUMNS = ("path", "participant", "task", "start_id", "target_id", "repetition",
                     "target_width_m")
-TASKS = ("pickup", "delivery")
 #: accepted ``target_width_m``, metres, both ends included (1 mm to 1 m)
 TARGET_WIDTH_RANGE_M = (0.001, 1.0)
 #: accepted ``repetition``, both ends included (the range of a DuckDB INTEGER from 0)
