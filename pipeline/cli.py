@@ -33,11 +33,14 @@ DEFAULT_MODEL = "data/processed/model.json"
 
 
 def _share(text: str) -> float:
+    """``--max-removed-share``: a number in [0, 1] (NaN and ±inf refused)."""
+    from pipeline.config import Range
+
     try:
         value = float(text)
     except ValueError:
         value = float("nan")
-    if not 0.0 <= value <= 1.0:
+    if not Range(0.0, 1.0).contains(value):
         raise argparse.ArgumentTypeError(f"a share from 0 to 1, got {text!r}")
     return value
 
