@@ -32,6 +32,11 @@ class IngestConfig:
     workers: int = 0  # process-pool size; 0 = number of CPUs
     motive_hand_length_m: float = 0.08  # wrist -> fingertip along the Motive hand bone
     motive_frame_time_s: float = 1.0 / 120.0  # Motive CSV rows carry no time: 120 Hz
+    max_gap_frames: int = 12  # invalid runs up to this long are interpolated; longer: suspect
+    max_joint_speed_mps: float = 15.0  # S, E, W faster than this between frames: a glitch
+    max_abs_position_m: float = 1e4  # a joint farther from the origin: an invalid frame
+    max_abs_angle_deg: float = 1e6  # a BVH rotation channel beyond this: an invalid frame
+    max_rest_pose_share: float = 0.25  # leading/trailing other posture up to this share: excluded
 
 
 @dataclass(frozen=True)
@@ -53,6 +58,33 @@ class MovementConfig:
     fit_margin_fraction: float = 0.25  # frames this fraction of T either side enter the fit
     min_frames: int = 10  # fewer frames in a recording or movement window: "too_few_frames"
     peak_window_frames: int = 11  # odd; frames of the parabola fitted around the peak speed
+    select: str = "fastest"  # without manifest hints: fastest | first | last | largest
+    separation_fraction: float = 0.5  # speed dip below this × the lower peak splits movements
+    carry_distance_m: float = 0.3  # an object this near the fingertip travels with the hand
+
+
+@dataclass(frozen=True)
+class QualityConfig:
+    """``[quality]``: data-quality checks of a recording (docs/method.md §Data quality)."""
+
+    include_suspect: bool = False  # analyse trials that failed a check (status suspect)
+    upper_arm_m: tuple[float, float] = (0.18, 0.45)  # accepted median S-E length
+    forearm_m: tuple[float, float] = (0.15, 0.40)  # accepted median E-W length
+    hand_m: tuple[float, float] = (0.04, 0.30)  # accepted median W-F length (F != W)
+    forearm_ratio: tuple[float, float] = (0.5, 1.5)  # accepted forearm / upper arm
+    max_length_spread: float = 0.25  # (p99 - p1) / median of a segment length over frames
+    min_hand_separation_m: float = 0.02  # median |W_right - W_left| below: one track twice
+    max_interpolated_share: float = 0.1  # of the frames
+
+
+@dataclass(frozen=True)
+class SwivelConfig:
+    """``[swivel]``: where Φ is well defined (docs/method.md §Swivel conditioning)."""
+
+    min_elbow_flexion_deg: float = 15.0  # straighter elbows: Φ ill-defined
+    min_sw_tilt_deg: float = 15.0  # SW line nearer vertical: Φ's reference ill-conditioned
+    max_ill_share: float = 0.2  # more of a movement ill-defined: its ΔΦ is NULL
+    include_ill_conditioned: bool = False  # keep such movements in the Φ statistics
 
 
 @dataclass(frozen=True)
@@ -115,6 +147,8 @@ class Config:
     ingest: IngestConfig = field(default_factory=IngestConfig)
     filter: FilterConfig = field(default_factory=FilterConfig)
     movement: MovementConfig = field(default_factory=MovementConfig)
+    quality: QualityConfig = field(default_factory=QualityConfig)
+    swivel: SwivelConfig = field(default_factory=SwivelConfig)
     primitives: PrimitivesConfig = field(default_factory=PrimitivesConfig)
     mpcsi: MpcsiConfig = field(default_factory=MpcsiConfig)
     bands: BandsConfig = field(default_factory=BandsConfig)
@@ -180,6 +214,11 @@ RANGES: dict[tuple[str, str], Range] = {
     ("ingest", "workers"): Range(0, 256),
     ("ingest", "motive_hand_length_m"): Range(0, 0.5),
     ("ingest", "motive_frame_time_s"): Range(0, 1, lo_open=True),
+    ("ingest", "max_gap_frames"): Range(0, 10_000),
+    ("ingest", "max_joint_speed_mps"): Range(0, 1000, lo_open=True),
+    ("ingest", "max_abs_position_m"): Range(0, 1e9, lo_open=True),
+    ("ingest", "max_abs_angle_deg"): Range(0, 1e12, lo_open=True),
+    ("ingest", "max_rest_pose_share"): Range(0, 0.5),
     ("filter", "order"): Range(1, 8),
     ("filter", "cutoff_hz"): Range(0, 60, lo_open=True),
     ("movement", "onset_fraction"): Range(0, 1, lo_open=True, hi_open=True),
@@ -187,6 +226,18 @@ RANGES: dict[tuple[str, str], Range] = {
     ("movement", "fit_margin_fraction"): Range(0, 1),
     ("movement", "min_frames"): Range(3, 10_000),
     ("movement", "peak_window_frames"): Range(3, 1001),
+    ("movement", "separation_fraction"): Range(0, 1, lo_open=True, hi_open=True),
+    ("movement", "carry_distance_m"): Range(0, 10, lo_open=True),
+    ("quality", "upper_arm_m"): Range(0, 10),
+    ("quality", "forearm_m"): Range(0, 10),
+    ("quality", "hand_m"): Range(0, 10),
+    ("quality", "forearm_ratio"): Range(0, 100),
+    ("quality", "max_length_spread"): Range(0, 100),
+    ("quality", "min_hand_separation_m"): Range(0, 10),
+    ("quality", "max_interpolated_share"): Range(0, 1),
+    ("swivel", "min_elbow_flexion_deg"): Range(0, 90, hi_open=True),
+    ("swivel", "min_sw_tilt_deg"): Range(0, 90, hi_open=True),
+    ("swivel", "max_ill_share"): Range(0, 1),
     ("primitives", "active_fraction"): Range(0, 1, lo_open=True, hi_open=True),
     ("primitives", "phi_floor_radps"): Range(0, 10),
     ("primitives", "p_floor_mps"): Range(0, 10),
@@ -216,6 +267,7 @@ CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
     ("ingest", "up_axis"): ("auto", *UP_AXIS_LABELS),
     ("filter", "kind"): ("butterworth", "none"),
     ("movement", "window_method"): ("fit", "corrected"),
+    ("movement", "select"): ("fastest", "first", "last", "largest"),
 }
 
 
@@ -307,9 +359,12 @@ def config_problems(config: Config) -> list[str]:
     q = config.bands.quantiles
     if all(map(math.isfinite, q)) and not q[0] < q[1] < q[2]:
         problems.append(f"[bands] quantiles must be increasing, got {list(q)}")
-    lo, hi = config.bands.knot_quantile_range
-    if math.isfinite(lo) and math.isfinite(hi) and not lo < hi:
-        problems.append(f"[bands] knot_quantile_range must be increasing, got {[lo, hi]}")
+    for section, key in (("bands", "knot_quantile_range"), ("quality", "upper_arm_m"),
+                         ("quality", "forearm_m"), ("quality", "hand_m"),
+                         ("quality", "forearm_ratio")):
+        lo, hi = getattr(getattr(config, section), key)
+        if math.isfinite(lo) and math.isfinite(hi) and not lo < hi:
+            problems.append(f"[{section}] {key} must be increasing, got {[lo, hi]}")
     return problems
 
 

@@ -127,6 +127,12 @@ TRIALS = Table("trials", "recording", "what ingest found in each recording", (
     *_text("start_id target_id"),
     Column("repetition", "INTEGER"),
     Column("target_width_m", "DOUBLE", "m", "target width W from the manifest (eq. 8)"),
+    Column("arm", "VARCHAR", "", "right | left (a left arm is mirrored into the right-arm "
+                                 "convention, docs/method.md §Left arm)"),
+    Column("t_start_s", "DOUBLE", "s", "manifest: start of the movement search window"),
+    Column("t_end_s", "DOUBLE", "s", "manifest: end of the movement search window"),
+    Column("object_path", "VARCHAR", "", "manifest: the object's pose recording, "
+                                         "relative to the dataset root"),
     Column("source_format", "VARCHAR", "", "bvh | motive-csv"),
     Column("profile", "VARCHAR", "", "skeleton profile name"),
     Column("unit_scale_m", "DOUBLE", "m", "metres per file unit"),
@@ -134,8 +140,9 @@ TRIALS = Table("trials", "recording", "what ingest found in each recording", (
     *_cols("fwd_x fwd_y fwd_z", "DOUBLE", "1", "body forward, unit horizontal vector"),
     Column("n_frames", "INTEGER"),
     Column("frame_time_s", "DOUBLE", "s", "time between frames"),
-    Column("status", "VARCHAR", "", "ok | skipped"),
-    Column("error", "VARCHAR", "", "why, when skipped"),
+    Column("status", "VARCHAR", "",
+           "ok | suspect (failed a data-quality check, see trial_quality) | skipped"),
+    Column("error", "VARCHAR", "", "why, when suspect or skipped"),
     Column("tip_source", "VARCHAR", "",
            "how the fingertip F was found: end_site | finger_chain | finger_joint | "
            "hand_length | wrist (no fingertip: F = W)"),
@@ -159,6 +166,30 @@ ARM_FRAMES = Table("arm_frames", "frame of an ok trial",
     Column("p_speed_mps", "DOUBLE", "m/s", "fingertip speed |dP/dt|, zero-lag low-pass"),
     Column("phi_speed_radps", "DOUBLE", "rad/s", "|dΦ/dt|, zero-lag low-pass"),
     Column("o_speed_radps", "DOUBLE", "rad/s", "hand angular speed |ω|, zero-lag low-pass"),
+    Column("excluded", "BOOLEAN", "",
+           "outside the analysed span (a leading or trailing rest pose): speeds NULL"),
+    Column("interpolated", "BOOLEAN", "",
+           "positions interpolated over a gap or glitch (docs/method.md §Data quality)"),
+    Column("phi_conditioned", "BOOLEAN", "",
+           "Φ well defined: elbow bent and SW off vertical (docs/method.md §Swivel "
+           "conditioning); Φ speed NULL otherwise"),
+))
+
+OBJECT_FRAMES = Table("object_frames", "frame of a trial with an object recording",
+                      "the object's position per frame, in the trial's axes", (
+    _TRIAL_ID,
+    Column("frame", "INTEGER", "", "frame number of the trial's recording"),
+    Column("t_s", "DOUBLE", "s", "time from the first frame"),
+    *_xyz("o", "m", "object position (mirrored with a left arm)"),
+))
+
+TRIAL_QUALITY = Table("trial_quality", "trial × check",
+                      "data-quality checks of each ingested recording", (
+    _TRIAL_ID,
+    Column("check", "VARCHAR", "", "the check's name (docs/method.md §Data quality)"),
+    Column("value", "DOUBLE", "", "what was measured, in the check's unit"),
+    Column("limit", "VARCHAR", "", "the accepted values, e.g. [0.18, 0.45] m"),
+    Column("passed", "BOOLEAN", "", "whether value is within limit"),
 ))
 
 # --- bookkeeping ----------------------------------------------------------------------------
@@ -183,6 +214,13 @@ MOVEMENTS = Table("movements", "trial", "movement window and phases (paper §2.2
     Column("status", "VARCHAR", "",
            "ok | too_few_frames | no_movement | no_peak | incomplete"),
     Column("reason", "VARCHAR", "", "why, when status is not ok"),
+    Column("selected_by", "VARCHAR", "",
+           "how the movement was chosen among the recording's submovements: only | "
+           "fastest | first | last | largest | object_nearest | object_carried"),
+    Column("n_submovements", "INTEGER", "", "movements found in the search window"),
+    Column("phi_status", "VARCHAR", "",
+           "ok | ill_conditioned (ΔΦ NULL: Φ ill-defined over too much of the movement)"),
+    Column("phi_ill_share", "DOUBLE", "1", "share of the movement's frames with Φ ill-defined"),
     Column("window_method", "VARCHAR", "",
            "fit (minimum-jerk least squares) | corrected (threshold, analytic)"),
     Column("peak_speed_mps", "DOUBLE", "m/s", "highest fingertip speed"),
@@ -204,6 +242,27 @@ MOVEMENTS = Table("movements", "trial", "movement window and phases (paper §2.2
     Column("delta_p_m", "DOUBLE", "m", "ΔP = A"),
     Column("delta_p1_m", "DOUBLE", "m", "ΔP of phase 1"),
     Column("delta_p2_m", "DOUBLE", "m", "ΔP of phase 2"),
+))
+
+SUBMOVEMENTS = Table("submovements", "movement of a recording",
+                     "every rest → motion → rest movement found in a trial (docs/method.md "
+                     "§Movements of a recording)", (
+    _TRIAL_ID,
+    Column("seq", "INTEGER", "", "order in the recording, from 0"),
+    Column("status", "VARCHAR", "", "ok | incomplete | too_few_frames"),
+    Column("t0_s", "DOUBLE", "s", "onset"),
+    Column("T_s", "DOUBLE", "s", "duration"),
+    Column("t_peak_s", "DOUBLE", "s", "time of the peak fingertip speed"),
+    Column("A_m", "DOUBLE", "m", "amplitude |P(t0 + T) - P(t0)|"),
+    Column("peak_speed_mps", "DOUBLE", "m/s", "highest fingertip speed"),
+    *_xyz("p0", "m", "fingertip at t0"),
+    *_xyz("pf", "m", "fingertip at t0 + T"),
+    Column("object_distance_m", "DOUBLE", "m",
+           "fingertip to object at t0 + T (NULL without an object recording)"),
+    Column("object_carried_m", "DOUBLE", "m",
+           "object's travel during the movement while near the hand (NULL without one)"),
+    Column("in_window", "BOOLEAN", "", "peak inside the manifest's t_start_s..t_end_s"),
+    Column("selected", "BOOLEAN", "", "the movement analysed in movements"),
 ))
 
 FRAME_PRIMITIVES = Table("frame_primitives", "movement frame",
@@ -366,7 +425,7 @@ SWIVEL_MODEL_FIT = Table("swivel_model_fit", "task", "status and errors of the s
 
 #: every table of the store, in the order of the README's reference
 TABLES: tuple[Table, ...] = (
-    TRIALS, ARM_FRAMES, MOVEMENTS, FRAME_PRIMITIVES, SEGMENTS, ELEMENT_DURATIONS, HAMPS,
+    TRIALS, ARM_FRAMES, OBJECT_FRAMES, TRIAL_QUALITY, MOVEMENTS, SUBMOVEMENTS, FRAME_PRIMITIVES, SEGMENTS, ELEMENT_DURATIONS, HAMPS,
     HAMP_FREQUENCIES, CONNECTION_FREQUENCIES, MPCSI_MATRIX, MPCSI_MEANS, DURATIONS,
     R_PHI_BANDS, R_PHI_SATURATION, FITTS, SWIVEL_MODEL, SWIVEL_MODEL_FIT, RUN_CONFIG,
     STAGE_RUNS,

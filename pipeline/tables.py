@@ -14,6 +14,10 @@ TRIALS = schema.TRIALS.name
 TRIALS_COLUMNS: tuple[str, ...] = schema.TRIALS.column_names
 ARM_FRAMES = schema.ARM_FRAMES.name
 ARM_FRAMES_COLUMNS: tuple[str, ...] = schema.ARM_FRAMES.column_names
+OBJECT_FRAMES = schema.OBJECT_FRAMES.name
+OBJECT_FRAMES_COLUMNS: tuple[str, ...] = schema.OBJECT_FRAMES.column_names
+TRIAL_QUALITY = schema.TRIAL_QUALITY.name
+TRIAL_QUALITY_COLUMNS: tuple[str, ...] = schema.TRIAL_QUALITY.column_names
 
 # --- bookkeeping ----------------------------------------------------------------------------
 RUN_CONFIG = schema.RUN_CONFIG.name  # (key, value): the effective config as JSON, run metadata
@@ -22,6 +26,8 @@ STAGE_RUNS = schema.STAGE_RUNS.name  # (stage, input_hash, rows, duration_s, fin
 # --- analysis -------------------------------------------------------------------------------
 MOVEMENTS = schema.MOVEMENTS.name
 MOVEMENTS_COLUMNS: tuple[str, ...] = schema.MOVEMENTS.column_names
+SUBMOVEMENTS = schema.SUBMOVEMENTS.name
+SUBMOVEMENTS_COLUMNS: tuple[str, ...] = schema.SUBMOVEMENTS.column_names
 FRAME_PRIMITIVES = schema.FRAME_PRIMITIVES.name
 FRAME_PRIMITIVES_COLUMNS: tuple[str, ...] = schema.FRAME_PRIMITIVES.column_names
 SEGMENTS = schema.SEGMENTS.name
