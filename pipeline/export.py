@@ -28,7 +28,7 @@ import duckdb
 import pandas as pd
 
 from pipeline import __version__, tables
-from pipeline.domain.vocabulary import SCOPES, TASKS
+from pipeline.domain.vocabulary import SCOPES, TASKS, analysed_statuses
 from pipeline.errors import InputError, ModelError
 from pipeline.model import (
     Fitts,
@@ -69,10 +69,17 @@ def dataset_sha256(trials: pd.DataFrame) -> str:
 
 
 def _provenance(trials: pd.DataFrame, config: Mapping[str, Any]) -> Provenance:
-    skipped = trials[trials["status"].ne("ok")]
+    """Where the model came from: the trials analysed and the reasons of the others.
+
+    A ``suspect`` trial counts as analysed under ``[quality] include_suspect``, else among
+    the left-out trials with its failed checks as the reason.
+    """
+    used = trials["status"].isin(
+        analysed_statuses(bool(config.get("quality", {}).get("include_suspect"))))
+    skipped = trials[~used]
     reasons = skipped["error"].fillna("unknown").astype(str).value_counts()
     return Provenance(dataset_sha256=dataset_sha256(trials),
-                      n_trials=int(trials["status"].eq("ok").sum()), n_skipped=len(skipped),
+                      n_trials=int(used.sum()), n_skipped=len(skipped),
                       skipped_reasons={str(k): int(v) for k, v in reasons.items()},
                       config=dict(config))
 

@@ -32,7 +32,20 @@ from numpy.typing import NDArray
 from pipeline import __version__, schema
 from pipeline.config import Config, config_json
 from pipeline.errors import HampError, InputError
-from pipeline.tables import ARM_FRAMES, ARM_FRAMES_COLUMNS, TRIALS, TRIALS_COLUMNS
+from pipeline.tables import (
+    ARM_FRAMES,
+    ARM_FRAMES_COLUMNS,
+    OBJECT_FRAMES,
+    OBJECT_FRAMES_COLUMNS,
+    TRIAL_QUALITY,
+    TRIAL_QUALITY_COLUMNS,
+    TRIALS,
+    TRIALS_COLUMNS,
+)
+
+#: the tables ingest writes, trial by trial (``trials`` last, so that a trial's rows are
+#: deleted before the row that names it)
+INGEST_TABLES: tuple[str, ...] = (ARM_FRAMES, OBJECT_FRAMES, TRIAL_QUALITY, TRIALS)
 
 # DuckDB settings while ingest writes (restored after; both are database-wide):
 # - threads: the appends are below one row group and gained nothing from more threads, whose
@@ -77,14 +90,18 @@ def store_run_config(con: duckdb.DuckDBPyConnection, config: Config, **metadata:
 
 @dataclass(frozen=True)
 class TrialFrames:
-    """The ``arm_frames`` rows of one trial: its id and its columns after ``trial_id``.
+    """The per-frame and per-check rows of one trial, beside its ``trials`` row.
 
     ``columns`` maps every name of :data:`pipeline.tables.ARM_FRAMES_COLUMNS` but the first
-    to an (N,) array (:func:`pipeline.kinematics.arm_frames.arm_frame_columns`).
+    to an (N,) array (:func:`pipeline.kinematics.arm_frames.arm_frame_columns`);
+    ``objects`` likewise for ``object_frames`` (None without an object recording);
+    ``quality`` holds the ``trial_quality`` rows as (check, value, limit, passed).
     """
 
     trial_id: str
     columns: dict[str, NDArray[Any]]
+    objects: dict[str, NDArray[Any]] | None = None
+    quality: tuple[tuple[str, float, str, bool], ...] = ()
 
     @property
     def n_frames(self) -> int:
@@ -93,11 +110,11 @@ class TrialFrames:
 
 
 def create_tables(con: duckdb.DuckDBPyConnection) -> None:
-    """Create ``trials`` and ``arm_frames`` if they do not exist.
+    """Create the :data:`INGEST_TABLES` that do not exist.
 
-    Tables of an older layout (other columns) are dropped and recreated, so that the next
-    ingest re-reads every trial into the current columns. All of it is one transaction (one
-    commit to sync instead of one per statement).
+    When one of them has an older layout (other columns) all are dropped and recreated, so
+    that the next ingest re-reads every trial into the current columns. All of it is one
+    transaction (one commit to sync instead of one per statement).
     """
     con.execute("BEGIN TRANSACTION")
     try:
@@ -105,18 +122,19 @@ def create_tables(con: duckdb.DuckDBPyConnection) -> None:
         # bind on a fresh connection
         existing = {name for (name,) in con.execute(
             "SELECT table_name FROM duckdb_tables() WHERE database_name = current_database() "
-            "AND schema_name = current_schema() AND table_name IN (?, ?)",
-            [TRIALS, ARM_FRAMES]).fetchall()}
-        for table, columns in ((TRIALS, TRIALS_COLUMNS), (ARM_FRAMES, ARM_FRAMES_COLUMNS)):
+            "AND schema_name = current_schema() AND table_name IN (SELECT unnest(?))",
+            [list(INGEST_TABLES)]).fetchall()}
+        for table in INGEST_TABLES:
             if table not in existing:
                 continue
-            found = tuple(d[0] for d in con.execute(f"SELECT * FROM {table} LIMIT 0").description)
-            if found != columns:
-                con.execute(f"DROP TABLE IF EXISTS {TRIALS}")
-                con.execute(f"DROP TABLE IF EXISTS {ARM_FRAMES}")
+            found = tuple(d[0] for d in
+                          con.execute(f'SELECT * FROM "{table}" LIMIT 0').description)
+            if found != schema.table(table).column_names:
+                for name in INGEST_TABLES:
+                    con.execute(f'DROP TABLE IF EXISTS "{name}"')
                 break
-        con.execute(schema.TRIALS.ddl(if_not_exists=True))
-        con.execute(schema.ARM_FRAMES.ddl(if_not_exists=True))
+        for table in INGEST_TABLES:
+            con.execute(schema.table(table).ddl(if_not_exists=True))
         con.execute("COMMIT")
     except BaseException:
         _rollback(con)
@@ -150,44 +168,57 @@ def write_trials(con: duckdb.DuckDBPyConnection, rows: list[dict[str, Any]],
     are a list parameter indexed by a per-row int32, not a string or categorical column.
     """
     trials = pd.DataFrame(rows, columns=list(TRIALS_COLUMNS))
+    quality = pd.DataFrame([(f.trial_id, *q) for f in frames for q in f.quality],
+                           columns=list(TRIAL_QUALITY_COLUMNS))
     con.execute("BEGIN TRANSACTION")
     try:
         if replace:
             ids = pd.DataFrame({"trial_id": replace})
             con.register("_ingest_ids", ids)
-            for table in (ARM_FRAMES, TRIALS):
-                con.execute(f"DELETE FROM {table} WHERE trial_id IN "
+            for table in INGEST_TABLES:
+                con.execute(f'DELETE FROM "{table}" WHERE trial_id IN '
                             "(SELECT trial_id FROM _ingest_ids)")
             con.unregister("_ingest_ids")
-        con.register("_ingest_trials", trials)
-        con.execute(f"INSERT INTO {TRIALS} SELECT * FROM _ingest_trials")
-        con.unregister("_ingest_trials")
-        if frames:
-            counts = [f.n_frames for f in frames]
-            batch = {"trial_index": np.repeat(np.arange(1, len(frames) + 1, dtype=np.int32),
-                                              counts)}
-            for c in ARM_FRAMES_COLUMNS[1:]:
-                batch[c] = np.concatenate([f.columns[c] for f in frames])  # contiguous
-            con.register("_ingest_frames", batch)
-            con.execute(f"INSERT INTO {ARM_FRAMES} SELECT (?::VARCHAR[])[trial_index], "
-                        f"{', '.join(ARM_FRAMES_COLUMNS[1:])} FROM _ingest_frames",
-                        [[f.trial_id for f in frames]])
-            con.unregister("_ingest_frames")
+        for table, frame in ((TRIALS, trials), (TRIAL_QUALITY, quality)):
+            if frame.empty:
+                continue
+            con.register("_ingest_rows", frame)
+            con.execute(f'INSERT INTO "{table}" SELECT * FROM _ingest_rows')
+            con.unregister("_ingest_rows")
+        _insert_frames(con, ARM_FRAMES, ARM_FRAMES_COLUMNS,
+                       [(f.trial_id, f.columns) for f in frames])
+        _insert_frames(con, OBJECT_FRAMES, OBJECT_FRAMES_COLUMNS,
+                       [(f.trial_id, f.objects) for f in frames if f.objects is not None])
         con.execute("COMMIT")
     except BaseException:
         _rollback(con)
         raise
 
 
+def _insert_frames(con: duckdb.DuckDBPyConnection, table: str, columns: tuple[str, ...],
+                   trials: list[tuple[str, dict[str, NDArray[Any]]]]) -> None:
+    """Insert per-frame rows of several trials: ``columns[1:]`` concatenated, ids indexed."""
+    if not trials:
+        return
+    counts = [int(cols["frame"].shape[0]) for _, cols in trials]
+    batch = {"trial_index": np.repeat(np.arange(1, len(trials) + 1, dtype=np.int32), counts)}
+    for c in columns[1:]:
+        batch[c] = np.concatenate([cols[c] for _, cols in trials])  # contiguous
+    con.register("_ingest_frames", batch)
+    con.execute(f'INSERT INTO "{table}" SELECT (?::VARCHAR[])[trial_index], '
+                f"{_quoted(columns[1:])} FROM _ingest_frames", [[t for t, _ in trials]])
+    con.unregister("_ingest_frames")
+
+
 def delete_trials(con: duckdb.DuckDBPyConnection, trial_ids: list[str]) -> None:
-    """Remove the trials' ``arm_frames`` and ``trials`` rows, in one transaction."""
+    """Remove every row of the trials from the :data:`INGEST_TABLES`, in one transaction."""
     if not trial_ids:
         return
     con.execute("BEGIN TRANSACTION")
     try:
         for trial_id in trial_ids:
-            con.execute(f"DELETE FROM {ARM_FRAMES} WHERE trial_id = ?", [trial_id])
-            con.execute(f"DELETE FROM {TRIALS} WHERE trial_id = ?", [trial_id])
+            for table in INGEST_TABLES:
+                con.execute(f'DELETE FROM "{table}" WHERE trial_id = ?', [trial_id])
         con.execute("COMMIT")
     except BaseException:
         _rollback(con)

@@ -29,3 +29,14 @@ FULL: str = PRIMITIVE_TYPES[-1]
 
 #: up-axis labels of a recording's world frame (the axis and its sign)
 UP_AXIS_LABELS: tuple[str, ...] = ("+x", "+y", "+z", "-x", "-y", "-z")
+
+#: the arm a recording's movement is made with (a left arm is mirrored into the right's)
+ARMS: tuple[str, ...] = ("right", "left")
+
+#: ``trials.status``: read; read but failed a data-quality check; not read
+TRIAL_OK, TRIAL_SUSPECT, TRIAL_SKIPPED = "ok", "suspect", "skipped"
+
+
+def analysed_statuses(include_suspect: bool) -> tuple[str, ...]:
+    """The ``trials.status`` values whose trials the analysis takes (``[quality]``)."""
+    return (TRIAL_OK, TRIAL_SUSPECT) if include_suspect else (TRIAL_OK,)
