@@ -19,7 +19,7 @@ import pandas as pd
 
 from pipeline import tables
 from pipeline.config import Config, load_config
-from pipeline.domain.vocabulary import TASKS
+from pipeline.domain.vocabulary import TASKS, TRIAL_SUSPECT
 from pipeline.errors import HampError
 from pipeline.evaluation.data import connect, read_table
 from pipeline.evaluation.heldout import given_trial
@@ -41,6 +41,34 @@ def _numbers(frame: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
     return frame.loc[:, [c for c in columns if c in frame.columns]].reset_index(drop=True)
 
 
+def quality_section(con: duckdb.DuckDBPyConnection, out: Path) -> Section:
+    """Data quality: the checks per trial, the suspect trials, frames cleaned, selection."""
+    trials = read_table(con, tables.TRIALS)
+    checks = read_table(con, tables.TRIAL_QUALITY)
+    movements = read_table(con, tables.MOVEMENTS)
+    section = Section("Data quality (docs/method.md §Data quality)")
+    section.paragraphs.append(
+        "Every recording is checked before analysis: segment lengths against "
+        "anthropometric ranges and their constancy, the forearm/upper-arm ratio, the two "
+        "wrists being two tracks, the frames interpolated over gaps and glitches, and the "
+        "share of frames on which the swivel angle is ill-defined. A trial failing a hard "
+        "check is suspect and left out of the model unless [quality] include_suspect.")
+    if "status" in trials:
+        suspect = trials[trials["status"].eq(TRIAL_SUSPECT)]
+        if not suspect.empty:
+            section.tables.append(("Suspect trials", _numbers(suspect, ["path", "error"])))
+        noted = trials[trials["notes"].fillna("").str.contains(
+            "excluded|interpolated", regex=True)] if "notes" in trials else trials.iloc[:0]
+        if not noted.empty:
+            section.tables.append(("Frames excluded or interpolated",
+                                   _numbers(noted, ["path", "notes"])))
+    src = save_figure(figures.plot_quality(checks, movements), out / "quality.png")
+    section.figures.append((src.name, "Trials passing and failing each check (left); how "
+                                      "the analysed movement of each recording was chosen "
+                                      "among its movements (right)."))
+    return section
+
+
 def analysis_sections(con: duckdb.DuckDBPyConnection, out: Path, config: Config
                       ) -> list[Section]:
     """Tables I–III, Fig. 3–6 and the Fitts fit, from the analysis tables."""
@@ -58,6 +86,7 @@ def analysis_sections(con: duckdb.DuckDBPyConnection, out: Path, config: Config
         status = movements.groupby(["task", "status"], dropna=False).size().rename("movements")
         data.tables.append(("Movement windows (method.md §Movement window)", status.reset_index()))
     sections.append(data)
+    sections.append(quality_section(con, out))
 
     freq = t[tables.HAMP_FREQUENCIES]
     hamp = Section("HAMPs (paper Tables I–III)")

@@ -375,3 +375,37 @@ def plot_hamp_frequency_bars(hamp_frequencies: pd.DataFrame, task: str, n: int =
         _hamp_bars(ax, _top(hamp_frequencies, task, scope, n),
                    f"{TASK_TITLES.get(task, task)}, {SCOPE_TITLES[scope]}", colour)
     return fig
+
+
+def plot_quality(trial_quality: pd.DataFrame, movements: pd.DataFrame) -> Figure:
+    """Data quality: trials failing each check, and how the analysed movement was chosen."""
+    fig = Figure(figsize=(11, 3.8), layout="constrained")
+    ax_checks, ax_selected = fig.subplots(1, 2)
+    if trial_quality.empty:
+        _no_data(ax_checks, "trial_quality")
+    else:
+        passed = trial_quality["passed"].astype(bool)
+        counts = pd.DataFrame({"failed": (~passed).groupby(trial_quality["check"]).sum(),
+                               "passed": passed.groupby(trial_quality["check"]).sum()})
+        y = np.arange(len(counts))
+        ax_checks.barh(y, counts["passed"], color="#c7e9c0", label="passed")
+        ax_checks.barh(y, counts["failed"], left=counts["passed"], color="#fb6a4a",
+                       label="failed")
+        ax_checks.set_yticks(y, counts.index.tolist(), fontsize=8)
+        ax_checks.set_xlabel("trials")
+        ax_checks.set_title("Data-quality checks", fontsize=10)
+        ax_checks.legend(fontsize=8)
+    if movements.empty or "selected_by" not in movements:
+        _no_data(ax_selected, "movements.selected_by")
+    else:
+        chosen = movements["selected_by"].fillna("none (no movement)").astype(str)
+        table = pd.crosstab(chosen, movements["task"].fillna("unknown").astype(str))
+        left = np.zeros(len(table))
+        for task in table.columns:
+            ax_selected.barh(np.arange(len(table)), table[task], left=left, label=task)
+            left += table[task].to_numpy()
+        ax_selected.set_yticks(np.arange(len(table)), table.index.tolist(), fontsize=8)
+        ax_selected.set_xlabel("trials")
+        ax_selected.set_title("How the analysed movement was chosen", fontsize=10)
+        ax_selected.legend(fontsize=8)
+    return fig
