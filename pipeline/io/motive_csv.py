@@ -12,12 +12,20 @@ along its segment to the next joint in every frame (RUArm → RFArm, RFArm → R
 RShoulder → RUArm: mean local direction (−1, 0, 0), spread < 1e-4); reading q0 as w gives
 a direction that wanders by 0.1–0.6 over the trial. The hand bone's local −x axis is
 therefore taken as the wrist → fingertip direction.
+
+Occlusion gaps (docs/method.md §Data quality): Motive writes a frame it could not solve as
+empty cells (``,,,,,,``). An empty or blank cell is read as NaN and an empty or blank row
+between rows as a frame of NaN (blank lines at the end of a file are no frames); a bone
+file up to 10 % shorter than the longest of the recording is padded at the end with NaN
+rows. Nothing is interpolated here (:mod:`pipeline.kinematics.cleaning` does that); text
+that is not a number is still an error naming the file, line and column.
 """
 
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass
+import re
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -37,16 +45,28 @@ UNIT_QUATERNION_TOLERANCE = 1e-3
 #: Largest |x|, |y|, |z| of a bone position accepted, in the file's unit (metres in
 #: Motive's export: 10 km, far beyond any capture volume, also in mm, 10 m).
 MAX_ABS_POSITION = 1e4
+#: Largest share of the frames a bone file may lack against the longest bone file of the
+#: recording (it is padded with missing frames at the end); a shorter file is refused.
+MAX_SHORT_SHARE = 0.1
+#: A line with an empty or blank cell (or no cell at all).
+_MISSING_CELL = re.compile(r"^\s*(?:,|$)|,\s*(?:,|$)", re.MULTILINE)
 
 
 @dataclass(frozen=True)
 class MotiveBones:
-    """Poses of the bones of one person: position (N, 3) m and quaternion w, x, y, z (N, 4)."""
+    """Poses of the bones of one person: position (N, 3) m and quaternion w, x, y, z (N, 4).
+
+    Missing values (empty cells, empty rows, rows padded to the longest bone file) are NaN;
+    ``missing_rows`` counts the frames of each bone with a missing value and ``notes`` says
+    what was read as missing or padded.
+    """
 
     prefix: str
     positions: dict[str, FloatArray]
     quaternions_wxyz: dict[str, FloatArray]
     sha256: str
+    missing_rows: dict[str, int] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
 
     @property
     def n_frames(self) -> int:
@@ -70,12 +90,14 @@ def prefix_of(path: str | Path) -> Path | None:
 
 
 def _read_bone(path: Path) -> tuple[FloatArray, bytes]:
-    """The (N, 7) values of one bone file and its bytes.
+    """The (N, 7) values of one bone file, NaN where a cell or row is missing, and its bytes.
 
     The size is checked before the file is read (:func:`pipeline.io.bvh.check_file_size`), a
     UTF-8 byte order mark is dropped, and every row is bounded in length before it is
-    tokenised (:func:`pipeline.io.bvh.check_line_lengths`); a position beyond
-    :data:`MAX_ABS_POSITION` or a non-finite value is refused with its line and column.
+    tokenised (:func:`pipeline.io.bvh.check_line_lengths`). An empty or blank cell is NaN, an
+    empty or blank row between rows a frame of NaN; blank lines at the end are no frames. A
+    position beyond :data:`MAX_ABS_POSITION`, a written non-finite value (``nan``, ``inf``)
+    or text that is not a number is refused with its line and column.
     """
     name = str(path)
     check_file_size(path)
@@ -99,88 +121,134 @@ def _read_bone(path: Path) -> tuple[FloatArray, bytes]:
     if n_lines > 2 * MAX_FRAMES + 100:  # bounds the list of lines below
         raise InputError(name, f"{n_lines} lines, more than the {MAX_FRAMES} frames read "
                          "from one file take")
-    first, *lines = text.split("\n")
+    first, _, body = text.rstrip().partition("\n")  # blank lines at the end are no frames
+    lines = body.split("\n") if body else []
     if tuple(t.strip() for t in first.split(",")) != HEADER:
         raise InputError(name, f"line 1: expected header {','.join(HEADER)}, "
                          f"got {sanitise(first.strip())}")
-    rows = [k for k, line in enumerate(lines) if line]  # loadtxt skips empty lines only
-    if not rows:
+    if not lines:
         raise InputError(name, "zero frames")
-    if len(rows) > MAX_FRAMES:
-        raise InputError(name, f"{len(rows)} frames, more than the {MAX_FRAMES} read from one "
+    if len(lines) > MAX_FRAMES:
+        raise InputError(name, f"{len(lines)} frames, more than the {MAX_FRAMES} read from one "
                          "file")
+    missing = _mark_missing(body, lines)
     try:
         values = np.loadtxt(lines, delimiter=",", dtype=np.float64, ndmin=2, comments=None)
     except ValueError as exc:
         raise InputError(name, f"bad data: {_first_bad_row(lines)}") from exc
-    if values.shape != (len(rows), len(HEADER)):
+    if values.shape != (len(lines), len(HEADER)):
         raise InputError(name, f"expected {len(HEADER)} values per row, "
                          f"found {values.shape[1]}")
-    bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
+    if missing.all(axis=1).all():
+        raise InputError(name, f"no values: all {len(lines)} rows are empty")
+    bad = np.flatnonzero((~np.isfinite(values) & ~missing).any(axis=1))
     if bad.size:
         row = int(bad[0])
-        col = int(np.flatnonzero(~np.isfinite(values[row]))[0])
-        raise InputError(name, f"line {rows[row] + 2}: non-finite {HEADER[col]} = "
+        col = int(np.flatnonzero(~np.isfinite(values[row]) & ~missing[row])[0])
+        raise InputError(name, f"line {row + 2}: non-finite {HEADER[col]} = "
                          f"{values[row, col]} (lost tracking?)")
-    far = np.abs(values[:, :3]) > MAX_ABS_POSITION
-    bad = np.flatnonzero(far.any(axis=1))
-    if bad.size:
-        row = int(bad[0])
-        col = int(np.flatnonzero(far[row])[0])
-        raise InputError(name, f"line {rows[row] + 2}: {HEADER[col]} = {values[row, col]:g}, "
-                         f"beyond ±{MAX_ABS_POSITION:g} (metres in Motive's export): not a "
-                         "tracked position")
-    norms = np.linalg.norm(values[:, 3:], axis=1)
-    off = np.flatnonzero(np.abs(norms - 1.0) > UNIT_QUATERNION_TOLERANCE)
+    with np.errstate(invalid="ignore"):
+        far = np.abs(values[:, :3]) > MAX_ABS_POSITION  # NaN: False
+        bad = np.flatnonzero(far.any(axis=1))
+        if bad.size:
+            row = int(bad[0])
+            col = int(np.flatnonzero(far[row])[0])
+            raise InputError(name, f"line {row + 2}: {HEADER[col]} = {values[row, col]:g}, "
+                             f"beyond ±{MAX_ABS_POSITION:g} (metres in Motive's export): not a "
+                             "tracked position")
+        norms = np.linalg.norm(values[:, 3:], axis=1)
+        off = np.flatnonzero(np.abs(norms - 1.0) > UNIT_QUATERNION_TOLERANCE)  # NaN: False
     if off.size:
-        raise InputError(name, f"line {rows[int(off[0])] + 2}: quaternion norm "
+        raise InputError(name, f"line {int(off[0]) + 2}: quaternion norm "
                          f"{norms[off[0]]:.4f}, expected 1")
     return values, data
+
+
+def _mark_missing(body: str, lines: list[str]) -> NDArray[np.bool_]:
+    """(N, 7) bool of the empty or blank cells of ``lines``, rewritten ``nan`` in place.
+
+    ``body`` is the text of ``lines``. A blank row becomes 7 missing cells; a row with
+    another number of cells is left as it is (:func:`_first_bad_row` names it). Only rows
+    with an empty cell are split, and none when ``body`` has none.
+    """
+    missing = np.zeros((len(lines), len(HEADER)), dtype=bool)
+    if _MISSING_CELL.search(body) is None:  # the usual file: nothing missing
+        return missing
+    for k in [k for k, line in enumerate(lines) if _MISSING_CELL.search(line)]:
+        fields = lines[k].split(",")
+        if len(fields) == 1:  # a blank row: a missing frame
+            fields = [""] * len(HEADER)
+        if len(fields) != len(HEADER):
+            continue
+        empty = [not f.strip() for f in fields]
+        missing[k] = empty
+        lines[k] = ",".join("nan" if e else f for f, e in zip(fields, empty, strict=True))
+    return missing
 
 
 def _first_bad_row(lines: list[str]) -> str:
     """Describe the first malformed data row (only called once loadtxt has failed)."""
     for k, line in enumerate(lines):
-        if not line:
-            continue
         fields = line.split(",")
         if len(fields) != len(HEADER):
             return f"line {k + 2}: expected {len(HEADER)} values, found {len(fields)}"
-        for column, field in zip(HEADER, fields, strict=True):
+        for column, cell in zip(HEADER, fields, strict=True):
             try:
-                float(field)
+                float(cell)
             except ValueError:
-                return f"line {k + 2}: {column} is not a number: {sanitise(field, 20)}"
+                return f"line {k + 2}: {column} is not a number: {sanitise(cell, 20)}"
     return "rows cannot be read as numbers"
 
 
 def read_motive_bones(prefix: str | Path, bones: tuple[str, ...] = ARM_BONES) -> MotiveBones:
     """Read the bone CSVs of one person (``prefix`` like ``dir/giver``).
 
-    The sha256 covers the bytes of the files read, in ``bones`` order.
+    The sha256 covers the bytes of the files read, in ``bones`` order. Missing cells and
+    rows are NaN; a bone file at most :data:`MAX_SHORT_SHARE` of the frames shorter than the
+    longest is padded with NaN rows at the end (both said in ``notes``).
 
     Raises
     ------
     InputError
-        A missing, empty or malformed bone file, non-finite values, non-unit quaternions,
-        or bones with different numbers of frames.
+        A missing, empty or malformed bone file, written non-finite values, non-unit
+        quaternions, a file without any value, or a bone file more than
+        :data:`MAX_SHORT_SHARE` of the frames shorter than the longest.
     """
     digest = hashlib.sha256()
-    positions: dict[str, FloatArray] = {}
-    quaternions: dict[str, FloatArray] = {}
-    counts: dict[str, int] = {}
+    table: dict[str, FloatArray] = {}
     for bone in bones:
-        path = bone_path(prefix, bone)
-        values, data = _read_bone(path)
+        values, data = _read_bone(bone_path(prefix, bone))
         digest.update(data)
-        positions[bone] = values[:, :3]
-        # q0..q3 = x, y, z, w in this export (module docstring): reorder to w, x, y, z
-        quaternions[bone] = np.concatenate([values[:, 6:7], values[:, 3:6]], axis=1)
-        counts[bone] = values.shape[0]
-    if len(set(counts.values())) > 1:
-        raise InputError(str(prefix), f"bones have different numbers of frames: {counts}")
+        table[bone] = values
+    counts = {bone: v.shape[0] for bone, v in table.items()}
+    longest = max(counts, key=lambda b: counts[b])
+    n = counts[longest]
+    notes: list[str] = []
+    missing_rows: dict[str, int] = {}
+    for bone, values in table.items():
+        short = n - values.shape[0]
+        if short > MAX_SHORT_SHARE * n:
+            raise InputError(str(bone_path(prefix, bone)),
+                             f"bone files have different numbers of frames: "
+                             f"{values.shape[0]} here, {n} in {longest} (more than "
+                             f"{MAX_SHORT_SHARE:.0%} fewer)")
+        gaps = int(np.isnan(values).any(axis=1).sum())
+        if gaps:
+            notes.append(f"{bone}: {gaps} frames with missing values (empty cells or rows) "
+                         "read as NaN")
+        if short:
+            values = np.concatenate([values, np.full((short, len(HEADER)), np.nan)])
+            table[bone] = values
+            notes.append(f"{bone}: {short} rows fewer than {longest} ({n}): padded with "
+                         "missing frames at the end")
+        missing_rows[bone] = gaps + short
+    positions = {bone: v[:, :3] for bone, v in table.items()}
+    # q0..q3 = x, y, z, w in this export (module docstring): reorder to w, x, y, z
+    quaternions = {bone: np.concatenate([v[:, 6:7], v[:, 3:6]], axis=1)
+                   for bone, v in table.items()}
     return MotiveBones(prefix=str(prefix), positions=positions, quaternions_wxyz=quaternions,
-                       sha256=digest.hexdigest())
+                       sha256=digest.hexdigest(), missing_rows=missing_rows,
+                       notes=tuple(notes))
 
 
 def motive_sha256(prefix: str | Path, bones: tuple[str, ...] = ARM_BONES) -> str:

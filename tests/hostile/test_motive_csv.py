@@ -2,7 +2,8 @@
 
 Bounds are the reader's documented ones: |x|, |y|, |z| ≤ 1e4 (metres in Motive's export),
 finite values, rows ≤ 7 × 64 characters, files ≤ ``pipeline.io.bvh.MAX_FILE_BYTES``; a
-UTF-8 byte order mark is accepted.
+UTF-8 byte order mark is accepted. Empty or blank cells and rows are missing values (NaN),
+not errors; a row with another number of cells, or text that is not a number, still is.
 """
 
 from pathlib import Path
@@ -80,9 +81,39 @@ def test_a_bad_token_is_named_by_line_and_column(tmp_path) -> None:
     assert _reason(prefix) == r"bad data: line 4: q1 is not a number: '\x1b[31m'"
 
 
-def test_a_whitespace_row_is_a_row_of_one_value(tmp_path) -> None:
+def test_a_whitespace_row_is_a_missing_frame(tmp_path) -> None:
     prefix = _write_person(tmp_path, hip=_rows(_4="   \n"))
-    assert _reason(prefix) == "bad data: line 4: expected 7 values, found 1"
+    bones = motive_csv.read_motive_bones(prefix)
+    assert np.isnan(bones.positions["hip"][2]).all() and bones.missing_rows["hip"] == 1
+
+
+@pytest.mark.parametrize(("line", "found"), [("0,0,1\n", 3), (",,,,,\n", 6), (",,,,,,,\n", 8),
+                                             ("0,0,1,0,0,0,1,\n", 8)])
+def test_a_row_with_another_number_of_cells_is_refused(tmp_path, line, found) -> None:
+    prefix = _write_person(tmp_path, hip=_rows(_4=line))
+    assert _reason(prefix) == f"bad data: line 4: expected 7 values, found {found}"
+
+
+def test_line_numbers_count_empty_rows(tmp_path) -> None:
+    prefix = _write_person(tmp_path, RFArm=_rows(_3="\n", _4=",,,,,,\n", _7="0,0,1,0,0,0,x\n"))
+    assert _reason(prefix) == "bad data: line 7: q3 is not a number: 'x'"
+
+
+def test_a_written_nan_beside_an_empty_cell_is_still_refused(tmp_path) -> None:
+    prefix = _write_person(tmp_path, RUArm=_rows(_5=",0,1,0,nan,0,1\n"))
+    assert _reason(prefix) == "line 5: non-finite q1 = nan (lost tracking?)"
+
+
+def test_a_file_of_empty_rows_is_refused(tmp_path) -> None:
+    prefix = _write_person(tmp_path, RHand=HEADER + "\n" * 5 + ",,,,,,\n")
+    assert _reason(prefix) == "no values: all 6 rows are empty"
+
+
+def test_a_quaternion_with_a_missing_cell_skips_the_norm_check(tmp_path) -> None:
+    """0.5 is no unit quaternion, but with q2 missing the frame is missing, not refused."""
+    prefix = _write_person(tmp_path, LUArm=_rows(_6="0,0,1,0,0.5,,0.5\n"))
+    bones = motive_csv.read_motive_bones(prefix)
+    assert np.isnan(bones.quaternions_wxyz["LUArm"][4, 3])
 
 
 def test_a_long_row_is_refused_before_it_is_tokenised(tmp_path) -> None:

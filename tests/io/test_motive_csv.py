@@ -1,5 +1,6 @@
 """Motive bone-pose CSV: the quaternion order read off the data, arm tables, bad files."""
 
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -49,7 +50,7 @@ def test_giver_arm_matches_the_documented_recording() -> None:
     w = frames[["w_x", "w_y", "w_z"]].to_numpy()
     assert 0.84 < w[0, 2] < 0.88 and w[:, 2].max() > 1.08  # wrist 0.86 m -> 1.10 m
     # the fast reach near frame 496 (SOURCES.md); 6 Hz low-passed fingertip peak ~1.6 m/s
-    peak = int(frames["p_speed_mps"].idxmax())
+    peak = int(np.nanargmax(frames["p_speed_mps"].to_numpy()))  # frames from 0
     assert abs(peak - 496) < 30
     assert 1.2 < frames["p_speed_mps"].max() < 3.0
 
@@ -99,10 +100,11 @@ def test_synthetic_person_reads(tmp_path) -> None:
 @pytest.mark.parametrize(("bone", "content", "message"), [
     ("RHand", "", "empty file"),
     ("RFArm", "x,y,z,qw,qx,qy,qz\n0,0,0,1,0,0,0\n", "expected header"),
-    ("RUArm", "x,y,z,q0,q1,q2,q3\n0,0,0,0,0,0,1\n0,0,,0,0,0,1\n", "bad data"),
+    ("RUArm", "x,y,z,q0,q1,q2,q3\n0,0,0,0,0,0,1\n0,0,1.2.3,0,0,0,1\n", "bad data"),
     ("RUArm", "x,y,z,q0,q1,q2,q3\n0,0,0,0,0,0,1\n0,0,nan,0,0,0,1\n", "line 3: non-finite"),
     ("LUArm", "x,y,z,q0,q1,q2,q3\n0,0,0,0,0,0,2\n", "quaternion norm 2"),
     ("hip", "x,y,z,q0,q1,q2,q3\n" + "0,0,1,0,0,0,1\n" * 5, "different numbers of frames"),
+    ("hip", "x,y,z,q0,q1,q2,q3\n" + ",,,,,,\n" * 20, "no values: all 20 rows are empty"),
     ("head", "x,y,z,q0,q1,q2,q3\n", "zero frames"),
 ])
 def test_bad_motive_files(tmp_path, bone, content, message) -> None:
@@ -161,3 +163,91 @@ def test_hand_rotation_and_fingertip_of_a_synthetic_recording(tmp_path) -> None:
     # by hand: θ = 0 keeps −x; θ = 90° turns −x into a × (−x) + a (a·(−x)) = (0, −0.8, 0.6)
     np.testing.assert_allclose(tip[0], [-hand_length, 0.0, 0.0], atol=1e-9)
     np.testing.assert_allclose(tip[-1], hand_length * np.array([0.0, -0.8, 0.6]), atol=1e-9)
+
+
+# --- occlusion gaps: empty cells and rows are missing values, short files padded ----------
+
+HEADER = "x,y,z,q0,q1,q2,q3\n"
+ROW = "0.1,0.2,1.3,0,0,0,1"
+
+
+def _bone_text(n: int = 20, **replace: str) -> str:
+    """``n`` rows of ROW; ``replace`` maps a 1-based file line number (``_5``) to its text."""
+    lines = [HEADER.rstrip("\n")] + [ROW] * n
+    for number, text in replace.items():
+        lines[int(number.lstrip("_")) - 1] = text
+    return "\n".join(lines) + "\n"
+
+
+def test_empty_cells_are_missing_values(tmp_path) -> None:
+    prefix = _write_person(tmp_path, RHand=_bone_text(_4="0.1,,1.3,0,0,0,1",
+                                                       _9="0.1,0.2, ,0,0,,1"))
+    bones = motive_csv.read_motive_bones(prefix)
+    pos, quat = bones.positions["RHand"], bones.quaternions_wxyz["RHand"]
+    assert pos.shape == (20, 3)
+    np.testing.assert_array_equal(pos[2], [0.1, np.nan, 1.3])   # file line 4 = frame 2
+    np.testing.assert_array_equal(pos[7], [0.1, 0.2, np.nan])   # line 9: a blank cell too
+    np.testing.assert_array_equal(quat[7], [1.0, 0.0, 0.0, np.nan])  # q2 (z) missing
+    assert np.isfinite(np.delete(pos, [2, 7], axis=0)).all()
+    assert bones.missing_rows == {"RUArm": 0, "RFArm": 0, "RHand": 2, "LUArm": 0, "head": 0,
+                                  "hip": 0}
+    assert bones.notes == ("RHand: 2 frames with missing values (empty cells or rows) read "
+                           "as NaN",)
+
+
+@pytest.mark.parametrize("row", [",,,,,,", "", "   ", " , ,\t, , , , "])
+def test_an_empty_row_is_a_missing_frame(tmp_path, row) -> None:
+    prefix = _write_person(tmp_path, RFArm=_bone_text(_6=row, _7=row))
+    bones = motive_csv.read_motive_bones(prefix)
+    assert bones.n_frames == 20
+    assert np.isnan(bones.positions["RFArm"][4:6]).all()
+    assert np.isnan(bones.quaternions_wxyz["RFArm"][4:6]).all()
+    np.testing.assert_array_equal(bones.positions["RFArm"][6], [0.1, 0.2, 1.3])
+    assert bones.missing_rows["RFArm"] == 2
+
+
+def test_blank_lines_at_the_end_are_no_frames_but_empty_rows_are(tmp_path) -> None:
+    prefix = _write_person(tmp_path, head=_bone_text() + "\n\n  \n",
+                           hip=_bone_text(18) + ",,,,,,\n,,,,,,\n")
+    bones = motive_csv.read_motive_bones(prefix)
+    assert bones.n_frames == 20
+    assert bones.missing_rows["head"] == 0 and bones.missing_rows["hip"] == 2
+
+
+@pytest.mark.parametrize("short", [1, 2])  # 2 of 20 = 10 %: still padded
+def test_a_bone_file_with_fewer_rows_is_padded(tmp_path, short) -> None:
+    prefix = _write_person(tmp_path, RHand=_bone_text(20 - short))
+    bones = motive_csv.read_motive_bones(prefix)
+    assert bones.n_frames == 20
+    assert all(p.shape == (20, 3) for p in bones.positions.values())
+    assert np.isnan(bones.positions["RHand"][-short:]).all()
+    assert np.isnan(bones.quaternions_wxyz["RHand"][-short:]).all()
+    np.testing.assert_array_equal(bones.positions["RHand"][:-short],
+                                  np.tile([0.1, 0.2, 1.3], (20 - short, 1)))
+    assert bones.missing_rows["RHand"] == short
+    assert bones.notes == (f"RHand: {short} rows fewer than RUArm (20): padded with missing "
+                           "frames at the end",)
+
+
+def test_a_bone_file_more_than_10_percent_short_is_refused_by_name(tmp_path) -> None:
+    prefix = _write_person(tmp_path, RFArm=_bone_text(17))  # 3 of 20 = 15 %
+    with pytest.raises(InputError) as info:
+        motive_csv.read_motive_bones(prefix)
+    assert info.value.path == str(motive_csv.bone_path(prefix, "RFArm"))
+    assert info.value.reason == ("bone files have different numbers of frames: 17 here, 20 in "
+                                 "RUArm (more than 10% fewer)")
+
+
+def test_text_in_a_cell_is_still_an_error_with_its_line(tmp_path) -> None:
+    prefix = _write_person(tmp_path, RHand=_bone_text(_3=",,,,,,", _5="0.1,,abc,0,0,0,1"))
+    with pytest.raises(InputError, match=r"bad data: line 5: z is not a number: 'abc'"):
+        motive_csv.read_motive_bones(prefix)
+
+
+def test_the_sha256_covers_the_bytes_read_with_gaps_too(tmp_path) -> None:
+    prefix = _write_person(tmp_path, RHand=_bone_text(19, _4=",,,,,,"))
+    bones = motive_csv.read_motive_bones(prefix)
+    digest = hashlib.sha256()
+    for bone in motive_csv.ARM_BONES:
+        digest.update(motive_csv.bone_path(prefix, bone).read_bytes())
+    assert bones.sha256 == digest.hexdigest() == motive_csv.motive_sha256(prefix)
