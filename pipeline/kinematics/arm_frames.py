@@ -24,24 +24,47 @@ from pipeline.kinematics.signals import (
     lowpass_zero_lag,
     scalar_speed,
 )
-from pipeline.kinematics.swivel import swivel_angle
+from pipeline.kinematics.swivel import phi_conditioned, swivel_angle
 from pipeline.tables import ARM_FRAMES_COLUMNS
 
 FloatArray = NDArray[np.float64]
 
 
+def _span_slice(span: tuple[int, int] | None, n: int) -> slice:
+    """The analysed frames ``first .. last`` (inclusive) as a slice (all when ``span`` is None).
+
+    Raises
+    ------
+    ValueError
+        When the span is not 0 ≤ first ≤ last < n.
+    """
+    if span is None:
+        return slice(0, n)
+    first, last = (int(i) for i in span)
+    if not 0 <= first <= last < n:
+        raise ValueError(f"span {tuple(span)} must be (first, last) frames with "
+                         f"0 <= first <= last < {n}")
+    return slice(first, last + 1)
+
+
 def arm_frame_columns(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray,
                       fingertip: FloatArray, wrist_rotation: FloatArray, *,
                       frame_time_s: float, up: ArrayLike, cutoff_hz: float | None,
-                      order: int) -> dict[str, NDArray[Any]]:
+                      order: int, span: tuple[int, int] | None = None,
+                      interpolated: NDArray[np.bool_] | None = None,
+                      min_elbow_flexion_deg: float = 0.0,
+                      min_sw_tilt_deg: float = 0.0) -> dict[str, NDArray[Any]]:
     """The ``arm_frames`` values of one recording, one NumPy column per field.
 
     Positions are stored as given; O is the wrist rotation as a quaternion (w, x, y, z),
     sign-continuous from frame to frame; Φ is ``swivel_angle(S, E, W, up)`` (paper eq. 1)
     unwrapped, NaN where the arm is straight or SW is vertical. The speeds come from
-    low-passed signals: |dP/dt| of F (m/s), |dΦ/dt| of Φ with its NaN gaps interpolated
-    (rad/s), and the hand's angular speed from consecutive filtered, renormalised
-    quaternions (rad/s).
+    low-passed signals of the analysed span only (docs/method.md §Filtering and speeds):
+    |dP/dt| of F (m/s), |dΦ/dt| of Φ (rad/s) and the hand's angular speed from consecutive
+    filtered, renormalised quaternions (rad/s); outside the span they are NaN. Φ enters its
+    filter only on conditioned frames (:func:`~pipeline.kinematics.swivel.phi_conditioned`,
+    docs/method.md §Swivel conditioning): the others are gaps, linearly interpolated after
+    Φ is unwrapped over the conditioned frames, and get a NaN |dΦ/dt|.
 
     Parameters
     ----------
@@ -56,30 +79,58 @@ def arm_frame_columns(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray
     cutoff_hz, order
         Butterworth cutoff (Hz) and order of the zero-lag low-pass; ``cutoff_hz=None``
         takes the speeds of the unfiltered signals.
+    span
+        The first and last analysed frame, both included (a leading or trailing rest pose
+        left out; :class:`~pipeline.kinematics.cleaning.CleanedTracks` ``span``); None:
+        every frame.
+    interpolated
+        (N,) bool, the frames whose positions were interpolated over a gap or glitch
+        (stored as given); None: none.
+    min_elbow_flexion_deg, min_sw_tilt_deg
+        ``[swivel]`` thresholds of the conditioning (deg); 0 leaves out only the frames
+        where Φ is undefined.
 
     Returns
     -------
     dict
         The columns of :data:`pipeline.tables.ARM_FRAMES_COLUMNS` after ``trial_id``, in
-        that order, each of shape (N,): ``frame`` int32, the others float64.
+        that order, each of shape (N,): ``frame`` int32, ``excluded``, ``interpolated``
+        and ``phi_conditioned`` bool, the others float64.
 
     Raises
     ------
     ValueError
-        When the cutoff is not below the Nyquist frequency 1 / (2 ``frame_time_s``).
+        When the cutoff is not below the Nyquist frequency 1 / (2 ``frame_time_s``), the
+        span is not inside the frames or ``interpolated`` is not of shape (N,).
     """
     n = int(np.shape(shoulder)[0])
     dt = frame_time_s
+    inside = _span_slice(span, n)
+    if interpolated is None:
+        interpolated_ = np.zeros(n, dtype=np.bool_)
+    else:
+        interpolated_ = np.asarray(interpolated, dtype=np.bool_)
+        if interpolated_.shape != (n,):
+            raise ValueError(f"interpolated has shape {interpolated_.shape}, expected ({n},)")
     q = make_sign_continuous(quaternion_from_matrix(wrist_rotation))
     phi = np.atleast_1d(swivel_angle(shoulder, elbow, wrist, up))
+    conditioned = np.atleast_1d(phi_conditioned(
+        shoulder, elbow, wrist, up, min_elbow_flexion_deg=min_elbow_flexion_deg,
+        min_sw_tilt_deg=min_sw_tilt_deg)) & np.isfinite(phi)
+    # Φ of the span's conditioned frames, unwrapped over them (a jump of more than π across
+    # an ill-conditioned stretch is the reference turning, not the elbow); gaps filled
+    phi_in = np.where(conditioned[inside], phi[inside], np.nan)
+    finite = np.isfinite(phi_in)
+    if finite.any():
+        phi_in[finite] = np.unwrap(phi_in[finite])
     # F, O and Φ filtered as the columns of one array (one filter call, column by column
     # the same values as three calls)
-    signals = [fingertip, q]
-    if np.isfinite(phi).any():
-        signals.append(fill_gaps(phi)[:, None])
+    signals = [fingertip[inside], q[inside]]
+    if finite.any():
+        signals.append(fill_gaps(phi_in)[:, None])
     filtered = lowpass_zero_lag(np.hstack(signals), dt, cutoff_hz, order)
     p_f, q_f = filtered[:, :3], filtered[:, 3:7]
-    phi_f = filtered[:, 7] if filtered.shape[1] > 7 else phi
+    phi_f = filtered[:, 7] if filtered.shape[1] > 7 else phi_in
     q_f = q_f / np.linalg.norm(q_f, axis=1, keepdims=True)
     data: dict[str, NDArray[Any]] = {
         "frame": np.arange(n, dtype=np.int32),
@@ -91,16 +142,28 @@ def arm_frame_columns(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray
     for k, comp in enumerate("wxyz"):
         data[f"q_{comp}"] = q[:, k]
     data["phi_rad"] = phi
-    data["p_speed_mps"] = linear_speed(p_f, dt)
-    data["phi_speed_radps"] = scalar_speed(phi_f, dt)
-    data["o_speed_radps"] = angular_speed(q_f, dt)
+    for name, speed in (("p_speed_mps", linear_speed(p_f, dt)),
+                        ("phi_speed_radps", scalar_speed(phi_f, dt)),
+                        ("o_speed_radps", angular_speed(q_f, dt))):
+        column = np.full(n, np.nan)
+        column[inside] = speed
+        data[name] = column
+    data["phi_speed_radps"][~conditioned] = np.nan
+    excluded = np.ones(n, dtype=np.bool_)
+    excluded[inside] = False
+    data["excluded"] = excluded
+    data["interpolated"] = interpolated_
+    data["phi_conditioned"] = conditioned
     return data
 
 
 def compute_arm_frames(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray,
                        fingertip: FloatArray, wrist_rotation: FloatArray, *,
                        frame_time_s: float, up: ArrayLike, cutoff_hz: float | None,
-                       order: int, trial_id: str = "") -> pd.DataFrame:
+                       order: int, trial_id: str = "", span: tuple[int, int] | None = None,
+                       interpolated: NDArray[np.bool_] | None = None,
+                       min_elbow_flexion_deg: float = 0.0,
+                       min_sw_tilt_deg: float = 0.0) -> pd.DataFrame:
     """The ``arm_frames`` rows of one recording as a DataFrame.
 
     The values are :func:`arm_frame_columns` (same parameters); ``trial_id`` fills the
@@ -114,11 +177,14 @@ def compute_arm_frames(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArra
     Raises
     ------
     ValueError
-        When the cutoff is not below the Nyquist frequency.
+        When the cutoff is not below the Nyquist frequency, or for a bad span or
+        ``interpolated``.
     """
     columns = arm_frame_columns(shoulder, elbow, wrist, fingertip, wrist_rotation,
                                 frame_time_s=frame_time_s, up=up, cutoff_hz=cutoff_hz,
-                                order=order)
+                                order=order, span=span, interpolated=interpolated,
+                                min_elbow_flexion_deg=min_elbow_flexion_deg,
+                                min_sw_tilt_deg=min_sw_tilt_deg)
     n = int(np.shape(shoulder)[0])
     data: dict[str, Any] = {
         "trial_id": pd.Categorical.from_codes(np.zeros(n, dtype=np.int8),
