@@ -7,9 +7,10 @@ quality) and fills them, so that nothing downstream sees NaN:
   coordinate beyond ``max_abs_position_m``;
 - *jumps*: between consecutive valid frames, a joint of ``jump_keys`` moving faster than
   ``max_joint_speed_mps`` (displacement over the time between the two frames);
-- *glitches*: a run of at most ``max_gap_frames`` frames with a jump on either side
-  (a teleport out and back), and a longer run, at most ``max_rest_pose_share`` of the
-  frames, whose jump back undoes its jump out (a long glitch);
+- *glitches*: a stretch of at most ``max_gap_frames`` frames with a jump on either side
+  (a teleport out and back; or a jump on one side and a gap on the other), and a longer
+  block, at most ``max_rest_pose_share`` of the frames, whose jump back undoes its jump out
+  (a long glitch);
 - a *rest pose*: the frames before the first jump (or after the last) of the recording's
   longest jump-free block, when they are at most ``max_rest_pose_share`` of the frames —
   another posture reached in one jump (a T pose in frame 0) — excluded from the span.
