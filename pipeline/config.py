@@ -136,7 +136,6 @@ class PostureConfig:
 
     holdout_fraction: float = 0.2
     seed: int = 0
-    min_sw_tilt_deg: float = 15.0  # postures with SW closer to vertical: Φ ill-conditioned
     min_postures: int = 10  # fewer usable static postures in a task: no model
 
 
@@ -257,7 +256,6 @@ RANGES: dict[tuple[str, str], Range] = {
     ("fitts", "min_trials"): _COUNT,
     ("posture", "holdout_fraction"): Range(0, 1, lo_open=True, hi_open=True),
     ("posture", "seed"): _SEED,
-    ("posture", "min_sw_tilt_deg"): Range(0, 90, hi_open=True),
     ("posture", "min_postures"): _COUNT,
 }
 

@@ -9,24 +9,33 @@ with S and W the shoulder and wrist, L = |E − S| + |W − E| the arm length of
 and (x_f, x_l, x_u) the components along the trial's body axes forward, left (= up ×
 forward) and up (docs/architecture.md "Frames"). Φ is the swivel angle (docs/method.md)
 (:func:`pipeline.kinematics.swivel.swivel_angle`) of the posture. The static postures are
-the frames at the start and end of every ok movement (t0 and t0 + T). Postures whose
-shoulder–wrist line is within ``[posture] min_sw_tilt_deg`` of vertical are left out: there
-Φ's reference direction (−up projected ⟂ SW) is ill-conditioned.
+the frames at the start and end of every ok movement (t0 and t0 + T). Postures where Φ is
+ill-conditioned are left out, by the rule of ``arm_frames.phi_conditioned`` with the
+``[swivel]`` thresholds (:func:`pipeline.kinematics.swivel.phi_conditioned`; docs/method.md
+§Swivel conditioning): an elbow bent less than ``min_elbow_flexion_deg`` (no arm plane) or a
+shoulder–wrist line within ``min_sw_tilt_deg`` of vertical (Φ's reference direction, −up
+projected ⟂ SW, undefined). It is evaluated on the posture's own joints, so the model
+follows the ``[swivel]`` settings it is run with.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
 from pipeline import schema, tables
-from pipeline.config import PostureConfig
+from pipeline.config import PostureConfig, SwivelConfig
 from pipeline.domain.angles import wrap_angle
-from pipeline.kinematics.swivel import swivel_angle, up_vector
+from pipeline.kinematics.swivel import (
+    phi_conditioned_from_angles,
+    swivel_angle,
+    swivel_conditioning,
+    up_vector,
+)
 from pipeline.schema import typed
 from pipeline.stages.base import Input, Stage
 
@@ -95,9 +104,18 @@ def static_postures(movements: pd.DataFrame, trials: pd.DataFrame, frames: pd.Da
     return out[columns]
 
 
-def posture_features(postures: pd.DataFrame) -> tuple[NDArray[np.float64], NDArray[np.float64],
-                                                       NDArray[np.float64], NDArray[np.float64]]:
-    """Body-frame wrist position, Φ, arm length and shoulder–wrist tilt of static postures.
+class PostureFeatures(NamedTuple):
+    """What the swivel model needs of N static postures (:func:`posture_features`)."""
+
+    x: NDArray[np.float64]  # (N, 3): (W − S)/L along forward, left, up
+    phi_rad: NDArray[np.float64]  # (N,): Φ (eq. 1), wrapped to (−π, π]
+    arm_length_m: NDArray[np.float64]  # (N,): L = |E − S| + |W − E|
+    elbow_flexion_deg: NDArray[np.float64]  # (N,): 0 = straight arm
+    sw_tilt_deg: NDArray[np.float64]  # (N,): SW from the vertical, 0 = vertical
+
+
+def posture_features(postures: pd.DataFrame) -> PostureFeatures:
+    """Body-frame wrist position, Φ, arm length and the conditioning of static postures.
 
     Parameters
     ----------
@@ -106,9 +124,9 @@ def posture_features(postures: pd.DataFrame) -> tuple[NDArray[np.float64], NDArr
 
     Returns
     -------
-    x, phi_rad, arm_length_m, tilt_deg
-        ``x`` (N, 3): (W − S)/L along forward, left, up; Φ (N,) in (−π, π]; L (N,);
-        the angle (N,) between SW and the vertical, degrees.
+    PostureFeatures
+        ``x`` (N, 3), Φ (N,) in (−π, π], L (N,) in metres, and the elbow flexion and SW tilt
+        (N,) in degrees of :func:`pipeline.kinematics.swivel.swivel_conditioning`.
     """
     s = postures[["s_x", "s_y", "s_z"]].to_numpy(dtype=float)
     e = postures[["e_x", "e_y", "e_z"]].to_numpy(dtype=float)
@@ -121,14 +139,26 @@ def posture_features(postures: pd.DataFrame) -> tuple[NDArray[np.float64], NDArr
     sw = w - s
     x = np.stack([np.sum(sw * axis, axis=1) for axis in (fwd, left, up)], axis=1)
     x = x / length[:, None]
-    with np.errstate(invalid="ignore"):
-        cos_tilt = np.abs(np.sum(sw * up, axis=1)) / np.linalg.norm(sw, axis=1)
-    tilt = np.degrees(np.arccos(np.clip(cos_tilt, 0.0, 1.0)))
+    flexion, tilt = swivel_conditioning(s, e, w, up)
     phi = np.full(len(postures), np.nan)
     for i, axis in enumerate(labels):  # swivel_angle takes one up vector per call
         rows = which == i
         phi[rows] = swivel_angle(s[rows], e[rows], w[rows], up_vector(axis), unwrap=False)
-    return x, phi, length, tilt
+    return PostureFeatures(x, phi, length, np.atleast_1d(flexion), np.atleast_1d(tilt))
+
+
+def usable_postures(features: PostureFeatures, swivel: SwivelConfig) -> NDArray[np.bool_]:
+    """Postures the model is fitted on: finite x and Φ, Φ conditioned (``[swivel]``).
+
+    The rule of ``arm_frames.phi_conditioned``
+    (:func:`pipeline.kinematics.swivel.phi_conditioned_from_angles`): elbow flexion at least
+    ``min_elbow_flexion_deg`` and SW tilt at least ``min_sw_tilt_deg``, both positive.
+    """
+    f = features
+    conditioned = phi_conditioned_from_angles(
+        f.elbow_flexion_deg, f.sw_tilt_deg, min_elbow_flexion_deg=swivel.min_elbow_flexion_deg,
+        min_sw_tilt_deg=swivel.min_sw_tilt_deg)
+    return np.asarray(np.isfinite(f.phi_rad) & np.all(np.isfinite(f.x), axis=1) & conditioned)
 
 
 def _wrapped_rms_deg(residual_rad: NDArray[np.float64]) -> float:
@@ -174,7 +204,8 @@ def fit_swivel_model(x: NDArray[np.float64], phi_rad: NDArray[np.float64],
     }
 
 
-def compute_swivel_model(postures: pd.DataFrame, config: PostureConfig
+def compute_swivel_model(postures: pd.DataFrame, config: PostureConfig,
+                         swivel: SwivelConfig | None = None
                          ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The static swivel-angle model per task.
 
@@ -185,6 +216,9 @@ def compute_swivel_model(postures: pd.DataFrame, config: PostureConfig
         fwd_x..fwd_z, s_x..w_z``.
     config
         The ``[posture]`` section.
+    swivel
+        The ``[swivel]`` section (its conditioning thresholds, :func:`usable_postures`);
+        None: its defaults.
 
     Returns
     -------
@@ -194,8 +228,10 @@ def compute_swivel_model(postures: pd.DataFrame, config: PostureConfig
         ``tables.SWIVEL_MODEL_FIT_COLUMNS``, one row per task; ``insufficient_data`` with a
         reason when fewer than ``config.min_postures`` usable postures remain.
     """
-    x, phi, length, tilt = posture_features(postures)
-    usable = np.isfinite(phi) & np.all(np.isfinite(x), axis=1) & (tilt >= config.min_sw_tilt_deg)
+    swivel = SwivelConfig() if swivel is None else swivel
+    features = posture_features(postures)
+    x, phi, length = features.x, features.phi_rad, features.arm_length_m
+    usable = usable_postures(features, swivel)
     term_rows: list[dict[str, Any]] = []
     fit_rows: list[dict[str, Any]] = []
     tasks = postures["task"].to_numpy()
@@ -209,9 +245,10 @@ def compute_swivel_model(postures: pd.DataFrame, config: PostureConfig
             fit_rows.append(base | {
                 "status": "insufficient_data",
                 "reason": f"{int(rows.sum())} usable static postures (at least "
-                          f"{config.min_postures} from 2 trials needed; postures with the "
-                          f"shoulder-wrist line within {config.min_sw_tilt_deg} deg of "
-                          "vertical are excluded)"})
+                          f"{config.min_postures} from 2 trials needed; postures with "
+                          f"the elbow bent less than {swivel.min_elbow_flexion_deg} deg "
+                          "or the shoulder-wrist line within "
+                          f"{swivel.min_sw_tilt_deg} deg of vertical are excluded)"})
             continue
         fit = fit_swivel_model(x[rows], phi[rows], postures.loc[rows, "trial_id"].to_numpy(),
                                config)
@@ -223,12 +260,12 @@ def compute_swivel_model(postures: pd.DataFrame, config: PostureConfig
     return typed(terms, schema.SWIVEL_MODEL), typed(fits, schema.SWIVEL_MODEL_FIT)
 
 
-def compute(inputs: Mapping[str, pd.DataFrame], config: PostureConfig
-            ) -> dict[str, pd.DataFrame]:
+def compute(inputs: Mapping[str, pd.DataFrame], config: PostureConfig,
+            swivel: SwivelConfig) -> dict[str, pd.DataFrame]:
     """``swivel_model`` and its fit from the static postures of the ok movements."""
     postures = static_postures(inputs[tables.MOVEMENTS], inputs[tables.TRIALS],
                                inputs[tables.ARM_FRAMES])
-    terms, fits = compute_swivel_model(postures, config)
+    terms, fits = compute_swivel_model(postures, config, swivel)
     return {tables.SWIVEL_MODEL: terms, tables.SWIVEL_MODEL_FIT: fits}
 
 
@@ -240,6 +277,6 @@ STAGE: Stage = Stage(
                   order_by=("trial_id", "frame")),
             Input(tables.TRIALS, ("trial_id", *_BODY), order_by=("trial_id",))),
     outputs=(tables.SWIVEL_MODEL, tables.SWIVEL_MODEL_FIT),
-    config_sections=("posture",),
+    config_sections=("posture", "swivel"),
     compute=compute,
 )

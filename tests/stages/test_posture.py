@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from pipeline import tables
-from pipeline.config import Config, PostureConfig
+from pipeline.config import Config, PostureConfig, SwivelConfig
 from pipeline.kinematics.swivel import up_vector
 from pipeline.stages import posture
 
@@ -60,7 +60,7 @@ def _postures(n_trials: int, *, up_axis: str = "+y", yaw_deg: float = 0.0,
 
 def test_elbow_construction_gives_the_planted_swivel_angle():
     frame = _postures(20, seed=4)
-    x, phi, length, _ = posture.posture_features(frame)
+    x, phi, length, _, _ = posture.posture_features(frame)
     np.testing.assert_allclose(phi, PLANTED[0] + x @ PLANTED[1:], atol=1e-9)
     np.testing.assert_allclose(length, UPPER_M + FORE_M, atol=1e-9)
 
@@ -95,13 +95,65 @@ def test_vertical_arm_postures_excluded_and_too_few_reported():
     frame = _postures(3, seed=2)
     hanging = frame.iloc[:1].copy()
     hanging[["w_x", "w_y", "w_z"]] = hanging[["s_x", "s_y", "s_z"]].to_numpy() - [0, 0.5, 0]
-    hanging[["e_x", "e_y", "e_z"]] = hanging[["s_x", "s_y", "s_z"]].to_numpy() - [0.02, 0.25, 0]
-    _, _, _, tilt = posture.posture_features(hanging)
-    assert tilt[0] < 5
+    hanging[["e_x", "e_y", "e_z"]] = hanging[["s_x", "s_y", "s_z"]].to_numpy() - [0.1, 0.25, 0]
+    features = posture.posture_features(hanging)
+    # by hand: SW straight down (tilt 0); ES = (0.1, 0.25), EW = (-0.1, -0.25) rotated: the
+    # elbow's flexion is 2·atan(0.1/0.25) = 43.6° (well bent), so only the tilt rule applies
+    np.testing.assert_allclose(features.sw_tilt_deg, 0.0, atol=1e-9)
+    np.testing.assert_allclose(features.elbow_flexion_deg,
+                               np.degrees(2 * np.arctan(0.1 / 0.25)), atol=1e-9)
     terms, fit = posture.compute_swivel_model(pd.concat([frame, hanging]), PostureConfig())
     assert terms.empty
     assert fit.iloc[0]["status"] == "insufficient_data" and fit.iloc[0]["n"] == 6
     assert "6 usable static postures" in fit.iloc[0]["reason"]
+
+
+def _tilted_and_straight(n_trials: int) -> pd.DataFrame:
+    """Planted postures plus one with SW 10° off vertical (elbow bent 60°) and one with a
+    nearly straight arm (elbow flexion 10°, SW horizontal), both of the same trial."""
+    frame = _postures(n_trials, seed=6)
+    s = frame[["s_x", "s_y", "s_z"]].to_numpy()[:2]
+    t = np.radians(10.0)
+    sw_tilted = 0.5 * np.array([np.sin(t), -np.cos(t), 0.0])  # 10° from straight down
+    sw_flat = np.array([0.5, 0.0, 0.0])
+    rows = frame.iloc[:2].copy()
+    e, w = np.empty((2, 3)), np.empty((2, 3))
+    for i, (sw, flexion_deg) in enumerate(((sw_tilted, 60.0), (sw_flat, 10.0))):
+        half = np.radians(180.0 - flexion_deg) / 2  # |ES| = |EW|: E above SW's midpoint
+        e[i] = s[i] + sw / 2 + (0.25 / np.tan(half)) * np.array([0.0, 0.0, 1.0])
+        w[i] = s[i] + sw
+    rows[["e_x", "e_y", "e_z"]] = e
+    rows[["w_x", "w_y", "w_z"]] = w
+    return pd.concat([frame, rows], ignore_index=True)
+
+
+def test_ill_conditioned_postures_follow_the_swivel_thresholds():
+    """[swivel] min_sw_tilt_deg and min_elbow_flexion_deg are the posture rule (one home
+    for each threshold): at 15° both planted postures are out (n = 2·12 = 24); lowering the
+    tilt threshold to 5° brings back the tilted one, lowering the flexion threshold to 5°
+    the straight one."""
+    frame = _tilted_and_straight(12)
+    features = posture.posture_features(frame.iloc[-2:])
+    np.testing.assert_allclose(features.sw_tilt_deg, [10.0, 90.0], atol=1e-9)
+    np.testing.assert_allclose(features.elbow_flexion_deg, [60.0, 10.0], atol=1e-9)
+    cases = [(SwivelConfig(), 24), (SwivelConfig(min_sw_tilt_deg=5.0), 25),
+             (SwivelConfig(min_elbow_flexion_deg=5.0), 25),
+             (SwivelConfig(min_sw_tilt_deg=5.0, min_elbow_flexion_deg=5.0), 26)]
+    for swivel, n in cases:
+        _, fit = posture.compute_swivel_model(frame, PostureConfig(), swivel)
+        assert fit.iloc[0]["n"] == n, swivel
+    # without a [swivel] section: its defaults (15°, 15°)
+    _, fit = posture.compute_swivel_model(frame, PostureConfig())
+    assert fit.iloc[0]["n"] == 24
+    _, fit = posture.compute_swivel_model(frame.iloc[:2].assign(task="delivery"),
+                                          PostureConfig(), SwivelConfig(min_sw_tilt_deg=20.0))
+    assert "within 20.0 deg of vertical" in fit.iloc[0]["reason"]
+    assert "bent less than 15.0 deg" in fit.iloc[0]["reason"]
+
+
+def test_stage_takes_the_swivel_section():
+    assert posture.STAGE.config_sections == ("posture", "swivel")
+    assert not hasattr(PostureConfig(), "min_sw_tilt_deg")
 
 
 @settings(max_examples=30, deadline=None)
@@ -118,10 +170,11 @@ def test_features_invariant_to_body_heading_and_position(yaw, shift, seed):
         b[cols] = rot.apply(a[cols].to_numpy(dtype=float, copy=True)) + np.asarray(shift)
     fwd = ["fwd_x", "fwd_y", "fwd_z"]
     b[fwd] = rot.apply(a[fwd].to_numpy(dtype=float, copy=True))
-    xa, pa, _, _ = posture.posture_features(a)
-    xb, pb, _, _ = posture.posture_features(b)
+    xa, pa, _, fa, ta = posture.posture_features(a)
+    xb, pb, _, fb, tb = posture.posture_features(b)
     np.testing.assert_allclose(xa, xb, atol=1e-9)
     np.testing.assert_allclose(np.angle(np.exp(1j * (pa - pb))), 0, atol=1e-9)
+    np.testing.assert_allclose(np.c_[fa, ta], np.c_[fb, tb], atol=1e-9)
 
 
 def test_stage_reads_postures_at_movement_start_and_end():
