@@ -2,8 +2,12 @@
 
 Element activity. Inside the movement window an element (Φ, P, O) is active on a frame when
 its speed exceeds max(active_fraction × the element's own peak in the window, its absolute
-noise floor). A threshold cuts the slow ends off every profile, so with ``profile_correction``
-each active run [a, b] (sub-frame crossings) is widened to the whole profile it is part of:
+noise floor). A NULL speed — Φ's on frames where Φ is ill-conditioned
+(``arm_frames.phi_conditioned`` false, docs/method.md §Swivel conditioning), any speed
+outside the analysed span — counts as speed 0 (:func:`element_speed`): the element is
+inactive there, the frame does not raise the element's peak, and a profile fit over it sees
+0. A threshold cuts the slow ends off every profile, so with ``profile_correction`` each
+active run [a, b] (sub-frame crossings) is widened to the whole profile it is part of:
 a cosine bell (Φ, O; eq. 11–12) is above k·peak for a fraction 1 − arccos(1 − 2k)/π of its
 duration, a minimum-jerk speed (P; eq. 13) for 1 − 2τ_k (:mod:`pipeline.domain.profiles`),
 so the run grows by x_k·(b − a)/(1 − 2x_k) at each end, k = threshold/peak (capped at 0.5). With
@@ -82,6 +86,16 @@ def _elements(config: PrimitivesConfig) -> tuple[_Element, ...]:
         _Element("o", "o_speed_radps", config.o_floor_radps, cosine_bell_cut_fraction,
                  COSINE_BELL),
     )
+
+
+def element_speed(frames: pd.DataFrame, column: str) -> FloatArray:
+    """An element's speed per frame, NULL (NaN) read as 0: inactive (module docstring).
+
+    ``arm_frames`` stores a NULL Φ speed where Φ is ill-conditioned and NULL speeds
+    outside the analysed span; there is no speed to compare with the threshold, so the
+    element is inactive on those frames. Units as the column (rad/s, m/s).
+    """
+    return np.nan_to_num(frames[column].to_numpy(np.float64), nan=0.0)
 
 
 def _fit_runs(tt: FloatArray, speed: FloatArray, span: float, rc: IntArray, on: FloatArray,
@@ -379,7 +393,7 @@ def compute_primitives(frames: pd.DataFrame, movements: pd.DataFrame,
     active: dict[str, NDArray[np.bool_]] = {}
     durations: dict[str, NDArray[np.generic]] = {"trial_id": ids.to_numpy()}
     for weight, element in zip(ACTIVITY_WEIGHTS, _elements(config), strict=True):
-        speed = np.nan_to_num(frames[element.column].to_numpy(np.float64), nan=0.0)
+        speed = element_speed(frames, element.column)
         a, b, rc = _active_intervals(t, tt, speed, codes, in_window, t0, t1, element, config,
                                      span)
         active[element.name] = _active_frames(tt, a, b, in_window)

@@ -331,3 +331,35 @@ def test_onset_and_offset_are_the_first_start_and_last_end_from_t0():
     np.testing.assert_allclose(onset[:2], [0.1, 0.4], atol=1e-12)
     np.testing.assert_allclose(offset[:2], [0.6, 0.7], atol=1e-12)
     assert np.isnan(onset[2]) and np.isnan(offset[2])
+
+
+def test_null_phi_speed_counts_as_inactive():
+    """Φ speed NULL on frames 1.00-1.10 s inside the in-window Φ bell [0.8, 1.3] s (Φ
+    ill-conditioned there, docs/method.md §Swivel conditioning): without profile correction
+    those frames are not Φ-active while their neighbours inside the bell are; with the
+    defaults every table equals the one of the same trial with speed 0 on those frames (the
+    documented reading of NULL); and a trial whose Φ speed is NULL throughout has no Φ
+    activity at all (T_Φ = 0, no onset)."""
+    frames, mv = _pre_window_trial("gap", "o")
+    gap = (frames["t_s"] >= 1.0 - 1e-9) & (frames["t_s"] <= 1.1 + 1e-9)
+    nulls = frames.assign(phi_speed_radps=frames["phi_speed_radps"].mask(gap))
+    zeros = frames.assign(phi_speed_radps=frames["phi_speed_radps"].where(~gap, 0.0))
+    np.testing.assert_array_equal(primitives_stage.element_speed(nulls, "phi_speed_radps"),
+                                  zeros["phi_speed_radps"].to_numpy())
+
+    plain = compute_primitives(nulls, mv, PrimitivesConfig(profile_correction=False))
+    fp = plain.frame_primitives.set_index("t_s")
+    t = fp.index.to_numpy()
+    assert not fp.loc[(t >= 1.0 - 1e-9) & (t <= 1.1 + 1e-9), "phi_active"].any()
+    near = ((t > 0.9) & (t < 1.0 - 1e-9)) | ((t > 1.1 + 1e-9) & (t < 1.2))
+    assert fp.loc[near, "phi_active"].all()
+
+    with_null = compute_primitives(nulls, mv, PrimitivesConfig())
+    with_zero = compute_primitives(zeros, mv, PrimitivesConfig())
+    for got, want in zip(with_null, with_zero, strict=True):
+        pd.testing.assert_frame_equal(got, want)
+
+    none = compute_primitives(frames.assign(phi_speed_radps=np.nan), mv, PrimitivesConfig())
+    d = none.element_durations.iloc[0]
+    assert d["T_phi_s"] == 0.0 and np.isnan(d["phi_onset_s"])
+    assert not none.frame_primitives["phi_active"].any()
