@@ -3,7 +3,12 @@
 Per trial: the duration ratios R_Φ = T_Φ/T, R_P = T_P/T, R_O = T_O/T and per phase
 R_Φ1 = T_Φ1/T1, R_Φ2 = T_Φ2/T2; the ranges Φ_M, P_M (largest ΔΦ, ΔP among a participant's
 ok trials of a task) and R_d = (ΔΦ/Φ_M)/(ΔP/P_M) (eq. 7), R_d1 and R_d2 with the per-phase
-changes and the same Φ_M, P_M.
+changes and the same Φ_M, P_M. A movement whose Φ is ill-conditioned
+(``movements.phi_status`` 'ill_conditioned', docs/method.md §Swivel conditioning) is left
+out of these Φ statistics unless ``[swivel] include_ill_conditioned``: its row gets status
+``ill_conditioned``, no R_Φ, ΔΦ or R_d, and it is not one of the participant's trials for
+Φ_M, P_M and the single-trial rule. A NULL ``phi_status`` (data from before the rule)
+counts as ok.
 
 Per task and scope (whole movement, phase 1, phase 2): the R_Φ–R_d band of paper Fig. 6 as
 quantile regressions (statsmodels ``QuantReg``) on a piecewise-linear basis in R_d with
@@ -26,7 +31,7 @@ from statsmodels.regression.quantile_regression import QuantReg
 from statsmodels.tools.sm_exceptions import IterationLimitWarning
 
 from pipeline import schema, tables
-from pipeline.config import BandsConfig
+from pipeline.config import BandsConfig, SwivelConfig
 from pipeline.domain import laws
 from pipeline.domain.vocabulary import SCOPES
 from pipeline.schema import typed
@@ -45,6 +50,11 @@ _MIN_RESIDUAL_SCALE = 0.01
 # QuantReg's IRLS stopping tolerance: 1e-4 moves the knot values by < 0.002 (R_Φ's own
 # resolution is 0.01) against the default 1e-6, with 8x fewer iterations on 5,000 trials
 _QR_TOLERANCE = 1e-4
+#: ``movements.phi_status`` (and ``durations.status``) of a movement whose Φ is ill-conditioned
+PHI_ILL_CONDITIONED = "ill_conditioned"
+#: the Φ statistics an ill-conditioned movement does not get (NULL)
+_PHI_COLUMNS = ("r_phi", "r_phi1", "r_phi2", "delta_phi_rad", "delta_phi1_rad",
+                "delta_phi2_rad")
 
 
 def _ratio(num: pd.Series, den: pd.Series) -> pd.Series:
@@ -53,7 +63,21 @@ def _ratio(num: pd.Series, den: pd.Series) -> pd.Series:
     return (num.astype(float) / den.where(den > 0)).astype(float)
 
 
-def compute_durations(movements: pd.DataFrame, element_durations: pd.DataFrame) -> pd.DataFrame:
+def phi_ill_conditioned(movements: pd.DataFrame, include_ill_conditioned: bool
+                        ) -> NDArray[np.bool_]:
+    """Movements left out of the Φ statistics (docs/method.md §Swivel conditioning).
+
+    Those with ``phi_status`` 'ill_conditioned', unless ``include_ill_conditioned``; a NULL
+    or missing ``phi_status`` (data from before the rule) counts as ok.
+    """
+    if include_ill_conditioned or "phi_status" not in movements.columns:
+        return np.zeros(len(movements), dtype=np.bool_)
+    return np.asarray(movements["phi_status"].eq(PHI_ILL_CONDITIONED).fillna(False),
+                      dtype=np.bool_)
+
+
+def compute_durations(movements: pd.DataFrame, element_durations: pd.DataFrame, *,
+                      include_ill_conditioned: bool = False) -> pd.DataFrame:
     """Duration ratios and R_d per trial (paper §4.1, eq. 7; docs/method.md §Movement window).
 
     Parameters
@@ -61,10 +85,13 @@ def compute_durations(movements: pd.DataFrame, element_durations: pd.DataFrame) 
     movements
         The ``movements`` table: ``trial_id, participant, task, status, reason, T_s, T1_s,
         T2_s, delta_phi_rad, delta_phi1_rad, delta_phi2_rad, delta_p_m, delta_p1_m,
-        delta_p2_m`` (seconds, radians, metres).
+        delta_p2_m`` (seconds, radians, metres), optionally ``phi_status`` and
+        ``phi_ill_share``.
     element_durations
         The ``element_durations`` table: ``trial_id, T_phi_s, T_p_s, T_o_s, T_phi1_s,
         T_phi2_s`` (seconds).
+    include_ill_conditioned
+        ``[swivel] include_ill_conditioned``: keep movements whose Φ is ill-conditioned.
 
     Returns
     -------
@@ -72,22 +99,26 @@ def compute_durations(movements: pd.DataFrame, element_durations: pd.DataFrame) 
         One row per movement, columns ``tables.DURATIONS_COLUMNS``. ``status`` is the
         movement's own status when it is not ``ok``; ``single_trial`` when the participant
         has one ok trial of the task (Φ_M = ΔΦ and P_M = ΔP, so R_d ≡ 1 carries no
-        information and is NULL); ``no_r_d`` when Φ_M, P_M or ΔP is zero. Ratios are NULL
-        where a duration is missing or a denominator is zero.
+        information and is NULL); ``no_r_d`` when Φ_M, P_M or ΔP is zero;
+        ``ill_conditioned`` for an ok movement left out by :func:`phi_ill_conditioned`
+        (R_Φ, ΔΦ, Φ_M, P_M and R_d NULL; R_P, R_O and ΔP kept). Ratios are NULL where a
+        duration is missing or a denominator is zero.
     """
     d = movements.merge(element_durations, on="trial_id", how="left", validate="one_to_one")
-    ok = d["status"].eq("ok")
+    ill = d["status"].eq("ok") & phi_ill_conditioned(d, include_ill_conditioned)
+    ok = d["status"].eq("ok") & ~ill
     out = pd.DataFrame({c: d[c] for c in ("trial_id", "participant", "task")})
     out["status"] = d["status"].astype(str)
-    out["reason"] = d["reason"].astype(object).where(~ok, None)
+    out["reason"] = d["reason"].astype(object).where(~d["status"].eq("ok"), None)
     for ratio, num, den in (("r_phi", "T_phi_s", "T_s"), ("r_p", "T_p_s", "T_s"),
                             ("r_o", "T_o_s", "T_s"), ("r_phi1", "T_phi1_s", "T1_s"),
                             ("r_phi2", "T_phi2_s", "T2_s")):
-        out[ratio] = _ratio(d[num], d[den]).where(ok)
+        out[ratio] = _ratio(d[num], d[den]).where(ok | ill)
     changes = ("delta_phi_rad", "delta_phi1_rad", "delta_phi2_rad",
                "delta_p_m", "delta_p1_m", "delta_p2_m")
     for c in changes:
-        out[c] = d[c].astype(float).where(ok)
+        out[c] = d[c].astype(float).where(ok | ill)
+    out.loc[ill, list(_PHI_COLUMNS)] = np.nan
 
     groups = out.loc[ok].groupby(["participant", "task"], dropna=False)
     out["phi_M_rad"] = groups["delta_phi_rad"].transform("max")
@@ -108,6 +139,14 @@ def compute_durations(movements: pd.DataFrame, element_durations: pd.DataFrame) 
                                  "Φ_M and P_M are that trial's own changes, R_d is undefined")
     out.loc[no_range, "status"] = "no_r_d"
     out.loc[no_range, "reason"] = "Φ_M, P_M or ΔP is zero: R_d (eq. 7) is undefined"
+    if ill.any():
+        share = (d["phi_ill_share"].astype(float) if "phi_ill_share" in d.columns
+                 else pd.Series(np.nan, index=d.index))
+        out.loc[ill, "status"] = PHI_ILL_CONDITIONED
+        out.loc[ill, "reason"] = [
+            f"Φ ill-conditioned on {'' if np.isnan(x) else f'{x:.0%} of '}the movement "
+            "(elbow nearly straight or shoulder-wrist line nearly vertical): left out of "
+            "R_Φ, Φ_M, P_M and R_d ([swivel] include_ill_conditioned)" for x in share[ill]]
     out = out.loc[:, list(tables.DURATIONS_COLUMNS)].reset_index(drop=True)
     return typed(out, schema.DURATIONS)
 
@@ -309,17 +348,18 @@ def compute_r_phi_bands(durations: pd.DataFrame, config: BandsConfig
 
 
 #: movements columns this stage reads
-MOVEMENT_COLUMNS = ("trial_id", "participant", "task", "status", "reason", "T_s", "T1_s",
-                    "T2_s", "delta_phi_rad", "delta_phi1_rad", "delta_phi2_rad", "delta_p_m",
-                    "delta_p1_m", "delta_p2_m")
+MOVEMENT_COLUMNS = ("trial_id", "participant", "task", "status", "reason", "phi_status",
+                    "phi_ill_share", "T_s", "T1_s", "T2_s", "delta_phi_rad", "delta_phi1_rad",
+                    "delta_phi2_rad", "delta_p_m", "delta_p1_m", "delta_p2_m")
 #: element_durations columns this stage reads
 ELEMENT_COLUMNS = ("trial_id", "T_phi_s", "T_p_s", "T_o_s", "T_phi1_s", "T_phi2_s")
 
 
-def compute(inputs: Mapping[str, pd.DataFrame], config: BandsConfig
-            ) -> dict[str, pd.DataFrame]:
+def compute(inputs: Mapping[str, pd.DataFrame], config: BandsConfig,
+            swivel: SwivelConfig) -> dict[str, pd.DataFrame]:
     """``durations`` (:func:`compute_durations`), its bands and saturation."""
-    durations = compute_durations(inputs[tables.MOVEMENTS], inputs[tables.ELEMENT_DURATIONS])
+    durations = compute_durations(inputs[tables.MOVEMENTS], inputs[tables.ELEMENT_DURATIONS],
+                                  include_ill_conditioned=swivel.include_ill_conditioned)
     bands, saturation = compute_r_phi_bands(durations, config)
     return {tables.DURATIONS: durations, tables.R_PHI_BANDS: bands,
             tables.R_PHI_SATURATION: saturation}
@@ -330,6 +370,6 @@ STAGE: Stage = Stage(
     inputs=(Input(tables.MOVEMENTS, MOVEMENT_COLUMNS, order_by=("trial_id",)),
             Input(tables.ELEMENT_DURATIONS, ELEMENT_COLUMNS, order_by=("trial_id",))),
     outputs=(tables.DURATIONS, tables.R_PHI_BANDS, tables.R_PHI_SATURATION),
-    config_sections=("bands",),
+    config_sections=("bands", "swivel"),
     compute=compute,
 )

@@ -16,6 +16,12 @@ the target h. Sm (eq. 5) has a row per target h and a column per original s over
 distinct HAMPs of the scope; its row means (eq. 6) rank the targets. Selected: the highest
 mean MPCSI and every HAMP within ``selection_margin`` of it. Cost grows with the square of the
 number of distinct HAMPs and not with the number of trials.
+
+The HAMPs and their frequencies f_h are those of the trials' ``hamps`` rows
+(:func:`pipeline.stages.hamps.hamp_frequencies`) without the movements whose Φ is
+ill-conditioned (``movements.phi_status`` 'ill_conditioned', docs/method.md §Swivel
+conditioning: their Φ activity, hence their HAMP, is not a reliable swivel motion), unless
+``[swivel] include_ill_conditioned``; a NULL ``phi_status`` counts as ok.
 """
 
 from __future__ import annotations
@@ -31,10 +37,12 @@ from rapidfuzz import process
 from rapidfuzz.distance import Levenshtein
 
 from pipeline import tables
-from pipeline.config import MpcsiConfig
+from pipeline.config import MpcsiConfig, SwivelConfig
 from pipeline.domain.patterns import connection_types, parse_hamp
 from pipeline.domain.vocabulary import SCOPES
 from pipeline.stages.base import Input, Stage
+from pipeline.stages.durations import phi_ill_conditioned
+from pipeline.stages.hamps import hamp_frequencies
 
 FloatArray = NDArray[np.float64]
 
@@ -175,10 +183,38 @@ def compute_mpcsi(frequencies: pd.DataFrame, config: MpcsiConfig) -> Mpcsi:
                  concat(means, tables.MPCSI_MEANS_COLUMNS))
 
 
-def compute(inputs: Mapping[str, pd.DataFrame], config: MpcsiConfig
-            ) -> dict[str, pd.DataFrame]:
-    """The connection, matrix and means tables (:func:`compute_mpcsi`)."""
-    result = compute_mpcsi(inputs[tables.HAMP_FREQUENCIES], config)
+def conditioned_frequencies(hamps: pd.DataFrame, movements: pd.DataFrame,
+                            include_ill_conditioned: bool) -> pd.DataFrame:
+    """HAMP frequencies (paper Tables I–III) without the ill-conditioned movements.
+
+    Parameters
+    ----------
+    hamps
+        ``trial_id, task, scope, hamp`` per trial and scope.
+    movements
+        ``trial_id, phi_status`` (:func:`pipeline.stages.durations.phi_ill_conditioned`
+        names those left out; a trial not in ``movements`` is kept).
+    include_ill_conditioned
+        ``[swivel] include_ill_conditioned``: keep them all.
+
+    Returns
+    -------
+    DataFrame
+        :func:`pipeline.stages.hamps.hamp_frequencies` of the kept trials.
+    """
+    ill = movements.loc[phi_ill_conditioned(movements, include_ill_conditioned), "trial_id"]
+    return hamp_frequencies(hamps[~hamps["trial_id"].isin(ill)])
+
+
+def compute(inputs: Mapping[str, pd.DataFrame], config: MpcsiConfig,
+            swivel: SwivelConfig) -> dict[str, pd.DataFrame]:
+    """The connection, matrix and means tables of the conditioned movements' HAMPs.
+
+    :func:`compute_mpcsi` of :func:`conditioned_frequencies`.
+    """
+    frequencies = conditioned_frequencies(inputs[tables.HAMPS], inputs[tables.MOVEMENTS],
+                                          swivel.include_ill_conditioned)
+    result = compute_mpcsi(frequencies, config)
     return {tables.CONNECTION_FREQUENCIES: result.connection_frequencies,
             tables.MPCSI_MATRIX: result.mpcsi_matrix,
             tables.MPCSI_MEANS: result.mpcsi_means}
@@ -186,9 +222,10 @@ def compute(inputs: Mapping[str, pd.DataFrame], config: MpcsiConfig
 
 STAGE: Stage = Stage(
     name="mpcsi",
-    inputs=(Input(tables.HAMP_FREQUENCIES, ("task", "scope", "hamp", "frequency"),
-                  order_by=("task", "scope", "hamp")),),
+    inputs=(Input(tables.HAMPS, ("trial_id", "task", "scope", "hamp"),
+                  order_by=("trial_id", "scope")),
+            Input(tables.MOVEMENTS, ("trial_id", "phi_status"), order_by=("trial_id",))),
     outputs=(tables.CONNECTION_FREQUENCIES, tables.MPCSI_MATRIX, tables.MPCSI_MEANS),
-    config_sections=("mpcsi",),
+    config_sections=("mpcsi", "swivel"),
     compute=compute,
 )

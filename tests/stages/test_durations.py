@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import duckdb
 import numpy as np
 import pandas as pd
@@ -15,8 +17,9 @@ from pipeline.stages import durations as dur
 
 
 def _movements(rows: list[dict]) -> pd.DataFrame:
-    base = {"status": "ok", "reason": None, "T_s": 1.0, "T1_s": 0.5, "T2_s": 0.5,
-            "delta_phi1_rad": 0.1, "delta_phi2_rad": 0.1, "delta_p1_m": 0.1, "delta_p2_m": 0.1}
+    base = {"status": "ok", "reason": None, "phi_status": "ok", "phi_ill_share": 0.0,
+            "T_s": 1.0, "T1_s": 0.5, "T2_s": 0.5, "delta_phi1_rad": 0.1,
+            "delta_phi2_rad": 0.1, "delta_p1_m": 0.1, "delta_p2_m": 0.1}
     return pd.DataFrame([base | r for r in rows])
 
 
@@ -50,6 +53,88 @@ def test_r_d_known_answer_and_statuses():
     assert "single ok trial" in out.loc["c", "reason"]
     assert out.loc["d", "status"] == "no_peak" and pd.isna(out.loc["d", "r_phi"])
     assert out.loc["d", "reason"] == "peak at the end of the recording"
+
+
+def _with_ill_conditioned(phi_status_of_ok: object = "ok") -> pd.DataFrame:
+    """Participant p1: a, b as in test_r_d_known_answer_and_statuses; c ill-conditioned with
+    the largest changes (ΔΦ 5 rad, a flip through the singularity, ΔP 1 m); p2: e ok, f
+    ill-conditioned (so e is p2's only conditioned trial)."""
+    return _movements([
+        {"trial_id": "a", "participant": "p1", "task": "pickup", "delta_phi_rad": 0.5,
+         "delta_p_m": 0.4, "phi_status": phi_status_of_ok},
+        {"trial_id": "b", "participant": "p1", "task": "pickup", "delta_phi_rad": 1.0,
+         "delta_p_m": 0.2, "phi_status": phi_status_of_ok},
+        {"trial_id": "c", "participant": "p1", "task": "pickup", "delta_phi_rad": 5.0,
+         "delta_p_m": 1.0, "phi_status": "ill_conditioned", "phi_ill_share": 0.35},
+        {"trial_id": "e", "participant": "p2", "task": "pickup", "delta_phi_rad": 0.3,
+         "delta_p_m": 0.3, "phi_status": phi_status_of_ok},
+        {"trial_id": "f", "participant": "p2", "task": "pickup", "delta_phi_rad": 0.6,
+         "delta_p_m": 0.5, "phi_status": "ill_conditioned", "phi_ill_share": 0.5},
+    ])
+
+
+@pytest.mark.parametrize("phi_status_of_ok", ["ok", None])
+def test_ill_conditioned_movements_stay_out_of_the_phi_statistics(phi_status_of_ok):
+    """c and f are left out: status ill_conditioned (reason with the share), no R_Φ, ΔΦ or
+    R_d; Φ_M = 1.0 and P_M = 0.4 of p1 are those of a and b alone (c's 5 rad and 1 m would
+    give R_d(a) = (0.5/5)/(0.4/1) = 0.25 instead of 0.5), and e is p2's single trial. R_P,
+    R_O and ΔP of c are kept. A NULL phi_status (old data) counts as ok."""
+    # as read from the store: a string column, NULL as pd.NA
+    mv = _with_ill_conditioned(phi_status_of_ok).astype({"phi_status": "string"})
+    out = dur.compute_durations(mv, _elements(list(mv["trial_id"]))).set_index("trial_id")
+    assert (out.loc[["c", "f"], "status"] == "ill_conditioned").all()
+    assert "35% of the movement" in out.loc["c", "reason"]
+    assert "include_ill_conditioned" in out.loc["c", "reason"]
+    assert out.loc[["c", "f"], ["r_phi", "r_phi1", "r_phi2", "delta_phi_rad", "r_d", "r_d1",
+                                "phi_M_rad", "p_M_m"]].isna().all().all()
+    np.testing.assert_allclose(out.loc["c", ["r_p", "r_o", "delta_p_m"]], [0.95, 0.9, 1.0],
+                               rtol=1e-12)
+    np.testing.assert_allclose(out.loc[["a", "b"], "phi_M_rad"], 1.0, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out.loc[["a", "b"], "p_M_m"], 0.4, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out.loc[["a", "b"], "r_d"], [0.5, 2.0], rtol=1e-12)
+    assert out.loc["e", "status"] == "single_trial"
+
+
+def test_include_ill_conditioned_keeps_them():
+    """[swivel] include_ill_conditioned: c and f count like any ok movement: p1's Φ_M = 5,
+    P_M = 1, R_d(a) = (0.5/5)/(0.4/1) = 0.25, R_d(c) = 1; p2 has two trials."""
+    mv = _with_ill_conditioned()
+    out = dur.compute_durations(mv, _elements(list(mv["trial_id"])),
+                                include_ill_conditioned=True).set_index("trial_id")
+    assert (out["status"] == "ok").all()
+    np.testing.assert_allclose(out.loc[["a", "b", "c"], "phi_M_rad"], 5.0, rtol=1e-12)
+    np.testing.assert_allclose(out.loc[["a", "c"], "r_d"], [0.25, 1.0], rtol=1e-12)
+
+
+def test_stage_leaves_ill_conditioned_movements_out_of_the_bands():
+    """Through the stage: 40 ok movements of one participant with R_Φ = 0.6 (T_Φ 0.6 s)
+    and 20 ill-conditioned ones with R_Φ = 0.1. The band's median R_Φ is 0.6 at every knot
+    (tolerance 1e-6) and n = 40; with include_ill_conditioned n = 60."""
+    rows = [{"trial_id": f"t{i:02d}", "participant": "p", "task": "delivery",
+             "delta_phi_rad": 0.1 + 0.02 * i, "delta_p_m": 0.3,
+             "phi_status": "ill_conditioned" if i >= 40 else "ok"} for i in range(60)]
+    mv = _movements(rows)
+    el = _elements(list(mv["trial_id"]))
+    el.loc[40:, "T_phi_s"] = 0.1
+    con = duckdb.connect()
+    con.register("mv", mv)
+    con.execute(f"CREATE TABLE {tables.MOVEMENTS} AS SELECT * FROM mv")
+    con.register("el", el)
+    con.execute(f"CREATE TABLE {tables.ELEMENT_DURATIONS} AS SELECT * FROM el")
+    config = Config(bands=BandsConfig(n_bootstrap=40))
+    dur.STAGE.run(con, config)
+    n, = con.execute(f"SELECT n FROM {tables.R_PHI_SATURATION} WHERE scope = 'whole'"
+                     ).fetchone()
+    medians = con.execute(f"SELECT median FROM {tables.R_PHI_BANDS} WHERE scope = 'whole'"
+                          ).fetchall()
+    assert n == 40
+    np.testing.assert_allclose([m for (m,) in medians], 0.6, atol=1e-6)
+    assert dur.STAGE.config_sections == ("bands", "swivel")
+    dur.STAGE.run(con, dataclasses.replace(
+        config, swivel=dataclasses.replace(config.swivel, include_ill_conditioned=True)))
+    n, = con.execute(f"SELECT n FROM {tables.R_PHI_SATURATION} WHERE scope = 'whole'"
+                     ).fetchone()
+    assert n == 60
 
 
 def test_zero_change_gives_no_r_d():

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipeline import tables
-from pipeline.config import Config, MpcsiConfig
+from pipeline.config import Config, MpcsiConfig, SwivelConfig
 from pipeline.domain.patterns import connection_types
 from pipeline.domain.vocabulary import PRIMITIVE_TYPES
 from pipeline.stages import mpcsi as mpcsi_stage
@@ -129,13 +129,81 @@ def test_matrix_size_follows_distinct_hamps(k):
     assert res.mpcsi_means["selected"].sum() >= 1
 
 
-def test_run_reads_frequencies_and_writes_three_tables():
+def _paper_hamps() -> pd.DataFrame:
+    """One ``hamps`` row per trial and scope with the paper's top-five ratios as counts
+    (per mille: 454 trials of ΦPO in pick-up phase 1 ...)."""
+    rows = []
+    for (task, scope), table in PAPER_TABLES.items():
+        for h, ratio in table.items():
+            rows += [{"trial_id": f"{task}-{scope}-{h}-{k}", "task": task, "scope": scope,
+                      "hamp": h} for k in range(round(ratio * 10))]
+    return pd.DataFrame(rows)
+
+
+def _store(con: duckdb.DuckDBPyConnection, name: str, frame: pd.DataFrame) -> None:
+    con.register("_f", frame)
+    con.execute(f"CREATE OR REPLACE TABLE {name} AS SELECT * FROM _f")
+    con.unregister("_f")
+
+
+def test_run_reads_hamps_and_writes_three_tables():
     con = duckdb.connect(":memory:")
-    freq = _paper_frequencies()
-    con.register("f", freq)
-    con.execute(f"CREATE TABLE {tables.HAMP_FREQUENCIES} AS SELECT * FROM f")
+    hamps = _paper_hamps()
+    _store(con, tables.HAMPS, hamps)
+    _store(con, tables.MOVEMENTS, pd.DataFrame({"trial_id": hamps["trial_id"].unique(),
+                                                "phi_status": "ok"}))
     counts = mpcsi_stage.STAGE.run(con, Config())
     assert counts[tables.MPCSI_MATRIX] == 100
     picks = con.execute(f"SELECT task, phase, hamp FROM {tables.MPCSI_MEANS} WHERE selected "
                         "ORDER BY task, phase").fetchall()
     assert {(t, p): h for t, p, h in picks} == PAPER_PICKS
+    assert mpcsi_stage.STAGE.config_sections == ("mpcsi", "swivel")
+
+
+def _planted_ill() -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Pick-up, whole scope: 6 trials ΦPO-PO, 2 trials PO-ΦPO-PO; 3 more ΦPO-PO-ΦPO-PO
+    trials are ill-conditioned, 1 trial ΦPO has a NULL phi_status (old data: ok)."""
+    hamps = pd.DataFrame({"trial_id": [f"t{i}" for i in range(12)], "task": "pickup",
+                          "scope": "whole",
+                          "hamp": ["ΦPO-PO"] * 6 + ["PO-ΦPO-PO"] * 2 + ["ΦPO-PO-ΦPO-PO"] * 3
+                          + ["ΦPO"]})
+    movements = pd.DataFrame({"trial_id": hamps["trial_id"],
+                              "phi_status": ["ok"] * 8 + ["ill_conditioned"] * 3 + [None]})
+    return hamps, movements
+
+
+def test_ill_conditioned_movements_stay_out_of_the_matrix():
+    """The matrix and f_h are those of the 9 kept trials: HAMPs ΦPO-PO 6/9, PO-ΦPO-PO 2/9,
+    ΦPO 1/9 (by hand), the ill-conditioned ΦPO-PO-ΦPO-PO nowhere; with
+    include_ill_conditioned all 12 trials and 4 HAMPs count (ΦPO-PO 6/12)."""
+    hamps, movements = _planted_ill()
+    freq = mpcsi_stage.conditioned_frequencies(hamps, movements, False)
+    got = freq.set_index("hamp")["frequency"]
+    np.testing.assert_allclose(got.loc[["ΦPO-PO", "PO-ΦPO-PO", "ΦPO"]], [6 / 9, 2 / 9, 1 / 9],
+                               rtol=1e-12)
+    assert "ΦPO-PO-ΦPO-PO" not in got.index
+    res = compute_mpcsi(freq, MpcsiConfig())
+    assert set(res.mpcsi_matrix["target"]) == {"ΦPO-PO", "PO-ΦPO-PO", "ΦPO"}
+    assert len(res.mpcsi_matrix) == 9
+    # the matrix is the one of the kept HAMPs and their frequencies (eq. 4-5)
+    order = ["ΦPO-PO", "PO-ΦPO-PO", "ΦPO"]
+    sm = mpcsi_matrix(order, [6 / 9, 2 / 9, 1 / 9])
+    m = res.mpcsi_matrix.set_index(["target", "original"])["value"]
+    np.testing.assert_allclose([[m[(h, s)] for s in order] for h in order], sm, rtol=1e-12)
+
+    everything = mpcsi_stage.conditioned_frequencies(hamps, movements, True)
+    assert len(everything) == 4 and everything["n_trials"].eq(12).all()
+    np.testing.assert_allclose(everything.set_index("hamp").loc["ΦPO-PO", "frequency"],
+                               0.5, rtol=1e-12)
+
+
+def test_stage_follows_include_ill_conditioned():
+    con = duckdb.connect(":memory:")
+    hamps, movements = _planted_ill()
+    _store(con, tables.HAMPS, hamps)
+    _store(con, tables.MOVEMENTS, movements)
+    counts = mpcsi_stage.STAGE.run(con, Config())
+    assert counts[tables.MPCSI_MATRIX] == 9
+    included = Config(swivel=SwivelConfig(include_ill_conditioned=True))
+    counts = mpcsi_stage.STAGE.run(con, included)
+    assert counts[tables.MPCSI_MATRIX] == 16
