@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from scipy.optimize import brentq
 from scipy.signal import butter, filtfilt
 
-from pipeline import tables
+from pipeline import schema, tables
 from pipeline.config import Config, MovementConfig
 from pipeline.domain.profiles import (
     cosine_bell_cut_fraction,
@@ -71,12 +71,14 @@ def make_trial_frames(trial_id: str = "t1", *, T_s: float = 0.8, pre_s: float = 
         "p_speed_mps": np.linalg.norm(np.gradient(pos, t, axis=0), axis=1),
         "phi_speed_radps": np.abs(np.gradient(ph, t)),
         "o_speed_radps": np.abs(np.gradient(ang, t)),
+        "excluded": False, "interpolated": False, "phi_conditioned": True,
     })
 
 
 def make_trials(ids, task: str = "pickup") -> pd.DataFrame:
     return pd.DataFrame({"trial_id": list(ids), "participant": "p1", "task": task,
-                         "target_width_m": 0.02})
+                         "target_width_m": 0.02, "t_start_s": np.nan, "t_end_s": np.nan,
+                         "object_path": pd.Series([None] * len(list(ids)), dtype=object)})
 
 
 def analyse(frames: pd.DataFrame, **overrides) -> pd.DataFrame:
@@ -192,12 +194,15 @@ def test_movement_running_past_the_end_is_incomplete():
 
 
 def _store(frames: pd.DataFrame, trials: pd.DataFrame) -> duckdb.DuckDBPyConnection:
+    """In-memory store: the schema's ingest tables (object_frames empty), rows by name."""
     con = duckdb.connect(":memory:")
-    trials = trials.assign(status="ok")
-    con.register("t", trials)
-    con.execute(f"CREATE TABLE {tables.TRIALS} AS SELECT * FROM t")
-    con.register("f", frames)
-    con.execute(f"CREATE TABLE {tables.ARM_FRAMES} AS SELECT * FROM f")
+    for table, rows in ((schema.TRIALS, trials), (schema.ARM_FRAMES, frames),
+                        (schema.OBJECT_FRAMES, None)):
+        con.execute(table.ddl())
+        if rows is not None:
+            con.register("rows", rows)
+            con.execute(f'INSERT INTO "{table.name}" BY NAME SELECT * FROM rows')
+            con.unregister("rows")
     return con
 
 
@@ -209,7 +214,7 @@ def test_run_writes_the_movements_table():
          "target_width_m": 0.02})]).assign(status=["ok", "ok", "ok"]))
     con.execute(f"UPDATE {tables.TRIALS} SET status = 'skipped' WHERE trial_id = 'bad'")
     counts = STAGE.run(con, Config())
-    assert counts == {tables.MOVEMENTS: 2}
+    assert counts == {tables.MOVEMENTS: 2, tables.SUBMOVEMENTS: 2}
     got = con.execute(f"SELECT trial_id, status, T_s FROM {tables.MOVEMENTS} "
                       "ORDER BY trial_id").fetchall()
     assert [g[0] for g in got] == ["a", "b"]
