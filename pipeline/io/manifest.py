@@ -1,7 +1,10 @@
 r"""The dataset manifest (README §Input layout) and the recordings of a raw folder.
 
-``manifest.csv`` has exactly the columns ``path,participant,task,start_id,target_id,
-repetition,target_width_m``. ``path`` (relative to the dataset root) names a BVH file or a
+``manifest.csv`` has the columns ``path,participant,task,start_id,target_id,repetition,
+target_width_m`` and any of the optional columns ``t_start_s``, ``t_end_s``,
+``object_path``, ``arm``, ``up_axis`` (:data:`OPTIONAL_COLUMNS`), in any order; a missing,
+unknown or repeated column refuses the whole manifest.
+``path`` (relative to the dataset root) names a BVH file or a
 Motive CSV recording: the ``<person>_RHand_pose_saved.csv`` file or the ``<dir>/<person>``
 prefix of its bone files. Without a manifest every ``*.bvh`` and every
 ``*_RHand_pose_saved.csv`` under the root is a recording with participant and task unknown
@@ -21,6 +24,22 @@ line, the path and the rule, and the other rows go through:
   of metres in :data:`TARGET_WIDTH_RANGE_M` (1 mm to 1 m: the target width W of paper
   eq. 8, whose log₂(2D/W) a width outside that range would make meaningless) or empty for
   the Fitts default. ``participant``, ``start_id`` and ``target_id`` are free text labels.
+- ``t_start_s``, ``t_end_s`` (the movement search window, seconds from the recording's
+  first frame): empty, or a finite number ≥ 0; with both, ``t_end_s`` > ``t_start_s``.
+- ``object_path`` (the object's pose recording, relative to the root like ``path``): a
+  Motive rigid-body prefix (``baton`` for ``baton_pose_saved.csv``), a
+  ``*_pose_saved.csv`` or other ``*.csv`` file, or a ``*.bvh`` file
+  (:mod:`pipeline.io.objects`), or empty. It is normalised like ``path`` and stored as the
+  file it names (``baton`` → ``baton_pose_saved.csv``); it must resolve inside the root,
+  links followed (never opened otherwise, unless ``allow_outside``), and be a regular
+  file.
+- ``arm``: ``right`` (also when empty) or ``left`` (docs/method.md §Left arm).
+- ``up_axis``: empty (detected, docs/method.md §Up axis) or one of ``+x +y +z -x -y -z``
+  (:data:`pipeline.domain.vocabulary.UP_AXIS_LABELS`), which wins over ``[ingest]
+  up_axis``.
+
+A message names the manifest line, the column and the value (``manifest.csv line 4:
+t_end_s must be greater than t_start_s (3), got '2'``).
 """
 
 from __future__ import annotations
@@ -34,10 +53,12 @@ import re
 import stat
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
-from pipeline.domain.vocabulary import TASKS
+from pipeline.domain.vocabulary import TASKS, UP_AXIS_LABELS
 from pipeline.errors import InputError, printable, printable_name
 from pipeline.io import motive_csv
+from pipeline.io.objects import object_file
 
 MANIFEST_NAME = "manifest.csv"
 # ROOT/heldout/: recordings held out of the analysis, with their own manifest.csv (never
@@ -45,6 +66,12 @@ MANIFEST_NAME = "manifest.csv"
 HELDOUT_DIR = "heldout"
 MANIFEST_COLUMNS = ("path", "participant", "task", "start_id", "target_id", "repetition",
                     "target_width_m")
+#: columns a manifest may add after :data:`MANIFEST_COLUMNS`, in any order
+OPTIONAL_COLUMNS = ("t_start_s", "t_end_s", "object_path", "arm", "up_axis")
+ARMS = ("right", "left")
+#: Motive bone files a recording's reading may open (both arms), checked to be inside the root
+_MOTIVE_BONES = tuple(dict.fromkeys((*motive_csv.ARM_BONES, "RUArm", "RFArm", "RHand",
+                                     "LUArm", "LFArm", "LHand")))
 #: accepted ``target_width_m``, metres, both ends included (1 mm to 1 m)
 TARGET_WIDTH_RANGE_M = (0.001, 1.0)
 #: accepted ``repetition``, both ends included (the range of a DuckDB INTEGER from 0)
@@ -70,6 +97,11 @@ class RecordingEntry:
     repetition: int | None = None
     target_width_m: float | None = None
     error: str | None = None
+    t_start_s: float | None = None
+    t_end_s: float | None = None
+    object_path: str | None = None  # the object file, relative to the root, POSIX separators
+    arm: str = "right"
+    up_axis: str | None = None
 
 
 def _within(path: str, folder: str) -> bool:
@@ -102,7 +134,7 @@ def normalise_path(root: Path, text: str) -> tuple[str, bool]:
 def _targets(rel: str, source_format: str) -> list[str]:
     """The files (or prefix) of a recording that reading it opens, relative to the root."""
     if source_format == "motive-csv":
-        return [rel, *(motive_csv.bone_path(rel, b).as_posix() for b in motive_csv.ARM_BONES)]
+        return [rel, *(motive_csv.bone_path(rel, b).as_posix() for b in _MOTIVE_BONES)]
     return [rel]
 
 
@@ -175,11 +207,38 @@ def locate(root: Path, text: str, allow_outside: bool = False
     return rel, source_format, problem, identity
 
 
+def locate_object(root: Path, text: str, allow_outside: bool = False) -> tuple[str, str | None]:
+    """(normalised file path, problem) of a manifest ``object_path`` under ``root``.
+
+    The path is normalised like a recording's (:func:`normalise_path`) and turned into the
+    file it names (:func:`pipeline.io.objects.object_file`: a prefix ``baton`` is
+    ``baton_pose_saved.csv``). ``problem`` says why it cannot be read (outside the root,
+    its links followed, unless ``allow_outside``; not found; not a regular file) or is
+    None. Nothing outside the root is looked at unless ``allow_outside``.
+    """
+    if "\x00" in text:
+        return text, "object_path contains a NUL character"
+    rel, inside = normalise_path(root, text)
+    if rel in ("", "."):
+        return rel, "empty object_path: it names a file below the root"
+    if not inside and not allow_outside:
+        return rel, (f"object_path {printable_name(rel)} is outside the raw folder "
+                     f"{printable_name(os.path.abspath(root))}; {OUTSIDE_HINT}")
+    rel = object_file(rel).as_posix()
+    if not allow_outside:
+        problem = outside_problem(root, rel, "bvh")  # before any stat of the target
+        if problem is not None:
+            return rel, f"object_path {problem}"
+    problem = _file_problem(root, rel, "bvh")
+    return rel, None if problem is None else f"object_path: {problem}"
+
+
 def confine(root: Path, entry: RecordingEntry, allow_outside: bool = False) -> RecordingEntry:
     """A given entry, its path normalised; outside ``root`` it gets an ``error`` saying so.
 
     Unless ``allow_outside``, an entry that resolves outside the root (its links followed)
-    is refused that way; the file is then never opened.
+    is refused that way; the file is then never opened. Its ``object_path``, if any, is
+    checked the same way (:func:`locate_object`), and must exist.
     """
     if "\x00" in entry.path:
         return replace(entry, error=entry.error or "path contains a NUL character")
@@ -190,7 +249,11 @@ def confine(root: Path, entry: RecordingEntry, allow_outside: bool = False) -> R
                    f"{printable_name(os.path.abspath(root))}; {OUTSIDE_HINT}")
     elif not allow_outside:
         problem = outside_problem(root, rel, entry.source_format)
-    return replace(entry, path=rel, error=entry.error or problem)
+    object_path = entry.object_path
+    if object_path is not None:
+        object_path, object_problem = locate_object(root, object_path, allow_outside)
+        problem = problem or object_problem
+    return replace(entry, path=rel, object_path=object_path, error=entry.error or problem)
 
 
 def _shown(value: str) -> str:
@@ -230,6 +293,51 @@ def _number_problems(row: dict[str, str]) -> tuple[int | None, float | None, lis
     return repetition, width, problems
 
 
+def _seconds(row: dict[str, str], key: str, problems: list[str]) -> float | None:
+    """A window bound (s): empty, or a finite number ≥ 0; a bad one is added to ``problems``."""
+    text = row.get(key, "").strip()
+    if not text:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        problems.append(f"{key} must be a number of seconds, got {_shown(text)}")
+        return None
+    if not (math.isfinite(value) and value >= 0):
+        problems.append(f"{key} must be a finite number of seconds >= 0, got {_shown(text)}")
+        return None
+    return value
+
+
+def _optional_values(root: Path, row: dict[str, str], allow_outside: bool
+                     ) -> tuple[dict[str, Any], list[str]]:
+    """The optional columns of a row (:data:`OPTIONAL_COLUMNS`) and the problems found."""
+    problems: list[str] = []
+    start = _seconds(row, "t_start_s", problems)
+    end = _seconds(row, "t_end_s", problems)
+    if start is not None and end is not None and not end > start:
+        problems.append(f"t_end_s must be greater than t_start_s ({start:g}), got "
+                        f"{_shown(row['t_end_s'])}")
+        end = None
+    arm = row.get("arm", "").strip() or "right"
+    if arm not in ARMS:
+        problems.append(f"arm must be one of {', '.join(ARMS)}, got {_shown(arm)}")
+        arm = "right"
+    up_axis = row.get("up_axis", "").strip() or None
+    if up_axis is not None and up_axis not in UP_AXIS_LABELS:
+        problems.append(f"up_axis must be one of {', '.join(UP_AXIS_LABELS)}, got "
+                        f"{_shown(up_axis)}")
+        up_axis = None
+    object_path = None
+    text = row.get("object_path", "")
+    if text.strip():
+        object_path, problem = locate_object(root, text, allow_outside)
+        if problem is not None:
+            problems.append(problem)
+    return ({"t_start_s": start, "t_end_s": end, "arm": arm, "up_axis": up_axis,
+             "object_path": object_path}, problems)
+
+
 def _row_entry(root: Path, manifest: Path, number: int, row: dict[str, str],
                allow_outside: bool) -> tuple[RecordingEntry, str]:
     """The entry of one manifest row and the identity of its file (for duplicates)."""
@@ -240,6 +348,8 @@ def _row_entry(root: Path, manifest: Path, number: int, row: dict[str, str],
         problems.append(f"task must be one of {', '.join(TASKS)}, got {_shown(task)}")
     repetition, width, number_problems = _number_problems(row)
     problems += number_problems
+    optional, optional_problems = _optional_values(root, row, allow_outside)
+    problems += optional_problems
     if problem is not None:
         problems.append(problem)
     error = (f"{manifest.name} line {number}: " + "; ".join(problems)) if problems else None
@@ -250,7 +360,8 @@ def _row_entry(root: Path, manifest: Path, number: int, row: dict[str, str],
     return RecordingEntry(path=rel, source_format=source_format,
                           participant=text("participant"), task=task,
                           start_id=text("start_id"), target_id=text("target_id"),
-                          repetition=repetition, target_width_m=width, error=error), identity
+                          repetition=repetition, target_width_m=width, error=error,
+                          **optional), identity
 
 
 def _inside_root(root: Path, manifest: Path, allow_outside: bool) -> None:
@@ -272,8 +383,8 @@ def read_manifest(path: str | Path, *, allow_outside: bool = False) -> list[Reco
     ------
     InputError
         Unreadable manifest, a manifest that is a link to a file outside its folder (unless
-        ``allow_outside``), or a header that is not exactly :data:`MANIFEST_COLUMNS`
-        (missing, unknown or repeated columns).
+        ``allow_outside``), or a header that is not :data:`MANIFEST_COLUMNS` plus any of
+        :data:`OPTIONAL_COLUMNS` (missing, unknown or repeated columns).
     """
     manifest = Path(path)
     root = manifest.parent
@@ -285,14 +396,15 @@ def read_manifest(path: str | Path, *, allow_outside: bool = False) -> list[Reco
     reader = csv.DictReader(io.StringIO(text))
     header = tuple(h.strip() for h in (reader.fieldnames or ()))
     missing = [c for c in MANIFEST_COLUMNS if c not in header]
-    unknown = [c for c in header if c not in MANIFEST_COLUMNS]
+    unknown = [c for c in header if c not in (*MANIFEST_COLUMNS, *OPTIONAL_COLUMNS)]
     repeated = sorted({c for c in header if header.count(c) > 1})
     if missing or unknown or repeated:
         parts = [f"missing columns {missing}" if missing else "",
                  f"unknown columns {unknown}" if unknown else "",
                  f"repeated columns {repeated}" if repeated else ""]
         raise InputError(str(manifest), "line 1: bad header: " + "; ".join(p for p in parts if p)
-                         + f" (expected {','.join(MANIFEST_COLUMNS)})")
+                         + f" (expected {','.join(MANIFEST_COLUMNS)}, then optionally any of "
+                         f"{','.join(OPTIONAL_COLUMNS)})")
     reader.fieldnames = list(header)
     entries: dict[str, RecordingEntry] = {}
     lines: dict[str, list[int]] = {}
@@ -301,7 +413,7 @@ def read_manifest(path: str | Path, *, allow_outside: bool = False) -> list[Reco
             rel = normalise_path(root, row.get("path") or "")[0] or f"<line {number}>"
             entries.setdefault(rel, RecordingEntry(
                 path=rel, source_format="bvh",
-                error=f"{manifest.name} line {number}: expected {len(MANIFEST_COLUMNS)} fields"))
+                error=f"{manifest.name} line {number}: expected {len(header)} fields"))
             lines.setdefault(rel, []).append(number)
             continue
         if not any((v or "").strip() for v in row.values()):

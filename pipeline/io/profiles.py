@@ -1,26 +1,30 @@
 """Skeleton profiles: exact joint-name maps of the right-arm chain, unit and up axis.
 
-A profile names the shoulder joint S, elbow E and wrist W of the right arm, the finger
-chains whose end is the fingertip F, the left shoulder joint (for the body forward
-direction), the head and pelvis joints (for the up axis) and, where the convention fixes
-them, the unit and up axis. Joints are matched by exact name, never by substring. Profiles
+A profile names the shoulder joint S, elbow E and wrist W of the right arm and of the left
+arm (:func:`arm_chain`), the finger chains whose end is the fingertip F, the head, pelvis
+and foot joints (for the up axis) and, where the convention fixes them, the unit and up
+axis. Joints are matched by exact name, never by substring. Profiles
 are detected from the joint names (:func:`detect_profile`): every profile whose S/E/W and
 signature joints are all present, in the right parent-to-child order, is a candidate; the
 most specific one (most signature joints) wins. Beware of ``RightShoulder``: it is the
 clavicle in MotionBuilder names (``fbx``, ``cmu-mb``) and the shoulder joint S in the
 collar/3ds Max names (``cmu-max``, ``mocapbank``). Units that the profile and ``[ingest]``
-leave open are detected from the body's size at frame 0 (:func:`detect_unit`), the up axis
-from head − pelvis (:func:`up_axis_from_points`).
+leave open are detected from the body's size over the valid frames (:func:`detect_unit`),
+the up axis from head − pelvis and head − feet over the valid frames (:func:`detect_up_axis`,
+docs/method.md §Up axis).
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from pipeline.domain.vocabulary import UP_AXIS_LABELS
 from pipeline.errors import InputError
 from pipeline.io.bvh import sanitise
 
@@ -37,6 +41,8 @@ STATURE_RATIOS: dict[str, float] = {"upper_arm": 0.186, "forearm": 0.146, "head_
 TYPICAL_STATURE_M = 1.70  # geometric middle of the adult range 1.45-2.0 m
 STATURE_LOG_TOLERANCE = 0.45  # plausible: |log(H / 1.70 m)| <= this, H in 1.08-2.67 m
 SEGMENT_LOG_SPREAD = float(np.log(2.0))  # the segments' own H estimates agree within ×2
+#: the detected up axis should hold in at least this share of the frames (else a note)
+UP_AXIS_MIN_SHARE = 0.5
 _SEGMENT_LABELS = {"upper_arm": "upper arm", "forearm": "forearm",
                    "head_pelvis": "head-pelvis"}
 
@@ -55,10 +61,14 @@ class SkeletonProfile:
         Chains of joint names below W, in order of preference (middle finger first); F is
         the End Site after the deepest joint reached, else that joint; with no chain F is
         W's End Site.
-    left_shoulder
-        The left arm's shoulder joint (the counterpart of S), or ``""``.
+    left_shoulder, left_elbow, left_wrist, left_finger_chains
+        The same joints of the left arm, or ``""`` / ``()`` (the left shoulder also gives
+        the body forward direction).
     head, pelvis
-        Joints whose frame-0 difference gives the up axis, or ``""``.
+        Joints whose difference gives the up axis and the unit, or ``""``.
+    feet
+        Foot (ankle) joints whose mean point gives the head − feet cue of the up axis;
+        those present in the file are used.
     signature
         Further joints that must all exist for detection (they tell look-alikes apart).
     unit
@@ -75,8 +85,12 @@ class SkeletonProfile:
     wrist: str
     finger_chains: tuple[tuple[str, ...], ...] = ()
     left_shoulder: str = ""
+    left_elbow: str = ""
+    left_wrist: str = ""
+    left_finger_chains: tuple[tuple[str, ...], ...] = ()
     head: str = ""
     pelvis: str = ""
+    feet: tuple[str, ...] = ()
     signature: tuple[str, ...] = ()
     unit: str = "auto"
     up_axis: str = "auto"
@@ -88,64 +102,99 @@ class SkeletonProfile:
         return (self.shoulder, self.elbow, self.wrist, *self.signature)
 
 
-def _mb(prefix: str = "") -> dict[str, str]:
+@dataclass(frozen=True)
+class ArmChain:
+    """The joints of the arm read (S, E, W, finger chains) and of the opposite side.
+
+    ``other_shoulder`` and ``other_wrist`` are the other arm's shoulder and wrist joint
+    names, ``""`` when the profile has none.
+    """
+
+    arm: str
+    shoulder: str
+    elbow: str
+    wrist: str
+    finger_chains: tuple[tuple[str, ...], ...]
+    other_shoulder: str
+    other_wrist: str
+
+
+def _mb(prefix: str = "") -> dict[str, Any]:
     """MotionBuilder-style right/left arm names, optionally prefixed (Mixamo)."""
     return {"shoulder": f"{prefix}RightArm", "elbow": f"{prefix}RightForeArm",
             "wrist": f"{prefix}RightHand", "left_shoulder": f"{prefix}LeftArm",
-            "head": f"{prefix}Head", "pelvis": f"{prefix}Hips"}
+            "left_elbow": f"{prefix}LeftForeArm", "left_wrist": f"{prefix}LeftHand",
+            "head": f"{prefix}Head", "pelvis": f"{prefix}Hips",
+            "feet": (f"{prefix}LeftFoot", f"{prefix}RightFoot")}
+
+
+def _collar(**extra: Any) -> dict[str, Any]:
+    """The collar/3ds Max names: ``*Shoulder`` is S, ``*Elbow`` E, ``*Wrist`` W."""
+    return {"shoulder": "RightShoulder", "elbow": "RightElbow", "wrist": "RightWrist",
+            "left_shoulder": "LeftShoulder", "left_elbow": "LeftElbow",
+            "left_wrist": "LeftWrist", "head": "Head", "pelvis": "Hips",
+            "feet": ("LeftAnkle", "RightAnkle"), **extra}
 
 
 PROFILES: dict[str, SkeletonProfile] = {p.name: p for p in (
     SkeletonProfile(
         name="motive", shoulder="RUArm", elbow="RFArm", wrist="RHand",
-        left_shoulder="LUArm", head="Head", pelvis="Hip",
-        signature=("Hip", "Ab", "Chest", "RShoulder")),
+        left_shoulder="LUArm", left_elbow="LFArm", left_wrist="LHand", head="Head",
+        pelvis="Hip", feet=("LFoot", "RFoot"), signature=("Hip", "Ab", "Chest", "RShoulder")),
     SkeletonProfile(
         name="fbx", **_mb(), signature=("Hips", "Spine", "RightShoulder"),
         finger_chains=(("RightHandMiddle1", "RightHandMiddle2", "RightHandMiddle3"),
-                       ("RightHand_End",))),
+                       ("RightHand_End",)),
+        left_finger_chains=(("LeftHandMiddle1", "LeftHandMiddle2", "LeftHandMiddle3"),
+                            ("LeftHand_End",))),
     SkeletonProfile(
-        name="cmu-mb", **_mb(), signature=("Hips", "LowerBack", "RHipJoint", "RightShoulder"),
-        finger_chains=(("RightFingerBase", "RightHandIndex1"),)),
+        name="cmu-mb", **_mb(),
+        signature=("Hips", "LowerBack", "RHipJoint", "RightShoulder"),
+        finger_chains=(("RightFingerBase", "RightHandIndex1"),),
+        left_finger_chains=(("LeftFingerBase", "LeftHandIndex1"),)),
     SkeletonProfile(
-        name="cmu-max", shoulder="RightShoulder", elbow="RightElbow", wrist="RightWrist",
-        left_shoulder="LeftShoulder", head="Head", pelvis="Hips",
-        signature=("RightCollar", "lowerback", "RHipJoint", "rhand"),
-        finger_chains=(("rhand", "RFingers"),)),
+        name="cmu-max", **_collar(
+            signature=("RightCollar", "lowerback", "RHipJoint", "rhand"),
+            finger_chains=(("rhand", "RFingers"),), left_finger_chains=(("lhand", "LFingers"),))),
     SkeletonProfile(
-        name="mocapbank", shoulder="RightShoulder", elbow="RightElbow", wrist="RightWrist",
-        left_shoulder="LeftShoulder", head="Head", pelvis="Hips",
-        signature=("Hips", "RightCollar")),
+        name="mocapbank", **_collar(signature=("Hips", "RightCollar"))),
     SkeletonProfile(
         name="classic", shoulder="RightUpArm", elbow="RightLowArm", wrist="RightHand",
-        left_shoulder="LeftUpArm", head="Head", pelvis="Hips",
+        left_shoulder="LeftUpArm", left_elbow="LeftLowArm", left_wrist="LeftHand",
+        head="Head", pelvis="Hips", feet=("LeftFoot", "RightFoot"),
         signature=("Hips", "RightCollar")),
     SkeletonProfile(
         name="bandai", shoulder="UpperArm_R", elbow="LowerArm_R", wrist="Hand_R",
-        left_shoulder="UpperArm_L", head="Head", pelvis="Hips",
+        left_shoulder="UpperArm_L", left_elbow="LowerArm_L", left_wrist="Hand_L",
+        head="Head", pelvis="Hips", feet=("Foot_L", "Foot_R"),
         signature=("joint_Root", "Hips", "Shoulder_R")),
     SkeletonProfile(
         name="mixamo", **_mb("mixamorig:"),
         signature=("mixamorig:Hips", "mixamorig:RightShoulder"),
         finger_chains=(("mixamorig:RightHandMiddle1", "mixamorig:RightHandMiddle2",
-                        "mixamorig:RightHandMiddle3", "mixamorig:RightHandMiddle4"),)),
+                        "mixamorig:RightHandMiddle3", "mixamorig:RightHandMiddle4"),),
+        left_finger_chains=(("mixamorig:LeftHandMiddle1", "mixamorig:LeftHandMiddle2",
+                             "mixamorig:LeftHandMiddle3", "mixamorig:LeftHandMiddle4"),)),
     SkeletonProfile(
         name="iclone-cc", shoulder="CC_Base_R_Upperarm", elbow="CC_Base_R_Forearm",
-        wrist="CC_Base_R_Hand", left_shoulder="CC_Base_L_Upperarm", head="CC_Base_Head",
-        pelvis="CC_Base_Hip", signature=("CC_Base_Hip", "CC_Base_R_Clavicle"),
-        finger_chains=(("CC_Base_R_Mid1", "CC_Base_R_Mid2", "CC_Base_R_Mid3"),)),
+        wrist="CC_Base_R_Hand", left_shoulder="CC_Base_L_Upperarm",
+        left_elbow="CC_Base_L_Forearm", left_wrist="CC_Base_L_Hand", head="CC_Base_Head",
+        pelvis="CC_Base_Hip", feet=("CC_Base_L_Foot", "CC_Base_R_Foot"),
+        signature=("CC_Base_Hip", "CC_Base_R_Clavicle"),
+        finger_chains=(("CC_Base_R_Mid1", "CC_Base_R_Mid2", "CC_Base_R_Mid3"),),
+        left_finger_chains=(("CC_Base_L_Mid1", "CC_Base_L_Mid2", "CC_Base_L_Mid3"),)),
     SkeletonProfile(
         name="hamp-robot", shoulder="RobotShoulder", elbow="RobotElbow", wrist="RobotWrist",
         signature=("RobotBase",), unit="m", up_axis="+z", forward_axis="+x"),
 )}
 
 
-def _matches(profile: SkeletonProfile, names: tuple[str, ...], parents: NDArray[np.int64]
-             ) -> bool:
-    """All required joints present and S above E above W in the tree."""
-    if not all(n in names for n in profile.required):
+def _is_chain(names: tuple[str, ...], parents: NDArray[np.int64], joints: tuple[str, ...]
+              ) -> bool:
+    """Whether every joint of ``joints`` is present and each is above the next in the tree."""
+    if not all(n in names for n in joints):
         return False
-    s, e, w = (names.index(n) for n in (profile.shoulder, profile.elbow, profile.wrist))
+    index = [names.index(n) for n in joints]
 
     def above(a: int, b: int) -> bool:
         k = int(parents[b])
@@ -155,7 +204,14 @@ def _matches(profile: SkeletonProfile, names: tuple[str, ...], parents: NDArray[
             k = int(parents[k])
         return False
 
-    return above(s, e) and above(e, w)
+    return all(above(a, b) for a, b in itertools.pairwise(index))
+
+
+def _matches(profile: SkeletonProfile, names: tuple[str, ...], parents: NDArray[np.int64]
+             ) -> bool:
+    """All required joints present and S above E above W in the tree."""
+    return (all(n in names for n in profile.required)
+            and _is_chain(names, parents, (profile.shoulder, profile.elbow, profile.wrist)))
 
 
 def detect_profile(path: str, names: tuple[str, ...], parents: NDArray[np.int64],
@@ -193,8 +249,35 @@ def detect_profile(path: str, names: tuple[str, ...], parents: NDArray[np.int64]
     return top[0]
 
 
+def arm_chain(path: str, profile: SkeletonProfile, arm: str, names: tuple[str, ...],
+              parents: NDArray[np.int64]) -> ArmChain:
+    """The joints of the ``arm`` (``"right"`` or ``"left"``) read from a skeleton.
+
+    Raises
+    ------
+    InputError
+        An arm that is neither right nor left; ``"left"`` with a profile that names no left
+        arm, or whose left shoulder, elbow and wrist are not a chain in this skeleton.
+    """
+    if arm == "right":
+        return ArmChain("right", profile.shoulder, profile.elbow, profile.wrist,
+                        profile.finger_chains, profile.left_shoulder, profile.left_wrist)
+    if arm != "left":
+        raise InputError(path, f"arm must be 'right' or 'left', got {sanitise(arm)}")
+    joints = (profile.left_shoulder, profile.left_elbow, profile.left_wrist)
+    if not all(joints):
+        raise InputError(path, f"no left arm in profile {profile.name!r}")
+    if not _is_chain(names, parents, joints):
+        missing = [n for n in joints if n not in names]
+        raise InputError(path, f"no left arm in profile {profile.name!r}: "
+                         + (f"missing joints {missing}" if missing else
+                            f"{' → '.join(joints)} is not a chain"))
+    return ArmChain("left", *joints, profile.left_finger_chains, profile.shoulder,
+                    profile.wrist)
+
+
 def stature_estimates_m(lengths: Mapping[str, float]) -> dict[str, float]:
-    """Stature H (m) that frame-0 segment lengths imply, under each unit of :data:`UNIT_SCALES_M`.
+    """Stature H (m) that segment lengths imply, under each unit of :data:`UNIT_SCALES_M`.
 
     Each length l_i (file units) with stature ratio r_i (:data:`STATURE_RATIOS`) estimates
     log H = log(l_i · scale / r_i); the joint estimate is the mean of these logs (every
@@ -215,11 +298,11 @@ def detect_unit(path: str, upper_arm: float, unit: str = "auto", *,
     """Unit label and metres per file unit: declared, or detected from the body's size.
 
     A declared ``unit`` (``[ingest] unit`` or the profile's) always wins and is not checked.
-    Detection uses the frame-0 lengths in file units of the upper arm |S E|, the forearm
-    |E W| and the head − pelvis distance, as fractions of stature H from Winter,
-    *Biomechanics and Motor Control of Human Movement*, 4th ed. (2009), Fig. 4.1: upper arm
-    0.186 H, forearm 0.146 H, head − pelvis = chin height 0.870 H − hip height 0.530 H =
-    0.340 H (:data:`STATURE_RATIOS`). Every comparison is a ratio in log space:
+    Detection uses the lengths in file units (medians over the valid frames) of the upper
+    arm |S E|, the forearm |E W| and the head − pelvis distance, as fractions of stature H
+    from Winter, *Biomechanics and Motor Control of Human Movement*, 4th ed. (2009),
+    Fig. 4.1: upper arm 0.186 H, forearm 0.146 H, head − pelvis = chin height 0.870 H − hip
+    height 0.530 H = 0.340 H (:data:`STATURE_RATIOS`). Every comparison is a ratio in log space:
 
     1. Consistency (unit-free): the segments' own stature estimates l_i / r_i must agree
        within a factor exp(:data:`SEGMENT_LOG_SPREAD`) = 2 (for the arm: forearm / upper arm
@@ -241,11 +324,11 @@ def detect_unit(path: str, upper_arm: float, unit: str = "auto", *,
     path
         The recording, for error messages.
     upper_arm
-        |S E| at frame 0 (file units).
+        |S E|, median over the valid frames (file units).
     unit
         ``"auto"`` or a key of :data:`UNIT_SCALES_M`.
     forearm, head_pelvis
-        |E W| and |head − pelvis| at frame 0 (file units), or None when not available.
+        |E W| and |head − pelvis|, medians likewise (file units), or None when not available.
 
     Raises
     ------
@@ -286,19 +369,115 @@ def detect_unit(path: str, upper_arm: float, unit: str = "auto", *,
                      f"({described} file units read as {listed}); set [ingest] unit")
 
 
-def up_axis_from_points(path: str, head: FloatArray, pelvis: FloatArray) -> str:
-    """Up-axis label (``"+y"`` …) of the dominant component of head − pelvis (frame 0).
+def axis_codes(vectors: FloatArray) -> NDArray[np.int64]:
+    """Index into :data:`UP_AXIS_LABELS` of the dominant signed axis of each row, (N, 3) → (N,).
+
+    The axis of the largest |component| and its sign (``+x`` = 0 … ``+z`` = 2, ``-x`` = 3 …);
+    -1 for a row that is zero or not finite.
+    """
+    v = np.asarray(vectors, dtype=np.float64).reshape(-1, 3)
+    k = np.argmax(np.abs(v), axis=1)
+    dominant = v[np.arange(v.shape[0]), k]
+    codes = k + 3 * (dominant < 0)
+    usable = np.isfinite(v).all(axis=1) & (dominant != 0)
+    return np.where(usable, codes, -1).astype(np.int64)
+
+
+@dataclass(frozen=True)
+class UpCue:
+    """One piece of evidence for the up axis (docs/method.md §Up axis).
+
+    ``label`` is the signed axis the cue points along; ``share`` the fraction of the frames
+    used in which that cue's own per-frame vector has ``label`` as its dominant axis.
+    """
+
+    name: str
+    label: str
+    share: float
+
+
+def _median_cue(name: str, vectors: FloatArray) -> UpCue | None:
+    """The dominant axis of the median unit vector of ``vectors``, with its per-frame share."""
+    codes = axis_codes(vectors)
+    usable = codes >= 0
+    if not usable.any():
+        return None
+    v = vectors[usable]
+    unit = v / np.linalg.norm(v, axis=1, keepdims=True)
+    code = int(axis_codes(np.median(unit, axis=0))[0])
+    if code < 0:
+        return None
+    return UpCue(name, UP_AXIS_LABELS[code], float(np.mean(codes[usable] == code)))
+
+
+def up_cues(head: FloatArray, pelvis: FloatArray, feet: FloatArray | None = None
+            ) -> list[UpCue]:
+    """The up-axis cues of a recording's (valid) frames, (N, 3) each, any length unit.
+
+    1. ``head-pelvis median``: the median direction of head − pelvis;
+    2. ``head-feet median``: the median direction of head − the feet's mean point (when
+       ``feet`` is given);
+    3. ``head-pelvis per frame``: the signed axis that head − pelvis points along in most
+       frames.
+
+    Frames where a vector is zero or not finite are left out of that cue.
+    """
+    trunk = np.asarray(head, dtype=np.float64) - np.asarray(pelvis, dtype=np.float64)
+    cues = [_median_cue("head-pelvis median", trunk)]
+    if feet is not None:
+        cues.append(_median_cue("head-feet median", np.asarray(head) - np.asarray(feet)))
+    codes = axis_codes(trunk)
+    codes = codes[codes >= 0]
+    if codes.size:
+        counts = np.bincount(codes, minlength=len(UP_AXIS_LABELS))
+        top = int(np.argmax(counts))
+        cues.append(UpCue("head-pelvis per frame", UP_AXIS_LABELS[top],
+                          float(counts[top] / codes.size)))
+    return [c for c in cues if c is not None]
+
+
+def _described(cues: list[UpCue]) -> str:
+    return ", ".join(f"{c.name} {c.label} ({100 * c.share:.0f} % of frames)" for c in cues)
+
+
+def detect_up_axis(path: str, head: FloatArray, pelvis: FloatArray,
+                   feet: FloatArray | None = None, declared: str | None = None
+                   ) -> tuple[str, tuple[str, ...]]:
+    """Up-axis label and notes, from evidence over all the frames given (docs/method.md §Up axis).
+
+    The cues are those of :func:`up_cues`; the axis is that of the cue with the largest
+    share (ties: head − feet, then the head − pelvis median, then per frame). A note is
+    added when the cues do not all point along it, or when it holds in fewer than
+    :data:`UP_AXIS_MIN_SHARE` of the frames. A ``declared`` label wins; a note is added
+    when the strongest cue points along another axis in at least that share of the frames.
+
+    Parameters
+    ----------
+    path
+        The recording, for messages.
+    head, pelvis, feet
+        Positions over the valid frames, shape (N, 3) each; ``feet`` the feet's mean point
+        or None.
+    declared
+        The up axis given by the manifest, ``[ingest] up_axis`` or the profile, or None.
 
     Raises
     ------
     InputError
-        When no axis dominates (|largest component| < 0.7 of the length).
+        Nothing declared and no frame with head and pelvis apart.
     """
-    d = np.asarray(head, dtype=np.float64) - np.asarray(pelvis, dtype=np.float64)
-    length = float(np.linalg.norm(d))
-    k = int(np.argmax(np.abs(d)))
-    if length == 0 or abs(d[k]) < 0.7 * length:
-        raise InputError(path, "cannot detect the up axis from head and pelvis at frame 0; "
-                         "set [ingest] up_axis")
-    return ("+" if d[k] > 0 else "-") + "xyz"[k]
-
+    cues = up_cues(head, pelvis, feet)
+    order = {"head-feet median": 0, "head-pelvis median": 1, "head-pelvis per frame": 2}
+    best = max(cues, key=lambda c: (c.share, -order[c.name]), default=None)
+    if declared is not None:
+        if best is not None and best.label != declared and best.share >= UP_AXIS_MIN_SHARE:
+            return declared, (f"declared up axis {declared} disagrees with the recording: "
+                              f"{_described(cues)}",)
+        return declared, ()
+    if best is None:
+        raise InputError(path, "cannot detect the up axis: no valid frame with head and pelvis "
+                         "apart; set [ingest] up_axis")
+    notes: tuple[str, ...] = ()
+    if any(c.label != best.label for c in cues) or best.share < UP_AXIS_MIN_SHARE:
+        notes = (f"up axis {best.label} from the {best.name} cue; {_described(cues)}",)
+    return best.label, notes

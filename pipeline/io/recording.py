@@ -1,12 +1,18 @@
-"""One recording (BVH file or Motive CSV prefix) → the right arm: :func:`read_recording`.
+"""One recording (BVH file or Motive CSV prefix) → one arm: :func:`read_recording`.
 
 The file is parsed (:mod:`pipeline.io.bvh`, :mod:`pipeline.io.motive_csv`), its skeleton
 profile detected by joint names (:mod:`pipeline.io.profiles`), and S, E, W, F and the
-wrist's world rotation are taken out. Positions are scaled to metres by the detected (or
-declared) unit and stay in the file's world axes; the up axis and the body forward
-direction at frame 0 are detected alongside, so that the swivel angle Φ (paper eq. 1) and
-the hand orientation O can be measured in the recording's own frame later
-(:mod:`pipeline.kinematics.arm_frames`).
+wrist's world rotation of the right arm (or the left, :func:`read_recording` ``arm``) are
+taken out, with the opposite wrist and, when given, the object's position per frame
+(:mod:`pipeline.io.objects`). Frames whose source values are absurd (non-finite, a BVH
+rotation channel beyond ``[ingest] max_abs_angle_deg``, a position beyond
+``max_abs_position_m``) are marked invalid (``ArmRecording.valid``) and left out of
+everything detected here: the unit (median segment lengths, :func:`detect_unit`), the up
+axis (evidence over all valid frames, docs/method.md §Up axis) and the body forward
+direction (median shoulder line). Positions are scaled to metres and stay in the file's
+world axes; a left arm is mirrored about the body's sagittal plane into the right-arm
+convention (docs/method.md §Left arm), so that the swivel angle Φ (paper eq. 1) and the
+hand orientation O are measured the same way for both (:mod:`pipeline.kinematics.arm_frames`).
 """
 
 from __future__ import annotations
@@ -18,32 +24,37 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.config import Config
+from pipeline.domain.vocabulary import UP_AXIS_LABELS
 from pipeline.errors import InputError
 from pipeline.io import motive_csv
 from pipeline.io.bvh import (
     BvhRecording,
+    BvhSkeleton,
     end_site_positions,
     forward_kinematics,
     parse_bvh,
     read_bvh,
+    sanitise,
 )
-from pipeline.io.profiles import (
-    SkeletonProfile,
-    detect_profile,
-    detect_unit,
-    up_axis_from_points,
-)
+from pipeline.io.objects import read_object_positions
+from pipeline.io.profiles import ArmChain, arm_chain, detect_profile, detect_unit, detect_up_axis
 from pipeline.kinematics.rotations import matrix_from_quaternion
 from pipeline.kinematics.swivel import up_vector
 
 FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
 
 ZERO_LENGTH_FRACTION = 1e-6  # End Sites shorter than this × upper arm count as zero length
+#: wrist → fingertip in the LHand bone frame of a Motive export: every left-arm bone's local
+#: +x axis points along its segment (KTH sample: LShoulder → LUArm, LUArm → LFArm, LFArm →
+#: LHand mean local direction (1, 0, 0)), the mirror of the right arm's −x
+LEFT_HAND_AXIS_LOCAL = np.array([1.0, 0.0, 0.0])
+ARMS = ("right", "left")
 
 
 @dataclass(frozen=True)
 class ArmRecording:
-    """The right arm of one recording, in metres and the file's world axes.
+    """One arm of one recording, in metres and the file's world axes (a left arm mirrored).
 
     Attributes
     ----------
@@ -65,6 +76,19 @@ class ArmRecording:
         How F was found (see ``pipeline.tables.TRIALS_COLUMNS``).
     notes
         Warnings that did not stop the trial.
+    arm
+        ``"right"``, or ``"left"``: the left arm mirrored into the right-arm convention
+        (docs/method.md §Left arm).
+    valid
+        (N,) bool, False on frames whose source values are absurd (non-finite, a BVH
+        rotation channel beyond ``[ingest] max_abs_angle_deg``, a position beyond
+        ``max_abs_position_m``); None: every frame valid.
+    other_wrist
+        The opposite arm's wrist (N, 3), m, same axes and mirror; None when the skeleton
+        has no opposite wrist.
+    object_position
+        The object recording's position per frame (N, 3), m, same axes and mirror, NaN
+        where missing; None without an object recording.
     """
 
     path: str
@@ -81,6 +105,10 @@ class ArmRecording:
     wrist_rotation: FloatArray
     tip_source: str
     notes: tuple[str, ...] = ()
+    arm: str = "right"
+    valid: BoolArray | None = None
+    other_wrist: FloatArray | None = None
+    object_position: FloatArray | None = None
 
     @property
     def n_frames(self) -> int:
@@ -89,121 +117,328 @@ class ArmRecording:
 
 
 def body_forward(path: str, left: FloatArray, right: FloatArray, up_axis: str) -> FloatArray:
-    """Unit horizontal forward = normalise((L − R) × up), L/R the shoulder joints at frame 0.
+    """Unit horizontal forward = normalise(median(L − R) × up), L/R the shoulder joints.
+
+    ``left`` and ``right`` are (N, 3) over the valid frames (or (3,)); the median is taken
+    per component over the frames where both are finite.
 
     Raises
     ------
     InputError
-        When L − R is (nearly) vertical.
+        When no frame has both shoulders, or median(L − R) is (nearly) vertical.
     """
-    fwd = np.cross(np.asarray(left) - np.asarray(right), up_vector(up_axis))
+    d = np.atleast_2d(np.asarray(left, dtype=np.float64) - np.asarray(right, dtype=np.float64))
+    d = d[np.isfinite(d).all(axis=1)]
+    if d.shape[0] == 0:
+        raise InputError(path, "no valid frame with both shoulders: no body forward direction")
+    shoulder_line = np.median(d, axis=0)
+    fwd = np.cross(shoulder_line, up_vector(up_axis))
     norm = float(np.linalg.norm(fwd))
-    if not norm > 1e-9 * max(1.0, float(np.linalg.norm(np.asarray(left) - right))):
-        raise InputError(path, "left and right shoulders are aligned with the up axis at "
-                         "frame 0: no body forward direction")
+    if not norm > 1e-9 * max(1.0, float(np.linalg.norm(shoulder_line))):
+        raise InputError(path, "left and right shoulders are aligned with the up axis: no body "
+                         "forward direction")
     return np.asarray(fwd / norm, dtype=np.float64)
 
 
-def _fingertip(rec: BvhRecording, profile: SkeletonProfile, wrist: int, upper_arm: float
-               ) -> tuple[int, str, str | None]:
-    """Where the fingertip F is: (joint, how, note).
+def sagittal_plane(up_axis: str, forward: FloatArray, left: FloatArray, right: FloatArray
+                   ) -> tuple[FloatArray, FloatArray]:
+    """(point c, unit normal n) of the body's sagittal plane (docs/method.md §Left arm).
 
-    F is that joint's End Site unless ``how`` is ``"finger_joint"`` (the joint itself) or
-    ``"wrist"`` (W, no fingertip).
+    n = up × forward, the body's lateral (left) axis, i.e. the shoulder line made
+    horizontal; c = the median mid-shoulder point (L + R)/2 over the frames given (the
+    valid ones) where both shoulders are finite.
     """
-    sk = rec.skeleton
-    tiny = ZERO_LENGTH_FRACTION * upper_arm
+    normal = np.cross(up_vector(up_axis), forward)
+    normal = normal / np.linalg.norm(normal)
+    mid = (np.atleast_2d(left) + np.atleast_2d(right)) / 2.0
+    mid = mid[np.isfinite(mid).all(axis=1)]
+    return np.median(mid, axis=0), np.asarray(normal, dtype=np.float64)
 
-    def has_tip(j: int) -> bool:
-        return j in sk.end_sites and float(np.linalg.norm(sk.end_sites[j])) > tiny
 
-    for chain in profile.finger_chains:
+def mirror_points(points: FloatArray, point: FloatArray, normal: FloatArray) -> FloatArray:
+    """Reflection p' = p − 2((p − c)·n) n of points (…, 3) about the plane (c, unit n)."""
+    p = np.asarray(points, dtype=np.float64)
+    return np.asarray(p - 2.0 * ((p - point) @ normal)[..., None] * normal, dtype=np.float64)
+
+
+def mirror_rotations(rotations: FloatArray, normal: FloatArray) -> FloatArray:
+    """R' = M R M of rotations (N, 3, 3), M = I − 2 n nᵀ the reflection: again proper rotations."""
+    m = np.eye(3) - 2.0 * np.outer(normal, normal)
+    return np.asarray(m @ np.asarray(rotations, dtype=np.float64) @ m, dtype=np.float64)
+
+
+def _declared_up(path: str, up_axis: str | None, config_up: str, profile_up: str = "auto"
+                 ) -> str | None:
+    """The declared up axis: the manifest's, else ``[ingest] up_axis``, else the profile's."""
+    for label in (up_axis, config_up, profile_up):
+        if label is None or label == "auto":
+            continue
+        if label not in UP_AXIS_LABELS:
+            raise InputError(path, f"up axis must be one of {', '.join(UP_AXIS_LABELS)}, got "
+                             f"{sanitise(label)}")
+        return label
+    return None
+
+
+def _median_length(a: FloatArray, b: FloatArray, frames: BoolArray) -> float:
+    """Median |a − b| over ``frames`` (NaN when there is none)."""
+    lengths = np.linalg.norm(a[frames] - b[frames], axis=1)
+    lengths = lengths[np.isfinite(lengths)]
+    return float(np.median(lengths)) if lengths.size else float("nan")
+
+
+def _invalid_note(valid: BoolArray) -> tuple[str, ...]:
+    bad = int(np.count_nonzero(~valid))
+    if bad == 0:
+        return ()
+    return (f"{bad} of {valid.size} frames invalid (non-finite or absurd source values)",)
+
+
+def _fingertip_joint(sk: BvhSkeleton, chains: tuple[tuple[str, ...], ...], wrist: int) -> int:
+    """The deepest joint reached along the first finger chain below W that starts, else W."""
+    for chain in chains:
         last = wrist
         for name in chain:
             if name in sk.names and int(sk.parents[sk.index(name)]) == last:
                 last = sk.index(name)
             else:
                 break
-        if last == wrist:
-            continue
-        if has_tip(last):
-            return last, "finger_chain", None
-        return last, "finger_joint", (f"End Site after {sk.names[last]} missing or zero "
-                                      f"length: F = joint {sk.names[last]}")
-    if has_tip(wrist):
-        return wrist, "end_site", None
-    return wrist, "wrist", (f"End Site after wrist {sk.names[wrist]} missing or zero length: "
-                            "F = W (no fingertip)")
-def _bvh_arm(path: str, config: Config, data: bytes | None = None) -> ArmRecording:
+        if last != wrist:
+            return last
+    return wrist
+
+
+def _tip_source(sk: BvhSkeleton, tip: int, wrist: int, upper_arm: float
+                ) -> tuple[str, str | None]:
+    """How F is found at joint ``tip`` and a note: its End Site, the joint, or W."""
+    tiny = ZERO_LENGTH_FRACTION * upper_arm
+    has_tip = tip in sk.end_sites and float(np.linalg.norm(sk.end_sites[tip])) > tiny
+    if tip != wrist:
+        if has_tip:
+            return "finger_chain", None
+        return "finger_joint", (f"End Site after {sk.names[tip]} missing or zero length: "
+                                f"F = joint {sk.names[tip]}")
+    if has_tip:
+        return "end_site", None
+    return "wrist", (f"End Site after wrist {sk.names[wrist]} missing or zero length: "
+                     "F = W (no fingertip)")
+
+
+def bvh_valid_frames(rec: BvhRecording, max_abs_angle_deg: float,
+                     max_abs_position_m: float | None = None, unit_scale_m: float = 1.0
+                     ) -> BoolArray:
+    """(N,) frames whose motion channels are all sane (vectorised over the motion array).
+
+    False where a channel is not finite, a rotation channel has |angle| >
+    ``max_abs_angle_deg`` or (when ``max_abs_position_m`` is given) a position channel ×
+    ``unit_scale_m`` has |value| > ``max_abs_position_m``.
+    """
+    values = rec.values
+    sk = rec.skeleton
+    kinds = [c for chans in sk.channels for c in chans]
+    rotation = np.array([c.endswith("rotation") for c in kinds], dtype=bool)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(values).all(axis=1)
+        if rotation.any():
+            ok &= (np.abs(values[:, rotation]) <= max_abs_angle_deg).all(axis=1)
+        if max_abs_position_m is not None and (~rotation).any():
+            ok &= (np.abs(values[:, ~rotation]) * unit_scale_m <= max_abs_position_m).all(axis=1)
+    return np.asarray(ok, dtype=bool)
+
+
+@dataclass(frozen=True)
+class _Tracks:
+    """What both readers hand to :func:`_finish` (metres, file axes, not yet mirrored)."""
+
+    path: str
+    source_format: str
+    profile: str
+    unit_scale_m: float
+    up_axis: str
+    forward: FloatArray
+    frame_time_s: float
+    shoulder: FloatArray
+    elbow: FloatArray
+    wrist: FloatArray
+    fingertip: FloatArray
+    wrist_rotation: FloatArray
+    tip_source: str
+    notes: tuple[str, ...]
+    valid: BoolArray
+    other_wrist: FloatArray | None
+    left_shoulder: FloatArray | None  # for the sagittal plane of a left arm
+    right_shoulder: FloatArray | None
+
+
+def _finish(t: _Tracks, arm: str, object_path: str | Path | None) -> ArmRecording:
+    """The :class:`ArmRecording`: the object read, a left arm mirrored (§Left arm)."""
+    notes = list(t.notes)
+    obj = None
+    if object_path is not None:
+        obj, object_notes = read_object_positions(object_path, t.shoulder.shape[0],
+                                                  t.frame_time_s, t.unit_scale_m)
+        notes += object_notes
+    points = [t.shoulder, t.elbow, t.wrist, t.fingertip, t.other_wrist, obj]
+    rotation = t.wrist_rotation
+    if arm == "left":
+        assert t.left_shoulder is not None and t.right_shoulder is not None
+        c, n = sagittal_plane(t.up_axis, t.forward, t.left_shoulder[t.valid],
+                              t.right_shoulder[t.valid])
+        points = [None if p is None else mirror_points(p, c, n) for p in points]
+        rotation = mirror_rotations(rotation, n)
+    s, e, w, f, other, obj = points
+    assert s is not None and e is not None and w is not None and f is not None
+    return ArmRecording(
+        path=t.path, source_format=t.source_format, profile=t.profile,
+        unit_scale_m=t.unit_scale_m, up_axis=t.up_axis, forward=t.forward,
+        frame_time_s=t.frame_time_s, shoulder=s, elbow=e, wrist=w, fingertip=f,
+        wrist_rotation=rotation, tip_source=t.tip_source, notes=tuple(notes), arm=arm,
+        valid=t.valid, other_wrist=other, object_position=obj)
+
+
+def _bvh_tracks(path: str, config: Config, data: bytes | None, arm: str,
+                up_axis: str | None) -> _Tracks:
     rec = read_bvh(path) if data is None else parse_bvh(path, data)
     sk = rec.skeleton
     profile = detect_profile(path, sk.names, sk.parents, config.ingest.profile)
-    s, e, w = (sk.index(n) for n in (profile.shoulder, profile.elbow, profile.wrist))
-    # frame 0 of the joints that fix unit, up axis and forward (not the whole skeleton)
-    first = [s, e, w] + [sk.index(n) for n in (profile.head, profile.pelvis,
-                                               profile.left_shoulder) if n in sk.names]
-    pose0, _ = forward_kinematics(rec, joints=first, frames=slice(0, 1))
-    p0 = dict(zip(first, pose0[0], strict=True))
-    upper_arm = float(np.linalg.norm(p0[e] - p0[s]))
-    forearm = float(np.linalg.norm(p0[w] - p0[e]))
-    head_pelvis = (float(np.linalg.norm(p0[sk.index(profile.head)] - p0[sk.index(profile.pelvis)]))
-                   if profile.head in sk.names and profile.pelvis in sk.names else None)
+    chain: ArmChain = arm_chain(path, profile, arm, sk.names, sk.parents)
+    s, e, w = (sk.index(n) for n in (chain.shoulder, chain.elbow, chain.wrist))
+    tip = _fingertip_joint(sk, chain.finger_chains, w)
+    extra = {key: sk.index(name) for key, name in (
+        ("other_shoulder", chain.other_shoulder), ("other_wrist", chain.other_wrist),
+        ("head", profile.head), ("pelvis", profile.pelvis)) if name and name in sk.names}
+    feet = [sk.index(n) for n in profile.feet if n in sk.names]
+    joints = [s, e, w, tip, *extra.values(), *feet]
+    with np.errstate(invalid="ignore", over="ignore"):
+        positions, rotations = forward_kinematics(rec, joints=joints)
+    column = {key: 4 + i for i, key in enumerate(extra)}
+    track = {key: positions[:, col] for key, col in column.items()}
+    sane = bvh_valid_frames(rec, config.ingest.max_abs_angle_deg)
+    if not sane.any():
+        raise InputError(path, "no valid frame: every frame has a non-finite or absurd channel "
+                         "value ([ingest] max_abs_angle_deg)")
+    upper_arm = _median_length(positions[:, 1], positions[:, 0], sane)
+    head_pelvis = (_median_length(track["head"], track["pelvis"], sane)
+                   if "head" in track and "pelvis" in track else None)
     unit = config.ingest.unit if config.ingest.unit != "auto" else profile.unit
-    _, scale = detect_unit(path, upper_arm, unit, forearm=forearm, head_pelvis=head_pelvis)
-    up = config.ingest.up_axis if config.ingest.up_axis != "auto" else profile.up_axis
-    if up == "auto":
-        if not (profile.head in sk.names and profile.pelvis in sk.names):
-            raise InputError(path, f"profile {profile.name!r}: no {profile.head or 'head'} / "
-                             f"{profile.pelvis or 'pelvis'} joint to detect the up axis; "
-                             "set [ingest] up_axis")
-        up = up_axis_from_points(path, p0[sk.index(profile.head)], p0[sk.index(profile.pelvis)])
-    if profile.left_shoulder in sk.names:
-        forward = body_forward(path, p0[sk.index(profile.left_shoulder)], p0[s], up)
+    _, scale = detect_unit(path, upper_arm, unit,
+                           forearm=_median_length(positions[:, 2], positions[:, 1], sane),
+                           head_pelvis=head_pelvis)
+    valid = bvh_valid_frames(rec, config.ingest.max_abs_angle_deg,
+                             config.ingest.max_abs_position_m, scale)
+    if not valid.any():
+        raise InputError(path, "no valid frame: every frame has a non-finite or absurd channel "
+                         "value ([ingest] max_abs_angle_deg, max_abs_position_m)")
+    declared = _declared_up(path, up_axis, config.ingest.up_axis, profile.up_axis)
+    notes: list[str] = []
+    if "head" in track and "pelvis" in track:
+        foot = positions[:, len(joints) - len(feet):].mean(axis=1) if feet else None
+        up, up_notes = detect_up_axis(path, track["head"][valid], track["pelvis"][valid],
+                                      None if foot is None else foot[valid], declared)
+        notes += up_notes
+    elif declared is not None:
+        up = declared
+    else:
+        raise InputError(path, f"profile {profile.name!r}: no {profile.head or 'head'} / "
+                         f"{profile.pelvis or 'pelvis'} joint to detect the up axis; set "
+                         "[ingest] up_axis")
+    shoulder = positions[:, 0] * scale
+    other_shoulder = track["other_shoulder"] * scale if "other_shoulder" in track else None
+    left, right = (other_shoulder, shoulder) if arm == "right" else (shoulder, other_shoulder)
+    if left is not None and right is not None:
+        forward = body_forward(path, left[valid], right[valid], up)
     elif profile.forward_axis:
         forward = up_vector(profile.forward_axis)
     else:
         raise InputError(path, f"no left shoulder joint {profile.left_shoulder!r}: "
                          "cannot derive the body forward direction")
-    tip, tip_source, note = _fingertip(rec, profile, w, upper_arm)
-    positions, rotations = forward_kinematics(rec, joints=[s, e, w, tip])
+    tip_source, note = _tip_source(sk, tip, w, upper_arm)
     if tip_source in ("finger_chain", "end_site"):
         fingertip = end_site_positions(rec, tip, positions[:, 3], rotations[:, 3])
     else:
         fingertip = positions[:, 3]
-    return ArmRecording(
+    return _Tracks(
         path=path, source_format="bvh", profile=profile.name, unit_scale_m=scale, up_axis=up,
-        forward=forward, frame_time_s=rec.frame_time_s, shoulder=positions[:, 0] * scale,
+        forward=forward, frame_time_s=rec.frame_time_s, shoulder=shoulder,
         elbow=positions[:, 1] * scale, wrist=positions[:, 2] * scale,
         fingertip=fingertip * scale, wrist_rotation=rotations[:, 2], tip_source=tip_source,
-        notes=(note,) if note else ())
+        notes=(*((note,) if note else ()), *notes, *_invalid_note(valid)), valid=valid,
+        other_wrist=track["other_wrist"] * scale if "other_wrist" in track else None,
+        left_shoulder=left, right_shoulder=right)
 
 
-def _motive_arm(prefix: str, config: Config) -> ArmRecording:
-    bones = motive_csv.read_motive_bones(prefix)
+def _rotation_matrices(q_wxyz: FloatArray) -> FloatArray:
+    """Rotation matrices of quaternions (N, 4); NaN rows where a quaternion is missing."""
+    q = np.asarray(q_wxyz, dtype=np.float64)
+    usable = np.isfinite(q).all(axis=1) & (np.linalg.norm(np.nan_to_num(q), axis=1) > 0)
+    out = np.full((q.shape[0], 3, 3), np.nan)
+    if usable.any():
+        out[usable] = matrix_from_quaternion(q[usable])
+    return out
+
+
+def _motive_tracks(prefix: str, config: Config, arm: str, up_axis: str | None) -> _Tracks:
+    if arm not in ARMS:
+        raise InputError(prefix, f"arm must be 'right' or 'left', got {sanitise(arm)}")
+    side, other = ("R", "L") if arm == "right" else ("L", "R")
+    upper, fore, hand = f"{side}UArm", f"{side}FArm", f"{side}Hand"
+    bones = motive_csv.read_motive_bones(prefix, (upper, fore, hand, f"{other}UArm", "head",
+                                                  "hip"))
     pos, quat = bones.positions, bones.quaternions_wxyz
-    _, scale = detect_unit(
-        prefix, float(np.linalg.norm(pos["RFArm"][0] - pos["RUArm"][0])), config.ingest.unit,
-        forearm=float(np.linalg.norm(pos["RHand"][0] - pos["RFArm"][0])),
-        head_pelvis=float(np.linalg.norm(pos["head"][0] - pos["hip"][0])))
-    up = config.ingest.up_axis
-    if up == "auto":
-        up = up_axis_from_points(prefix, pos["head"][0], pos["hip"][0])
-    forward = body_forward(prefix, pos["LUArm"][0], pos["RUArm"][0], up)
-    hand = matrix_from_quaternion(quat["RHand"])
-    wrist = pos["RHand"] * scale
-    tip = wrist + config.ingest.motive_hand_length_m * (hand @ motive_csv.HAND_AXIS_LOCAL)
-    return ArmRecording(
+    notes: list[str] = []
+    other_wrist = None
+    if motive_csv.bone_path(prefix, f"{other}Hand").is_file():
+        try:
+            other_bone = motive_csv.read_motive_bones(prefix, (f"{other}Hand",))
+        except InputError as exc:
+            notes.append(f"opposite wrist not read: {exc}")
+        else:
+            if other_bone.n_frames == bones.n_frames:
+                other_wrist = other_bone.positions[f"{other}Hand"]
+            else:
+                notes.append(f"opposite wrist not read: {other_bone.n_frames} frames, the arm "
+                             f"{bones.n_frames}")
+    with np.errstate(invalid="ignore"):
+        finite = np.ones(bones.n_frames, dtype=bool)
+        for bone in (upper, fore, hand):
+            finite &= np.isfinite(pos[bone]).all(axis=1)
+        finite &= np.isfinite(quat[hand]).all(axis=1)
+        _, scale = detect_unit(
+            prefix, _median_length(pos[fore], pos[upper], finite), config.ingest.unit,
+            forearm=_median_length(pos[hand], pos[fore], finite),
+            head_pelvis=_median_length(pos["head"], pos["hip"], finite))
+        valid = finite.copy()
+        for bone in (upper, fore, hand):
+            valid &= (np.abs(pos[bone]) * scale <= config.ingest.max_abs_position_m).all(axis=1)
+    if not valid.any():
+        raise InputError(prefix, "no valid frame: the arm bones are missing or beyond [ingest] "
+                         "max_abs_position_m in every frame")
+    declared = _declared_up(prefix, up_axis, config.ingest.up_axis)
+    up, up_notes = detect_up_axis(prefix, pos["head"][valid], pos["hip"][valid], None, declared)
+    shoulder, other_shoulder = pos[upper] * scale, pos[f"{other}UArm"] * scale
+    left, right = (other_shoulder, shoulder) if arm == "right" else (shoulder, other_shoulder)
+    forward = body_forward(prefix, left[valid], right[valid], up)
+    rotation = _rotation_matrices(quat[hand])
+    axis = motive_csv.HAND_AXIS_LOCAL if arm == "right" else LEFT_HAND_AXIS_LOCAL
+    wrist = pos[hand] * scale
+    tip = wrist + config.ingest.motive_hand_length_m * (rotation @ axis)
+    sign = "-" if axis[0] < 0 else "+"
+    return _Tracks(
         path=prefix, source_format="motive-csv", profile="motive", unit_scale_m=scale,
         up_axis=up, forward=forward, frame_time_s=config.ingest.motive_frame_time_s,
-        shoulder=pos["RUArm"] * scale, elbow=pos["RFArm"] * scale, wrist=wrist, fingertip=tip,
-        wrist_rotation=hand, tip_source="hand_length",
-        notes=(f"F = W + {config.ingest.motive_hand_length_m:g} m along the RHand bone's "
-               "local -x axis",))
+        shoulder=shoulder, elbow=pos[fore] * scale, wrist=wrist, fingertip=tip,
+        wrist_rotation=rotation, tip_source="hand_length",
+        notes=(f"F = W + {config.ingest.motive_hand_length_m:g} m along the {hand} bone's "
+               f"local {sign}x axis", *up_notes, *notes, *_invalid_note(valid)),
+        valid=valid, other_wrist=None if other_wrist is None else other_wrist * scale,
+        left_shoulder=left, right_shoulder=right)
 
 
 def read_recording(path: str | Path, source_format: str, config: Config,
-                   data: bytes | None = None) -> ArmRecording:
-    """Read one recording into an :class:`ArmRecording` (pure apart from reading the file).
+                   data: bytes | None = None, *, arm: str = "right",
+                   up_axis: str | None = None, object_path: str | Path | None = None
+                   ) -> ArmRecording:
+    """Read one arm of a recording into an :class:`ArmRecording` (pure apart from reading).
 
     Parameters
     ----------
@@ -212,10 +447,20 @@ def read_recording(path: str | Path, source_format: str, config: Config,
     source_format
         ``"bvh"`` or ``"motive-csv"``.
     config
-        ``[ingest]`` gives profile, unit, up axis and the Motive hand length.
+        ``[ingest]`` gives profile, unit, up axis, the Motive hand length and frame time,
+        and the bounds of a valid frame (``max_abs_angle_deg``, ``max_abs_position_m``).
     data
         The BVH file's bytes when the caller has read them already (the file is then not
         read again); ignored for Motive CSV.
+    arm
+        ``"right"`` or ``"left"`` (manifest ``arm``): a left arm is read from the profile's
+        left chain and mirrored about the body's sagittal plane (docs/method.md §Left arm).
+    up_axis
+        The manifest's declared up axis (``"+x"`` … ``"-z"``), or None; it wins over
+        ``[ingest] up_axis`` and the profile's (docs/method.md §Up axis).
+    object_path
+        The object's pose recording (:func:`pipeline.io.objects.read_object_positions`),
+        or None.
 
     Raises
     ------
@@ -224,7 +469,9 @@ def read_recording(path: str | Path, source_format: str, config: Config,
     """
     name = str(path)
     if source_format == "bvh":
-        return _bvh_arm(name, config, data)
-    if source_format == "motive-csv":
-        return _motive_arm(name, config)
-    raise InputError(name, f"unknown source format {source_format!r}")
+        tracks = _bvh_tracks(name, config, data, arm, up_axis)
+    elif source_format == "motive-csv":
+        tracks = _motive_tracks(name, config, arm, up_axis)
+    else:
+        raise InputError(name, f"unknown source format {source_format!r}")
+    return _finish(tracks, arm, object_path)

@@ -479,3 +479,50 @@ def test_input_error_messages_are_one_line() -> None:
     assert error.path == "dir/a\nb\x07.bvh" and error.reason == "line 3:\tbad\rvalue"
     cut = str(InputError("x" * 250, "r"))
     assert cut == "x" * 200 + "…(250 chars): r"
+
+
+# ---------------------------------------------------------------- optional columns
+
+OPTIONAL_HEADER = HEADER.rstrip("\n") + ",t_start_s,t_end_s,object_path,arm,up_axis\n"
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs named pipes")
+def test_an_object_path_outside_raw_is_never_opened(work) -> None:
+    """A named pipe outside --raw as a row's object: opening it would block the run."""
+    fifo = work["tmp"] / "object_pose_saved.csv"
+    os.mkfifo(fifo)
+    rows = [r + ",,,,," for r in work["rows"]]
+    rows[0] = work["rows"][0] + f",,,{fifo},,"
+    (work["raw"] / "manifest.csv").write_text(OPTIONAL_HEADER + "".join(r + "\n" for r in rows),
+                                              encoding="utf-8")
+    done = subprocess.run(
+        [sys.executable, "-m", "pipeline", "ingest", "--raw", str(work["raw"]), "--db",
+         str(work["db"]), "--workers", "1", "--no-progress"],
+        cwd=ROOT, capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 0, done.stderr
+    path = work["rows"][0].split(",")[0]
+    assert (f"skipped {path}: manifest.csv line 2: object_path {fifo} is outside the raw "
+            "folder") in done.stdout
+
+
+@settings(max_examples=200, deadline=None)
+@given(start=st.one_of(st.none(), st.floats(allow_nan=True, allow_infinity=True)),
+       end=st.one_of(st.none(), st.floats(allow_nan=True, allow_infinity=True)))
+def test_a_window_is_accepted_exactly_as_documented(start, end) -> None:
+    """Each bound empty or finite >= 0; with both, t_end_s > t_start_s."""
+    with tempfile.TemporaryDirectory() as folder:
+        root = Path(folder)
+        (root / "a.bvh").write_text("x", encoding="utf-8")
+        cells = ["" if v is None else repr(v) for v in (start, end)]
+        (root / "manifest.csv").write_text(
+            OPTIONAL_HEADER + f"a.bvh,P,pickup,0,1,1,0.02,{cells[0]},{cells[1]},,,\n",
+            encoding="utf-8")
+        (entry,) = read_manifest(root / "manifest.csv")
+
+    def bound_ok(v: float | None) -> bool:
+        return v is None or (v == v and abs(v) != float("inf") and v >= 0)
+
+    ok = bound_ok(start) and bound_ok(end) and (start is None or end is None or end > start)
+    assert (entry.error is None) == ok, entry.error
+    if ok:
+        assert (entry.t_start_s, entry.t_end_s) == (start, end)

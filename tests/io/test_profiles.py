@@ -9,14 +9,15 @@ from hypothesis import strategies as st
 
 from pipeline.config import Config, IngestConfig
 from pipeline.errors import InputError
-from pipeline.io.bvh import format_bvh, make_skeleton
+from pipeline.io.bvh import format_bvh, forward_kinematics, make_skeleton, read_bvh
 from pipeline.io.motive_csv import ARM_BONES, bone_path
 from pipeline.io.profiles import (
     PROFILES,
     UNIT_SCALES_M,
     detect_profile,
     detect_unit,
-    up_axis_from_points,
+    detect_up_axis,
+    up_cues,
 )
 from pipeline.io.recording import read_recording
 from tests.shared_data import SHARED_DATA
@@ -69,6 +70,41 @@ def test_profile_unit_up_and_tip_of_shared_files(rel) -> None:
     else:
         hand_m = np.linalg.norm(arm.fingertip - arm.wrist, axis=1)
         assert 0.02 < hand_m.mean() < 0.25
+
+
+@needs_shared
+@pytest.mark.parametrize("rel", sorted(EXPECTED))
+def test_up_axis_of_shared_files_from_all_frames_and_the_left_arm(rel) -> None:
+    """The up axis of SOURCES.md from every frame, without a note; the left arm reads too.
+
+    Every file with foot joints has head − feet along the up axis in all its frames, even
+    where head − pelvis is not (iClone 02_06 "bend over, scoop up": in 61 % of frames).
+    """
+    up = EXPECTED[rel][2]
+    arm = read_recording(BVH_DIR / rel, "bvh", Config())
+    assert arm.up_axis == up and not any("up axis" in n for n in arm.notes), arm.notes
+    rec = read_bvh(BVH_DIR / rel)
+    sk = rec.skeleton
+    profile = PROFILES[arm.profile]
+    feet = [sk.index(n) for n in profile.feet if n in sk.names]
+    assert feet, "every shared skeleton has foot joints"
+    pos, _ = forward_kinematics(rec, joints=[sk.index(profile.head), sk.index(profile.pelvis),
+                                             *feet])
+    cues = {c.name: c for c in up_cues(pos[:, 0], pos[:, 1], pos[:, 2:].mean(axis=1))}
+    assert (cues["head-feet median"].label, cues["head-feet median"].share) == (up, 1.0)
+    if rel.startswith("cmu/iclone"):
+        assert cues["head-pelvis per frame"].share < 0.7
+    left = read_recording(BVH_DIR / rel, "bvh", Config(), arm="left")
+    assert (left.arm, left.up_axis, left.profile) == ("left", up, arm.profile)
+    np.testing.assert_allclose(left.forward, arm.forward, atol=1e-12)  # one body frame
+    np.testing.assert_allclose(  # the mirror keeps the left arm's segment lengths
+        np.linalg.norm(left.elbow - left.shoulder, axis=1),
+        np.linalg.norm(pos_of(rec, profile.left_elbow) - pos_of(rec, profile.left_shoulder),
+                       axis=1) * arm.unit_scale_m, rtol=1e-9)
+
+
+def pos_of(rec, name: str) -> np.ndarray:
+    return forward_kinematics(rec, joints=[rec.skeleton.index(name)])[0][:, 0]
 
 
 @needs_shared
@@ -258,11 +294,19 @@ def test_motive_csv_in_millimetres_is_detected(tmp_path: Path) -> None:
     np.testing.assert_allclose(mm.wrist, metres.wrist, rtol=0, atol=1e-12)
 
 
+@pytest.mark.skipif(not MOTIVE_DIR.is_dir(), reason=f"Motive sample not found at {MOTIVE_DIR}")
+@pytest.mark.parametrize("person", ["giver", "taker"])
+def test_motive_csv_sample_is_z_up_from_all_frames(person) -> None:
+    arm = read_recording(MOTIVE_DIR / person, "motive-csv", Config())  # SOURCES.md: Z up
+    assert arm.up_axis == "+z" and not any("up axis" in n for n in arm.notes)
+
+
 def test_up_axis_from_head_and_pelvis() -> None:
-    assert up_axis_from_points("f", [0.1, 0.2, 1.6], [0, 0, 1.0]) == "+z"
-    assert up_axis_from_points("f", [0, -1.6, 0.1], [0, -1.0, 0]) == "-y"
+    # one frame each: the dominant signed component of head - pelvis
+    assert detect_up_axis("f", np.array([[0.1, 0.2, 1.6]]), np.zeros((1, 3))) == ("+z", ())
+    assert detect_up_axis("f", np.array([[0, -1.6, 0.1]]), np.array([[0, -1.0, 0]]))[0] == "-y"
     with pytest.raises(InputError, match="up axis"):
-        up_axis_from_points("f", [0.5, 0.5, 0.3], [0, 0, 0])
+        detect_up_axis("f", np.zeros((3, 3)), np.zeros((3, 3)))  # head on the pelvis
 
 
 def test_detection_is_exact_name_not_substring() -> None:
@@ -276,3 +320,53 @@ def test_robot_profile_declares_everything() -> None:
     assert (robot.unit, robot.up_axis, robot.forward_axis) == ("m", "+z", "+x")
     names = ("RobotBase", "RobotShoulder", "RobotElbow", "RobotWrist")
     assert detect_profile("f", names, np.array([-1, 0, 1, 2])).name == "hamp-robot"
+
+
+def test_up_cues_count_the_frames() -> None:
+    # 7 frames upright (+y), 3 bent forward (+z): the median and the majority say +y in 70 %
+    trunk = np.array([[0, 0.5, 0.05]] * 7 + [[0, 0.1, 0.5]] * 3)
+    feet = np.array([[0, -0.9, 0.0]] * 10)  # head - feet stays +y in every frame
+    cues = up_cues(trunk, np.zeros((10, 3)), feet)
+    assert [(c.name, c.label, c.share) for c in cues] == [
+        ("head-pelvis median", "+y", 0.7), ("head-feet median", "+y", 1.0),
+        ("head-pelvis per frame", "+y", 0.7)]
+    assert detect_up_axis("f", trunk, np.zeros((10, 3)), feet) == ("+y", ())
+    # bent for 6 of 10 frames: the head - pelvis cues say +z, the feet +y in every frame
+    bent = np.array([[0, 0.5, 0.05]] * 4 + [[0, 0.1, 0.5]] * 6)
+    up, (note,) = detect_up_axis("f", bent, np.zeros((10, 3)), feet)
+    assert up == "+y" and note == (
+        "up axis +y from the head-feet median cue; head-pelvis median +z (60 % of frames), "
+        "head-feet median +y (100 % of frames), head-pelvis per frame +z (60 % of frames)")
+    up, (note,) = detect_up_axis("f", bent, np.zeros((10, 3)), feet, declared="+z")
+    assert up == "+z" and note.startswith("declared up axis +z disagrees with the recording")
+
+
+def test_an_axis_holding_in_under_half_the_frames_is_noted() -> None:
+    # 4 frames +y, 3 +z, 3 +x: +y wins with 40 %
+    trunk = np.array([[0, 1.0, 0]] * 4 + [[0, 0, 1.0]] * 3 + [[1.0, 0, 0]] * 3)
+    up, (note,) = detect_up_axis("f", trunk, np.zeros((10, 3)))
+    assert up == "+y" and "head-pelvis per frame +y (40 % of frames)" in note
+
+
+AXIS_MAPS = [np.array(m) for m in (  # proper rotations mapping coordinate axes to axes
+    [[1, 0, 0], [0, 1, 0], [0, 0, 1]], [[1, 0, 0], [0, 0, -1], [0, 1, 0]],
+    [[0, -1, 0], [1, 0, 0], [0, 0, 1]], [[0, 0, 1], [0, 1, 0], [-1, 0, 0]],
+    [[-1, 0, 0], [0, -1, 0], [0, 0, 1]], [[1, 0, 0], [0, 0, 1], [0, -1, 0]])]
+
+
+@settings(max_examples=100, deadline=None)
+@given(m=st.sampled_from(AXIS_MAPS), seed=st.integers(0, 2**31 - 1),
+       bent=st.floats(0.0, 0.45))
+def test_the_detected_up_axis_turns_with_the_recording(m, seed, bent) -> None:
+    """A recording Y up, bent over for up to 45 % of its frames, turned by an axis map M:
+    the detected up axis is M ŷ."""
+    rng = np.random.default_rng(seed)
+    n = 200
+    trunk = np.tile([0.0, 0.5, 0.0], (n, 1))
+    trunk[: int(bent * n)] = [0.0, 0.1, 0.45]
+    trunk += rng.normal(0, 0.05, trunk.shape)
+    feet = np.tile([0.0, -0.9, 0.1], (n, 1)) + rng.normal(0, 0.05, (n, 3))
+    up, _ = detect_up_axis("f", trunk @ m.T, np.zeros((n, 3)), feet @ m.T)
+    image = m @ np.array([0, 1, 0])
+    k = int(np.argmax(np.abs(image)))
+    assert up == ("+" if image[k] > 0 else "-") + "xyz"[k]
