@@ -217,9 +217,11 @@ MOVEMENTS = Table("movements", "trial", "movement window and phases (paper §2.2
     Column("selected_by", "VARCHAR", "",
            "how the movement was chosen among the recording's submovements: only | "
            "fastest | first | last | largest | object_nearest | object_carried"),
-    Column("n_submovements", "INTEGER", "", "movements found in the search window"),
+    Column("n_submovements", "INTEGER", "",
+           "candidates: the ok submovements with their peak in the search window"),
     Column("phi_status", "VARCHAR", "",
-           "ok | ill_conditioned (ΔΦ NULL: Φ ill-defined over too much of the movement)"),
+           "ok | ill_conditioned (Φ ill-defined over too much of the movement: ΔΦ NULL "
+           "unless [swivel] include_ill_conditioned)"),
     Column("phi_ill_share", "DOUBLE", "1", "share of the movement's frames with Φ ill-defined"),
     Column("window_method", "VARCHAR", "",
            "fit (minimum-jerk least squares) | corrected (threshold, analytic)"),
@@ -259,6 +261,8 @@ SUBMOVEMENTS = Table("submovements", "movement of a recording",
     *_xyz("pf", "m", "fingertip at t0 + T"),
     Column("object_distance_m", "DOUBLE", "m",
            "fingertip to object at t0 + T (NULL without an object recording)"),
+    Column("object_approach_m", "DOUBLE", "m",
+           "|F - O| at t0 minus at t0 + T: how much nearer the object the movement ends"),
     Column("object_carried_m", "DOUBLE", "m",
            "object's travel during the movement while near the hand (NULL without one)"),
     Column("in_window", "BOOLEAN", "", "peak inside the manifest's t_start_s..t_end_s"),
@@ -425,7 +429,8 @@ SWIVEL_MODEL_FIT = Table("swivel_model_fit", "task", "status and errors of the s
 
 #: every table of the store, in the order of the README's reference
 TABLES: tuple[Table, ...] = (
-    TRIALS, ARM_FRAMES, OBJECT_FRAMES, TRIAL_QUALITY, MOVEMENTS, SUBMOVEMENTS, FRAME_PRIMITIVES, SEGMENTS, ELEMENT_DURATIONS, HAMPS,
+    TRIALS, ARM_FRAMES, OBJECT_FRAMES, TRIAL_QUALITY, MOVEMENTS, SUBMOVEMENTS, FRAME_PRIMITIVES,
+    SEGMENTS, ELEMENT_DURATIONS, HAMPS,
     HAMP_FREQUENCIES, CONNECTION_FREQUENCIES, MPCSI_MATRIX, MPCSI_MEANS, DURATIONS,
     R_PHI_BANDS, R_PHI_SATURATION, FITTS, SWIVEL_MODEL, SWIVEL_MODEL_FIT, RUN_CONFIG,
     STAGE_RUNS,

@@ -113,7 +113,9 @@ def test_ingest_tables_are_created_from_the_schema_ddl():
         con.execute(f"INSERT INTO {tables.TRIALS} (trial_id) VALUES ('a')")
     got = con.execute("SELECT data_type FROM information_schema.columns WHERE table_name = ? "
                       "ORDER BY ordinal_position", [tables.ARM_FRAMES]).fetchall()
-    assert [g[0] for g in got] == ["VARCHAR", "INTEGER"] + ["DOUBLE"] * 21
+    assert [g[0] for g in got] == ["VARCHAR", "INTEGER"] + ["DOUBLE"] * 21 + ["BOOLEAN"] * 3
+    for table in (tables.OBJECT_FRAMES, tables.TRIAL_QUALITY):  # created with the others
+        assert con.execute(f'SELECT count(*) FROM "{table}"').fetchone() == (0,)
 
 
 def test_typed_gives_the_pandas_dtypes_of_the_schema_types():

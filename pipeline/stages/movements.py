@@ -685,27 +685,34 @@ def _frame_bounds(frames: _Frames, owner: IntArray, t_lo: FloatArray,
 
 
 def _object_measures(frames: _Frames, layout: _Layout, mov: _Movements, win: _Windows,
-                     pf: FloatArray, o: FloatArray, has_object: BoolArray,
-                     carry_distance_m: float) -> tuple[FloatArray, FloatArray]:
-    """``object_distance_m`` and ``object_carried_m`` of each movement (m).
+                     p0: FloatArray, pf: FloatArray, o: FloatArray, has_object: BoolArray,
+                     carry_distance_m: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``object_distance_m``, ``object_approach_m`` and ``object_carried_m`` of each movement.
 
     §Movements of a recording: the distance |F(t0 + T) − O(t0 + T)| (O interpolated linearly
-    between frames, NaN where it is missing), and the object's path length Σ|O_i − O_{i−1}|
+    between frames, NaN where it is missing), how much nearer the object the fingertip ends
+    than it starts, |F(t0) − O(t0)| − |F(t0 + T) − O(t0 + T)|, and the object's path length
+    Σ|O_i − O_{i−1}|
     over consecutive frames inside [t0, t0 + T] that both have the object within
     ``carry_distance_m`` of the fingertip. NaN for movements of trials without an object or
     without a window.
     """
     m = mov.trial.size
     distance = np.full(m, np.nan)
+    approach = np.full(m, np.nan)
     carried = np.full(m, np.nan)
     rows = np.flatnonzero(has_object[mov.trial] & np.isfinite(win.t0) & np.isfinite(win.T))
     if not rows.size:
-        return distance, carried
+        return distance, approach, carried
     owner = mov.trial[rows]
     tt, span = stacked_time(frames.t, frames.codes)
-    o_end = _interp_stacked(win.t0[rows] + win.T[rows], owner, tt, span,
-                            layout.first_s[owner], layout.last_s[owner], o)
-    distance[rows] = np.linalg.norm(pf[rows] - o_end, axis=1)
+
+    def object_at(t_s: FloatArray) -> FloatArray:
+        return _interp_stacked(t_s, owner, tt, span, layout.first_s[owner],
+                               layout.last_s[owner], o)
+
+    distance[rows] = np.linalg.norm(pf[rows] - object_at(win.t0[rows] + win.T[rows]), axis=1)
+    approach[rows] = np.linalg.norm(p0[rows] - object_at(win.t0[rows]), axis=1) - distance[rows]
     with np.errstate(invalid="ignore"):
         near = np.linalg.norm(frames.pos - o, axis=1) <= carry_distance_m
     step = np.zeros(frames.t.size)
@@ -718,7 +725,7 @@ def _object_measures(frames: _Frames, layout: _Layout, mov: _Movements, win: _Wi
     # steps i in (lo, hi): both frames of the step inside the window
     carried[rows] = np.where(hi > lo, cum[np.maximum(hi, 1)] - cum[np.minimum(lo + 1, hi)],
                              0.0)
-    return distance, carried
+    return distance, approach, carried
 
 
 def _choose(rows: IntArray, rule: str, seq: IntArray, peak: FloatArray,
@@ -736,17 +743,36 @@ def _choose(rows: IntArray, rule: str, seq: IntArray, peak: FloatArray,
     return int(rows[np.argmax(values[rows])])
 
 
+def _nearest_object(rows: IntArray, distance: FloatArray, approach: FloatArray,
+                    carry_distance_m: float) -> int:
+    """The pick-up's reach among ``rows``: ending at the object, approaching it most.
+
+    Of the movements ending within ``carry_distance_m`` of the object (within grasp), the one
+    that brings the fingertip nearest from farthest (largest approach), so that a corrective
+    final movement of a few centimetres does not stand for the reach; without such a
+    movement, the one ending nearest.
+    """
+    reached = rows[distance[rows] <= carry_distance_m]
+    if reached.size and np.isfinite(approach[reached]).any():
+        return int(reached[np.nanargmax(approach[reached])])
+    return int(rows[np.nanargmin(distance[rows])])
+
+
 def _select(trials: pd.DataFrame, mov: _Movements, win: _Windows, in_window: BoolArray,
-            distance: FloatArray, carried: FloatArray, amplitude: FloatArray,
-            has_object: BoolArray, rule: str) -> tuple[IntArray, ObjectArray, IntArray]:
+            measures: tuple[FloatArray, FloatArray, FloatArray], amplitude: FloatArray,
+            has_object: BoolArray, config: MovementConfig
+            ) -> tuple[IntArray, ObjectArray, IntArray]:
     """The analysed movement of each trial (index into the movements, −1 for none).
 
     §Movements of a recording: candidates are the ``ok`` movements with their peak in the
     search window; one candidate is ``only``; with an object recording a pick-up takes the
-    one ending nearest the object (``object_nearest``), a delivery the one carrying it
-    farthest (``object_carried``, when that is > 0); else ``rule``. Also returns
-    ``selected_by`` and the number of candidates per trial.
+    reach to the object (``object_nearest``, :func:`_nearest_object`), a delivery the one
+    carrying it farthest (``object_carried``, when that is > 0); else ``[movement] select``.
+    ``measures`` are the movements' object distance, approach and carried path (m). Also
+    returns ``selected_by`` and the number of candidates per trial.
     """
+    distance, approach, carried = measures
+    rule = config.select
     n_trials = len(trials)
     selected = np.full(n_trials, -1, dtype=np.intp)
     selected_by = np.full(n_trials, None, dtype=object)
@@ -764,7 +790,8 @@ def _select(trials: pd.DataFrame, mov: _Movements, win: _Windows, in_window: Boo
             choice, how = int(rows[0]), "only"
         elif has_object[i] and named[i] and tasks[i] == "pickup" \
                 and np.isfinite(distance[rows]).any():
-            choice, how = int(rows[np.nanargmin(distance[rows])]), "object_nearest"
+            choice = _nearest_object(rows, distance, approach, config.carry_distance_m)
+            how = "object_nearest"
         elif has_object[i] and named[i] and tasks[i] == "delivery" \
                 and np.nanmax(np.r_[carried[rows], 0.0]) > 0.0:
             choice, how = int(rows[np.nanargmax(carried[rows])]), "object_carried"
@@ -840,10 +867,11 @@ def _window_text(trials: pd.DataFrame) -> tuple[FloatArray, FloatArray, ObjectAr
 
 
 def _submovement_table(trials: pd.DataFrame, mov: _Movements, win: _Windows,
-                       points: Mapping[str, FloatArray], distance: FloatArray,
-                       carried: FloatArray, in_window: BoolArray,
-                       selected: IntArray) -> pd.DataFrame:
+                       points: Mapping[str, FloatArray],
+                       measures: tuple[FloatArray, FloatArray, FloatArray],
+                       in_window: BoolArray, selected: IntArray) -> pd.DataFrame:
     """The ``submovements`` rows (:data:`pipeline.tables.SUBMOVEMENTS_COLUMNS`)."""
+    distance, approach, carried = measures
     m = mov.trial.size
     starts = group_starts(mov.trial)
     seq = np.arange(m) - np.repeat(starts, np.diff(np.r_[starts, m])) if m else np.zeros(0)
@@ -856,7 +884,8 @@ def _submovement_table(trials: pd.DataFrame, mov: _Movements, win: _Windows,
         "A_m": np.linalg.norm(pf - p0, axis=1), "peak_speed_mps": win.peak,
         "p0_x": p0[:, 0], "p0_y": p0[:, 1], "p0_z": p0[:, 2],
         "pf_x": pf[:, 0], "pf_y": pf[:, 1], "pf_z": pf[:, 2],
-        "object_distance_m": distance, "object_carried_m": carried,
+        "object_distance_m": distance, "object_approach_m": approach,
+        "object_carried_m": carried,
         "in_window": in_window, "selected": chosen})
     return out[list(tables.SUBMOVEMENTS_COLUMNS)]
 
@@ -908,14 +937,16 @@ def compute_movement_tables(frames: pd.DataFrame, trials: pd.DataFrame,
     mpoints = _end_points(fr, layout, has_window, {"0": win.t0, "f": win.t0 + win.T},
                           owner=mov.trial)
     o, has_object = _object_positions(fr, ids, objects)
-    distance, carried = _object_measures(fr, layout, mov, win, mpoints["pf"], o, has_object,
-                                         config.carry_distance_m)
+    distance, approach, carried = _object_measures(fr, layout, mov, win, mpoints["p0"],
+                                                   mpoints["pf"], o, has_object,
+                                                   config.carry_distance_m)
     t_lo, t_hi, window_text = _window_text(trials)
     t_fastest = fr.t[mov.ipeak]
     in_window = (t_fastest >= t_lo[mov.trial]) & (t_fastest <= t_hi[mov.trial])
     amplitude = np.linalg.norm(mpoints["pf"] - mpoints["p0"], axis=1)
     selected, selected_by, n_candidates = _select(
-        trials, mov, win, in_window, distance, carried, amplitude, has_object, config.select)
+        trials, mov, win, in_window, (distance, approach, carried), amplitude, has_object,
+        config)
     status, reason, peak = _fallback_status(status, reason, peak, selected, mov, win,
                                             in_window, spans, layout, window_text)
 
@@ -939,15 +970,16 @@ def compute_movement_tables(frames: pd.DataFrame, trials: pd.DataFrame,
     phi_status = np.full(n_trials, None, dtype=object)
     phi_status[ok] = "ok"
     phi_status[ill] = "ill_conditioned"
-    for name in ("delta_phi_rad", "delta_phi1_rad", "delta_phi2_rad"):
-        changes[name] = np.where(ill, np.nan, changes[name])
+    if not swivel.include_ill_conditioned:
+        for name in ("delta_phi_rad", "delta_phi1_rad", "delta_phi2_rad"):
+            changes[name] = np.where(ill, np.nan, changes[name])
     movements = _movement_table(trials, {
         "status": status, "reason": reason, "selected_by": selected_by,
         "n_submovements": n_candidates.astype(np.int64), "phi_status": phi_status,
         "phi_ill_share": ill_share, "window_method": method, "peak_speed_mps": peak,
         "t0_s": t0, "T_s": T, "t_peak_s": t_peak, "T1_s": T1, "T2_s": T2, **changes})
-    submovements = _submovement_table(trials, mov, win, mpoints, distance, carried, in_window,
-                                      np.where(ok, selected, -1))
+    submovements = _submovement_table(trials, mov, win, mpoints, (distance, approach, carried),
+                                      in_window, np.where(ok, selected, -1))
     return {tables.MOVEMENTS: movements, tables.SUBMOVEMENTS: submovements}
 
 

@@ -357,6 +357,25 @@ def test_pickup_takes_the_movement_ending_nearest_the_object():
     assert mv["selected_by"].iloc[0] == "fastest" and list(sub["selected"]) == [True, False]
 
 
+def test_pickup_takes_the_reach_not_a_corrective_movement_after_it():
+    """A 0.4 m reach ending 6 cm short of the object, then a 4 cm correction ending 2 cm
+    from it: both end within carry_distance_m (0.3 m); the reach approaches by
+    |(0.3,0.46)-(0.3,0)| - 0.06 = 0.40 m, the correction by 0.06 - 0.02 = 0.04 m."""
+    bells = [(0.5, 1.0, 0.4), (2.0, 0.4, 0.04)]
+    frames = reach_frames(bells, 3.0, directions=[(0, 1, 0), (0, 1, 0)])
+    obj = np.tile([0.0, 0.46, 0.0], (len(frames), 1))
+    trials = trial_rows(["t"], task="pickup", object_path="obj.csv")
+    mv, sub = analyse(frames, trials=trials, objects=object_rows(frames, obj))
+    np.testing.assert_allclose(sub["object_distance_m"], [0.06, 0.02], atol=1e-3)
+    np.testing.assert_allclose(sub["object_approach_m"], [0.40, 0.04], atol=1e-3)
+    assert list(sub["selected"]) == [True, False]
+    assert mv["selected_by"].iloc[0] == "object_nearest"
+    # beyond grasp (carry_distance_m = 0.05 m): only the correction ends within it
+    mv, sub = analyse(frames, trials=trials, objects=object_rows(frames, obj),
+                      carry_distance_m=0.05)
+    assert list(sub["selected"]) == [False, True]
+
+
 def test_delivery_takes_the_movement_carrying_the_object():
     bells, frames = _two_reaches_and_an_object()
     f = frames[["f_x", "f_y", "f_z"]].to_numpy()
@@ -414,6 +433,10 @@ def test_phi_status_from_the_share_of_ill_conditioned_frames(ill_share, status):
         np.testing.assert_allclose(row["delta_phi_rad"], 0.6, atol=1e-6)
     else:
         assert row[["delta_phi_rad", "delta_phi1_rad", "delta_phi2_rad"]].isna().all()
+    # [swivel] include_ill_conditioned keeps ΔΦ (the status still says it)
+    kept = analyse(frames, swivel=SwivelConfig(include_ill_conditioned=True))[0].iloc[0]
+    assert kept["phi_status"] == status
+    np.testing.assert_allclose(kept["delta_phi_rad"], 0.6, atol=1e-6)
 
 
 def test_phi_conditioned_null_counts_as_conditioned():
@@ -555,13 +578,18 @@ def test_handover_taker_analyses_the_movement_ending_at_the_baton(handover):
     assert (row["status"], row["selected_by"]) == ("ok", "object_nearest")
     chosen = sub[sub["selected"]].iloc[0]
     candidates = sub[(sub["status"] == "ok") & sub["in_window"]]
-    # it ends at the grasp (±0.1 s), the fingertip within 0.15 m of the baton's centre, the
-    # nearest of all candidates; the taker's fast reach towards the giver (peak ~2.4 s) is
-    # found too
-    assert abs(chosen["t0_s"] + chosen["T_s"] - grasp) < 0.1
+    # the reach (peak ~2.39 s, 0.78 m/s) brings the fingertip from ~0.9 m to within 0.15 m of
+    # the baton's centre and ends 0.2-0.4 s before the grip closes (5 N at 3.30 s); the
+    # corrective movement of a few centimetres after it (ending at the grasp, 17 mm nearer)
+    # is found but is not the reach
+    assert abs(chosen["t_peak_s"] - 2.39) < 0.05
+    assert 0.2 < grasp - (chosen["t0_s"] + chosen["T_s"]) < 0.4
     assert chosen["object_distance_m"] < 0.15
-    assert chosen["object_distance_m"] == candidates["object_distance_m"].min()
-    assert ((candidates["t_peak_s"] - 2.39).abs() < 0.05).sum() == 1
+    assert chosen["object_approach_m"] > 0.6
+    near = candidates[candidates["object_distance_m"] <= 0.3]
+    assert chosen["object_approach_m"] == near["object_approach_m"].max()
+    final = candidates[(candidates["t0_s"] + candidates["T_s"] - grasp).abs() < 0.1]
+    assert len(final) == 1 and final["object_approach_m"].iloc[0] < 0.05
 
 
 def test_handover_report(handover):
