@@ -41,8 +41,11 @@ STATURE_RATIOS: dict[str, float] = {"upper_arm": 0.186, "forearm": 0.146, "head_
 TYPICAL_STATURE_M = 1.70  # geometric middle of the adult range 1.45-2.0 m
 STATURE_LOG_TOLERANCE = 0.45  # plausible: |log(H / 1.70 m)| <= this, H in 1.08-2.67 m
 SEGMENT_LOG_SPREAD = float(np.log(2.0))  # the segments' own H estimates agree within ×2
-#: the detected up axis should hold in at least this share of the frames (else a note)
-UP_AXIS_MIN_SHARE = 0.5
+#: the detected up axis should hold in at least this share of the frames, else a note (and
+#: a declared axis gets a note when a cue points elsewhere in this share): a take bent over
+#: in more than half its frames with no foot joints to overrule gives 1/2 to 2/3; one bent
+#: over for its first 30 % gives 70 %
+UP_AXIS_MIN_SHARE = 2 / 3
 _SEGMENT_LABELS = {"upper_arm": "upper arm", "forearm": "forearm",
                    "head_pelvis": "head-pelvis"}
 

@@ -341,11 +341,16 @@ def test_up_cues_count_the_frames() -> None:
     assert up == "+z" and note.startswith("declared up axis +z disagrees with the recording")
 
 
-def test_an_axis_holding_in_under_half_the_frames_is_noted() -> None:
-    # 4 frames +y, 3 +z, 3 +x: +y wins with 40 %
-    trunk = np.array([[0, 1.0, 0]] * 4 + [[0, 0, 1.0]] * 3 + [[1.0, 0, 0]] * 3)
-    up, (note,) = detect_up_axis("f", trunk, np.zeros((10, 3)))
-    assert up == "+y" and "head-pelvis per frame +y (40 % of frames)" in note
+@pytest.mark.parametrize(("n_up", "noted"), [(4, True), (6, True), (7, False)])
+def test_an_axis_holding_in_under_two_thirds_of_the_frames_is_noted(n_up, noted) -> None:
+    # n_up frames +y, the others split between +z and +x: +y wins with n_up / 10
+    rest = 10 - n_up
+    trunk = np.array([[0, 1.0, 0]] * n_up + [[0, 0, 1.0]] * (rest - rest // 2)
+                     + [[1.0, 0, 0]] * (rest // 2))
+    up, notes = detect_up_axis("f", trunk, np.zeros((10, 3)))
+    assert up == "+y" and bool(notes) == noted
+    if noted:
+        assert f"head-pelvis per frame +y ({10 * n_up} % of frames)" in notes[0]
 
 
 AXIS_MAPS = [np.array(m) for m in (  # proper rotations mapping coordinate axes to axes

@@ -219,6 +219,17 @@ def test_bent_over_for_most_frames_the_feet_decide_and_a_note_says_so(tmp_path) 
     assert "head-pelvis per frame +z (60 % of frames)" in note
 
 
+def test_bent_over_for_most_frames_without_feet_is_a_noted_guess(tmp_path) -> None:
+    """No foot joints to overrule head - pelvis: the forward axis wins, with a note."""
+    sk = skeleton(legs=False)
+    arm = read_recording(write(tmp_path, "bent.bvh", sk, bent_over(sk, 0.6)), "bvh", Config())
+    assert arm.up_axis == "+z"
+    (note,) = [n for n in arm.notes if "up axis" in n]
+    assert note == ("up axis +z from the head-pelvis median cue; head-pelvis median +z (60 % "
+                    "of frames), head-pelvis per frame +z (60 % of frames)")
+    assert read_recording(tmp_path / "bent.bvh", "bvh", Config(), up_axis="+y").up_axis == "+y"
+
+
 def test_a_rest_pose_in_frame_0_changes_neither_unit_nor_up_nor_forward(tmp_path) -> None:
     sk = skeleton()
     values = moving_arms(sk)
@@ -425,3 +436,33 @@ def test_motive_frame_0_with_a_bone_at_the_origin_changes_nothing(tmp_path) -> N
     assert (arm.unit_scale_m, arm.up_axis) == (take.unit_scale_m, take.up_axis) == (1.0, "+z")
     np.testing.assert_allclose(arm.forward, take.forward, atol=1e-12)
     np.testing.assert_allclose(arm.forward, [1, 0, 0], atol=1e-12)
+
+
+def test_motive_gaps_read_as_nan_are_invalid_frames(tmp_path, monkeypatch) -> None:
+    """Rows that the Motive reader gives as NaN (lost tracking) are invalid frames and stay
+    out of the unit, up axis and forward; the frames around them are read as they are."""
+    tracks = motive_person(tmp_path)
+    eye = np.tile(np.eye(3), (len(tracks["hip"]), 1, 1))
+    write_motive(tmp_path, "p", tracks, dict.fromkeys(tracks, eye))
+    take = read_recording(tmp_path / "p", "motive-csv", Config())
+    real = motive_csv.read_motive_bones
+    gap = [10, 11, 12, 40]
+
+    def with_gaps(prefix: str | Path, bones: tuple[str, ...] = motive_csv.ARM_BONES
+                  ) -> motive_csv.MotiveBones:
+        read = real(prefix, bones)
+        for bone in ("RFArm", "head"):
+            if bone in read.positions:
+                read.positions[bone][gap] = np.nan
+        if "RHand" in read.quaternions_wxyz:
+            read.quaternions_wxyz["RHand"][gap[-1]] = np.nan
+        return read
+
+    monkeypatch.setattr(motive_csv, "read_motive_bones", with_gaps)
+    arm = read_recording(tmp_path / "p", "motive-csv", Config())
+    np.testing.assert_array_equal(np.flatnonzero(~given(arm.valid)), gap)
+    assert (arm.unit_scale_m, arm.up_axis) == (1.0, "+z")
+    np.testing.assert_allclose(arm.forward, take.forward, atol=1e-12)
+    assert np.isnan(arm.wrist_rotation[gap[-1]]).all() and np.isnan(arm.elbow[gap]).all()
+    ok = given(arm.valid)
+    np.testing.assert_allclose(arm.fingertip[ok], take.fingertip[ok], atol=1e-12)
