@@ -82,7 +82,7 @@ class SwivelConfig:
     """``[swivel]``: where Φ is well defined (docs/method.md §Swivel conditioning)."""
 
     min_elbow_flexion_deg: float = 15.0  # straighter elbows: Φ ill-defined
-    min_sw_tilt_deg: float = 15.0  # SW line nearer vertical: Φ's reference ill-conditioned
+    min_sw_tilt_deg: float = 10.0  # SW line nearer vertical: Φ's reference ill-conditioned
     max_ill_share: float = 0.2  # more of a movement ill-defined: its ΔΦ is NULL
     include_ill_conditioned: bool = False  # keep such movements in the Φ statistics
 

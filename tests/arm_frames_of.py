@@ -13,17 +13,20 @@ from pipeline.kinematics.swivel import up_vector
 
 def arm_frames_of(arm: ArmRecording, config: Config | None = None, trial_id: str = ""
                   ) -> pd.DataFrame:
-    """``compute_arm_frames`` of the recording's arrays with ``[filter]`` of ``config``.
+    """``compute_arm_frames`` of the recording's arrays with ``[filter]`` and ``[swivel]``.
 
     ``kind = "none"`` is no filtering (``cutoff_hz=None``); a cutoff at or above the
-    Nyquist frequency is an :class:`InputError` naming the recording, as in ingest.
+    Nyquist frequency is an :class:`InputError` naming the recording, as in ingest. The
+    recording is taken as clean (no span, nothing interpolated).
     """
-    f = (config or Config()).filter
+    config = config or Config()
+    f, swivel = config.filter, config.swivel
     try:
         return compute_arm_frames(
             arm.shoulder, arm.elbow, arm.wrist, arm.fingertip, arm.wrist_rotation,
             frame_time_s=arm.frame_time_s, up=up_vector(arm.up_axis),
             cutoff_hz=None if f.kind == "none" else f.cutoff_hz, order=f.order,
-            trial_id=trial_id)
+            trial_id=trial_id, min_elbow_flexion_deg=swivel.min_elbow_flexion_deg,
+            min_sw_tilt_deg=swivel.min_sw_tilt_deg)
     except ValueError as exc:
         raise InputError(arm.path, str(exc)) from exc

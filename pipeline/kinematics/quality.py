@@ -5,7 +5,7 @@ its accepted values: the median upper-arm (S–E), forearm (E–W) and hand (W�
 against anthropometric ranges, their spread over the frames (a rigid segment keeps its
 length; a marker swap or solver glitch does not), the forearm/upper-arm ratio, the distance
 between the two wrists (a right hand that is a copy of the left hand is one track twice),
-the share of interpolated frames and the longest gap, and the share of frames on which the
+the share of interpolated frames, gaps too long to fill, and the share of frames on which the
 swivel angle is ill-defined. All but the last are *hard*: a trial failing one is
 ``suspect``. Swivel conditioning is recorded only; the movement it affects gets no ΔΦ
 instead (§Swivel conditioning). Arrays in, rows out: nothing here reads files.
@@ -77,7 +77,7 @@ def _spread(x: FloatArray) -> float:
 
 def quality_checks(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray,
                    fingertip: FloatArray | None, *, config: QualityConfig,
-                   interpolated: BoolArray, longest_gap_frames: int, max_gap_frames: int,
+                   interpolated: BoolArray, long_gaps: int,
                    other_wrist: FloatArray | None = None,
                    phi_conditioned: BoolArray | None = None,
                    max_ill_share: float = 1.0) -> list[QualityCheck]:
@@ -94,8 +94,9 @@ def quality_checks(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray,
         The ``[quality]`` limits.
     interpolated
         (N,) frames filled over a gap or glitch.
-    longest_gap_frames, max_gap_frames
-        The longest run of invalid frames and the longest that may be interpolated.
+    long_gaps
+        Runs of invalid frames longer than may be interpolated, and stretches cut off by a
+        jump that cleaning could not explain (:func:`~pipeline.kinematics.cleaning.clean_tracks`).
     other_wrist
         The opposite arm's wrist (m), (N, 3), or None when the skeleton has none.
     phi_conditioned, max_ill_share
@@ -124,7 +125,7 @@ def quality_checks(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray,
     n = max(int(np.asarray(interpolated).size), 1)
     checks += [_at_most("interpolated_share", float(np.count_nonzero(interpolated)) / n,
                         config.max_interpolated_share),
-               _at_most("longest_gap_frames", float(longest_gap_frames), max_gap_frames)]
+               _at_most("long_gaps", float(long_gaps), 0)]
     if phi_conditioned is not None:
         ill = float(np.count_nonzero(~np.asarray(phi_conditioned, dtype=bool))) / n
         checks.append(_at_most("phi_ill_share", ill, max_ill_share, hard=False))

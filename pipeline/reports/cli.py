@@ -237,41 +237,43 @@ def comparison_section(con: duckdb.DuckDBPyConnection, model_path: str, out: Pat
 def handover_section(handover_dir: Path, out: Path, config: Config) -> tuple[Section,
                                                                               dict[str, Any]]:
     """The real handover through the analysis, its figure and findings."""
-    from pipeline.reports.handover import (
-        compute_handover,
-        handover_summary,
-        plot_handover,
-        read_handover,
-    )
+    from pipeline.reports.handover import analyse_handover, handover_summary, plot_handover
 
     section = Section("A real handover (KTH Motive sample)")
     if not handover_dir.is_dir():
         section.notes.append(f"{handover_dir}: handover sample not found; section skipped")
         return section, {}
-    result = compute_handover(read_handover(handover_dir, config), config)
+    result = analyse_handover(handover_dir, config)
     summary = handover_summary(result)
-    rows = []
+    rows, moves = [], []
     for role, s in summary.items():
         rows.append({"person": role, "task": s["task"], "status": s["status"],
-                     "t0_s": s["t0_s"], "T_s": s["T_s"], "T1_s": s["T1_s"], "A_m": s["A_m"],
-                     "ΔΦ_deg": s["delta_phi_deg"],
+                     "chosen by": s["selected_by"], "t0_s": s["t0_s"], "T_s": s["T_s"],
+                     "T1_s": s["T1_s"], "A_m": s["A_m"], "ΔΦ_deg": s["delta_phi_deg"],
+                     "Φ": s["phi_status"],
                      "HAMP phase 1": s["hamps"].get("1"), "HAMP phase 2": s["hamps"].get("2"),
                      "HAMP whole": s["hamps"].get("whole"),
-                     "mean RULA total": s["rula_mean_in_reach"]["total"],
+                     "mean RULA total": s["rula_mean_in_window"]["total"],
                      "min elbow flexion (deg)": s["elbow_flexion_min_deg"],
-                     "min SW tilt from vertical (deg)": s["sw_from_vertical_min_deg"]})
-        if min(s["elbow_flexion_min_deg"], s["sw_from_vertical_min_deg"]) < 20.0:
+                     "min SW tilt from vertical (deg)": s["sw_tilt_min_deg"]})
+        moves += [{"person": role, **m} for m in s["movements"]]
+        if s["phi_status"] == "ill_conditioned":
             section.notes.append(
-                f"{role}: during the reach the arm comes within "
-                f"{min(s['elbow_flexion_min_deg'], s['sw_from_vertical_min_deg']):.0f}° of "
-                "straight or of a vertical shoulder–wrist line, where the swivel angle is "
-                "ill-conditioned: its ΔΦ and Φ-speed there are not a reliable swivel motion.")
+                f"{role}: the swivel angle is ill-defined over {100 * s['phi_ill_share']:.0f} % "
+                "of the analysed movement (a near-straight elbow or a near-vertical "
+                "shoulder–wrist line): its ΔΦ is not a swivel motion and is left out.")
+        if s["quality_failed"]:
+            section.notes.append(f"{role}: data-quality checks failed: "
+                                 + ", ".join(s["quality_failed"]))
     section.paragraphs.append(
-        "Giver and taker go through the same stages as the trials: the reach is found "
-        "around the peak fingertip speed, its movement window fitted, split at the peak "
-        "speed, typed frame by frame and merged into a HAMP per phase; RULA is scored over "
-        "the whole recording (the grey band is the reach).")
+        "Giver and taker go through the same stages as the trials, each with the baton as "
+        "its object: every movement of the recording is found, the analysed one chosen by "
+        "the baton (the giver's delivery carries it, the taker's pick-up ends at it), its "
+        "window fitted, split at the peak speed, typed frame by frame and merged into a "
+        "HAMP per phase; RULA is scored over the whole recording (the grey band is the "
+        "analysed movement).")
     section.tables.append(("What the analysis found", pd.DataFrame(rows)))
+    section.tables.append(("Every movement found", pd.DataFrame(moves)))
     src = save_figure(plot_handover(result), out / "handover.png")
     section.figures.append((src.name, "Speeds with the primitive segments and the phase "
                                       "boundary (top); RULA over time (bottom)."))

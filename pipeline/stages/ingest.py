@@ -27,6 +27,7 @@ and the open transaction is rolled back.
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import hashlib
 import json
 import os
@@ -43,21 +44,26 @@ from pathlib import Path
 from typing import Any
 
 import duckdb
+import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
 from pipeline import __version__
-from pipeline.config import Config, FilterConfig, config_json, load_config
+from pipeline.config import Config, config_json, load_config
 from pipeline.errors import ConfigError, InputError, printable, printable_name
 from pipeline.io import motive_csv
 from pipeline.io.bvh import check_file_size
 from pipeline.io.manifest import MANIFEST_NAME, RecordingEntry, confine, discover_recordings
+from pipeline.io.objects import object_file
 from pipeline.io.profiles import PROFILES
 from pipeline.io.recording import ArmRecording, read_recording
 from pipeline.kinematics.arm_frames import arm_frame_columns
+from pipeline.kinematics.cleaning import clean_tracks
+from pipeline.kinematics.quality import QualityCheck, quality_checks, suspect_reason
 from pipeline.kinematics.swivel import up_vector
 from pipeline.stages.base import IngestStage, Recordings
 from pipeline.store import (
+    INGEST_TABLES,
     WRITE_SETTINGS,
     TrialFrames,
     create_tables,
@@ -71,38 +77,120 @@ from pipeline.store import (
     trial_status,
     write_trials,
 )
-from pipeline.tables import ARM_FRAMES, TRIALS, TRIALS_COLUMNS
+from pipeline.tables import TRIALS_COLUMNS
 
 # Whole trials are committed together in batches of at most this many frames / trials: each
 # DuckDB commit syncs its log (tens of ms), which would dominate many short trials; the
 # batch bounds the memory held beyond the file being read (~20 MB at 100,000 frames).
 WRITE_BATCH_FRAMES = 100_000
 WRITE_BATCH_TRIALS = 256
+#: the config sections a trial's stored values depend on (part of its ``ingest_hash``)
+INGEST_SECTIONS = ("ingest", "filter", "quality", "swivel")
 #: default largest share of the stored trials a run may remove without ``prune``
 MAX_REMOVED_SHARE = 0.5
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
-def recording_columns(recording: ArmRecording, filter_config: FilterConfig
-                      ) -> dict[str, NDArray[Any]]:
-    """The ``arm_frames`` values of a recording with the ``[filter]`` settings.
+#: the tracks whose frame-to-frame jumps reveal glitches and rest poses (the fingertip may
+#: whip faster than these joints in a real movement)
+JUMP_TRACKS = ("shoulder", "elbow", "wrist")
 
-    :func:`~pipeline.kinematics.arm_frames.arm_frame_columns` of its S, E, W, F and wrist
-    rotation, in its up axis; ``kind = "none"`` takes the speeds unfiltered.
+
+@dataclass(frozen=True)
+class TrialData:
+    """What ingest stores of one read recording beside its ``trials`` row.
+
+    ``columns`` are the ``arm_frames`` values, ``objects`` the ``object_frames`` values (or
+    None), ``checks`` the data-quality checks, ``notes`` what cleaning did.
+    """
+
+    columns: dict[str, NDArray[Any]]
+    objects: dict[str, NDArray[Any]] | None
+    checks: list[QualityCheck]
+    notes: tuple[str, ...]
+
+    @property
+    def suspect_reason(self) -> str | None:
+        """Why the trial is ``suspect`` (its failed hard checks), or None."""
+        return suspect_reason(self.checks)
+
+
+def _object_columns(recording: ArmRecording, config: Config
+                    ) -> tuple[dict[str, NDArray[Any]] | None, tuple[str, ...]]:
+    """``object_frames`` values of the recording's object track (gaps filled), and notes."""
+    if recording.object_position is None:
+        return None, ()
+    ing = config.ingest
+    try:
+        cleaned = clean_tracks({"object": recording.object_position},
+                               frame_time_s=recording.frame_time_s,
+                               max_gap_frames=recording.n_frames,
+                               max_joint_speed_mps=ing.max_joint_speed_mps,
+                               max_abs_position_m=ing.max_abs_position_m,
+                               max_rest_pose_share=0.0)
+    except ValueError:
+        return None, ("the object recording has no valid frame: object not used",)
+    o = cleaned.tracks["object"]
+    n = recording.n_frames
+    columns: dict[str, NDArray[Any]] = {"frame": np.arange(n, dtype=np.int32),
+                                        "t_s": np.arange(n) * recording.frame_time_s,
+                                        "o_x": o[:, 0], "o_y": o[:, 1], "o_z": o[:, 2]}
+    filled = int(np.count_nonzero(cleaned.interpolated))
+    return columns, ((f"object track: {filled} missing frames interpolated",) if filled else ())
+
+
+def recording_frames(recording: ArmRecording, config: Config) -> TrialData:
+    """Clean a recording, then its ``arm_frames`` values, object track and quality checks.
+
+    :func:`~pipeline.kinematics.cleaning.clean_tracks` fills invalid frames and finds the
+    analysed span (docs/method.md §Data quality);
+    :func:`~pipeline.kinematics.arm_frames.arm_frame_columns` gives the per-frame values
+    with the ``[filter]`` low-pass over the span (``kind = "none"``: unfiltered) and the
+    ``[swivel]`` conditioning; :func:`~pipeline.kinematics.quality.quality_checks` the
+    ``[quality]`` checks of the span.
 
     Raises
     ------
     InputError
-        Naming the recording, when the cutoff is not below its Nyquist frequency.
+        Naming the recording: no valid frame, or a cutoff not below its Nyquist frequency.
     """
-    cutoff = None if filter_config.kind == "none" else filter_config.cutoff_hz
+    ing = config.ingest
+    tracks = {"shoulder": recording.shoulder, "elbow": recording.elbow,
+              "wrist": recording.wrist, "fingertip": recording.fingertip}
     try:
-        return arm_frame_columns(
-            recording.shoulder, recording.elbow, recording.wrist, recording.fingertip,
-            recording.wrist_rotation, frame_time_s=recording.frame_time_s,
-            up=up_vector(recording.up_axis), cutoff_hz=cutoff, order=filter_config.order)
+        cleaned = clean_tracks(tracks, frame_time_s=recording.frame_time_s,
+                               valid=recording.valid, rotation=recording.wrist_rotation,
+                               max_gap_frames=ing.max_gap_frames,
+                               max_joint_speed_mps=ing.max_joint_speed_mps,
+                               max_abs_position_m=ing.max_abs_position_m,
+                               max_rest_pose_share=ing.max_rest_pose_share,
+                               jump_keys=JUMP_TRACKS)
+        rotation = cleaned.rotation if cleaned.rotation is not None else \
+            recording.wrist_rotation
+        t = cleaned.tracks
+        cutoff = None if config.filter.kind == "none" else config.filter.cutoff_hz
+        columns = arm_frame_columns(
+            t["shoulder"], t["elbow"], t["wrist"], t["fingertip"], rotation,
+            frame_time_s=recording.frame_time_s, up=up_vector(recording.up_axis),
+            cutoff_hz=cutoff, order=config.filter.order, span=cleaned.span,
+            interpolated=cleaned.interpolated,
+            min_elbow_flexion_deg=config.swivel.min_elbow_flexion_deg,
+            min_sw_tilt_deg=config.swivel.min_sw_tilt_deg)
     except ValueError as exc:
         raise InputError(recording.path, str(exc)) from exc
+    span = slice(cleaned.span[0], cleaned.span[1] + 1)
+    own_tip = recording.tip_source in ("end_site", "finger_chain", "finger_joint")
+    other = recording.other_wrist
+    checks = quality_checks(
+        t["shoulder"][span], t["elbow"][span], t["wrist"][span],
+        t["fingertip"][span] if own_tip else None, config=config.quality,
+        interpolated=cleaned.interpolated[span],
+        long_gaps=len(cleaned.long_gaps),
+        other_wrist=None if other is None else other[span],
+        phi_conditioned=columns["phi_conditioned"][span],
+        max_ill_share=config.swivel.max_ill_share)
+    objects, object_notes = _object_columns(recording, config)
+    return TrialData(columns, objects, checks, (*cleaned.notes, *object_notes))
 
 
 @dataclass(frozen=True)
@@ -112,6 +200,7 @@ class _Task:
     trial_id: str
     hash_salt: str  # manifest row | ingest settings | version: hashed with the file's sha256
     known_hash: str | None  # the ingest_hash stored for this trial, None when new
+    object_absolute: str | None = None  # the object recording, when the manifest names one
 
 
 @dataclass(frozen=True)
@@ -131,9 +220,11 @@ class IngestSummary:
     n_read: int = 0
     n_skipped: int = 0
     n_unchanged: int = 0
+    n_suspect: int = 0
     n_removed: int = 0
     n_frames: int = 0
     skipped: list[tuple[str, str]] = field(default_factory=list)  # (path, reason)
+    suspect: list[tuple[str, str]] = field(default_factory=list)  # (path, failed checks)
     notes: list[str] = field(default_factory=list)
     duration_s: float = 0.0
 
@@ -143,6 +234,12 @@ class IngestSummary:
                  f"{self.n_skipped} skipped, {self.n_unchanged} unchanged, "
                  f"{self.n_removed} removed, {self.duration_s:.1f} s"]
         lines += [f"  note: {printable(n)}" for n in self.notes]
+        if self.suspect:
+            shown = ", ".join(f"{printable_name(p)} ({printable(r, 120)})"
+                              for p, r in self.suspect[:5])
+            more = f" and {len(self.suspect) - 5} more" if len(self.suspect) > 5 else ""
+            lines.append(f"  {len(self.suspect)} suspect (left out of the model unless "
+                         f"[quality] include_suspect): {shown}{more}")
         lines += [f"  skipped {printable_name(p)}: {printable(r)}" for p, r in self.skipped]
         return "\n".join(lines)
 
@@ -176,8 +273,24 @@ def _sha256_of(task: _Task, data: bytes | None) -> str:
     return "" if data is None else hashlib.sha256(data).hexdigest()
 
 
+def _object_sha256(root: Path, object_path: str | None) -> str:
+    """sha256 of an object recording's file ("" without one or when it cannot be read).
+
+    ``object_path`` names the file, or a Motive rigid-body prefix (``baton`` for
+    ``baton_pose_saved.csv``); a changed object file re-reads the trial.
+    """
+    if object_path is None:
+        return ""
+    path = object_file(root / object_path)
+    try:
+        check_file_size(str(path))
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except (OSError, InputError):
+        return ""
+
+
 def _ingest_config_json(config: Config) -> str:
-    return config_json(config, "ingest") + config_json(config, "filter")
+    return "".join(config_json(config, s) for s in INGEST_SECTIONS)
 
 
 def _trial_row(task: _Task, sha256: str, ingest_hash: str, **values: Any) -> dict[str, Any]:
@@ -186,7 +299,8 @@ def _trial_row(task: _Task, sha256: str, ingest_hash: str, **values: Any) -> dic
     row.update(trial_id=task.trial_id, path=e.path, sha256=sha256,
                participant=e.participant, task=e.task, start_id=e.start_id,
                target_id=e.target_id, repetition=e.repetition,
-               target_width_m=e.target_width_m, source_format=e.source_format,
+               target_width_m=e.target_width_m, arm=e.arm, t_start_s=e.t_start_s,
+               t_end_s=e.t_end_s, object_path=e.object_path, source_format=e.source_format,
                ingest_hash=ingest_hash)
     row.update(values)
     return row
@@ -211,23 +325,28 @@ def _process(task: _Task, config: Config) -> _Outcome:
     if task.entry.error is not None:
         return _Outcome(task.trial_id, task.entry.path,
                         row_of(status="skipped", error=task.entry.error), None)
+    e = task.entry
     try:
-        arm = read_recording(task.absolute, task.entry.source_format, config, data)
+        arm = read_recording(task.absolute, e.source_format, config, data, arm=e.arm,
+                             up_axis=e.up_axis, object_path=task.object_absolute)
         del data  # only the arrays from here on
-        columns = recording_columns(arm, config.filter)
+        trial = recording_frames(arm, config)
     except InputError as exc:
         reason = exc.reason if exc.path == task.absolute else str(exc)
-        return _Outcome(task.trial_id, task.entry.path, row_of(status="skipped", error=reason),
-                        None)
-    notes = list(arm.notes)
-    if task.entry.participant is None and task.entry.task is None:
+        return _Outcome(task.trial_id, e.path, row_of(status="skipped", error=reason), None)
+    notes = [*arm.notes, *trial.notes]
+    if e.participant is None and e.task is None:
         notes.append("participant and task unknown (no manifest)")
+    suspect = trial.suspect_reason
     row = row_of(
         profile=arm.profile, unit_scale_m=arm.unit_scale_m, up_axis=arm.up_axis,
         fwd_x=float(arm.forward[0]), fwd_y=float(arm.forward[1]), fwd_z=float(arm.forward[2]),
-        n_frames=arm.n_frames, frame_time_s=arm.frame_time_s, status="ok",
+        n_frames=arm.n_frames, frame_time_s=arm.frame_time_s,
+        status="ok" if suspect is None else "suspect", error=suspect,
         tip_source=arm.tip_source, notes="; ".join(notes) or None)
-    return _Outcome(task.trial_id, task.entry.path, row, TrialFrames(task.trial_id, columns))
+    frames = TrialFrames(task.trial_id, trial.columns, trial.objects,
+                         tuple(c.row() for c in trial.checks))
+    return _Outcome(task.trial_id, e.path, row, frames)
 
 
 def _process_chunk(tasks: list[_Task], config: Config) -> list[_Outcome]:
@@ -365,7 +484,7 @@ def _check_removal(root: Path, tasks: list[_Task], known: dict[str, str], has_ma
         raise InputError(str(root), f"{where}; {keep} {stored}")
     current = {t.trial_id: t for t in tasks}
     removed = [t for t in known if t not in current]
-    refused = [t for t, status in known.items() if status == "ok" and t in current
+    refused = [t for t, status in known.items() if status != "skipped" and t in current
                and current[t].entry.error is not None]
     lost = len(removed) + len(refused)
     if known and lost > max_removed_share * len(known):
@@ -383,13 +502,14 @@ def _tasks(root: Path, entries: list[RecordingEntry], known: dict[str, str], con
     settings = _ingest_config_json(config)
     tasks: list[_Task] = []
     for entry in entries:
-        meta = json.dumps([entry.path, entry.source_format, entry.participant, entry.task,
-                           entry.start_id, entry.target_id, entry.repetition,
-                           entry.target_width_m, entry.error])
+        meta = json.dumps(dataclasses.astuple(entry))
         trial_id = trial_id_of(entry.path)
+        obj = entry.object_path
         tasks.append(_Task(entry=entry, absolute=str(root / entry.path), trial_id=trial_id,
-                           hash_salt=f"{meta}|{settings}|{__version__}",
-                           known_hash=known.get(trial_id)))
+                           hash_salt=f"{meta}|{_object_sha256(root, obj)}|{settings}|"
+                                     f"{__version__}",
+                           known_hash=known.get(trial_id),
+                           object_absolute=None if obj is None else str(root / obj)))
     return tasks
 
 
@@ -427,9 +547,12 @@ def _count(summary: IngestSummary, con: duckdb.DuckDBPyConnection, outcome: _Out
         status = trial_status(con, outcome.trial_id)
         if status is not None and status[0] == "skipped":
             summary.skipped.append((outcome.path, f"{status[1]} (unchanged)"))
-    elif row["status"] == "ok":
+    elif row["status"] in ("ok", "suspect"):
         summary.n_read += 1
         summary.n_frames += int(row["n_frames"])
+        if row["status"] == "suspect":
+            summary.n_suspect += 1
+            summary.suspect.append((row["path"], row["error"]))
     else:
         summary.n_skipped += 1
         summary.skipped.append((row["path"], row["error"]))
@@ -512,8 +635,8 @@ def ingest_recordings(recordings: Recordings, con: duckdb.DuckDBPyConnection, co
 
 STAGE: IngestStage = IngestStage(
     name="ingest",
-    outputs=(TRIALS, ARM_FRAMES),
-    config_sections=("ingest", "filter"),
+    outputs=INGEST_TABLES,
+    config_sections=INGEST_SECTIONS,
     ingest=ingest_recordings,
 )
 

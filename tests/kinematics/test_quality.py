@@ -30,7 +30,7 @@ def _arm(upper_m: float = 0.30, fore_m: float = 0.25, hand_m: float = 0.18,
 def _checks(*arm: np.ndarray, **kwargs):
     s, e, w, f = arm
     base = dict(config=QualityConfig(), interpolated=np.zeros(N, dtype=bool),
-                longest_gap_frames=0, max_gap_frames=12,
+                long_gaps=0,
                 other_wrist=w + np.array([0.0, 0.35, 0.0]))
     base.update(kwargs)
     return {c.check: c for c in quality_checks(s, e, w, f, **base)}
@@ -72,13 +72,13 @@ def test_a_forearm_changing_length_fails_the_spread_check() -> None:
 def test_interpolated_share_gap_and_hand_checks() -> None:
     interpolated = np.zeros(N, dtype=bool)
     interpolated[:30] = True  # 15 % of the frames
-    checks = _checks(*_arm(), interpolated=interpolated, longest_gap_frames=30)
+    checks = _checks(*_arm(), interpolated=interpolated, long_gaps=1)
     assert checks["interpolated_share"].value == pytest.approx(0.15)
-    assert not checks["interpolated_share"].passed and not checks["longest_gap_frames"].passed
+    assert not checks["interpolated_share"].passed and not checks["long_gaps"].passed
     s, e, w, _ = _arm()
     no_tip = {c.check for c in quality_checks(s, e, w, None, config=QualityConfig(),
                                               interpolated=np.zeros(N, dtype=bool),
-                                              longest_gap_frames=0, max_gap_frames=12)}
+                                              long_gaps=0)}
     assert "hand_m" not in no_tip and "hand_separation_m" not in no_tip
 
 

@@ -116,9 +116,9 @@ def test_filter_cutoff_above_nyquist_is_a_value_error_then_an_input_error() -> N
     below = arm_frame_columns(*arrays, frame_time_s=0.1, up=[0, 1, 0], cutoff_hz=4.9, order=4)
     np.testing.assert_allclose(below["p_speed_mps"], 0.0, atol=1e-12)  # a still arm
     with pytest.raises(InputError, match=r"slow\.bvh: .*Nyquist"):
-        ingest.recording_columns(arm, FilterConfig())
-    unfiltered = ingest.recording_columns(arm, FilterConfig(kind="none"))  # no cutoff at all
-    assert unfiltered["frame"].shape == (20,)
+        ingest.recording_frames(arm, Config())
+    unfiltered = ingest.recording_frames(arm, Config(filter=FilterConfig(kind="none")))
+    assert unfiltered.columns["frame"].shape == (20,)  # no cutoff at all
 
 
 def test_recording_below_the_filter_rate_is_skipped_with_the_reason(tmp_path) -> None:
@@ -371,10 +371,13 @@ def test_arm_frame_columns_are_the_dataframe_columns() -> None:
                        wrist=np.tile([0.0, 0.0, 0.5], (n, 1)),
                        fingertip=np.tile([0.0, 0.1, 0.5], (n, 1)),
                        wrist_rotation=np.tile(np.eye(3), (n, 1, 1)), tip_source="end_site")
-    columns = ingest.recording_columns(arm, Config().filter)
+    columns = ingest.recording_frames(arm, Config()).columns
+    swivel = Config().swivel
     frame = compute_arm_frames(arm.shoulder, arm.elbow, arm.wrist, arm.fingertip,
                                arm.wrist_rotation, frame_time_s=DT, up=[0.0, 1.0, 0.0],
-                               cutoff_hz=6.0, order=4, trial_id="tid")
+                               cutoff_hz=6.0, order=4, trial_id="tid",
+                               min_elbow_flexion_deg=swivel.min_elbow_flexion_deg,
+                               min_sw_tilt_deg=swivel.min_sw_tilt_deg)
     assert list(columns) == list(ARM_FRAMES_COLUMNS[1:])
     assert columns["frame"].dtype == np.int32 and frame.trial_id.eq("tid").all()
     for name, values in columns.items():

@@ -113,8 +113,8 @@ def _tilted_and_straight(n_trials: int) -> pd.DataFrame:
     nearly straight arm (elbow flexion 10°, SW horizontal), both of the same trial."""
     frame = _postures(n_trials, seed=6)
     s = frame[["s_x", "s_y", "s_z"]].to_numpy()[:2]
-    t = np.radians(10.0)
-    sw_tilted = 0.5 * np.array([np.sin(t), -np.cos(t), 0.0])  # 10° from straight down
+    t = np.radians(8.0)
+    sw_tilted = 0.5 * np.array([np.sin(t), -np.cos(t), 0.0])  # 8° from straight down
     sw_flat = np.array([0.5, 0.0, 0.0])
     rows = frame.iloc[:2].copy()
     e, w = np.empty((2, 3)), np.empty((2, 3))
@@ -129,12 +129,13 @@ def _tilted_and_straight(n_trials: int) -> pd.DataFrame:
 
 def test_ill_conditioned_postures_follow_the_swivel_thresholds():
     """[swivel] min_sw_tilt_deg and min_elbow_flexion_deg are the posture rule (one home
-    for each threshold): at 15° both planted postures are out (n = 2·12 = 24); lowering the
+    for each threshold): at the defaults (SW tilt 10°, flexion 15°) both planted postures (8°
+    tilt, 10° flexion) are out (n = 2·12 = 24); lowering the
     tilt threshold to 5° brings back the tilted one, lowering the flexion threshold to 5°
     the straight one."""
     frame = _tilted_and_straight(12)
     features = posture.posture_features(frame.iloc[-2:])
-    np.testing.assert_allclose(features.sw_tilt_deg, [10.0, 90.0], atol=1e-9)
+    np.testing.assert_allclose(features.sw_tilt_deg, [8.0, 90.0], atol=1e-9)
     np.testing.assert_allclose(features.elbow_flexion_deg, [60.0, 10.0], atol=1e-9)
     cases = [(SwivelConfig(), 24), (SwivelConfig(min_sw_tilt_deg=5.0), 25),
              (SwivelConfig(min_elbow_flexion_deg=5.0), 25),
@@ -142,7 +143,7 @@ def test_ill_conditioned_postures_follow_the_swivel_thresholds():
     for swivel, n in cases:
         _, fit = posture.compute_swivel_model(frame, PostureConfig(), swivel)
         assert fit.iloc[0]["n"] == n, swivel
-    # without a [swivel] section: its defaults (15°, 15°)
+    # without a [swivel] section: its defaults (10°, 15°)
     _, fit = posture.compute_swivel_model(frame, PostureConfig())
     assert fit.iloc[0]["n"] == 24
     _, fit = posture.compute_swivel_model(frame.iloc[:2].assign(task="delivery"),

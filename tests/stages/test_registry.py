@@ -19,7 +19,8 @@ BOOKKEEPING = {tables.RUN_CONFIG, tables.STAGE_RUNS}  # written by the runner, n
 def test_ingest_is_stage_zero_and_reads_files():
     first, *rest = REGISTRY
     assert isinstance(first, IngestStage) and first.name == "ingest"
-    assert first.reads == () and set(first.writes) == {tables.TRIALS, tables.ARM_FRAMES}
+    assert first.reads == () and set(first.writes) == {
+        tables.TRIALS, tables.ARM_FRAMES, tables.OBJECT_FRAMES, tables.TRIAL_QUALITY}
     assert all(isinstance(s, Stage) for s in rest)
     assert list(rest) == STAGES
 
