@@ -229,9 +229,18 @@ def _quoted(names: tuple[str, ...]) -> str:
     return ", ".join(f'"{c}"' for c in names)
 
 
+def has_table(con: duckdb.DuckDBPyConnection, name: str) -> bool:
+    """Whether the store has a table ``name``."""
+    rows = con.execute("SELECT count(*) FROM information_schema.tables WHERE table_name = ?",
+                       [name]).fetchone()
+    return bool(rows and rows[0])
+
+
 def read_table(con: duckdb.DuckDBPyConnection, table: str, columns: tuple[str, ...],
-               order_by: tuple[str, ...] = ()) -> pd.DataFrame:
+               order_by: tuple[str, ...] = (), *, optional: bool = False) -> pd.DataFrame:
     """``SELECT columns FROM table [ORDER BY order_by]`` as a DataFrame.
+
+    ``optional``: a table the store does not have reads as no rows (typed as the schema).
 
     Raises
     ------
@@ -241,6 +250,9 @@ def read_table(con: duckdb.DuckDBPyConnection, table: str, columns: tuple[str, .
     of = schema.table(table)
     for name in (*columns, *order_by):
         of.column(name)
+    if optional and not has_table(con, table):  # no rows, typed as DuckDB reads the table
+        cast = ", ".join(f'CAST(NULL AS {of.types[c]}) AS "{c}"' for c in columns)
+        return con.execute(f"SELECT {cast} WHERE false").df()
     order = f" ORDER BY {_quoted(order_by)}" if order_by else ""
     return con.execute(f'SELECT {_quoted(columns)} FROM "{table}"{order}').df()
 

@@ -19,6 +19,7 @@ from pipeline.evaluation.rula import robot_trunk_frame
 from pipeline.kinematics.arm_motion import ArmMotion, TrunkFrame
 from pipeline.kinematics.rotations import make_sign_continuous, quaternion_from_matrix
 from pipeline.kinematics.swivel import swivel_angle, up_vector
+from pipeline.store import has_table
 
 POINT_COLUMNS = {name: [f"{name.lower()}_{a}" for a in "xyz"] for name in "SEWF"}
 QUAT_COLUMNS = ["q_w", "q_x", "q_y", "q_z"]
@@ -30,13 +31,6 @@ def connect(db: str | Path) -> duckdb.DuckDBPyConnection:
     if not path.is_file():
         raise InputError(str(path), "database not found (run `hamp run` first)")
     return duckdb.connect(str(path), read_only=True)
-
-
-def has_table(con: duckdb.DuckDBPyConnection, name: str) -> bool:
-    """Whether the store has a table ``name``."""
-    rows = con.execute("SELECT count(*) FROM information_schema.tables WHERE table_name = ?",
-                       [name]).fetchone()
-    return bool(rows and rows[0])
 
 
 def read_table(con: duckdb.DuckDBPyConnection, name: str) -> pd.DataFrame:

@@ -22,8 +22,9 @@ from pipeline import tables
 from pipeline.domain.vocabulary import TASKS
 from pipeline.errors import HampError, InputError
 from pipeline.evaluation.compare import TrialComparison, compare_human_trial
-from pipeline.evaluation.data import has_table, human_motion, read_trial
+from pipeline.evaluation.data import human_motion, read_trial
 from pipeline.evaluation.heldout import HumanChoice, HumanTrials
+from pipeline.store import has_table
 
 
 def movement_window(con: duckdb.DuckDBPyConnection, trial_id: str, source: str

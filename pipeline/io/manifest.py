@@ -55,7 +55,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from pipeline.domain.vocabulary import TASKS, UP_AXIS_LABELS
+from pipeline.domain.vocabulary import ARMS, TASKS, UP_AXIS_LABELS
 from pipeline.errors import InputError, printable, printable_name
 from pipeline.io import motive_csv
 from pipeline.io.objects import object_file
@@ -68,10 +68,6 @@ MANIFEST_COLUMNS = ("path", "participant", "task", "start_id", "target_id", "rep
                     "target_width_m")
 #: columns a manifest may add after :data:`MANIFEST_COLUMNS`, in any order
 OPTIONAL_COLUMNS = ("t_start_s", "t_end_s", "object_path", "arm", "up_axis")
-ARMS = ("right", "left")
-#: Motive bone files a recording's reading may open (both arms), checked to be inside the root
-_MOTIVE_BONES = tuple(dict.fromkeys((*motive_csv.ARM_BONES, "RUArm", "RFArm", "RHand",
-                                     "LUArm", "LFArm", "LHand")))
 #: accepted ``target_width_m``, metres, both ends included (1 mm to 1 m)
 TARGET_WIDTH_RANGE_M = (0.001, 1.0)
 #: accepted ``repetition``, both ends included (the range of a DuckDB INTEGER from 0)
@@ -134,7 +130,7 @@ def normalise_path(root: Path, text: str) -> tuple[str, bool]:
 def _targets(rel: str, source_format: str) -> list[str]:
     """The files (or prefix) of a recording that reading it opens, relative to the root."""
     if source_format == "motive-csv":
-        return [rel, *(motive_csv.bone_path(rel, b).as_posix() for b in _MOTIVE_BONES)]
+        return [rel, *(motive_csv.bone_path(rel, b).as_posix() for b in motive_csv.ARM_BONES)]
     return [rel]
 
 

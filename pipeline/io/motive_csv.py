@@ -39,7 +39,9 @@ FloatArray = NDArray[np.float64]
 
 HEADER = ("x", "y", "z", "q0", "q1", "q2", "q3")
 SUFFIX = "_pose_saved.csv"
-ARM_BONES = ("RUArm", "RFArm", "RHand", "LUArm", "head", "hip")
+#: the bones a recording's reading may open (either arm, the other wrist, head and hip for
+#: the body frame): hashed together as the recording's content
+ARM_BONES = ("RUArm", "RFArm", "RHand", "LUArm", "LFArm", "LHand", "head", "hip")
 HAND_AXIS_LOCAL = np.array([-1.0, 0.0, 0.0])  # wrist -> fingertip in the RHand bone frame
 UNIT_QUATERNION_TOLERANCE = 1e-3
 #: Largest |x|, |y|, |z| of a bone position accepted, in the file's unit (metres in

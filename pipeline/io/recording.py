@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.config import Config
-from pipeline.domain.vocabulary import UP_AXIS_LABELS
+from pipeline.domain.vocabulary import ARMS, UP_AXIS_LABELS
 from pipeline.errors import InputError
 from pipeline.io import motive_csv
 from pipeline.io.bvh import (
@@ -49,7 +49,6 @@ ZERO_LENGTH_FRACTION = 1e-6  # End Sites shorter than this × upper arm count as
 #: +x axis points along its segment (KTH sample: LShoulder → LUArm, LUArm → LFArm, LFArm →
 #: LHand mean local direction (1, 0, 0)), the mirror of the right arm's −x
 LEFT_HAND_AXIS_LOCAL = np.array([1.0, 0.0, 0.0])
-ARMS = ("right", "left")
 
 
 @dataclass(frozen=True)

@@ -35,11 +35,16 @@ Compute = Callable[..., Mapping[str, pd.DataFrame]]
 
 @dataclass(frozen=True)
 class Input:
-    """Columns of one table that a stage reads, in an order (``ORDER BY``, may be empty)."""
+    """Columns of one table that a stage reads, in an order (``ORDER BY``, may be empty).
+
+    An ``optional`` input that the store does not have reads as no rows (a database from
+    before the table existed, or one made by hand without it).
+    """
 
     table: str
     columns: tuple[str, ...]
     order_by: tuple[str, ...] = ()
+    optional: bool = False
 
 
 @dataclass(frozen=True)
@@ -84,7 +89,8 @@ class Stage:
 
     def read(self, con: duckdb.DuckDBPyConnection) -> dict[str, pd.DataFrame]:
         """The declared input frames, keyed by table name."""
-        return {i.table: read_table(con, i.table, i.columns, i.order_by) for i in self.inputs}
+        return {i.table: read_table(con, i.table, i.columns, i.order_by, optional=i.optional)
+                for i in self.inputs}
 
     def run(self, con: duckdb.DuckDBPyConnection, config: Config,
             before_commit: Callable[[dict[str, int]], None] | None = None) -> dict[str, int]:

@@ -282,6 +282,8 @@ def _object_sha256(root: Path, object_path: str | None) -> str:
     if object_path is None:
         return ""
     path = object_file(root / object_path)
+    if not path.is_file():  # missing, or not a regular file (a pipe is never read)
+        return ""
     try:
         check_file_size(str(path))
         return hashlib.sha256(path.read_bytes()).hexdigest()
@@ -504,7 +506,7 @@ def _tasks(root: Path, entries: list[RecordingEntry], known: dict[str, str], con
     for entry in entries:
         meta = json.dumps(dataclasses.astuple(entry))
         trial_id = trial_id_of(entry.path)
-        obj = entry.object_path
+        obj = entry.object_path if entry.error is None else None  # a refused row: not opened
         tasks.append(_Task(entry=entry, absolute=str(root / entry.path), trial_id=trial_id,
                            hash_salt=f"{meta}|{_object_sha256(root, obj)}|{settings}|"
                                      f"{__version__}",

@@ -507,9 +507,21 @@ def handover():
     """Giver (delivery) and taker (pickup) of the KTH sample with the baton as the object."""
     if not KTH.is_dir():
         pytest.skip(f"{KTH} not found: the KTH handover sample is not available")
-    from pipeline.reports.handover import read_handover
+    from pipeline.io.manifest import RecordingEntry
+    from pipeline.runner import run_stages
+    from pipeline.stages import INGEST, Recordings
 
-    recordings = read_handover(KTH, Config())
+    entries = tuple(RecordingEntry(path=role, source_format="motive-csv", participant=role,
+                                   task=task)
+                    for role, task in (("giver", "delivery"), ("taker", "pickup")))
+    with duckdb.connect() as con:  # ingest alone: the baton is read here, independently
+        run_stages(con, Config(), (INGEST,), recordings=Recordings(KTH, entries), workers=1,
+                   progress=False)
+        recordings = {}
+        for _, row in con.execute("SELECT * FROM trials").df().iterrows():
+            recordings[str(row["participant"])] = (row.to_dict(), con.execute(
+                "SELECT * FROM arm_frames WHERE trial_id = ? ORDER BY frame",
+                [row["trial_id"]]).df())
     baton = np.genfromtxt(KTH / "baton_pose_saved.csv", delimiter=",", skip_header=1)[:, :3]
     frames, trials, objects = [], [], []
     for trial, arm in recordings.values():
