@@ -130,7 +130,7 @@ def normalise_path(root: Path, text: str) -> tuple[str, bool]:
 def _targets(rel: str, source_format: str) -> list[str]:
     """The files (or prefix) of a recording that reading it opens, relative to the root."""
     if source_format == "motive-csv":
-        return [rel, *(motive_csv.bone_path(rel, b).as_posix() for b in motive_csv.ARM_BONES)]
+        return [rel, *(motive_csv.bone_path(rel, b).as_posix() for b in motive_csv.RECORDING_BONES)]
     return [rel]
 
 

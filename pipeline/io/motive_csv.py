@@ -39,9 +39,11 @@ FloatArray = NDArray[np.float64]
 
 HEADER = ("x", "y", "z", "q0", "q1", "q2", "q3")
 SUFFIX = "_pose_saved.csv"
-#: the bones a recording's reading may open (either arm, the other wrist, head and hip for
-#: the body frame): hashed together as the recording's content
-ARM_BONES = ("RUArm", "RFArm", "RHand", "LUArm", "LFArm", "LHand", "head", "hip")
+#: the bones a right arm's reading needs (S, E, W, the left shoulder, head and hip)
+ARM_BONES = ("RUArm", "RFArm", "RHand", "LUArm", "head", "hip")
+#: every bone a recording's reading may open (either arm, the other wrist): hashed together
+#: as the recording's content and confined to the dataset root
+RECORDING_BONES = (*ARM_BONES, "LFArm", "LHand")
 HAND_AXIS_LOCAL = np.array([-1.0, 0.0, 0.0])  # wrist -> fingertip in the RHand bone frame
 UNIT_QUATERNION_TOLERANCE = 1e-3
 #: Largest |x|, |y|, |z| of a bone position accepted, in the file's unit (metres in
@@ -253,7 +255,7 @@ def read_motive_bones(prefix: str | Path, bones: tuple[str, ...] = ARM_BONES) ->
                        notes=tuple(notes))
 
 
-def motive_sha256(prefix: str | Path, bones: tuple[str, ...] = ARM_BONES) -> str:
+def motive_sha256(prefix: str | Path, bones: tuple[str, ...] = RECORDING_BONES) -> str:
     """sha256 over the bytes of the bone files of a recording.
 
     Missing files are skipped; a file larger than :data:`~pipeline.io.bvh.MAX_FILE_BYTES` is
