@@ -138,7 +138,7 @@ Ingest = Callable[..., IngestSummary]
 
 @dataclass(frozen=True)
 class IngestStage:
-    """Stage 0: recordings in, ``trials`` and ``arm_frames`` out.
+    """Stage 0: recordings in, the per-trial tables out (``trials``, ``arm_frames``, ...).
 
     Attributes
     ----------

@@ -1,15 +1,21 @@
-"""Ingest: recordings (BVH, Motive CSV) → the ``trials`` and ``arm_frames`` tables.
+"""Ingest: recordings (BVH, Motive CSV) → the per-trial tables (``trials``, ``arm_frames``, …).
 
-The stage wires three parts together: :func:`pipeline.io.manifest.discover_recordings`
+The stage wires its parts together: :func:`pipeline.io.manifest.discover_recordings`
 lists the recordings of a dataset root, :func:`pipeline.io.recording.read_recording` turns
-one into the right arm (S, E, W, F in metres, the wrist rotation, unit, up axis, body
-forward), :func:`pipeline.kinematics.arm_frames.arm_frame_columns` gives its per-frame
-values (O, Φ of paper eq. 1, the speeds after a zero-lag low-pass), and
-:mod:`pipeline.store` writes whole trials in transactions (delete their rows, insert the
-new ones; several trials per commit, see ``WRITE_BATCH_FRAMES``), so a crash followed by a
-rerun leaves the same tables. :func:`run_ingest` reads the changed recordings in a process
-pool with a progress bar. A trial is unchanged when its ``ingest_hash`` (file bytes +
-manifest row + ingest-relevant config) is the same. :data:`STAGE` is stage 0 of the
+one into the analysed arm (S, E, W, F in metres, the wrist rotation, unit, up axis and body
+forward from the whole take, a left arm mirrored into the right-arm convention, the
+object's track), and :func:`recording_frames` cleans it
+(:func:`pipeline.kinematics.cleaning.clean_tracks`: glitches and gaps filled, a rest pose
+excluded from the analysed span), gives its per-frame values
+(:func:`pipeline.kinematics.arm_frames.arm_frame_columns`: O, Φ of paper eq. 1, the speeds
+after a zero-lag low-pass, the swivel conditioning) and its data-quality checks
+(:func:`pipeline.kinematics.quality.quality_checks`; a failed hard check makes the trial
+``suspect``; docs/method.md §Data quality). :mod:`pipeline.store` writes whole trials in
+transactions (delete their rows, insert the new ones; several trials per commit, see
+``WRITE_BATCH_FRAMES``), so a crash followed by a rerun leaves the same tables.
+:func:`run_ingest` reads the changed recordings in a process pool with a progress bar. A
+trial is unchanged when its ``ingest_hash`` (file bytes, the object file's, the manifest row
+and the :data:`INGEST_SECTIONS` of the config) is the same. :data:`STAGE` is stage 0 of the
 registry: :func:`ingest_recordings` on the run's :class:`~pipeline.stages.base.Recordings`
 (a dataset root, or given entries under a root).
 
