@@ -18,8 +18,6 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from pipeline.config import QualityConfig
-
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
@@ -76,7 +74,10 @@ def _spread(x: FloatArray) -> float:
 
 
 def quality_checks(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray,
-                   fingertip: FloatArray | None, *, config: QualityConfig,
+                   fingertip: FloatArray | None, *, upper_arm_m: tuple[float, float],
+                   forearm_m: tuple[float, float], hand_m: tuple[float, float],
+                   forearm_ratio: tuple[float, float], max_length_spread: float,
+                   min_hand_separation_m: float, max_interpolated_share: float,
                    interpolated: BoolArray, long_gaps: int,
                    other_wrist: FloatArray | None = None,
                    phi_conditioned: BoolArray | None = None,
@@ -90,8 +91,11 @@ def quality_checks(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray,
     fingertip
         F over the span (m), or None when the recording has no fingertip of its own (F = W,
         or F placed at a fixed length from W): no hand-length checks then.
-    config
-        The ``[quality]`` limits.
+    upper_arm_m, forearm_m, hand_m, forearm_ratio
+        Accepted (lo, hi) of the median lengths (m) and of forearm / upper arm.
+    max_length_spread, min_hand_separation_m, max_interpolated_share
+        Largest (p99 − p1) / median of a length, smallest median wrist-to-wrist distance
+        (m), largest share of filled frames (the ``[quality]`` keys of the same names).
     interpolated
         (N,) frames filled over a gap or glitch.
     long_gaps
@@ -105,26 +109,25 @@ def quality_checks(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray,
     """
     upper = _lengths(shoulder, elbow)
     fore = _lengths(elbow, wrist)
-    checks = [_between("upper_arm_m", _median(upper), config.upper_arm_m, "m"),
-              _between("forearm_m", _median(fore), config.forearm_m, "m")]
+    checks = [_between("upper_arm_m", _median(upper), upper_arm_m, "m"),
+              _between("forearm_m", _median(fore), forearm_m, "m")]
     if fingertip is not None:
-        checks.append(_between("hand_m", _median(_lengths(wrist, fingertip)), config.hand_m,
-                               "m"))
-    checks += [_at_most("upper_arm_spread", _spread(upper), config.max_length_spread),
-               _at_most("forearm_spread", _spread(fore), config.max_length_spread)]
+        checks.append(_between("hand_m", _median(_lengths(wrist, fingertip)), hand_m, "m"))
+    checks += [_at_most("upper_arm_spread", _spread(upper), max_length_spread),
+               _at_most("forearm_spread", _spread(fore), max_length_spread)]
     if fingertip is not None:
         checks.append(_at_most("hand_spread", _spread(_lengths(wrist, fingertip)),
-                               config.max_length_spread))
+                               max_length_spread))
     ratio = _median(fore) / _median(upper) if _median(upper) > 0 else float("nan")
-    checks.append(_between("forearm_ratio", ratio, config.forearm_ratio))
+    checks.append(_between("forearm_ratio", ratio, forearm_ratio))
     if other_wrist is not None:
         separation = _median(_lengths(wrist, other_wrist))
-        lo = config.min_hand_separation_m
-        checks.append(QualityCheck("hand_separation_m", separation, f">= {lo:g} m",
-                                   bool(separation >= lo)))
+        checks.append(QualityCheck("hand_separation_m", separation,
+                                   f">= {min_hand_separation_m:g} m",
+                                   bool(separation >= min_hand_separation_m)))
     n = max(int(np.asarray(interpolated).size), 1)
     checks += [_at_most("interpolated_share", float(np.count_nonzero(interpolated)) / n,
-                        config.max_interpolated_share),
+                        max_interpolated_share),
                _at_most("long_gaps", float(long_gaps), 0)]
     if phi_conditioned is not None:
         ill = float(np.count_nonzero(~np.asarray(phi_conditioned, dtype=bool))) / n

@@ -186,10 +186,15 @@ def recording_frames(recording: ArmRecording, config: Config) -> TrialData:
         raise InputError(recording.path, str(exc)) from exc
     span = slice(cleaned.span[0], cleaned.span[1] + 1)
     own_tip = recording.tip_source in ("end_site", "finger_chain", "finger_joint")
+    quality = config.quality
     other = recording.other_wrist
     checks = quality_checks(
         t["shoulder"][span], t["elbow"][span], t["wrist"][span],
-        t["fingertip"][span] if own_tip else None, config=config.quality,
+        t["fingertip"][span] if own_tip else None,
+        upper_arm_m=quality.upper_arm_m, forearm_m=quality.forearm_m, hand_m=quality.hand_m,
+        forearm_ratio=quality.forearm_ratio, max_length_spread=quality.max_length_spread,
+        min_hand_separation_m=quality.min_hand_separation_m,
+        max_interpolated_share=quality.max_interpolated_share,
         interpolated=cleaned.interpolated[span],
         long_gaps=len(cleaned.long_gaps),
         other_wrist=None if other is None else other[span],

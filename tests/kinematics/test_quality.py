@@ -8,6 +8,9 @@ import pytest
 from pipeline.config import QualityConfig
 from pipeline.kinematics.quality import quality_checks, suspect_reason
 
+#: the [quality] defaults, as the keyword numbers quality_checks takes
+LIMITS = {k: v for k, v in vars(QualityConfig()).items() if k != "include_suspect"}
+
 N = 200
 
 
@@ -29,7 +32,7 @@ def _arm(upper_m: float = 0.30, fore_m: float = 0.25, hand_m: float = 0.18,
 
 def _checks(*arm: np.ndarray, **kwargs):
     s, e, w, f = arm
-    base = dict(config=QualityConfig(), interpolated=np.zeros(N, dtype=bool),
+    base = dict(**LIMITS, interpolated=np.zeros(N, dtype=bool),
                 long_gaps=0,
                 other_wrist=w + np.array([0.0, 0.35, 0.0]))
     base.update(kwargs)
@@ -76,7 +79,7 @@ def test_interpolated_share_gap_and_hand_checks() -> None:
     assert checks["interpolated_share"].value == pytest.approx(0.15)
     assert not checks["interpolated_share"].passed and not checks["long_gaps"].passed
     s, e, w, _ = _arm()
-    no_tip = {c.check for c in quality_checks(s, e, w, None, config=QualityConfig(),
+    no_tip = {c.check for c in quality_checks(s, e, w, None, **LIMITS,
                                               interpolated=np.zeros(N, dtype=bool),
                                               long_gaps=0)}
     assert "hand_m" not in no_tip and "hand_separation_m" not in no_tip
