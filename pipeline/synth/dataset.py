@@ -5,11 +5,12 @@ result does not depend on the pool); every file is written via a temporary file 
 rename (:func:`pipeline.io.files.write_atomic`, mode ``0o666 & ~umask``, not fsynced: a set is
 made again from its seed), the manifest and the ground truth last.
 
-Besides the main set, one held-out participant per task (``P90``, ``D90``: same generator,
-same planted population, a handful of trials) is written into ``DIR/heldout/`` with its own
-``manifest.csv``; ``DIR/manifest.csv`` does not name it, so the analysis never sees it, and
-``ground_truth.json`` lists it under ``heldout``. The main set's files are the same bytes
-with or without it (its generators are seeded apart).
+Besides the main set, ``HELDOUT_PARTICIPANTS`` held-out participants per task (``P90``–
+``P92``, ``D90``–``D92``: same generator, same planted population, 12 trials each; see
+:func:`pipeline.synth.presets.heldout_params`) are written into ``DIR/heldout/`` with their
+own ``manifest.csv``; ``DIR/manifest.csv`` does not name them, so the analysis never sees
+them, and ``ground_truth.json`` lists them under ``heldout``. The main set's files are the
+same bytes with or without them (their generators are seeded apart).
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ from pipeline.synth.generate import (
 from pipeline.synth.presets import (
     SynthParams,
     TaskParams,
-    heldout_index,
+    heldout_indices,
     heldout_params,
 )
 from pipeline.synth.truth import (
@@ -152,7 +153,8 @@ def generate_dataset(out_dir: str | Path, params: SynthParams, seed: int, preset
     jobs = [(task, i, False) for task in TASKS
             for i in range(getattr(params, task).n_participants)]
     if heldout:
-        jobs += [(task, heldout_index(getattr(params, task)), True) for task in TASKS]
+        jobs += [(task, i, True) for task in TASKS
+                 for i in heldout_indices(getattr(params, task))]
     workers = min(workers or os.cpu_count() or 1, len(jobs))
     results: dict[tuple[str, int, bool], Any] = {}
     if workers <= 1:

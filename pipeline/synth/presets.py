@@ -259,14 +259,21 @@ def validate_params(params: SynthParams) -> None:
         raise ConfigError("invalid synth parameters:\n  " + "\n  ".join(problems))
 
 
-# --- the held-out virtual participant (the "human" of `hamp compare`) -----------
-HELDOUT_INDEX = 89  # 0-based: P90 / D90, outside any preset's participants
-HELDOUT_TRIALS = {"pickup": (1, 6), "delivery": (3, 2)}  # (starts, targets) per task
+# --- the held-out virtual participants (the "humans" of `hamp compare`) ----------
+HELDOUT_INDEX = 89  # 0-based index of the first: P90 / D90, outside any preset's participants
+HELDOUT_PARTICIPANTS = 3  # per task: P90-P92, D90-D92
+HELDOUT_TRIALS = {"pickup": (1, 12), "delivery": (3, 4)}  # (starts, targets) per participant
 
 
 def heldout_index(tp: TaskParams) -> int:
-    """0-based index of a task's held-out participant (P90 / D90 unless the set is larger)."""
+    """0-based index of a task's first held-out participant (P90 / D90 unless the set is larger)."""
     return max(HELDOUT_INDEX, tp.n_participants)
+
+
+def heldout_indices(tp: TaskParams) -> tuple[int, ...]:
+    """0-based indices of a task's ``HELDOUT_PARTICIPANTS`` held-out participants."""
+    first = heldout_index(tp)
+    return tuple(range(first, first + HELDOUT_PARTICIPANTS))
 
 
 def _evenly(ids: tuple[int, ...], k: int) -> tuple[int, ...]:
@@ -278,10 +285,10 @@ def _evenly(ids: tuple[int, ...], k: int) -> tuple[int, ...]:
 def heldout_params(params: SynthParams) -> SynthParams:
     """The design of the held-out participants: a handful of points of the task's grids.
 
-    Same planted laws and population as ``params``; per task one repetition of
-    ``HELDOUT_TRIALS`` (starts × targets) spread evenly over the whole grids (whatever
-    subsample the set uses): 6 pick-up (rest → 6 targets) and 6 delivery trials (3 starts ×
-    2 targets).
+    Same planted laws and population as ``params``; per task and held-out participant one
+    repetition of ``HELDOUT_TRIALS`` (starts × targets) spread evenly over the whole grids
+    (whatever subsample the set uses): 12 pick-up (rest → 12 targets) and 12 delivery trials
+    (3 starts × 4 targets), the same for each of the ``HELDOUT_PARTICIPANTS``.
     """
     tasks: dict[str, TaskParams] = {}
     for task, (n_starts, n_targets) in HELDOUT_TRIALS.items():

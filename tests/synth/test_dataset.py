@@ -202,27 +202,39 @@ def _manifest(path: Path) -> list[dict[str, str]]:
         return list(reader)
 
 
+HELD_OUT = {"P90", "P91", "P92", "D90", "D91", "D92"}
+
+
 def test_heldout_participants_are_listed_apart_and_readable(clean_set):
-    """P90 / D90: in DIR/heldout/manifest.csv and ground_truth `heldout`, never in the main
-    manifest or `participants`; their files read back (bvhio, own FK) as planted."""
+    """P90–P92 / D90–D92: in DIR/heldout/manifest.csv and ground_truth `heldout`, never in the
+    main manifest or `participants`; their files read back (bvhio, own FK) as planted."""
     out, truth = clean_set
     main_manifest = _manifest(out / "manifest.csv")
     held_manifest = _manifest(out / "heldout" / "manifest.csv")
     held = truth["heldout"]
     assert held["root"] == "heldout" and held["manifest"] == "heldout/manifest.csv"
-    assert set(held["participants"]) == {"P90", "D90"}
-    assert {m["participant"] for m in held_manifest} == {"P90", "D90"}
-    assert not {m["participant"] for m in main_manifest} & {"P90", "D90"}
-    assert not set(truth["participants"]) & {"P90", "D90"}
-    assert not {r["participant"] for r in truth["trials"]} & {"P90", "D90"}
+    assert set(held["participants"]) == HELD_OUT
+    assert {m["participant"] for m in held_manifest} == HELD_OUT
+    assert not {m["participant"] for m in main_manifest} & HELD_OUT
+    assert not set(truth["participants"]) & HELD_OUT
+    assert not {r["participant"] for r in truth["trials"]} & HELD_OUT
     assert not {m["path"] for m in main_manifest} & {m["path"] for m in held_manifest}
-    # same fields as the main participants and trials; 6 pick-up and 6 delivery trials
+    # same fields as the main participants and trials; 3 people × 12 trials per task
     main_info = next(iter(truth["participants"].values()))
     assert all(set(info) == set(main_info) for info in held["participants"].values())
     assert [m["path"] for m in held_manifest] == [r["path"] for r in held["trials"]]
     assert all(list(r) == ["path", "participant", "task", *TRUTH_KEYS] for r in held["trials"])
-    assert [r["task"] for r in held["trials"]] == ["pickup"] * 6 + ["delivery"] * 6
-    assert held["n_trials"] == 12
+    assert [r["task"] for r in held["trials"]] == ["pickup"] * 36 + ["delivery"] * 36
+    assert held["n_trials"] == 72
+    for pid in HELD_OUT:  # every person does the task's whole held-out design once
+        rows = [r for r in held["trials"] if r["participant"] == pid]
+        design = held["design"][rows[0]["task"]]
+        assert sorted((r["start_id"], r["target_id"]) for r in rows) == sorted(
+            (s, g) for s in design["start_ids"] for g in design["target_ids"])
+    assert held["design"]["pickup"]["start_ids"] == [0]
+    assert len(held["design"]["pickup"]["target_ids"]) == 12
+    assert (len(held["design"]["delivery"]["start_ids"]),
+            len(held["design"]["delivery"]["target_ids"])) == (3, 4)
     for m, r in zip(held_manifest, held["trials"], strict=True):
         assert (m["participant"], m["task"], int(m["start_id"]), int(m["target_id"])) == \
             (r["participant"], r["task"], r["start_id"], r["target_id"])
@@ -233,14 +245,15 @@ def test_heldout_participants_are_listed_apart_and_readable(clean_set):
     from pipeline.synth.dataset import heldout_effects
 
     checked = 0
-    for task, pid in (("pickup", "P90"), ("delivery", "D90")):
+    for task, pid, index in (("pickup", "P90", 89), ("delivery", "D90", 89),
+                             ("pickup", "P92", 91), ("delivery", "D91", 90)):
         tp = getattr(_small("noise_mm=0"), task)
-        data = compute_participant(params, task, 89, 5, heldout_effects(tp, task, 5, 89))
+        data = compute_participant(params, task, index, 5, heldout_effects(tp, task, 5, index))
         assert data.participant == pid
         rows = [r for r in held["trials"] if r["participant"] == pid]
         for i in (0, len(rows) - 1):
             checked += _check_trial(out / "heldout", rows[i], data, i)
-    assert checked == 4
+    assert checked == 8
 
 
 def test_heldout_trials_follow_the_planted_laws(clean_set):
@@ -320,7 +333,7 @@ def test_cli_writes_a_set_and_rejects_bad_overrides(tmp_path, capsys):
     assert (tmp_path / "cli" / "manifest.csv").exists()
     assert not list((tmp_path / "cli").rglob("*.bvh"))
     err = capsys.readouterr().err
-    assert "13 trials" in err and "held-out participants" in err and "12 trials" in err
+    assert "13 trials" in err and "held-out participants" in err and "72 trials" in err
     assert (tmp_path / "cli" / "heldout" / "manifest.csv").exists()
     assert hamp_main([*args, "--set", "pickup.no_such=1"]) == 2
     assert "unknown parameter 'no_such'" in capsys.readouterr().err
