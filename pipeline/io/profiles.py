@@ -295,6 +295,27 @@ def stature_estimates_m(lengths: Mapping[str, float]) -> dict[str, float]:
     return {u: float(np.exp(log_h) * s) for u, s in UNIT_SCALES_M.items()}
 
 
+def _consistent_segments(own: dict[str, float]) -> tuple[str, ...] | None:
+    """The segments whose stature estimates (``own``) agree within SEGMENT_LOG_SPREAD.
+
+    All of them when they agree; else, with three segments, the two that agree when exactly
+    one pair does (one segment is not the body part it should be — e.g. a right hand that
+    is the left hand's track — and the data-quality checks flag it); else None.
+    """
+    def agree(names: tuple[str, ...]) -> bool:
+        values = [own[n] for n in names]
+        return bool(np.log(max(values) / min(values)) <= SEGMENT_LOG_SPREAD)
+
+    names = tuple(own)
+    if agree(names):
+        return names
+    if len(names) < 3:
+        return None
+    pairs = [tuple(n for n in names if n != left_out) for left_out in names]
+    fitting = [p for p in pairs if agree(p)]
+    return fitting[0] if len(fitting) == 1 else None
+
+
 def detect_unit(path: str, upper_arm: float, unit: str = "auto", *,
                 forearm: float | None = None, head_pelvis: float | None = None
                 ) -> tuple[str, float]:
@@ -309,8 +330,10 @@ def detect_unit(path: str, upper_arm: float, unit: str = "auto", *,
 
     1. Consistency (unit-free): the segments' own stature estimates l_i / r_i must agree
        within a factor exp(:data:`SEGMENT_LOG_SPREAD`) = 2 (for the arm: forearm / upper arm
-       within 0.39–1.57 around Winter's 0.785); else S, E, W (or head, pelvis) are not the
-       body parts the profile says.
+       within 0.39–1.57 around Winter's 0.785). When one of three does not fit and the
+       other two do, the unit comes from those two (the odd segment is left to the
+       data-quality checks: docs/method.md §Data quality); otherwise S, E, W (or head,
+       pelvis) are not the body parts the profile says.
     2. Plausibility: a unit is plausible when the joint stature estimate H_u
        (:func:`stature_estimates_m`) lies within a factor exp(:data:`STATURE_LOG_TOLERANCE`)
        of :data:`TYPICAL_STATURE_M`, i.e. 1.08–2.67 m: the adult range 1.45–2.0 m widened by
@@ -351,14 +374,15 @@ def detect_unit(path: str, upper_arm: float, unit: str = "auto", *,
                              "cannot detect the unit; set [ingest] unit")
     described = ", ".join(f"{_SEGMENT_LABELS[k]} {v:g}" for k, v in lengths.items())
     own = {k: v / STATURE_RATIOS[k] for k, v in lengths.items()}
-    if np.log(max(own.values()) / min(own.values())) > SEGMENT_LOG_SPREAD:
+    kept = _consistent_segments(own)
+    if kept is None:
         ratio = (f"; forearm/upper arm {lengths['forearm'] / lengths['upper_arm']:.2f}, "
                  f"typical {STATURE_RATIOS['forearm'] / STATURE_RATIOS['upper_arm']:.2f}"
                  if "forearm" in lengths else "")
         raise InputError(path, f"cannot detect the unit: the segment lengths ({described} "
                          f"file units{ratio}) do not fit one body; check the skeleton "
                          "profile or set [ingest] unit")
-    stature = stature_estimates_m(lengths)
+    stature = stature_estimates_m({k: lengths[k] for k in kept})
     off = {u: abs(float(np.log(h / TYPICAL_STATURE_M))) for u, h in stature.items()}
     plausible = [u for u in UNIT_SCALES_M if off[u] <= STATURE_LOG_TOLERANCE]
     if len(plausible) == 1:

@@ -180,8 +180,9 @@ def _declared_up(path: str, up_axis: str | None, config_up: str, profile_up: str
 
 
 def _median_length(a: FloatArray, b: FloatArray, frames: BoolArray) -> float:
-    """Median |a − b| over ``frames`` (NaN when there is none)."""
-    lengths = np.linalg.norm(a[frames] - b[frames], axis=1)
+    """Median |a − b| over ``frames`` (NaN when there is none; absurd frames drop out)."""
+    with np.errstate(over="ignore", invalid="ignore"):  # a 1e308 frame: inf, dropped below
+        lengths = np.linalg.norm(a[frames] - b[frames], axis=1)
     lengths = lengths[np.isfinite(lengths)]
     return float(np.median(lengths)) if lengths.size else float("nan")
 
@@ -331,9 +332,9 @@ def _bvh_tracks(path: str, config: Config, data: bytes | None, arm: str,
     declared = _declared_up(path, up_axis, config.ingest.up_axis, profile.up_axis)
     notes: list[str] = []
     if "head" in track and "pelvis" in track:
-        foot = positions[:, len(joints) - len(feet):].mean(axis=1) if feet else None
+        foot = positions[valid, len(joints) - len(feet):].mean(axis=1) if feet else None
         up, up_notes = detect_up_axis(path, track["head"][valid], track["pelvis"][valid],
-                                      None if foot is None else foot[valid], declared)
+                                      foot, declared)
         notes += up_notes
     elif declared is not None:
         up = declared

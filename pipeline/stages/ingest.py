@@ -121,27 +121,44 @@ class TrialData:
         return suspect_reason(self.checks)
 
 
+def _filled_track(track: NDArray[np.float64], recording: ArmRecording, config: Config
+                  ) -> tuple[NDArray[np.float64], int] | None:
+    """A track beside the arm (the other wrist, an object) with every invalid frame filled.
+
+    Cleaned on its own, so that its gaps never touch the arm's frames; no rest pose is
+    looked for. Returns the filled track and how many frames were filled, or None when it
+    has no valid frame.
+    """
+    try:
+        cleaned = clean_tracks({"track": track}, frame_time_s=recording.frame_time_s,
+                               max_gap_frames=recording.n_frames,
+                               max_joint_speed_mps=config.ingest.max_joint_speed_mps,
+                               max_abs_position_m=config.ingest.max_abs_position_m,
+                               max_rest_pose_share=0.0)
+    except ValueError:
+        return None
+    return cleaned.tracks["track"], int(np.count_nonzero(cleaned.interpolated))
+
+
+def _filled(track: NDArray[np.float64] | None, recording: ArmRecording, config: Config
+            ) -> NDArray[np.float64] | None:
+    filled = None if track is None else _filled_track(track, recording, config)
+    return None if filled is None else filled[0]
+
+
 def _object_columns(recording: ArmRecording, config: Config
                     ) -> tuple[dict[str, NDArray[Any]] | None, tuple[str, ...]]:
     """``object_frames`` values of the recording's object track (gaps filled), and notes."""
     if recording.object_position is None:
         return None, ()
-    ing = config.ingest
-    try:
-        cleaned = clean_tracks({"object": recording.object_position},
-                               frame_time_s=recording.frame_time_s,
-                               max_gap_frames=recording.n_frames,
-                               max_joint_speed_mps=ing.max_joint_speed_mps,
-                               max_abs_position_m=ing.max_abs_position_m,
-                               max_rest_pose_share=0.0)
-    except ValueError:
+    cleaned = _filled_track(recording.object_position, recording, config)
+    if cleaned is None:
         return None, ("the object recording has no valid frame: object not used",)
-    o = cleaned.tracks["object"]
+    o, filled = cleaned
     n = recording.n_frames
     columns: dict[str, NDArray[Any]] = {"frame": np.arange(n, dtype=np.int32),
                                         "t_s": np.arange(n) * recording.frame_time_s,
                                         "o_x": o[:, 0], "o_y": o[:, 1], "o_z": o[:, 2]}
-    filled = int(np.count_nonzero(cleaned.interpolated))
     return columns, ((f"object track: {filled} missing frames interpolated",) if filled else ())
 
 
@@ -187,7 +204,7 @@ def recording_frames(recording: ArmRecording, config: Config) -> TrialData:
     span = slice(cleaned.span[0], cleaned.span[1] + 1)
     own_tip = recording.tip_source in ("end_site", "finger_chain", "finger_joint")
     quality = config.quality
-    other = recording.other_wrist
+    other = _filled(recording.other_wrist, recording, config)
     checks = quality_checks(
         t["shoulder"][span], t["elbow"][span], t["wrist"][span],
         t["fingertip"][span] if own_tip else None,

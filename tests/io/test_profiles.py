@@ -223,8 +223,18 @@ def test_segments_that_are_not_one_body_are_refused() -> None:
     # forearm / upper arm = 0.3: the stature estimates differ by 0.785 / 0.3 = 2.6 > 2
     with pytest.raises(InputError, match=r"forearm/upper arm 0\.30, typical 0\.78\).*not fit"):
         _detect({"upper_arm": 30.0, "forearm": 9.0})
+    # three segments, no two agreeing (stature estimates 161, 62 and 588 file units)
     with pytest.raises(InputError, match="do not fit one body"):
-        _detect({"upper_arm": 30.0, "forearm": 24.0, "head_pelvis": 200.0})
+        _detect({"upper_arm": 30.0, "forearm": 9.0, "head_pelvis": 200.0})
+
+
+def test_one_odd_segment_of_three_leaves_the_unit_to_the_other_two() -> None:
+    """Upper arm 30 and forearm 24 cm agree (stature 30/0.186 = 161 and 24/0.146 = 164 cm);
+    head − pelvis 200 (588 cm) does not: the unit comes from the arm, and the odd segment is
+    left to the data-quality checks. Likewise a forearm that is another bone's track."""
+    assert _detect({"upper_arm": 30.0, "forearm": 24.0, "head_pelvis": 200.0})[0] == "cm"
+    # the copied right hand of a Motive take: forearm 0.55 m on a 0.25 m upper arm, trunk 0.55
+    assert _detect({"upper_arm": 0.25, "forearm": 0.55, "head_pelvis": 0.55})[0] == "m"
     with pytest.raises(InputError, match="zero-length or non-finite forearm"):
         _detect({"upper_arm": 30.0, "forearm": 0.0})
 

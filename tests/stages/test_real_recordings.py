@@ -448,9 +448,6 @@ def _assert_copied_hand_is_suspect(con: duckdb.DuckDBPyConnection) -> str:
     return str(trials.loc["m/copied", "error"])
 
 
-@pytest.mark.xfail(strict=True, reason="production: with [ingest] unit = auto the Motive "
-                   "reader refuses the recording (skipped, 'cannot detect the unit: ... do "
-                   "not fit one body') before the quality checks see it")
 def test_a_right_hand_copied_from_the_left_is_suspect_with_the_default_config(
         tmp_path) -> None:
     root = tmp_path / "raw"
