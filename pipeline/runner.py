@@ -63,6 +63,7 @@ from pipeline.stages.ingest import exit_on_sigterm, ingest_options
 from pipeline.store import (
     ensure_run_config,
     ensure_stage_runs,
+    has_table,
     open_database,
     remove_stale_temps,
     store_run_config,
@@ -429,9 +430,31 @@ def cli_run(args: argparse.Namespace) -> int:
                    db_path=str(db), log=print, workers=args.workers,
                    progress=not args.no_progress, ingest_options=ingest_options(args))
         store_run_config(con, config, raw_dir=str(raw.resolve()))
+        choices = movement_choices(con)
         model = export_model(con, args.model, config_to_dict(config), db, force=args.force)
+    if choices:
+        print(choices)
     _print_model_summary(model, args.model)
     return 0
+
+
+def movement_choices(con: duckdb.DuckDBPyConnection) -> str | None:
+    """One line: how the analysed movement was chosen where a recording had several.
+
+    From ``movements.selected_by`` of the trials with more than one candidate movement
+    (docs/method.md §Movements of a recording); None when no recording had several.
+    """
+    if not has_table(con, tables.MOVEMENTS):
+        return None
+    rows = con.execute(f"SELECT selected_by, count(*) FROM {tables.MOVEMENTS} "
+                       "WHERE n_submovements > 1 GROUP BY selected_by ORDER BY 2 DESC, 1"
+                       ).fetchall()
+    if not rows:
+        return None
+    total = sum(int(n) for _, n in rows)
+    counts = ", ".join(f"{how} {n}" for how, n in rows)
+    return (f"movements: {total} recordings with several movements, the analysed one chosen "
+            f"by {counts} (table submovements, movements.selected_by)")
 
 
 def _print_model_summary(model: dict[str, Any], path: str | Path) -> None:

@@ -334,3 +334,25 @@ def test_editing_a_module_primitives_imports_reruns_the_stages_that_reach_it(
     assert "primitives" in rerun
     assert rerun == {name for name, modules in reach.items() if target in modules}
     assert ("movements" in rerun) is (target in reach["movements"])
+
+
+def test_movement_choices_counts_the_recordings_with_several_movements() -> None:
+    """The line hamp run prints: only trials with more than one candidate are counted."""
+    import pandas as pd
+
+    from pipeline.runner import movement_choices
+    from pipeline.store import write_tables
+
+    db = duckdb.connect()
+    assert movement_choices(db) is None  # no movements table yet
+    rows = pd.DataFrame({c: [None] * 4 for c in tables.MOVEMENTS_COLUMNS})
+    rows["trial_id"] = ["a", "b", "c", "d"]
+    rows["selected_by"] = ["only", "fastest", "object_carried", "fastest"]
+    rows["n_submovements"] = [1, 3, 2, 2]
+    write_tables(db, {tables.MOVEMENTS: rows})
+    assert movement_choices(db) == (
+        "movements: 3 recordings with several movements, the analysed one chosen by "
+        "fastest 2, object_carried 1 (table submovements, movements.selected_by)")
+    rows["n_submovements"] = 1
+    write_tables(db, {tables.MOVEMENTS: rows})
+    assert movement_choices(db) is None
