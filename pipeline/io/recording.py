@@ -17,7 +17,7 @@ hand orientation O are measured the same way for both (:mod:`pipeline.kinematics
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -246,58 +246,36 @@ def bvh_valid_frames(rec: BvhRecording, max_abs_angle_deg: float,
     return np.asarray(ok, dtype=bool)
 
 
-@dataclass(frozen=True)
-class _Tracks:
-    """What both readers hand to :func:`_finish` (metres, file axes, not yet mirrored)."""
-
-    path: str
-    source_format: str
-    profile: str
-    unit_scale_m: float
-    up_axis: str
-    forward: FloatArray
-    frame_time_s: float
-    shoulder: FloatArray
-    elbow: FloatArray
-    wrist: FloatArray
-    fingertip: FloatArray
-    wrist_rotation: FloatArray
-    tip_source: str
-    notes: tuple[str, ...]
-    valid: BoolArray
-    other_wrist: FloatArray | None
-    left_shoulder: FloatArray | None  # for the sagittal plane of a left arm
-    right_shoulder: FloatArray | None
+#: (the arm as read, not yet mirrored, without its object; the left and the right
+#: shoulder tracks (m), which fix the sagittal plane of a left arm)
+_Read = tuple[ArmRecording, FloatArray | None, FloatArray | None]
 
 
-def _finish(t: _Tracks, arm: str, object_path: str | Path | None) -> ArmRecording:
+def _finish(read: _Read, arm: str, object_path: str | Path | None) -> ArmRecording:
     """The :class:`ArmRecording`: the object read, a left arm mirrored (§Left arm)."""
+    t, left_shoulder, right_shoulder = read
     notes = list(t.notes)
     obj = None
     if object_path is not None:
-        obj, object_notes = read_object_positions(object_path, t.shoulder.shape[0],
-                                                  t.frame_time_s, t.unit_scale_m)
+        obj, object_notes = read_object_positions(object_path, t.n_frames, t.frame_time_s,
+                                                  t.unit_scale_m)
         notes += object_notes
     points = [t.shoulder, t.elbow, t.wrist, t.fingertip, t.other_wrist, obj]
     rotation = t.wrist_rotation
     if arm == "left":
-        assert t.left_shoulder is not None and t.right_shoulder is not None
-        c, n = sagittal_plane(t.up_axis, t.forward, t.left_shoulder[t.valid],
-                              t.right_shoulder[t.valid])
+        assert left_shoulder is not None and right_shoulder is not None and t.valid is not None
+        c, n = sagittal_plane(t.up_axis, t.forward, left_shoulder[t.valid],
+                              right_shoulder[t.valid])
         points = [None if p is None else mirror_points(p, c, n) for p in points]
         rotation = mirror_rotations(rotation, n)
     s, e, w, f, other, obj = points
     assert s is not None and e is not None and w is not None and f is not None
-    return ArmRecording(
-        path=t.path, source_format=t.source_format, profile=t.profile,
-        unit_scale_m=t.unit_scale_m, up_axis=t.up_axis, forward=t.forward,
-        frame_time_s=t.frame_time_s, shoulder=s, elbow=e, wrist=w, fingertip=f,
-        wrist_rotation=rotation, tip_source=t.tip_source, notes=tuple(notes), arm=arm,
-        valid=t.valid, other_wrist=other, object_position=obj)
+    return replace(t, shoulder=s, elbow=e, wrist=w, fingertip=f, wrist_rotation=rotation,
+                   notes=tuple(notes), arm=arm, other_wrist=other, object_position=obj)
 
 
 def _bvh_tracks(path: str, config: Config, data: bytes | None, arm: str,
-                up_axis: str | None) -> _Tracks:
+                up_axis: str | None) -> _Read:
     rec = read_bvh(path) if data is None else parse_bvh(path, data)
     sk = rec.skeleton
     profile = detect_profile(path, sk.names, sk.parents, config.ingest.profile)
@@ -357,14 +335,14 @@ def _bvh_tracks(path: str, config: Config, data: bytes | None, arm: str,
         fingertip = end_site_positions(rec, tip, positions[:, 3], rotations[:, 3])
     else:
         fingertip = positions[:, 3]
-    return _Tracks(
+    return ArmRecording(
         path=path, source_format="bvh", profile=profile.name, unit_scale_m=scale, up_axis=up,
         forward=forward, frame_time_s=rec.frame_time_s, shoulder=shoulder,
         elbow=positions[:, 1] * scale, wrist=positions[:, 2] * scale,
         fingertip=fingertip * scale, wrist_rotation=rotations[:, 2], tip_source=tip_source,
         notes=(*((note,) if note else ()), *notes, *_invalid_note(valid)), valid=valid,
-        other_wrist=track["other_wrist"] * scale if "other_wrist" in track else None,
-        left_shoulder=left, right_shoulder=right)
+        other_wrist=track["other_wrist"] * scale if "other_wrist" in track else None), \
+        left, right
 
 
 def _rotation_matrices(q_wxyz: FloatArray) -> FloatArray:
@@ -377,7 +355,7 @@ def _rotation_matrices(q_wxyz: FloatArray) -> FloatArray:
     return out
 
 
-def _motive_tracks(prefix: str, config: Config, arm: str, up_axis: str | None) -> _Tracks:
+def _motive_tracks(prefix: str, config: Config, arm: str, up_axis: str | None) -> _Read:
     if arm not in ARMS:
         raise InputError(prefix, f"arm must be 'right' or 'left', got {sanitise(arm)}")
     side, other = ("R", "L") if arm == "right" else ("L", "R")
@@ -423,15 +401,15 @@ def _motive_tracks(prefix: str, config: Config, arm: str, up_axis: str | None) -
     wrist = pos[hand] * scale
     tip = wrist + config.ingest.motive_hand_length_m * (rotation @ axis)
     sign = "-" if axis[0] < 0 else "+"
-    return _Tracks(
+    return ArmRecording(
         path=prefix, source_format="motive-csv", profile="motive", unit_scale_m=scale,
         up_axis=up, forward=forward, frame_time_s=config.ingest.motive_frame_time_s,
         shoulder=shoulder, elbow=pos[fore] * scale, wrist=wrist, fingertip=tip,
         wrist_rotation=rotation, tip_source="hand_length",
         notes=(f"F = W + {config.ingest.motive_hand_length_m:g} m along the {hand} bone's "
                f"local {sign}x axis", *up_notes, *notes, *_invalid_note(valid)),
-        valid=valid, other_wrist=None if other_wrist is None else other_wrist * scale,
-        left_shoulder=left, right_shoulder=right)
+        valid=valid, other_wrist=None if other_wrist is None else other_wrist * scale), \
+        left, right
 
 
 def read_recording(path: str | Path, source_format: str, config: Config,
