@@ -149,8 +149,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--raw", default="data/raw",
                    help="dataset root whose heldout/ folder holds the held-out participants")
     p.add_argument("--task", choices=TASKS, default=None)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--all", action="store_true",
+                   help="every held-out reach of RAW/heldout with both methods: "
+                        "OUT/comparison_trials.csv and OUT/comparison_summary.json (paired "
+                        "statistics HMP - MTPE per task)")
+    p.add_argument("--placement", choices=("fitted", "shoulder"), default="fitted",
+                   help="human -> robot mapping: the shoulder placement and scale fitted per "
+                        "task to the iiwa's dexterous region (default), or the human shoulder "
+                        "on joint 2 at scale 1")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the plans' R_phi draws and of the bootstrap intervals")
     p.add_argument("--out", default="reports")
+    p.add_argument("--no-progress", action="store_true")
     p.add_argument("--ignore-checksum", action="store_true",
                    help="read a model whose content_sha256 does not match (an edited file)")
 

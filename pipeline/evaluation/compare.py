@@ -1,13 +1,15 @@
 """Human arm against the robot under both planners (paper §6, Fig. 10 and Fig. 12).
 
-A human trial's movement window gives the start and target of the fingertip; they are
-mapped into the robot base frame (:func:`map_to_robot`): the human body frame at the
-shoulder S at t0 (forward, left, up) becomes the base frame (x, y, z) at the robot's
-shoulder, and distances from S are scaled by the ratio of the robot's shoulder-to-flange
-length to the human's shoulder-to-fingertip length, so a target at the edge of the human's
-reach is at the edge of the robot's. The same start/target are planned by HMP and MTPE
-(:func:`pipeline.planner.plan_motion`) and the three motions are compared on a normalised
-time grid τ = (t − t0)/T ∈ [0, 1]:
+A human trial's movement window gives the start and target of the wrist; they are mapped
+into the robot base frame (:func:`robot_poses_from_human`): the human body frame at the
+shoulder S (forward, left, up) becomes the base frame (x, y, z), the wrist offset from S is
+scaled by k = scale · L_r / L_h (robot arm length over the human's) and added to the robot's
+shoulder (joint 2) moved by the placement offset. The placement (offset, scale) of a task is
+fitted once on the start and target wrists of all its human trials so that they fall into
+the iiwa's dexterous region (:func:`fit_placement`, :func:`in_dexterous_region`); without a
+fit it is the shoulder on joint 2 at scale 1. The same start/target are planned by HMP and
+MTPE (:func:`pipeline.planner.plan_motion`) and the three motions are compared on a
+normalised time grid τ = (t − t0)/T ∈ [0, 1]:
 
 - RULA series (upper arm, forearm, wrist, total) and the mean absolute RULA difference
   to the human;
@@ -25,7 +27,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from pipeline.evaluation.rula import SCORE_COLUMNS, RulaThresholds, compute_rula
 from pipeline.kinematics.arm_motion import ArmMotion, TrunkFrame
@@ -165,21 +167,170 @@ def compute_comparison(human: ArmMotion, robots: dict[str, ArmMotion],
 
 # --- the same task for the robot ---------------------------------------------------------
 
+def human_arm_length_m(human: ArmMotion) -> float:
+    """The human's arm length L_h = |SE| + |EW| (m), mean over the frames."""
+    return float(np.mean(np.linalg.norm(human.e - human.s, axis=1)
+                         + np.linalg.norm(human.w - human.e, axis=1)))
+
+
+def wrist_offsets(human: ArmMotion) -> FloatArray:
+    """Start and target wrist relative to the shoulder, body frame, over L_h; shape (2, 3).
+
+    Rows: first and last frame; columns forward, left, up (dimensionless, the swivel
+    model's x of method.md §Swivel model).
+    """
+    up, fwd, left = human.trunk.axes()
+    body = np.stack([fwd, left, up])
+    ends = [0, len(human.t_s) - 1]
+    return np.asarray((human.w[ends] - human.s[ends]) @ body.T / human_arm_length_m(human),
+                      dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class DexterousRegion:
+    """Shoulder–wrist vectors the iiwa takes with room to spare (method.md §RULA evaluation).
+
+    A wrist W, relative to the robot's shoulder S (joint 2), r = |SW|, θ its angle from the
+    base's up axis, is inside when
+
+    - the elbow q4 = ±(180° − ∠SEW) lies in ``q4_deg`` (|SW|² = d3² + d5² + 2 d3 d5 cos q4:
+      neither a stretched arm nor the joint-4 limit);
+    - the upper arm can point at most ``q2_max_deg`` from up (joint 2 stops at 120°): the
+      upper arm turns on a cone of half-angle α about SW (cos α = (d3² + r² − d5²) / (2 d3 r)),
+      so θ − α ≤ ``q2_max_deg``;
+    - SW is at least ``axis_cone_deg`` away from the joint-1 axis (θ and 180° − θ), where
+      the arm angle is undefined.
+    """
+
+    q4_deg: tuple[float, float] = (20.0, 110.0)
+    q2_max_deg: float = 110.0
+    axis_cone_deg: float = 15.0
+
+    def radii_m(self) -> tuple[float, float]:
+        """Smallest and largest |SW| (m) of the region (from ``q4_deg``)."""
+        from pipeline.planner.kinematics import D_EW_M, D_SE_M
+
+        lo, hi = (float(np.sqrt(D_SE_M**2 + D_EW_M**2 + 2 * D_SE_M * D_EW_M
+                                * np.cos(np.radians(q)))) for q in self.q4_deg[::-1])
+        return lo, hi
+
+    def contains(self, sw_m: ArrayLike) -> NDArray[np.bool_]:
+        """Which shoulder–wrist vectors (..., 3), base frame, metres, are inside."""
+        from pipeline.planner.kinematics import D_EW_M, D_SE_M
+
+        v = np.asarray(sw_m, dtype=np.float64)
+        r = np.linalg.norm(v, axis=-1)
+        r_safe = np.maximum(r, 1e-12)
+        theta = np.degrees(np.arccos(np.clip(v[..., 2] / r_safe, -1.0, 1.0)))
+        alpha = np.degrees(np.arccos(np.clip((D_SE_M**2 + r_safe**2 - D_EW_M**2)
+                                             / (2.0 * D_SE_M * r_safe), -1.0, 1.0)))
+        lo, hi = self.radii_m()
+        return np.asarray((r >= lo) & (r <= hi) & (theta - alpha <= self.q2_max_deg)
+                          & (theta >= self.axis_cone_deg)
+                          & (theta <= 180.0 - self.axis_cone_deg), dtype=np.bool_)
+
+
+def in_dexterous_region(sw_m: ArrayLike, region: DexterousRegion | None = None
+                        ) -> NDArray[np.bool_]:
+    """Which shoulder–wrist vectors (..., 3) (m, base frame) lie in the dexterous region."""
+    return (region or DexterousRegion()).contains(sw_m)
+
+
+#: Where a reach is checked: start (0), target (1) and between them on the straight line.
+PATH_FRACTIONS: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
+#: The placement grid of :func:`fit_placement`: scale, then offsets forward and up (m).
+PLACEMENT_SCALES: tuple[float, ...] = tuple(np.round(np.arange(1.0, 0.599, -0.05), 2))
+PLACEMENT_FORWARD_M: tuple[float, ...] = tuple(np.round(np.arange(-0.10, 0.301, 0.05), 2))
+PLACEMENT_UP_M: tuple[float, ...] = tuple(np.round(np.arange(0.0, 0.401, 0.05), 2))
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where the human shoulder sits in the robot base frame, and the workspace scale.
+
+    The robot wrist of a human wrist offset x (body frame, over L_h) is
+    W = S_robot + ``offset_m`` + ``scale`` · L_r · x (m, base frame). Of the ``n_reaches``
+    fitted, ``n_inside`` lie wholly in the dexterous region (start, target and the points
+    of :data:`PATH_FRACTIONS` between them) with this placement, ``n_inside_unfitted`` with
+    the unfitted one (offset 0, scale 1).
+    """
+
+    offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scale: float = 1.0
+    fitted: bool = False
+    n_reaches: int = 0
+    n_inside: int = 0
+    n_inside_unfitted: int = 0
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-able fields."""
+        return {"offset_m": list(self.offset_m), "scale": self.scale, "fitted": self.fitted,
+                "n_reaches": self.n_reaches, "n_inside": self.n_inside,
+                "n_inside_unfitted": self.n_inside_unfitted}
+
+
+def reach_points(offsets: ArrayLike) -> FloatArray:
+    """Points of :data:`PATH_FRACTIONS` on each reach's straight line, shape (N, F, 3).
+
+    ``offsets`` (N, 2, 3): start and target of N reaches (:func:`wrist_offsets`).
+    """
+    x = np.asarray(offsets, dtype=np.float64).reshape(-1, 2, 3)
+    fractions = np.asarray(PATH_FRACTIONS)[None, :, None]
+    return np.asarray(x[:, :1] + fractions * (x[:, 1:] - x[:, :1]), dtype=np.float64)
+
+
+def fit_placement(offsets: ArrayLike, region: DexterousRegion | None = None
+                  ) -> Placement:
+    """The placement of a task that puts most of its reaches into the dexterous region.
+
+    A grid search over the task's reaches together (no per-trial tuning): scale s in
+    :data:`PLACEMENT_SCALES`, the shoulder moved forward by c_x in
+    :data:`PLACEMENT_FORWARD_M` and up by c_z in :data:`PLACEMENT_UP_M` (no sideways move:
+    the region is symmetric about the base's x–z plane). A reach counts when its start,
+    target and the straight line between them (:func:`reach_points`) are inside. The most
+    reaches inside wins, then the most points inside, then the least change
+    |1 − s| + |(c_x, c_z)| / L_r, then the first in grid order (largest s, smallest c).
+
+    Parameters
+    ----------
+    offsets
+        Start and target wrist offsets from the shoulder over L_h (:func:`wrist_offsets`)
+        of every human trial of the task, shape (N, 2, 3), body frame (forward, left, up).
+    """
+    from pipeline.planner.kinematics import ARM_LENGTH_M
+
+    x = reach_points(offsets)  # (N, F, 3)
+    grid = np.array([(s, cx, cz) for s in PLACEMENT_SCALES for cx in PLACEMENT_FORWARD_M
+                     for cz in PLACEMENT_UP_M])  # (G, 3)
+    shift = np.column_stack([grid[:, 1], np.zeros(len(grid)), grid[:, 2]])
+    sw = shift[:, None, None, :] + grid[:, 0, None, None, None] * ARM_LENGTH_M * x[None]
+    inside = in_dexterous_region(sw, region)  # (G, N, F)
+    n_reaches = inside.all(axis=2).sum(axis=1)
+    n_points = inside.sum(axis=(1, 2))
+    change = np.abs(1.0 - grid[:, 0]) + np.hypot(grid[:, 1], grid[:, 2]) / ARM_LENGTH_M
+    best = int(np.lexsort((np.arange(len(grid)), np.round(change, 9), -n_points,
+                           -n_reaches))[0])
+    unfitted = int(in_dexterous_region(ARM_LENGTH_M * x, region).all(axis=1).sum())
+    s, cx, cz = (float(v) for v in grid[best])
+    return Placement((cx, 0.0, cz), s, True, len(x), int(n_reaches[best]), unfitted)
+
+
 def robot_poses_from_human(human: ArmMotion, robot_shoulder_m: FloatArray,
                            robot_arm_length_m: float, flange_offset_m: float,
                            neutral_wxyz: FloatArray, turn_with_hand: bool = True,
-                           lift_m: float = 0.0, min_from_down_deg: float = 0.0
+                           lift_m: float = 0.0, min_from_down_deg: float = 0.0,
+                           placement_offset_m: ArrayLike = (0.0, 0.0, 0.0)
                            ) -> tuple[FloatArray, FloatArray, float]:
     """Start and target flange poses (7,) = X, Y, Z, QW, QX, QY, QZ for a human movement.
 
     The human wrist relative to the shoulder, in the body frame (forward, left, up), scaled
-    by k = robot arm length / human arm length (|SE| + |EW|, mean over the window), gives
-    the robot wrist relative to its shoulder in the base frame (x, y, z), raised by
-    ``lift_m``; a shoulder–wrist direction closer than ``min_from_down_deg`` to straight
-    down is turned away from it (keeping its heading) to that angle. The flange starts in
-    ``neutral_wxyz`` and, with ``turn_with_hand``, turns by the hand's rotation from start
-    to target (expressed in the base frame); the flange lies ``flange_offset_m`` beyond the
-    wrist along its z axis.
+    by k = robot arm length / human arm length (|SE| + |EW|, mean over the window), plus
+    ``placement_offset_m`` gives the robot wrist relative to its shoulder in the base frame
+    (x, y, z), raised by ``lift_m``; a shoulder–wrist direction closer than
+    ``min_from_down_deg`` to straight down is turned away from it (keeping its heading) to
+    that angle. The flange starts in ``neutral_wxyz`` and, with ``turn_with_hand``, turns by
+    the hand's rotation from start to target (expressed in the base frame); the flange lies
+    ``flange_offset_m`` beyond the wrist along its z axis.
 
     Returns
     -------
@@ -189,11 +340,10 @@ def robot_poses_from_human(human: ArmMotion, robot_shoulder_m: FloatArray,
 
     up, fwd, left = human.trunk.axes()
     body = np.stack([fwd, left, up])
-    arm_m = float(np.mean(np.linalg.norm(human.e - human.s, axis=1)
-                          + np.linalg.norm(human.w - human.e, axis=1)))
-    k = robot_arm_length_m / arm_m
+    k = robot_arm_length_m / human_arm_length_m(human)
     ends = [0, len(human.t_s) - 1]
-    offsets = k * (human.w[ends] - human.s[ends]) @ body.T
+    offsets = (np.asarray(placement_offset_m, dtype=np.float64)
+               + k * (human.w[ends] - human.s[ends]) @ body.T)
     offsets = _tilt_from_down(offsets, np.radians(min_from_down_deg))
     wrists = robot_shoulder_m + offsets
     wrists[:, 2] += lift_m
@@ -230,24 +380,33 @@ TILTS_DEG: tuple[float, ...] = (0.0, 30.0, 45.0, 60.0)
 LIFTS_M: tuple[float, ...] = tuple(np.round(np.arange(0.0, 0.41, 0.05), 2))
 
 
+def mapping_variant(min_from_down_deg: float, lift_m: float) -> str:
+    """``"direct"``, ``"turned"`` (away from straight down only) or ``"lifted"`` (raised)."""
+    if lift_m > 0:
+        return "lifted"
+    return "turned" if min_from_down_deg > 0 else "direct"
+
+
 def plan_like_human(human: ArmMotion, model: dict[str, Any], task: str, seed: int = 0,
                     methods: tuple[str, ...] = METHODS, lifts_m: tuple[float, ...] = LIFTS_M,
-                    tilts_deg: tuple[float, ...] = TILTS_DEG
+                    tilts_deg: tuple[float, ...] = TILTS_DEG, placement: Placement | None = None
                     ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Plan the human's start/target for the robot with each method.
 
-    The mapping of :func:`robot_poses_from_human` is tried as is and then, since the
-    human's hanging or low starts are outside the iiwa's joint-2 range, with the task
-    turned away from straight down (``tilts_deg``) and raised (``lifts_m``), the flange
-    turning like the hand or fixed; the first variant every method can plan is used and
-    recorded in ``mapping``. When none is, the first variant the first method (HMP) can
-    plan is used and the other methods' failures are listed in ``mapping["not_planned"]``.
+    The mapping of :func:`robot_poses_from_human` with the task's ``placement`` (default:
+    the shoulder on joint 2, scale 1) is tried as is and then, since the human's hanging or
+    low starts can be outside the iiwa's joint-2 range, with the task turned away from
+    straight down (``tilts_deg``) and raised (``lifts_m``), the flange turning like the hand
+    or fixed; the first variant every method can plan is used and recorded in ``mapping``.
+    When none is, the first variant the first method (HMP) can plan is used and the other
+    methods' failures are listed in ``mapping["not_planned"]``.
 
     Returns
     -------
     plans, mapping
         Method → :class:`pipeline.planner.plan.PlannedMotion`; the mapping used (start,
-        target, scale ``k``, ``lift_m``, ``turn_with_hand``, the failures before it).
+        target, scale ``k``, ``lift_m``, ``turn_with_hand``, ``variant`` of
+        :func:`mapping_variant`, the ``placement``, the failures before it).
 
     Raises
     ------
@@ -258,6 +417,8 @@ def plan_like_human(human: ArmMotion, model: dict[str, Any], task: str, seed: in
     from pipeline.planner.kinematics import ARM_LENGTH_M, D_BS_M, D_WF_M
     from pipeline.planner.plan import DEFAULT_ORIENTATION_WXYZ, plan_motion
 
+    placement = placement or Placement()
+    shoulder = np.array([0.0, 0.0, D_BS_M])
     rate_hz = 1.0 / float(np.median(np.diff(human.t_s)))
     failures: list[str] = []
     partial: tuple[dict[str, Any], dict[str, Any]] | None = None
@@ -265,8 +426,9 @@ def plan_like_human(human: ArmMotion, model: dict[str, Any], task: str, seed: in
                 for turn in (True, False)]
     for tilt, lift, turn in variants:
         start, target, k = robot_poses_from_human(
-            human, np.array([0.0, 0.0, D_BS_M]), ARM_LENGTH_M, D_WF_M,
-            np.asarray(DEFAULT_ORIENTATION_WXYZ, dtype=np.float64), turn, lift, tilt)
+            human, shoulder, placement.scale * ARM_LENGTH_M, D_WF_M,
+            np.asarray(DEFAULT_ORIENTATION_WXYZ, dtype=np.float64), turn, lift, tilt,
+            placement.offset_m)
         plans: dict[str, Any] = {}
         missing: dict[str, str] = {}
         for method in methods:
@@ -281,7 +443,8 @@ def plan_like_human(human: ArmMotion, model: dict[str, Any], task: str, seed: in
                     break
         mapping = {"start": start.tolist(), "target": target.tolist(), "scale_k": k,
                    "lift_m": float(lift), "min_from_down_deg": float(tilt),
-                   "turn_with_hand": turn, "rate_hz": rate_hz,
+                   "turn_with_hand": turn, "variant": mapping_variant(tilt, lift),
+                   "placement": placement.as_dict(), "rate_hz": rate_hz,
                    "n_failed_variants": len(failures), "not_planned": missing}
         if not missing:
             return plans, mapping
@@ -307,15 +470,94 @@ class TrialComparison:
 
 
 def compare_human_trial(human: ArmMotion, model: dict[str, Any], task: str, seed: int = 0,
-                        thresholds: RulaThresholds | None = None) -> TrialComparison:
+                        thresholds: RulaThresholds | None = None,
+                        placement: Placement | None = None) -> TrialComparison:
     """Plan a human movement's start/target with HMP and MTPE and compare (paper §6).
 
-    ``human`` is the movement window t0 … t0 + T of the trial.
+    ``human`` is the movement window t0 … t0 + T of the trial; ``placement`` that of its
+    task (:func:`fit_placement`; default unfitted).
     """
     from pipeline.evaluation.data import robot_motion_from_joints
 
-    plans, mapping = plan_like_human(human, model, task, seed)
+    plans, mapping = plan_like_human(human, model, task, seed, placement=placement)
     robots = {m: robot_motion_from_joints(p.t_s, p.q_rad) for m, p in plans.items()}
     result = compute_comparison(human, robots, thresholds)
     return TrialComparison(str(human.extra.get("trial_id", "")), task, human, robots, plans,
                            mapping, result)
+
+
+# --- paired statistics over the held-out reaches ----------------------------------------
+
+#: Per-trial numbers compared between the methods (HMP − MTPE, paired by trial).
+PAIRED_METRICS: tuple[str, ...] = (*METRIC_COLUMNS[1:], "stretch_factor", "duration_ratio")
+BOOTSTRAP_RESAMPLES = 10_000
+CONFIDENCE = 0.95
+#: Fewest non-zero differences for the Wilcoxon signed-rank test: with 6 the two-sided exact
+#: test can first reach p < 0.05 (p = 2/2⁶ = 0.031).
+MIN_WILCOXON_PAIRS = 6
+
+
+def paired_statistic(differences: ArrayLike, seed: int = 0,
+                     n_resamples: int = BOOTSTRAP_RESAMPLES) -> dict[str, Any]:
+    """Median, bootstrap interval and Wilcoxon p-value of paired differences (HMP − MTPE).
+
+    ``median_diff`` is the median of the finite differences; ``ci_lo``, ``ci_hi`` the
+    percentile interval (:data:`CONFIDENCE`) of the median over ``n_resamples`` resamples
+    with replacement (``numpy.random.default_rng(seed)``); ``p_value`` is
+    ``scipy.stats.wilcoxon`` with its defaults (two-sided, zero differences dropped). A
+    number that cannot be computed is None and ``reason`` says why: no pairs, one pair (no
+    interval), all differences zero, fewer than :data:`MIN_WILCOXON_PAIRS` non-zero ones.
+    """
+    from scipy.stats import wilcoxon
+
+    d = np.asarray(differences, dtype=np.float64).ravel()
+    d = d[np.isfinite(d)]
+    out: dict[str, Any] = {"n_pairs": int(d.size), "median_diff": None, "ci_lo": None,
+                           "ci_hi": None, "p_value": None, "reason": None}
+    if d.size == 0:
+        out["reason"] = "no trial has this number for both methods"
+        return out
+    out["median_diff"] = float(np.median(d))
+    reasons = []
+    if d.size >= 2:
+        rng = np.random.default_rng(seed)
+        medians = np.median(d[rng.integers(0, d.size, size=(n_resamples, d.size))], axis=1)
+        tail = 100.0 * (1.0 - CONFIDENCE) / 2.0
+        out["ci_lo"], out["ci_hi"] = (float(v) for v in np.percentile(medians,
+                                                                     [tail, 100.0 - tail]))
+    else:
+        reasons.append("one pair: no bootstrap interval")
+    n_nonzero = int(np.count_nonzero(d))
+    if n_nonzero == 0:
+        reasons.append("all differences are zero: no Wilcoxon test")
+    elif n_nonzero < MIN_WILCOXON_PAIRS:
+        reasons.append(f"{n_nonzero} non-zero difference(s), fewer than "
+                       f"{MIN_WILCOXON_PAIRS}: no Wilcoxon test")
+    else:
+        out["p_value"] = float(wilcoxon(d).pvalue)
+    out["reason"] = "; ".join(reasons) or None
+    return out
+
+
+def paired_statistics(trials: pd.DataFrame, metrics: tuple[str, ...] = PAIRED_METRICS,
+                      seed: int = 0, n_resamples: int = BOOTSTRAP_RESAMPLES
+                      ) -> dict[str, dict[str, Any]]:
+    """Per metric :func:`paired_statistic` of HMP − MTPE over the planned trials.
+
+    ``trials`` has one row per trial and method (columns ``trial_id``, ``method``,
+    ``status`` and the ``metrics``); only trials with status ``ok`` for both ``hmp`` and
+    ``mtpe`` are paired. Each entry also gives the medians per method over the pairs.
+    """
+    ok = trials[trials["status"] == "ok"]
+    wide = {m: ok[ok["method"] == m].set_index("trial_id") for m in METHODS}
+    both = wide["hmp"].index.intersection(wide["mtpe"].index)
+    out: dict[str, dict[str, Any]] = {}
+    for metric in metrics:
+        hmp = wide["hmp"].loc[both, metric].to_numpy(dtype=np.float64)
+        mtpe = wide["mtpe"].loc[both, metric].to_numpy(dtype=np.float64)
+        finite = np.isfinite(hmp) & np.isfinite(mtpe)
+        entry = paired_statistic(hmp - mtpe, seed, n_resamples)
+        entry["median_hmp"] = float(np.median(hmp[finite])) if finite.any() else None
+        entry["median_mtpe"] = float(np.median(mtpe[finite])) if finite.any() else None
+        out[metric] = entry
+    return out

@@ -1,12 +1,13 @@
 """The comparison's default human trials: held out from the fitted data when possible.
 
-``hamp synth`` writes one extra virtual participant per task into ``RAW/heldout/`` with its
+``hamp synth`` writes extra virtual participants per task into ``RAW/heldout/`` with their
 own ``manifest.csv`` (never named by ``RAW/manifest.csv``, so never analysed). Without
 ``--trial``, ``hamp compare`` and ``hamp report`` run the registry's ingest and movements
 stages on those files through the runner, into an in-memory DuckDB (with the config the
-main database was analysed with), and take one trial per task from there. Without that folder (a
-user's own recordings) they fall back to a trial of the analysed database and say that it
-was part of the data the model was fitted on.
+main database was analysed with), and take one trial per task from there (``--all``: every
+ok trial, :func:`ok_trials`). Without that folder (a user's own recordings) they fall back
+to a trial of the analysed database and say that it was part of the data the model was
+fitted on.
 """
 
 from __future__ import annotations
@@ -89,6 +90,19 @@ def first_ok_trial(con: duckdb.DuckDBPyConnection, task: str) -> tuple[str, str]
     return None if row is None else (str(row[0]), str(row[1]))
 
 
+def ok_trials(con: duckdb.DuckDBPyConnection, task: str) -> list[tuple[str, str]]:
+    """(trial_id, participant) of every ok movement of a task.
+
+    Ordered by participant, start, target, repetition and trial id.
+    """
+    rows = con.execute(
+        f"SELECT t.trial_id, t.participant FROM {tables.TRIALS} t "
+        f"JOIN {tables.MOVEMENTS} m USING (trial_id) WHERE m.status = 'ok' AND t.task = ? "
+        "ORDER BY t.participant, t.start_id, t.target_id, t.repetition, t.trial_id",
+        [task]).fetchall()
+    return [(str(trial_id), str(pid)) for trial_id, pid in rows]
+
+
 def participants(con: duckdb.DuckDBPyConnection) -> set[str]:
     """Distinct participant ids of the ``trials`` table."""
     return {str(p) for (p,) in con.execute(
@@ -127,6 +141,15 @@ class HumanTrials:
         if self.heldout_con is not None:
             self.heldout_con.close()
             self.heldout_con = None
+
+    def trials_con(self, task: str) -> tuple[duckdb.DuckDBPyConnection, str]:
+        """The connection the task's human trials come from, and its name in messages.
+
+        The held-out set when it has an ok movement of ``task``, else the analysed database.
+        """
+        if self.heldout_con is not None and first_ok_trial(self.heldout_con, task):
+            return self.heldout_con, str(self.folder)
+        return self.con, self.source
 
     def choose(self, task: str) -> tuple[duckdb.DuckDBPyConnection, HumanChoice]:
         """The connection holding the task's human trial and what was chosen.

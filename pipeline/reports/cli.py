@@ -20,12 +20,20 @@ import pandas as pd
 from pipeline import tables
 from pipeline.config import Config, load_config
 from pipeline.domain.vocabulary import TASKS, TRIAL_SUSPECT
-from pipeline.errors import HampError
+from pipeline.errors import HampError, InputError
 from pipeline.evaluation.data import connect, read_table
-from pipeline.evaluation.heldout import given_trial
-from pipeline.evaluation.human import compare_default_trials, compare_trial, comparison_summary
+from pipeline.evaluation.heldout import HumanTrials, given_trial
+from pipeline.evaluation.human import (
+    HeldoutComparison,
+    compare_default_trials,
+    compare_heldout_trials,
+    compare_trial,
+    comparison_summary,
+    mapping_note,
+    placement_of_trials,
+)
 from pipeline.reports import figures
-from pipeline.reports.comparison import write_comparison
+from pipeline.reports.comparison import paired_table, write_comparison, write_heldout_comparison
 from pipeline.reports.figures import save_figure
 from pipeline.reports.html import Section, render_index
 
@@ -162,25 +170,31 @@ def analysis_sections(con: duckdb.DuckDBPyConnection, out: Path, config: Config
 def comparison_section(con: duckdb.DuckDBPyConnection, model_path: str, out: Path, seed: int,
                        animation: bool, raw_dir: str | Path = "data/raw", *,
                        verify_checksum: bool = True) -> Section:
-    """Fig. 10, Fig. 12, the comparison numbers and the GIF.
+    """Every held-out reach against HMP and MTPE, Fig. 10, Fig. 12 and the GIF.
 
-    The human trials are those of ``hamp compare`` without ``--trial``: held out
-    (``raw_dir/heldout``) when that folder exists, else from the database (said so).
+    With a held-out set (``raw_dir/heldout``) every held-out reach is compared as by
+    ``hamp compare --all`` (:func:`~pipeline.evaluation.human.compare_heldout_trials`, the
+    same files): the distributions per metric and task and the paired statistics. Fig. 10
+    and 12 show the default trials of ``hamp compare`` without ``--trial``: held out when
+    that folder exists, else from the database (said so).
     """
     from pipeline.model.io import load_model
 
     section = Section("Human arm against HMP and MTPE (paper §6, Fig. 10 and Fig. 12)")
     section.paragraphs.append(
         "The human start and target are mapped into the robot base frame: the body frame "
-        "(forward, left, up) at the shoulder becomes the base frame at joint 2, and the "
-        "wrist offset from the shoulder is scaled by robot arm length / human arm length; "
-        "when the iiwa cannot reach the human's hanging or low start (joint 2 stops at "
-        "120°), a shoulder–wrist line near straight down is turned 30–60° away from it and "
-        "the task raised in 5 cm steps (the variant used is given with each table). Numbers "
-        "are on normalised time τ = (t − t0)/T. The human trials are the default ones of "
-        "`hamp compare`: a held-out virtual participant's (the data set's heldout/ folder, "
-        "ingested and windowed like the rest but never part of the fit) when there is one, "
-        "else a trial of the analysed database, which the model was fitted with.")
+        "(forward, left, up) at the shoulder becomes the base frame, the wrist offset from "
+        "the shoulder is scaled by robot arm length / human arm length, and per task the "
+        "human shoulder is placed (moved forward and up from joint 2, the workspace scaled) "
+        "where the task's reaches — start, target and the straight line between them — "
+        "fall into the iiwa's dexterous region (elbow 20–110°, upper arm at most 110° from "
+        "up, 15° off the joint-1 axis; one grid-search fit per task on all its human trials, "
+        "docs/method.md §RULA evaluation). A reach the iiwa still cannot plan is turned "
+        "30–60° away from straight down and raised in 5 cm steps (the variant is given per "
+        "trial). Numbers are on normalised time τ = (t − t0)/T. The human trials are "
+        "held-out virtual participants (the data set's heldout/ folder, ingested and "
+        "windowed like the rest but never part of the fit) when there are any, else a "
+        "trial of the analysed database, which the model was fitted with.")
     try:
         model = load_model(model_path, verify_checksum=verify_checksum)
     except HampError as exc:
@@ -191,8 +205,18 @@ def comparison_section(con: duckdb.DuckDBPyConnection, model_path: str, out: Pat
         section.notes.append(f"{task}: no comparison: {exc}")
 
     try:
-        runs, humans = compare_default_trials(con, model, list(TASKS), raw_dir, seed, "",
-                                              on_error=task_failed)
+        with HumanTrials(con, raw_dir, "") as chooser:
+            planned = None
+            if chooser.heldout_con is not None:
+                result = compare_heldout_trials(con, model, raw_dir, seed, "", chooser=chooser)
+                planned = result.runs
+                heldout_tables(section, result, out)
+            else:
+                section.notes.append(f"no held-out set ({Path(raw_dir) / 'heldout'}): no "
+                                     "distributions over held-out reaches")
+            runs, humans = compare_default_trials(con, model, list(TASKS), raw_dir, seed, "",
+                                                  on_error=task_failed, chooser=chooser,
+                                                  planned=planned)
     except HampError as exc:  # the held-out folder could not be read at all
         section.notes.append(f"no comparison: {exc}")
         return section
@@ -213,9 +237,8 @@ def comparison_section(con: duckdb.DuckDBPyConnection, model_path: str, out: Pat
         held = "held out" if humans[run.task].held_out else "NOT held out (fitted data)"
         section.tables.append((
             f"{run.task}: trial {run.trial_id} ({held}), "
-            f"scale k = {info['mapping']['scale_k']:.2f}, "
-            f"turned ≥ {info['mapping']['min_from_down_deg']:.0f}° from straight down, "
-            f"lift {info['mapping']['lift_m']:.2f} m, durations "
+            f"scale k = {info['mapping']['scale_k']:.2f}, {info['mapping']['variant']} "
+            f"({mapping_note(info['mapping'])}), durations "
             + ", ".join(f"{k} {v:.2f} s" for k, v in info["duration_s"].items()), metrics))
     section.figures.append((written["fig10"].name, "Fig. 10: RULA scores of the human arm and "
                                                    "the robot (upper arm, forearm, wrist, total)."))
@@ -232,6 +255,43 @@ def comparison_section(con: duckdb.DuckDBPyConnection, model_path: str, out: Pat
         section.figures.append((gif.name, "Animation: the human trial and the same task "
                                           "planned for the robot."))
     return section
+
+
+def heldout_tables(section: Section, result: HeldoutComparison, out: Path) -> None:
+    """The held-out reaches in the section: files, mapping counts, paired statistics, plots."""
+    written = write_heldout_comparison(result, out)
+    summary = result.summary
+    counts = []
+    for task, info in summary["tasks"].items():
+        m, pl = info["mapping"], info["mapping"]["placement"]
+        counts.append({"task": task, "trials": m["n"], "direct": m["n_direct"],
+                       "turned": m["n_turned"], "lifted": m["n_lifted"],
+                       "unreachable": m["n_unreachable"], "flange fixed": m["n_flange_fixed"],
+                       "paired": info["n_paired"], "left out": info["n_unpaired"],
+                       "placement forward (m)": pl["offset_m"][0],
+                       "placement up (m)": pl["offset_m"][2], "scale": pl["scale"],
+                       "reaches in region": f"{pl['n_inside']} / {pl['n_reaches']} "
+                                            f"(unfitted {pl['n_inside_unfitted']})",
+                       "median stretch HMP": info["medians"]["hmp"]["stretch_factor"],
+                       "median stretch MTPE": info["medians"]["mtpe"]["stretch_factor"]})
+        for row in info["unpaired"]:
+            section.notes.append(f"{task}: trial {row['trial_id']} ({row['method']}) left out "
+                                 f"of the paired statistics: {row['status']}: {row['reason']}")
+    section.paragraphs.append(
+        f"Every held-out reach ({written['trials'].name}, {written['summary'].name}, the same "
+        "numbers as `hamp compare --all`): per task and metric the median of HMP − MTPE "
+        "paired by trial, its 95 % bootstrap interval and the Wilcoxon signed-rank p-value; "
+        "a trial one method cannot plan is left out of the pairs and listed below.")
+    section.tables.append(("How the held-out reaches were mapped", pd.DataFrame(counts)))
+    ci = summary["statistics"]["ci"]
+    for task in summary["tasks"]:
+        section.tables.append((f"{task}: HMP − MTPE paired by trial ({ci})",
+                               paired_table(summary, task)))
+    src = save_figure(figures.plot_paired_distributions(result.trials),
+                      out / "comparison_distributions.png")
+    section.figures.append((src.name, "HMP against MTPE over the held-out reaches, per task "
+                                      "and metric (a box per method, a dot per trial, the "
+                                      "two plans of a trial joined)."))
 
 
 def handover_section(handover_dir: Path, out: Path, config: Config) -> tuple[Section,
@@ -325,26 +385,57 @@ def cli_main(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_paired(summary: dict[str, Any]) -> None:
+    """The paired statistics of ``hamp compare --all`` as a table on stdout."""
+    for task, info in summary["tasks"].items():
+        m = info["mapping"]
+        print(f"{task}: {info['n_trials']} trials, {info['n_paired']} paired "
+              f"({info['n_unpaired']} left out); mapping: {m['n_direct']} direct, "
+              f"{m['n_turned']} turned, {m['n_lifted']} lifted, {m['n_unreachable']} "
+              f"unreachable")
+        print(paired_table(summary, task).to_string(index=False))
+
+
 def cli_compare(args: argparse.Namespace) -> int:
-    """``hamp compare``: a human trial (or one per task) against HMP and MTPE.
+    """``hamp compare``: a human trial (or one per task, or ``--all``) against HMP and MTPE.
 
     Without ``--trial`` the human trial of each task is a held-out one from
     ``RAW/heldout`` (``--raw``, default data/raw), else a trial of the database (then said
-    to be part of the fitted data).
+    to be part of the fitted data). ``--all`` compares every held-out reach and writes
+    ``comparison_trials.csv`` and ``comparison_summary.json``. ``--placement shoulder``
+    maps without the per-task placement fit.
     """
     from pipeline.model.io import load_model
 
+    fit = getattr(args, "placement", "fitted") == "fitted"
+    raw = getattr(args, "raw", "data/raw")
+    every = bool(getattr(args, "all", False))
+    if every and args.trial is not None:
+        raise InputError("", "give --trial ID or --all, not both")
     model = load_model(args.model, verify_checksum=not getattr(args, "ignore_checksum", False))
+    tasks = [args.task] if args.task else list(TASKS)
     with connect(args.db) as con:
-        if args.trial is not None:
-            choice = given_trial(con, args.trial, args.db)
-            runs = [compare_trial(con, model, args.trial, args.seed, args.db)]
-            humans = {runs[0].task: choice}
-        else:
-            tasks = [args.task] if args.task else list(TASKS)
-            runs, humans = compare_default_trials(con, model, tasks,
-                                                  getattr(args, "raw", "data/raw"),
-                                                  args.seed, args.db)
+        if every:
+            result = compare_heldout_trials(
+                con, model, raw, args.seed, args.db, tasks, fit_mapping=fit,
+                progress=not getattr(args, "no_progress", False))
+            written = write_heldout_comparison(result, args.out)
+            _print_paired(result.summary)
+            print(f"wrote {', '.join(str(p) for p in written.values())}")
+            return 0
+        with HumanTrials(con, raw, args.db) as chooser:
+            if args.trial is not None:
+                choice = given_trial(con, args.trial, args.db)
+                placement = None
+                if choice.task in TASKS:
+                    source_con, origin = chooser.trials_con(choice.task)
+                    placement = placement_of_trials(source_con, choice.task, origin, fit)
+                runs = [compare_trial(con, model, args.trial, args.seed, args.db, placement)]
+                humans = {runs[0].task: choice}
+            else:
+                runs, humans = compare_default_trials(con, model, tasks, raw, args.seed,
+                                                      args.db, fit_mapping=fit,
+                                                      chooser=chooser)
     written = write_comparison(runs, args.out, humans)
     for run in runs:
         print(f"{run.task} trial {run.trial_id}: {humans[run.task].note}")

@@ -1,12 +1,15 @@
 """The comparison's files: metrics CSV, RULA series CSV, JSON and Fig. 10 / Fig. 12 PNGs.
 
-The numbers come from :mod:`pipeline.evaluation.human`; this module only writes them.
+Also those of every held-out reach (``hamp compare --all``, the report):
+``comparison_trials.csv`` and ``comparison_summary.json``. The numbers come from
+:mod:`pipeline.evaluation.human`; this module only writes them.
 """
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -14,8 +17,55 @@ import pandas as pd
 from pipeline.domain.vocabulary import TASKS
 from pipeline.evaluation.compare import TrialComparison
 from pipeline.evaluation.heldout import HumanChoice
-from pipeline.evaluation.human import comparison_summary
+from pipeline.evaluation.human import HeldoutComparison, comparison_summary
 from pipeline.reports.figures import plot_joint_trajectories, plot_rula_series, save_figure
+
+TRIALS_CSV = "comparison_trials.csv"
+SUMMARY_JSON = "comparison_summary.json"
+
+
+def _json_ready(value: Any) -> Any:
+    """Non-finite floats as None, numpy scalars as Python numbers (strict JSON)."""
+    if isinstance(value, dict):
+        return {str(k): _json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
+def paired_table(summary: dict[str, Any], task: str) -> pd.DataFrame:
+    """The paired statistics of one task of ``comparison_summary.json`` as a table.
+
+    One row per metric: pairs, median per method, median HMP − MTPE, its interval, the
+    Wilcoxon p-value and why a number is missing.
+    """
+    rows = [{"metric": metric, "n_pairs": s["n_pairs"], "median_hmp": s["median_hmp"],
+             "median_mtpe": s["median_mtpe"], "median_diff": s["median_diff"],
+             "ci_lo": s["ci_lo"], "ci_hi": s["ci_hi"], "p_value": s["p_value"],
+             "note": s["reason"] or ""}
+            for metric, s in summary["tasks"][task]["metrics"].items()]
+    return pd.DataFrame(rows)
+
+
+def write_heldout_comparison(result: HeldoutComparison, out_dir: str | Path
+                             ) -> dict[str, Path]:
+    """Write the files of every held-out reach into ``out_dir``.
+
+    ``comparison_trials.csv``: one row per trial and method; ``comparison_summary.json``:
+    the mapping counts and paired statistics per task.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = {"trials": out / TRIALS_CSV, "summary": out / SUMMARY_JSON}
+    result.trials.to_csv(written["trials"], index=False, float_format="%.6g")
+    written["summary"].write_text(json.dumps(_json_ready(result.summary), indent=2,
+                                             ensure_ascii=False, allow_nan=False) + "\n",
+                                  encoding="utf-8")
+    return written
 
 
 def write_comparison(runs: list[TrialComparison], out_dir: str | Path,

@@ -409,3 +409,58 @@ def plot_quality(trial_quality: pd.DataFrame, movements: pd.DataFrame) -> Figure
         ax_selected.set_title("How the analysed movement was chosen", fontsize=10)
         ax_selected.legend(fontsize=8)
     return fig
+
+
+#: Metrics drawn by :func:`plot_paired_distributions` (columns of comparison_trials.csv).
+DISTRIBUTION_METRICS: tuple[tuple[str, str], ...] = (
+    ("rula_mad_total", "mean |ΔRULA total|"), ("rula_corr_total", "r of RULA total"),
+    ("swivel_rms_deg", "RMS ΔΦ (deg)"), ("phi_profile_distance", "Φ(t) profile distance"),
+    ("p_profile_distance", "P(t) profile distance"), ("stretch_factor", "time stretch"))
+
+
+def plot_paired_distributions(trials: pd.DataFrame,
+                              metrics: tuple[tuple[str, str], ...] = DISTRIBUTION_METRICS
+                              ) -> Figure:
+    """HMP against MTPE over the held-out reaches: one box plot per task and metric.
+
+    Parameters
+    ----------
+    trials
+        ``comparison_trials.csv``: one row per trial and method (``task``, ``method``,
+        ``status``, the metric columns); only ``ok`` rows are drawn, each as a dot over its
+        method's box, the two dots of a trial joined by a grey line.
+    metrics
+        (column, axis label) pairs, one column of panels each.
+    """
+    tasks = [t for t in TASKS if t in set(trials.get("task", pd.Series(dtype=str)))] or [
+        TASKS[0]]
+    fig = Figure(figsize=(2.6 * len(metrics), 3.3 * len(tasks)), layout="constrained")
+    axes = np.atleast_2d(fig.subplots(len(tasks), len(metrics), squeeze=False))
+    ok = trials[trials["status"] == "ok"] if "status" in trials else trials.iloc[:0]
+    methods = ("hmp", "mtpe")
+    for row, task in enumerate(tasks):
+        rows = ok[ok["task"] == task]
+        wide = {m: rows[rows["method"] == m].set_index("trial_id") for m in methods}
+        for col, (column, label) in enumerate(metrics):
+            ax = axes[row, col]
+            values = [wide[m][column].to_numpy(dtype=float) for m in methods]
+            values = [v[np.isfinite(v)] for v in values]
+            if not any(v.size for v in values):
+                _no_data(ax, f"{TASK_TITLES.get(task, task)}: no {column}")
+                continue
+            box = ax.boxplot([v if v.size else [np.nan] for v in values], widths=0.5,
+                             patch_artist=True, showfliers=False)
+            for patch, m in zip(box["boxes"], methods, strict=True):
+                patch.set_facecolor(SERIES_COLOURS[m])
+                patch.set_alpha(0.35)
+            both = wide["hmp"].index.intersection(wide["mtpe"].index)
+            pairs = np.column_stack([wide[m].loc[both, column].to_numpy(dtype=float)
+                                     for m in methods])
+            for y in pairs:
+                ax.plot([1, 2], y, color="0.6", lw=0.5, alpha=0.6)
+            for k, (m, v) in enumerate(zip(methods, values, strict=True), start=1):
+                ax.plot(np.full(v.size, k), v, "o", ms=3, color=SERIES_COLOURS[m])
+            ax.set_xticks([1, 2], ["HMP", "MTPE"])
+            ax.set_title(f"{TASK_TITLES.get(task, task)}: {label}", fontsize=9)
+    fig.suptitle("Held-out reaches: HMP against MTPE (one dot per trial, pairs joined)")
+    return fig

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import html as html_lib
+import json
 import re
 from pathlib import Path
 
@@ -109,6 +110,29 @@ def test_fitts_line_and_band(tmp_path: Path) -> None:
     _png_ok(fig, tmp_path / "fitts.png")
 
 
+def test_paired_distributions_draw_one_box_per_method(tmp_path: Path) -> None:
+    """Two tasks × the default metrics; a box and a dot per ok trial and method; a trial's
+    two dots joined; a not-planned row is not drawn."""
+    rows = []
+    for task in ("pickup", "delivery"):
+        for i in range(5):
+            for method, shift in (("hmp", 0.0), ("mtpe", 1.0)):
+                rows.append({"trial_id": f"{task}{i}", "task": task, "method": method,
+                             "status": "ok" if (i, method) != (4, "mtpe") else "not_planned",
+                             **{m: i + shift for m, _ in figures.DISTRIBUTION_METRICS}})
+    trials = pd.DataFrame(rows)
+    fig = figures.plot_paired_distributions(trials)
+    assert len(fig.axes) == 2 * len(figures.DISTRIBUTION_METRICS)
+    ax = fig.axes[0]
+    dots = [ln for ln in ax.get_lines() if ln.get_marker() == "o"]
+    assert [len(ln.get_xdata()) for ln in dots] == [5, 4]  # HMP 5 trials, MTPE 4 planned
+    joins = [ln for ln in ax.get_lines() if ln.get_marker() in ("None", "", None)
+             and len(ln.get_xdata()) == 2 and list(ln.get_xdata()) == [1, 2]]
+    assert len(joins) == 4  # only trials with both plans
+    np.testing.assert_allclose(sorted(dots[1].get_ydata()), [1.0, 2.0, 3.0, 4.0])
+    _png_ok(fig, tmp_path / "dist.png")
+
+
 def test_rula_and_joint_figures(tmp_path: Path) -> None:
     scores = pd.DataFrame({"upper_arm": [1, 2, 3], "lower_arm": [1, 1, 2], "wrist": [2, 2, 3],
                            "total": [4, 5, 8]})
@@ -135,10 +159,13 @@ def test_html_page_escapes_and_lists_everything() -> None:
 # --- end to end on a small generated data set -------------------------------------------
 
 def test_hamp_report_end_to_end(analysed_set: dict[str, Path], tmp_path: Path) -> None:
+    from tests.evaluation.test_compare_all import TRIAL_COLUMNS, small_heldout
+
     out = tmp_path / "reports"
+    raw = small_heldout(analysed_set["raw"], tmp_path / "raw", per_participant=1)
     args = argparse.Namespace(db=str(analysed_set["db"]), model=str(analysed_set["model"]),
                               out=str(out), no_animation=True, handover=str(tmp_path / "none"),
-                              raw=str(analysed_set["raw"]))
+                              raw=str(raw))
     assert cli_main(args) == 0
     page = (out / "index.html").read_text(encoding="utf-8")
     for name in ("table_I.png", "table_II.png", "table_III.png", "fig3_mpcsi.png",
@@ -153,11 +180,21 @@ def test_hamp_report_end_to_end(analysed_set: dict[str, Path], tmp_path: Path) -
     comparison = "fig10_rula.png" in page
     assert comparison or "no comparison" in page
     # the comparison's human trials are the held-out participants of RAW/heldout
-    assert "held-out participant P90" in page and "held-out participant D90" in page
+    assert "held-out participant P92" in page and "held-out participant D92" in page
     assert "NOT held out" not in page
     if comparison:
         metrics = pd.read_csv(out / "comparison.csv")
-        assert set(metrics["participant"]) <= {"P90", "D90"} and metrics["held_out"].all()
+        assert set(metrics["participant"]) <= {"P92", "D92"} and metrics["held_out"].all()
+    # every held-out reach, as `hamp compare --all` writes it: files, tables, distributions
+    trials = pd.read_csv(out / "comparison_trials.csv")
+    assert list(trials.columns) == list(TRIAL_COLUMNS) and trials["trial_id"].nunique() == 6
+    summary = json.loads((out / "comparison_summary.json").read_text(encoding="utf-8"))
+    assert set(summary["tasks"]) == {"pickup", "delivery"}
+    assert "How the held-out reaches were mapped" in page
+    assert "pickup: HMP − MTPE paired by trial" in page
+    assert "delivery: HMP − MTPE paired by trial" in page
+    assert (out / "comparison_distributions.png").stat().st_size > 5_000
+    assert 'src="comparison_distributions.png"' in page
 
 
 def test_hamp_report_says_when_the_human_trial_was_fitted(analysed_set: dict[str, Path],
