@@ -160,6 +160,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the plans' R_phi draws and of the bootstrap intervals")
     p.add_argument("--out", default="reports")
+    p.add_argument("--workers", type=_workers, default=None,
+                   help="--all: processes planning the trials (default and 0: one per CPU)")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--ignore-checksum", action="store_true",
                    help="read a model whose content_sha256 does not match (an edited file)")

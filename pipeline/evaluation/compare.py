@@ -495,6 +495,9 @@ CONFIDENCE = 0.95
 #: Fewest non-zero differences for the Wilcoxon signed-rank test: with 6 the two-sided exact
 #: test can first reach p < 0.05 (p = 2/2⁶ = 0.031).
 MIN_WILCOXON_PAIRS = 6
+#: A paired difference smaller than this is rounding (e.g. the same P(t) of both methods
+#: resampled), counted as zero: far below any metric's resolution (profile distances ~1e-3).
+ZERO_DIFFERENCE = 1e-9
 
 
 def paired_statistic(differences: ArrayLike, seed: int = 0,
@@ -504,7 +507,8 @@ def paired_statistic(differences: ArrayLike, seed: int = 0,
     ``median_diff`` is the median of the finite differences; ``ci_lo``, ``ci_hi`` the
     percentile interval (:data:`CONFIDENCE`) of the median over ``n_resamples`` resamples
     with replacement (``numpy.random.default_rng(seed)``); ``p_value`` is
-    ``scipy.stats.wilcoxon`` with its defaults (two-sided, zero differences dropped). A
+    ``scipy.stats.wilcoxon`` with its defaults (two-sided, zero differences dropped), after
+    differences below :data:`ZERO_DIFFERENCE` in size are set to zero (rounding). A
     number that cannot be computed is None and ``reason`` says why: no pairs, one pair (no
     interval), all differences zero, fewer than :data:`MIN_WILCOXON_PAIRS` non-zero ones.
     """
@@ -512,6 +516,7 @@ def paired_statistic(differences: ArrayLike, seed: int = 0,
 
     d = np.asarray(differences, dtype=np.float64).ravel()
     d = d[np.isfinite(d)]
+    d = np.where(np.abs(d) < ZERO_DIFFERENCE, 0.0, d)
     out: dict[str, Any] = {"n_pairs": int(d.size), "median_diff": None, "ci_lo": None,
                            "ci_hi": None, "p_value": None, "reason": None}
     if d.size == 0:

@@ -15,8 +15,10 @@ dictionaries and DataFrames; files and figures are written by
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -88,11 +90,16 @@ def task_placement(humans: Sequence[ArmMotion], fit: bool = True) -> Placement:
 
     :func:`pipeline.evaluation.compare.fit_placement` of every trial's
     :func:`~pipeline.evaluation.compare.wrist_offsets`; unfitted (the shoulder on joint 2,
-    scale 1) with ``fit=False`` or without trials.
+    scale 1, its reaches in the dexterous region counted) with ``fit=False`` or without
+    trials.
     """
-    if not fit or not humans:
+    if not humans:
         return Placement()
-    return fit_placement(np.stack([wrist_offsets(h) for h in humans]))
+    fitted = fit_placement(np.stack([wrist_offsets(h) for h in humans]))
+    if fit:
+        return fitted
+    return Placement(n_reaches=fitted.n_reaches, n_inside=fitted.n_inside_unfitted,
+                     n_inside_unfitted=fitted.n_inside_unfitted)
 
 
 def placement_of_trials(con: duckdb.DuckDBPyConnection, task: str, source: str,
@@ -320,18 +327,28 @@ def heldout_summary(trials: pd.DataFrame, placements: Mapping[str, Placement], s
     return out
 
 
+def _compare_job(human: ArmMotion, model: dict[str, Any], task: str, seed: int,
+                 placement: Placement) -> tuple[TrialComparison | None, str]:
+    """One trial of :func:`compare_heldout_trials`: the comparison, or why there is none."""
+    try:
+        return compare_human_trial(human, model, task, seed, placement=placement), ""
+    except HampError as exc:
+        return None, str(exc)
+
+
 def compare_heldout_trials(con: duckdb.DuckDBPyConnection, model: dict[str, Any],
                            raw_dir: str | Path, seed: int, source: str,
                            tasks: Sequence[str] = TASKS, *, fit_mapping: bool = True,
-                           progress: bool = False, chooser: HumanTrials | None = None
-                           ) -> HeldoutComparison:
+                           progress: bool = False, chooser: HumanTrials | None = None,
+                           workers: int | None = 1) -> HeldoutComparison:
     """Plan every held-out reach with HMP and MTPE and compare each with its human (§6).
 
     Every ok movement of ``raw_dir/heldout`` per task is mapped with the task's placement
     (fitted on all of them, :func:`task_placement`), planned by both methods
     (:func:`~pipeline.evaluation.compare.compare_human_trial`) and compared; a trial or a
     method that cannot be planned is a row with its reason, never dropped. A progress bar
-    over the trials goes to stderr with ``progress``.
+    over the trials goes to stderr with ``progress``. ``workers`` processes plan the trials
+    (1: in this process; 0 or None: one per CPU); the result does not depend on it.
 
     Raises
     ------
@@ -342,7 +359,7 @@ def compare_heldout_trials(con: duckdb.DuckDBPyConnection, model: dict[str, Any]
         with HumanTrials(con, raw_dir, source) as opened:
             return compare_heldout_trials(con, model, raw_dir, seed, source, tasks,
                                           fit_mapping=fit_mapping, progress=progress,
-                                          chooser=opened)
+                                          chooser=opened, workers=workers)
     from tqdm import tqdm
 
     held = chooser.heldout_con
@@ -352,33 +369,46 @@ def compare_heldout_trials(con: duckdb.DuckDBPyConnection, model: dict[str, Any]
                          "reaches (`hamp synth` writes them)")
     origin = str(chooser.folder)
     fitted = participants(con)
-    listed = {task: ok_trials(held, task) for task in tasks}
     rows: list[dict[str, Any]] = []
-    runs: dict[str, TrialComparison] = {}
     placements: dict[str, Placement] = {}
-    with tqdm(total=sum(len(v) for v in listed.values()), desc="compare", unit="trial",
-              file=sys.stderr, disable=not progress) as bar:
-        for task, trial_list in listed.items():
-            humans: dict[str, ArmMotion] = {}
-            for trial_id, pid in trial_list:
-                try:
-                    humans[trial_id] = human_window(held, trial_id, origin)[1]
-                except HampError as exc:
-                    rows += failed_rows(trial_id, task, pid, pid not in fitted, "error",
-                                        str(exc))
-            placements[task] = task_placement(list(humans.values()), fit_mapping)
-            for trial_id, pid in trial_list:
-                if trial_id in humans:
-                    try:
-                        run = compare_human_trial(humans[trial_id], model, task, seed,
-                                                  placement=placements[task])
-                    except HampError as exc:
-                        rows += failed_rows(trial_id, task, pid, pid not in fitted,
-                                            "unreachable", str(exc))
-                    else:
-                        runs[trial_id] = run
-                        rows += trial_rows(run, pid, pid not in fitted)
+    jobs: list[tuple[str, str, str, ArmMotion]] = []  # task, trial id, participant, human
+    for task in tasks:
+        humans: list[ArmMotion] = []
+        for trial_id, pid in ok_trials(held, task):
+            try:
+                humans.append(human_window(held, trial_id, origin)[1])
+            except HampError as exc:
+                rows += failed_rows(trial_id, task, pid, pid not in fitted, "error", str(exc))
+            else:
+                jobs.append((task, trial_id, pid, humans[-1]))
+        placements[task] = task_placement(humans, fit_mapping)
+    n_workers = min(workers or os.cpu_count() or 1, max(len(jobs), 1))
+    results: list[tuple[TrialComparison | None, str]] = []
+    with tqdm(total=len(jobs), desc="compare", unit="trial", file=sys.stderr,
+              disable=not progress) as bar:
+        if n_workers <= 1:
+            for task, _, _, h in jobs:
+                results.append(_compare_job(h, model, task, seed, placements[task]))
                 bar.update(1)
+        else:
+            with ProcessPoolExecutor(max_workers=n_workers) as pool:
+                futures = [pool.submit(_compare_job, h, model, task, seed, placements[task])
+                           for task, _, _, h in jobs]
+                for _ in as_completed(futures):
+                    bar.update(1)
+                results = [f.result() for f in futures]
+    runs: dict[str, TrialComparison] = {}
+    for (task, trial_id, pid, _), (run, reason) in zip(jobs, results, strict=True):
+        if run is None:
+            rows += failed_rows(trial_id, task, pid, pid not in fitted, "unreachable", reason)
+        else:
+            runs[trial_id] = run
+            rows += trial_rows(run, pid, pid not in fitted)
+    order = {trial_id: i for i, (_, trial_id, _, _) in enumerate(jobs)}
     trials = pd.DataFrame(rows, columns=list(TRIAL_COLUMNS))
+    trials = trials.iloc[np.lexsort((trials["method"].map(METHODS.index).to_numpy(),
+                                     trials["trial_id"].map(order).fillna(-1).to_numpy(),
+                                     trials["task"].map(list(TASKS).index).to_numpy()))]
+    trials = trials.reset_index(drop=True)
     return HeldoutComparison(trials, heldout_summary(trials, placements, seed, origin), runs,
                              placements)

@@ -208,7 +208,8 @@ def comparison_section(con: duckdb.DuckDBPyConnection, model_path: str, out: Pat
         with HumanTrials(con, raw_dir, "") as chooser:
             planned = None
             if chooser.heldout_con is not None:
-                result = compare_heldout_trials(con, model, raw_dir, seed, "", chooser=chooser)
+                result = compare_heldout_trials(con, model, raw_dir, seed, "", chooser=chooser,
+                                                workers=None)
                 planned = result.runs
                 heldout_tables(section, result, out)
             else:
@@ -418,7 +419,8 @@ def cli_compare(args: argparse.Namespace) -> int:
         if every:
             result = compare_heldout_trials(
                 con, model, raw, args.seed, args.db, tasks, fit_mapping=fit,
-                progress=not getattr(args, "no_progress", False))
+                progress=not getattr(args, "no_progress", False),
+                workers=getattr(args, "workers", None))
             written = write_heldout_comparison(result, args.out)
             _print_paired(result.summary)
             print(f"wrote {', '.join(str(p) for p in written.values())}")

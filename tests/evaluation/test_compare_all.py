@@ -69,6 +69,8 @@ def test_wilcoxon_exact_value_by_hand() -> None:
     ([1.5], 1, 1.5, False, "one pair"),
     ([], 0, None, False, "no trial"),
     ([np.nan, np.inf, 2.0], 1, 2.0, False, "one pair"),
+    ([1e-16, -2e-16, 0.0, 3e-17, -1e-16, 2e-16, 1e-16], 7, 0.0, True,
+     "all differences are zero"),  # rounding of equal numbers is no difference
 ])
 def test_paired_statistic_says_why_a_number_is_missing(d: list[float], n_pairs: int,
                                                        median: float | None, has_ci: bool,
@@ -279,6 +281,14 @@ def test_compare_all_writes_both_files(analysed_set: dict[str, Path], tmp_path: 
             # three pairs at most: too few for the Wilcoxon test, said so
             assert info["metrics"][metric]["p_value"] is None
     assert "pickup:" in text.out and "median_diff" in text.out
+    # planned in one process (the default used a pool of one per CPU): the same rows
+    serial = tmp_path / "serial"
+    assert main(["compare", "--all", "--task", "delivery", "--workers", "1", "--no-progress",
+                 "--db", str(analysed_set["db"]), "--model", str(analysed_set["model"]),
+                 "--raw", str(raw), "--out", str(serial)]) == 0
+    pd.testing.assert_frame_equal(
+        pd.read_csv(serial / "comparison_trials.csv"),
+        trials[trials["task"] == "delivery"].reset_index(drop=True))
 
 
 def test_compare_all_reports_a_trial_it_cannot_plan(analysed_set: dict[str, Path],
@@ -298,7 +308,8 @@ def test_compare_all_reports_a_trial_it_cannot_plan(analysed_set: dict[str, Path
 
     monkeypatch.setattr(human, "compare_human_trial", refuse_first)
     out = tmp_path / "cmp"
-    assert main(["compare", "--all", "--task", "delivery", "--no-progress", "--db",
+    assert main(["compare", "--all", "--task", "delivery", "--no-progress", "--workers", "1",
+                 "--db",
                  str(analysed_set["db"]), "--model", str(analysed_set["model"]), "--raw",
                  str(raw), "--out", str(out)]) == 0
     trials = pd.read_csv(out / "comparison_trials.csv", keep_default_na=False)
