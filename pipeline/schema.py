@@ -384,7 +384,8 @@ R_PHI_BANDS = Table("r_phi_bands", "task × scope × knot",
 ))
 
 R_PHI_SATURATION = Table("r_phi_saturation", "task × scope",
-                         "saturation of R_Φ over R_d (paper §4.2), fitted or not", (
+                         "saturation of R_Φ over R_d (paper §4.2) and Fig. 8's decision "
+                         "threshold, fitted or not", (
     _TASK, _SCOPE,
     Column("status", "VARCHAR", "", "ok | flat | no_plateau | insufficient_data"),
     Column("reason", "VARCHAR", "", "why, when status is not ok"),
@@ -396,6 +397,19 @@ R_PHI_SATURATION = Table("r_phi_saturation", "task × scope",
     Column("slope", "DOUBLE", "1", "rise of R_Φ per unit R_d"),
     Column("p_value", "DOUBLE", "1", "F-test of the rise against a constant"),
     Column("n_outliers", "BIGINT", "", "trials left out of the refit"),
+    Column("decision_status", "VARCHAR", "",
+           "Fig. 8 threshold: ok | always | no_switch | insufficient_data"),
+    Column("decision_reason", "VARCHAR", "", "why, when decision_status is not ok"),
+    Column("decision_n", "BIGINT", "",
+           "movements it is estimated from (a phase: those below the whole-movement one)"),
+    Column("decision_n_phi_lasts", "BIGINT", "", "of them, those whose Φ lasts the scope"),
+    Column("decision_r_d", "DOUBLE", "1",
+           "R_d from which Φ lasting the scope is the majority (ΦPO decided)"),
+    Column("decision_r_d_lo", "DOUBLE", "1", "95 % bootstrap interval, lower end"),
+    Column("decision_r_d_hi", "DOUBLE", "1", "95 % bootstrap interval, upper end"),
+    Column("decision_error_rate", "DOUBLE", "1", "share of movements the threshold misdecides"),
+    Column("decision_p_value", "DOUBLE", "1",
+           "binomial test of the Φ-lasting majority at and above the threshold"),
 ))
 
 FITTS = Table("fitts", "task", "Fitts' law T = a + b log2(2A/W) (eq. 8)", (

@@ -14,7 +14,11 @@ Per task and scope (whole movement, phase 1, phase 2): the R_Φ–R_d band of pa
 quantile regressions (statsmodels ``QuantReg``) on a piecewise-linear basis in R_d with
 breaks at the knots, so that linear interpolation between the knot values *is* the fitted
 curve; and the saturation R_d — the breakpoint of a rise-then-plateau (segmented) least
-squares fit, with a bootstrap 95 % interval (paper §4.2 reads 1.8 and 1.6 off its plots).
+squares fit, with a bootstrap 95 % interval (paper §4.2 reads 1.8 and 1.6 off its plots);
+and Fig. 8's decision threshold — the R_d from which Φ lasting the scope (every primitive of
+its HAMP has Φ) is the majority, the threshold rule with the fewest wrong decisions, phases
+estimated among the movements below the whole movement's threshold, with a bootstrap 95 %
+interval (docs/method.md §Decision thresholds).
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ from statsmodels.tools.sm_exceptions import IterationLimitWarning
 from pipeline import schema, tables
 from pipeline.config import BandsConfig, SwivelConfig
 from pipeline.domain import laws
-from pipeline.domain.vocabulary import SCOPES
+from pipeline.domain.vocabulary import PHI, SCOPES
 from pipeline.schema import typed
 from pipeline.stages.base import Input, Stage
 
@@ -297,7 +301,171 @@ def fit_saturation(r_d: NDArray[np.float64], r_phi: NDArray[np.float64], config:
     return result
 
 
-def compute_r_phi_bands(durations: pd.DataFrame, config: BandsConfig
+#: ``r_phi_saturation.decision_status`` (docs/method.md §Decision thresholds)
+DECISION_STATUSES = ("ok", "always", "no_switch", "insufficient_data")
+# a HAMP primitive without Φ: a token between dashes (or the ends) that has no Φ
+_PHI_FREE_PRIMITIVE = rf"(?:^|-)[^-{PHI}]+(?=-|$)"
+
+
+def phi_lasts_the_scope(hamps: pd.DataFrame) -> pd.DataFrame:
+    """Whether Φ lasts each trial's scope: every primitive of its HAMP has Φ active.
+
+    ``ΦPO``, ``ΦP-ΦPO`` or ``ΦPO-ΦP`` (a late or early hand rotation) count; ``PO-ΦPO`` does
+    not: Φ-free time longer than ``[primitives] min_segment_s`` survived the segmentation
+    (docs/method.md §Segments, §Decision thresholds).
+
+    Parameters
+    ----------
+    hamps
+        The ``hamps`` table: ``trial_id, scope, hamp``.
+
+    Returns
+    -------
+    DataFrame
+        ``trial_id, scope, phi_lasts`` (bool), one row per HAMP.
+    """
+    hamp = hamps["hamp"].astype(str)
+    lasts = ~hamp.str.contains(_PHI_FREE_PRIMITIVE, regex=True)
+    return pd.DataFrame({"trial_id": hamps["trial_id"].astype(str).to_numpy(),
+                         "scope": hamps["scope"].astype(str).to_numpy(),
+                         "phi_lasts": lasts.to_numpy(dtype=bool)})
+
+
+def _threshold_errors(ys: NDArray[np.float64], weights: NDArray[np.float64]
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Wrong decisions of the rule "Φ lasts iff R_d ≥ cut" at every cut k = 0 … N.
+
+    ``ys`` (N,) are 0/1 in ascending R_d, ``weights`` (B, N) bootstrap counts (a row of ones
+    is the plain data); cut k decides not-ΦPO for the first k movements and ΦPO for the
+    rest. Prefix sums give every cut at once, O(B·N). Returns the weighted errors, the
+    Φ-lasting weight at and above the cut and the weight there, each (B, N + 1).
+    """
+    zero = np.zeros((weights.shape[0], 1))
+    ones_below = np.concatenate([zero, np.cumsum(weights * ys, axis=1)], axis=1)
+    w_below = np.concatenate([zero, np.cumsum(weights, axis=1)], axis=1)
+    ones_above = ones_below[:, -1:] - ones_below
+    w_above = w_below[:, -1:] - w_below
+    return ones_below + (w_above - ones_above), ones_above, w_above
+
+
+def _central_minimum(errors: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Per row, the middle one of the cuts with the fewest errors.
+
+    Ties (a range of equally good cuts) take the centre; of an even count the lower one.
+    """
+    is_min = errors <= errors.min(axis=1, keepdims=True)
+    count = np.cumsum(is_min, axis=1)
+    middle = (count[:, -1:] + 1) // 2
+    return np.asarray(np.argmax(count >= middle, axis=1), dtype=np.int64)
+
+
+def fit_decision(r_d: NDArray[np.float64], phi_lasts: NDArray[np.bool_], config: BandsConfig
+                 ) -> dict[str, Any]:
+    """Fig. 8's threshold: R_d from which Φ lasting the scope is the majority (paper §5.2).
+
+    The threshold rule "ΦPO iff R_d ≥ c" with the fewest wrong decisions on the data (the
+    maximum-score estimator of a threshold): its population value is where P(Φ lasts | R_d)
+    crosses 1/2 for any monotone P, whatever the levels below and above, and it is exact for
+    a step (separated data, where a logistic fit has no estimate). c is the midpoint between
+    the movements on either side of the best cut (the centre of a tie). The 95 % interval
+    is the percentile interval of ``config.n_bootstrap`` resamples (``config.seed``), a
+    resample without a switch counting as the largest R_d.
+
+    Parameters
+    ----------
+    r_d, phi_lasts
+        Shape (N,): R_d of the scope and whether Φ lasts it (:func:`phi_lasts_the_scope`).
+    config
+        ``min_trials``, ``n_bootstrap``, ``seed``, ``saturation_alpha`` (level of the
+        binomial test).
+
+    Returns
+    -------
+    dict
+        ``decision_status``: ``ok``; ``always`` when Φ lasts in the majority from the lowest
+        R_d on (``decision_r_d`` = the lowest R_d); ``no_switch`` when no threshold leaves a
+        Φ-lasting majority at and above it that a one-sided binomial test against 1/2 finds
+        at level ``saturation_alpha`` (``decision_r_d`` None); ``insufficient_data`` under
+        ``min_trials`` movements. Plus ``decision_reason``, ``decision_n``,
+        ``decision_n_phi_lasts``, ``decision_r_d`` and its ``_lo``, ``_hi``,
+        ``decision_error_rate`` and ``decision_p_value``.
+    """
+    keep = np.isfinite(r_d)
+    order = np.argsort(r_d[keep], kind="stable")
+    xs = r_d[keep][order]
+    ys = np.asarray(phi_lasts, dtype=bool)[keep][order].astype(float)
+    n = xs.size
+    result: dict[str, Any] = {
+        "decision_status": "insufficient_data", "decision_reason": None, "decision_n": n,
+        "decision_n_phi_lasts": int(ys.sum()), "decision_r_d": None, "decision_r_d_lo": None,
+        "decision_r_d_hi": None, "decision_error_rate": None, "decision_p_value": None}
+    if n < config.min_trials:
+        return result | {"decision_reason": f"{n} movements with R_d and a HAMP (at least "
+                                            f"{config.min_trials} are needed)"}
+    rng = np.random.default_rng(config.seed)
+    boot = rng.multinomial(n, np.full(n, 1.0 / n), size=config.n_bootstrap).astype(float)
+    errors, ones_above, w_above = _threshold_errors(ys, np.vstack([np.ones((1, n)), boot]))
+    tied = np.concatenate([[False], xs[1:] <= xs[:-1], [False]])  # no cut inside a tie
+    errors[:, tied] = np.inf
+    best = _central_minimum(errors)
+    # cut k: the lowest R_d (k = 0), between the movements k − 1 and k, past the largest
+    cuts = np.concatenate([xs[:1], 0.5 * (xs[:-1] + xs[1:]), xs[-1:]])
+    k = int(best[0])
+    above, lasting = round(w_above[0, k]), round(ones_above[0, k])
+    p_value = float(stats.binom.sf(lasting - 1, above, 0.5)) if above else 1.0
+    result.update(decision_error_rate=float(errors[0, k]) / n, decision_p_value=p_value)
+    if k == n or p_value >= config.saturation_alpha:
+        reason = ("Φ lasts the scope in no majority of the movements above any R_d"
+                  if k == n else
+                  f"{lasting} of the {above} movements from R_d {cuts[k]:.3g} on have Φ "
+                  f"lasting the scope: no significant majority (binomial p = {p_value:.3g})")
+        return result | {"decision_status": "no_switch", "decision_reason": reason}
+    lo, hi = np.percentile(cuts[best[1:]], [2.5, 97.5])
+    result.update(decision_status="ok", decision_r_d=float(cuts[k]),
+                  decision_r_d_lo=float(lo), decision_r_d_hi=float(hi))
+    if k == 0:
+        result.update(decision_status="always",
+                      decision_reason="Φ lasts the scope in the majority of the movements "
+                                      "from the lowest R_d on: ΦPO throughout")
+    return result
+
+
+def _scope_decisions(of_task: pd.DataFrame, lasts: pd.DataFrame | None, config: BandsConfig
+                     ) -> dict[str, dict[str, Any]]:
+    """:func:`fit_decision` per scope, nested as Fig. 8.
+
+    The phases are estimated among the movements below the whole movement's threshold
+    (none when its status is ``always``), all of them when it has none.
+    """
+    out: dict[str, dict[str, Any]] = {}
+    below = np.ones(len(of_task), dtype=bool)
+    for scope in SCOPES:
+        x_col = SCOPE_COLUMNS[scope][0]
+        if lasts is None:
+            y = np.zeros(len(of_task), dtype=bool)
+            has = np.zeros(len(of_task), dtype=bool)
+        else:
+            col = lasts.get(scope)
+            values = (pd.Series(np.nan, index=of_task.index) if col is None else
+                      of_task["trial_id"].astype(str).map(col))
+            has = values.notna().to_numpy()
+            y = values.eq(True).to_numpy(dtype=bool)
+        use = has & below if scope != "whole" else has
+        fit = fit_decision(of_task[x_col].to_numpy(dtype=float)[use], y[use], config)
+        if fit["decision_status"] == "insufficient_data" and lasts is None:
+            fit["decision_reason"] = "no HAMPs (the hamps table is empty)"
+        elif fit["decision_status"] == "insufficient_data" and scope != "whole" \
+                and not below.all():
+            fit["decision_reason"] = (f"{fit['decision_reason']}, among the movements below "
+                                      "the whole-movement threshold")
+        out[scope] = fit
+        if scope == "whole" and fit["decision_status"] in ("ok", "always"):
+            below = of_task["r_d"].to_numpy(dtype=float) < fit["decision_r_d"]
+    return out
+
+
+def compute_r_phi_bands(durations: pd.DataFrame, config: BandsConfig,
+                        hamps: pd.DataFrame | None = None
                         ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """R_Φ–R_d bands and saturation per task and scope (paper Fig. 6, §4.2).
 
@@ -315,20 +483,28 @@ def compute_r_phi_bands(durations: pd.DataFrame, config: BandsConfig
         ``bands``: columns ``tables.R_PHI_BANDS_COLUMNS``, one row per knot of every fitted
         task and scope. ``saturation``: ``tables.R_PHI_SATURATION_COLUMNS``, one row per task
         and scope; ``status`` is ``insufficient_data`` (with the count in ``reason``) when
-        fewer than ``config.min_trials`` trials qualify, and then no band rows exist.
+        fewer than ``config.min_trials`` trials qualify, and then no band rows exist;
+        ``decision_*`` are Fig. 8's thresholds (:func:`fit_decision`) from ``hamps``
+        (``trial_id, scope, hamp``; None or empty: ``insufficient_data``).
     """
     band_rows: list[pd.DataFrame] = []
     sat_rows: list[dict[str, Any]] = []
     ok = durations[durations["status"].eq("ok")]
+    lasts = None
+    if hamps is not None and len(hamps):
+        lasts = phi_lasts_the_scope(hamps).pivot(index="trial_id", columns="scope",
+                                                 values="phi_lasts")
     for task in sorted(durations["task"].dropna().unique()):
         of_task = ok[ok["task"].eq(task)]
+        decisions = _scope_decisions(of_task, lasts, config)
         for scope in SCOPES:
             x_col, y_col = SCOPE_COLUMNS[scope]
             x = of_task[x_col].to_numpy(dtype=float)
             y = of_task[y_col].to_numpy(dtype=float)
             keep = np.isfinite(x) & np.isfinite(y)
             x, y = x[keep], y[keep]
-            row: dict[str, Any] = {"task": task, "scope": scope, "n": int(x.size)}
+            row: dict[str, Any] = {"task": task, "scope": scope, "n": int(x.size),
+                                   **decisions[scope]}
             if x.size < config.min_trials or np.unique(x).size < 3:
                 sat_rows.append(row | {
                     "status": "insufficient_data",
@@ -353,14 +529,16 @@ MOVEMENT_COLUMNS = ("trial_id", "participant", "task", "status", "reason", "phi_
                     "delta_phi2_rad", "delta_p_m", "delta_p1_m", "delta_p2_m")
 #: element_durations columns this stage reads
 ELEMENT_COLUMNS = ("trial_id", "T_phi_s", "T_p_s", "T_o_s", "T_phi1_s", "T_phi2_s")
+#: hamps columns this stage reads (for the decision thresholds)
+HAMP_COLUMNS = ("trial_id", "scope", "hamp")
 
 
 def compute(inputs: Mapping[str, pd.DataFrame], config: BandsConfig,
             swivel: SwivelConfig) -> dict[str, pd.DataFrame]:
-    """``durations`` (:func:`compute_durations`), its bands and saturation."""
+    """``durations`` (:func:`compute_durations`), its bands, saturation and decisions."""
     durations = compute_durations(inputs[tables.MOVEMENTS], inputs[tables.ELEMENT_DURATIONS],
                                   include_ill_conditioned=swivel.include_ill_conditioned)
-    bands, saturation = compute_r_phi_bands(durations, config)
+    bands, saturation = compute_r_phi_bands(durations, config, inputs.get(tables.HAMPS))
     return {tables.DURATIONS: durations, tables.R_PHI_BANDS: bands,
             tables.R_PHI_SATURATION: saturation}
 
@@ -368,7 +546,8 @@ def compute(inputs: Mapping[str, pd.DataFrame], config: BandsConfig,
 STAGE: Stage = Stage(
     name="durations",
     inputs=(Input(tables.MOVEMENTS, MOVEMENT_COLUMNS, order_by=("trial_id",)),
-            Input(tables.ELEMENT_DURATIONS, ELEMENT_COLUMNS, order_by=("trial_id",))),
+            Input(tables.ELEMENT_DURATIONS, ELEMENT_COLUMNS, order_by=("trial_id",)),
+            Input(tables.HAMPS, HAMP_COLUMNS, order_by=("trial_id", "scope"), optional=True)),
     outputs=(tables.DURATIONS, tables.R_PHI_BANDS, tables.R_PHI_SATURATION),
     config_sections=("bands", "swivel"),
     compute=compute,

@@ -279,3 +279,195 @@ def test_stage_run_writes_typed_tables():
     types = dict(con.execute(f"SELECT column_name, data_type FROM information_schema.columns "
                              f"WHERE table_name = '{tables.R_PHI_SATURATION}'").fetchall())
     assert types["saturation_r_d"] == "DOUBLE" and types["reason"] == "VARCHAR"
+
+
+# --- Fig. 8's decision thresholds (docs/method.md §Decision thresholds) ------------------
+
+@pytest.mark.parametrize(("hamp", "lasts"), [
+    ("ΦPO", True), ("ΦP-ΦPO", True), ("ΦPO-ΦP", True), ("Φ-ΦPO-ΦO", True), ("Φ", True),
+    ("PO-ΦPO", False), ("ΦPO-PO", False), ("P-ΦPO", False), ("ΦPO-PO-P", False), ("PO", False),
+])
+def test_phi_lasts_the_scope_when_every_primitive_has_phi(hamp, lasts):
+    out = dur.phi_lasts_the_scope(pd.DataFrame({"trial_id": ["t"], "scope": ["1"],
+                                                "hamp": [hamp]}))
+    assert out["phi_lasts"].tolist() == [lasts]
+
+
+def test_threshold_errors_match_a_count_per_cut():
+    """Errors of "ΦPO iff R_d ≥ cut" at cut k counted one by one: Φ-lasting movements below
+    (k first ones) plus not-lasting ones at and above, with bootstrap weights."""
+    rng = np.random.default_rng(4)
+    ys = (rng.random(25) < 0.5).astype(float)
+    weights = rng.integers(0, 3, (3, 25)).astype(float)
+    errors, ones_above, w_above = dur._threshold_errors(ys, weights)
+    for b in range(3):
+        for k in range(26):
+            w, y = weights[b], ys
+            expected = np.sum(w[:k] * y[:k]) + np.sum(w[k:] * (1 - y[k:]))
+            assert errors[b, k] == pytest.approx(expected, abs=1e-12)
+            assert ones_above[b, k] == pytest.approx(np.sum(w[k:] * y[k:]), abs=1e-12)
+            assert w_above[b, k] == pytest.approx(np.sum(w[k:]), abs=1e-12)
+
+
+def test_decision_of_a_planted_step_is_the_midpoint_of_its_gap():
+    """Φ lasts exactly from R_d = 1.6 on; the movements nearest the switch are at 1.59 and
+    1.61, so the threshold with no wrong decision is their midpoint 1.6 (1e-12), every
+    resample's too (the interval is [1.6 − 0.02, 1.6 + 0.02] at most), error rate 0."""
+    r_d = np.concatenate([np.linspace(0.2, 1.59, 140), np.linspace(1.61, 3.0, 140)])
+    fit = dur.fit_decision(r_d, r_d >= 1.6, BandsConfig(n_bootstrap=100))
+    assert fit["decision_status"] == "ok" and fit["decision_reason"] is None
+    assert fit["decision_r_d"] == pytest.approx(1.6, abs=1e-12)
+    assert 1.58 <= fit["decision_r_d_lo"] <= 1.6 <= fit["decision_r_d_hi"] <= 1.62
+    assert fit["decision_error_rate"] == 0.0 and fit["decision_p_value"] < 1e-30
+    assert (fit["decision_n"], fit["decision_n_phi_lasts"]) == (280, 140)
+
+
+def test_decision_with_misdecided_movements_counts_them():
+    """The same step with 4 of the lasting movements above 2.5 planted as not lasting and 3
+    below 0.5 as lasting: the best threshold is still 1.6, and 7 of 280 are misdecided."""
+    r_d = np.concatenate([np.linspace(0.2, 1.59, 140), np.linspace(1.61, 3.0, 140)])
+    lasts = r_d >= 1.6
+    lasts[[-1, -3, -5, -7]] = False
+    lasts[[0, 2, 4]] = True
+    fit = dur.fit_decision(r_d, lasts, BandsConfig(n_bootstrap=50))
+    assert fit["decision_r_d"] == pytest.approx(1.6, abs=1e-12)
+    assert fit["decision_error_rate"] == pytest.approx(7 / 280, abs=1e-12)
+
+
+@pytest.mark.parametrize(("level", "width", "expected"), [
+    # symmetric logistic 0 → 1: P = 1/2 at its centre
+    (1.0, 0.1, 1.2),
+    # an 85 % plateau, P = 0.85·Φ((R_d − 1.5)/0.15): P = 1/2 at 1.5 + 0.15·Φ⁻¹(0.5/0.85)
+    (0.85, 0.15, 1.5 + 0.15 * 0.22301),
+])
+def test_decision_finds_where_a_smooth_probability_crosses_one_half(level, width, expected):
+    """4,000 movements, R_d uniform on [0.2, 3]: the estimate is within 0.06 of the planted
+    crossing (about 3 SD of the estimator there, 0.02, found by simulation) and inside its
+    bootstrap interval. A logistic fit would be biased by 0.2 on the 85 % plateau."""
+    from scipy.stats import norm
+
+    rng = np.random.default_rng(11)
+    r_d = rng.uniform(0.2, 3.0, 4000)
+    if level == 1.0:
+        p = 1.0 / (1.0 + np.exp(-(r_d - 1.2) / width))
+    else:
+        p = level * norm.cdf((r_d - 1.5) / width)
+        assert norm.ppf(0.5 / 0.85) == pytest.approx(0.22301, abs=1e-5)
+    fit = dur.fit_decision(r_d, rng.random(4000) < p, BandsConfig(n_bootstrap=100))
+    assert fit["decision_status"] == "ok"
+    assert fit["decision_r_d"] == pytest.approx(expected, abs=0.06)
+    assert fit["decision_r_d_lo"] <= expected <= fit["decision_r_d_hi"]
+
+
+def test_decision_statuses():
+    rng = np.random.default_rng(2)
+    r_d = rng.uniform(0.2, 3.0, 300)
+    cfg = BandsConfig(n_bootstrap=40)
+    always = dur.fit_decision(r_d, np.ones(300, bool), cfg)
+    assert always["decision_status"] == "always"
+    assert always["decision_r_d"] == r_d.min()  # every R_d of the data decides ΦPO
+    never = dur.fit_decision(r_d, rng.random(300) < 0.2, cfg)
+    assert never["decision_status"] == "no_switch" and never["decision_r_d"] is None
+    # three lasting movements at the very top: a majority, but no significant one (p = 1/8)
+    top = r_d >= np.sort(r_d)[-3]
+    spike = dur.fit_decision(r_d, top, cfg)
+    assert spike["decision_status"] == "no_switch" and spike["decision_r_d"] is None
+    assert spike["decision_p_value"] == pytest.approx(0.125, abs=1e-12)
+    assert "binomial p = 0.125" in spike["decision_reason"]
+    few = dur.fit_decision(r_d[:19], top[:19], cfg)
+    assert few["decision_status"] == "insufficient_data" and "19 movements" in \
+        few["decision_reason"]
+    nan = dur.fit_decision(np.full(30, np.nan), np.ones(30, bool), cfg)
+    assert nan["decision_status"] == "insufficient_data" and nan["decision_n"] == 0
+
+
+def test_decision_bootstrap_is_seeded():
+    rng = np.random.default_rng(5)
+    r_d = rng.uniform(0.2, 3.0, 200)
+    lasts = rng.random(200) < 1 / (1 + np.exp(-(r_d - 1.5) / 0.2))
+    a = dur.fit_decision(r_d, lasts, BandsConfig(n_bootstrap=60, seed=3))
+    b = dur.fit_decision(r_d, lasts, BandsConfig(n_bootstrap=60, seed=3))
+    c = dur.fit_decision(r_d, lasts, BandsConfig(n_bootstrap=60, seed=4))
+    assert a == b
+    assert (a["decision_r_d_lo"], a["decision_r_d_hi"]) != (c["decision_r_d_lo"],
+                                                            c["decision_r_d_hi"])
+
+
+def _stepped_hamps(frame: pd.DataFrame, thresholds: dict[str, float],
+                   above_whole_phase_1: str) -> pd.DataFrame:
+    """HAMPs with Φ lasting each scope from its threshold on; movements at or above the
+    whole-movement threshold get ``above_whole_phase_1`` as phase 1."""
+    rows = []
+    for _, r in frame.iterrows():
+        whole = r["r_d"] >= thresholds["whole"]
+        for scope, col, yes, no in (("whole", "r_d", "ΦPO", "PO-ΦPO-PO"),
+                                    ("1", "r_d1", "ΦPO", "PO-ΦPO"),
+                                    ("2", "r_d2", "ΦPO", "ΦPO-PO")):
+            hamp = yes if r[col] >= thresholds[scope] else no
+            if scope == "1" and whole:
+                hamp = above_whole_phase_1
+            rows.append({"trial_id": r["trial_id"], "scope": scope, "hamp": hamp})
+    return pd.DataFrame(rows)
+
+
+def test_phase_thresholds_are_estimated_below_the_whole_movement_one():
+    """Fig. 8 nests the tests: whole at 1.6, phase 1 at 1.2, phase 2 at 1.0. Above the
+    whole threshold phase 1 is planted *not* lasting (PO-ΦPO): counted, they would push the
+    phase-1 threshold up; below 1.6 only, it is 1.2 (within the spacing of 300 uniform R_d1,
+    0.05) and decision_n is the number of movements below 1.6."""
+    frame = _durations_frame(300)
+    hamps = _stepped_hamps(frame, {"whole": 1.6, "1": 1.2, "2": 1.0}, "PO-ΦPO")
+    _, sat = dur.compute_r_phi_bands(frame, BandsConfig(n_bootstrap=50), hamps)
+    sat = sat.set_index("scope")
+    assert list(sat["decision_status"]) == ["ok", "ok", "ok"]
+    assert sat.loc["whole", "decision_r_d"] == pytest.approx(1.6, abs=0.05)
+    assert sat.loc["1", "decision_r_d"] == pytest.approx(1.2, abs=0.05)
+    assert sat.loc["2", "decision_r_d"] == pytest.approx(1.0, abs=0.05)
+    below = int((frame["r_d"] < sat.loc["whole", "decision_r_d"]).sum())
+    assert sat.loc["1", "decision_n"] == sat.loc["2", "decision_n"] == below < 300
+    assert sat.loc["whole", "decision_n"] == 300
+    # without HAMPs there is nothing to decide on
+    _, none = dur.compute_r_phi_bands(frame, BandsConfig(n_bootstrap=20))
+    assert (none["decision_status"] == "insufficient_data").all()
+    assert none["decision_reason"].eq("no HAMPs (the hamps table is empty)").all()
+
+
+def test_always_at_the_whole_movement_leaves_no_phase_to_decide():
+    frame = _durations_frame(100)
+    hamps = _stepped_hamps(frame, {"whole": 0.0, "1": 1.2, "2": 1.0}, "ΦPO")
+    _, sat = dur.compute_r_phi_bands(frame, BandsConfig(n_bootstrap=20), hamps)
+    sat = sat.set_index("scope")
+    assert sat.loc["whole", "decision_status"] == "always"
+    assert (sat.loc[["1", "2"], "decision_status"] == "insufficient_data").all()
+    assert "below the whole-movement threshold" in sat.loc["1", "decision_reason"]
+
+
+def test_stage_reads_the_hamps_when_the_store_has_them():
+    """Through the stage: without a hamps table the decision is insufficient_data; with
+    one (whole-movement Φ lasting from R_d = 0.5 on; R_d = (0.1 + 0.02 i)/1.28 of 60
+    movements with equal ΔP) it is the midpoint between the movements either side."""
+    rows = [{"trial_id": f"t{i:02d}", "participant": "p", "task": "delivery",
+             "delta_phi_rad": 0.1 + 0.02 * i, "delta_p_m": 0.3} for i in range(60)]
+    mv = _movements(rows)
+    con = duckdb.connect()
+    for name, frame in ((tables.MOVEMENTS, mv),
+                        (tables.ELEMENT_DURATIONS, _elements(list(mv["trial_id"])))):
+        con.register("f", frame)
+        con.execute(f"CREATE TABLE {name} AS SELECT * FROM f")
+        con.unregister("f")
+    dur.STAGE.run(con, Config(bands=BandsConfig(n_bootstrap=40)))
+    status, = con.execute(f"SELECT decision_status FROM {tables.R_PHI_SATURATION} "
+                          "WHERE scope = 'whole'").fetchone()
+    assert status == "insufficient_data"  # no hamps table: read as no rows
+    r_d = (0.1 + 0.02 * np.arange(60)) / (0.1 + 0.02 * 59)  # Φ_M = the largest ΔΦ, ΔP = P_M
+    hamps = pd.DataFrame({"trial_id": mv["trial_id"], "scope": "whole",
+                          "hamp": np.where(r_d >= 0.5, "ΦPO", "PO-ΦPO-PO")})
+    con.register("f", hamps)
+    con.execute(f"CREATE TABLE {tables.HAMPS} AS SELECT * FROM f")
+    dur.STAGE.run(con, Config(bands=BandsConfig(n_bootstrap=40)))
+    got = con.execute(f"SELECT decision_status, decision_r_d, decision_n FROM "
+                      f"{tables.R_PHI_SATURATION} WHERE scope = 'whole'").fetchone()
+    first_above = r_d[r_d >= 0.5].min()
+    assert got[0] == "ok" and got[2] == 60
+    assert got[1] == pytest.approx((first_above + r_d[r_d < 0.5].max()) / 2, abs=1e-12)
+    assert dur.HAMP_COLUMNS == ("trial_id", "scope", "hamp")
