@@ -125,6 +125,24 @@ def _swivel(terms: pd.DataFrame, fit: pd.Series | None) -> tuple[SwivelModel, li
         heldout_rms_error_deg=_num(fit["heldout_rms_error_deg"]), n=int(fit["n"])), []
 
 
+def _decision(sat: pd.Series | None) -> dict[str, Any]:
+    """The ``decision_*`` keys of a band: Fig. 8's threshold from its ``r_phi_saturation`` row.
+
+    docs/method.md §Decision thresholds; ``insufficient_data`` without a row.
+    """
+    if sat is None:
+        return {"decision_r_d": None, "decision_r_d_ci95": None,
+                "decision_status": "insufficient_data", "decision_reason": "no trials",
+                "decision_n": 0}
+    lo, hi = _num(sat["decision_r_d_lo"]), _num(sat["decision_r_d_hi"])
+    reason = sat["decision_reason"]
+    return {"decision_r_d": _num(sat["decision_r_d"]),
+            "decision_r_d_ci95": (lo, hi) if lo is not None and hi is not None else None,
+            "decision_status": str(sat["decision_status"]),
+            "decision_reason": None if pd.isna(reason) else str(reason),
+            "decision_n": int(sat["decision_n"])}
+
+
 def _band(band: pd.DataFrame, sat: pd.Series | None, quantiles: list[float]
           ) -> tuple[RPhiBand, list[str]]:
     band = band.sort_values("knot")
@@ -139,7 +157,8 @@ def _band(band: pd.DataFrame, sat: pd.Series | None, quantiles: list[float]
         saturation_r_d=None if sat is None else _num(sat["saturation_r_d"]),
         saturation_r_d_ci95=(lo, hi) if lo is not None and hi is not None else None,
         saturation_r_phi=None if sat is None else _num(sat["saturation_r_phi"]),
-        status=status, reason=reason, n=0 if sat is None else int(sat["n"]))
+        status=status, reason=reason, n=0 if sat is None else int(sat["n"]),
+        **_decision(sat))
     problems = [] if status in ("ok", "flat", "no_plateau") else \
         [f"r_phi_band: {reason or 'not fitted'}"]
     return out, problems

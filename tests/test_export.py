@@ -14,7 +14,7 @@ from pipeline import tables
 from pipeline.config import Config, config_to_dict
 from pipeline.errors import InputError, ModelError
 from pipeline.export import build_model, export_model, read_model_tables
-from pipeline.model import load_model, validate_model
+from pipeline.model import Model, load_model, validate_model
 from pipeline.model.io import SCHEMA_VERSION
 from pipeline.stages.durations import compute_r_phi_bands
 
@@ -23,9 +23,13 @@ PHASE_KEYS = {"hamp_frequencies", "connection_frequencies", "mpcsi", "selected",
 BAND_KEYS = {"r_d", "lo", "median", "hi", "saturation_r_d"}
 
 
-def _analysis_tables(n: int = 60, tasks: tuple[str, ...] = ("pickup", "delivery")
-                     ) -> dict[str, pd.DataFrame]:
-    """Small but complete analysis tables with known values."""
+def _analysis_tables(n: int = 60, tasks: tuple[str, ...] = ("pickup", "delivery"),
+                     decision_r_d: float | None = None) -> dict[str, pd.DataFrame]:
+    """Small but complete analysis tables with known values.
+
+    ``decision_r_d``: HAMPs whose Φ lasts every scope from that R_d on (a Fig. 8 step); None:
+    no HAMPs, the decisions are ``insufficient_data``.
+    """
     rng = np.random.default_rng(0)
     trials, movements, durations, fitts, terms, fits = [], [], [], [], [], []
     freq, conn, means = [], [], []
@@ -61,7 +65,12 @@ def _analysis_tables(n: int = 60, tasks: tuple[str, ...] = ("pickup", "delivery"
                        "similarity_mean": m, "selected": s}
                       for h, m, s in zip(hamps, (0.8, 0.5), (True, False), strict=True)]
     dur = pd.concat(durations, ignore_index=True)
-    bands, sat = compute_r_phi_bands(dur, Config().bands)
+    hamp_table = None if decision_r_d is None else pd.DataFrame([
+        {"trial_id": row.trial_id, "scope": scope,
+         "hamp": "ΦPO" if getattr(row, col) >= decision_r_d else "PO-ΦPO-PO"}
+        for row in dur.itertuples() for scope, col in (("whole", "r_d"), ("1", "r_d1"),
+                                                       ("2", "r_d2"))])
+    bands, sat = compute_r_phi_bands(dur, Config().bands, hamp_table)
     return {
         tables.TRIALS: pd.concat(trials, ignore_index=True),
         tables.MOVEMENTS: pd.concat(movements, ignore_index=True),
@@ -181,3 +190,53 @@ def test_load_model_reads_only_its_own_major_version(tmp_path, version, accepted
     else:
         with pytest.raises(ModelError, match="major version"):
             load_model(path, verify_checksum=False)
+
+
+def test_decision_thresholds_are_exported_and_round_trip(tmp_path):
+    """Φ lasts every scope from R_d = 1.5 on: each band carries decision_r_d between the
+    movements either side of 1.5 (R_d uniform on [0.2, 3], 60 per task: within 0.2), its
+    interval and status; the phases are estimated below the whole-movement threshold, so
+    they have no switch (all R_dk = R_d there are below it). The file is schema 1.1 and
+    parses to the same dict. Without HAMPs the status is insufficient_data."""
+    path = tmp_path / "model.json"
+    written = export_model_from(_analysis_tables(decision_r_d=1.5), path)
+    model = load_model(path)
+    assert model == written and model["schema_version"] == SCHEMA_VERSION == "1.1.0"
+    assert Model.from_json(model).to_json() == model
+    for task in ("pickup", "delivery"):
+        r_d = np.sort(_analysis_tables(decision_r_d=1.5)[tables.DURATIONS].query(
+            "task == @task")["r_d"].to_numpy())
+        gap = (r_d[r_d < 1.5].max() + r_d[r_d >= 1.5].min()) / 2
+        whole = model["tasks"][task]["phases"]["whole"]["r_phi_band"]
+        assert whole["decision_status"] == "ok" and whole["decision_reason"] is None
+        assert whole["decision_r_d"] == pytest.approx(gap, abs=1e-9)
+        lo, hi = whole["decision_r_d_ci95"]
+        assert lo <= whole["decision_r_d"] <= hi and whole["decision_n"] == 60
+        for scope in ("1", "2"):
+            band = model["tasks"][task]["phases"][scope]["r_phi_band"]
+            assert band["decision_status"] == "no_switch" and band["decision_r_d"] is None
+            assert band["decision_n"] == int((r_d < gap).sum())
+    bare = build_model(_analysis_tables(), config_to_dict(Config()))
+    band = bare["tasks"]["pickup"]["phases"]["1"]["r_phi_band"]
+    assert band["decision_status"] == "insufficient_data" and band["decision_r_d"] is None
+    assert band["decision_reason"] == "no HAMPs (the hamps table is empty)"
+
+
+def test_decision_keys_follow_the_saturation_table():
+    """The decision columns of r_phi_saturation reach the band as they are; an all-NULL
+    interval is null; a task without a saturation row gets insufficient_data."""
+    t = _analysis_tables()
+    sat = t[tables.R_PHI_SATURATION].copy()
+    pick = sat["task"].eq("delivery") & sat["scope"].eq("2")
+    sat.loc[pick, ["decision_status", "decision_r_d", "decision_r_d_lo", "decision_r_d_hi",
+                   "decision_n"]] = ["always", 0.25, 0.2, 0.3, 42]
+    sat.loc[pick, "decision_reason"] = "from the lowest R_d on"
+    t[tables.R_PHI_SATURATION] = sat[~(sat["task"].eq("pickup") & sat["scope"].eq("1"))]
+    model = build_model(t, config_to_dict(Config()))
+    band = model["tasks"]["delivery"]["phases"]["2"]["r_phi_band"]
+    assert (band["decision_status"], band["decision_r_d"], band["decision_r_d_ci95"],
+            band["decision_n"], band["decision_reason"]) == (
+        "always", 0.25, [0.2, 0.3], 42, "from the lowest R_d on")
+    missing = model["tasks"]["pickup"]["phases"]["1"]["r_phi_band"]
+    assert missing["decision_status"] == "insufficient_data" and missing["decision_n"] == 0
+    validate_model(dict(model, schema_version=SCHEMA_VERSION, created="1970-01-01T00:00:00Z"))

@@ -26,7 +26,7 @@ import jsonschema
 from pipeline.errors import ModelError
 from pipeline.io.files import write_atomic
 
-SCHEMA_VERSION = "1.0.0"
+SCHEMA_VERSION = "1.1.0"  # 1.1: r_phi_band.decision_* (Fig. 8 thresholds)
 _FLOAT_DIGITS = 10
 
 

@@ -227,8 +227,12 @@ class RPhiBand:
 
     ``r_d`` are the knots (non-decreasing), ``lo``, ``median``, ``hi`` the quantile curves of
     R_Φ there, one value per knot (linear between knots; eq. 9–10 draw inside [lo, hi]);
-    ``saturation_r_d`` is Fig. 8's threshold and ``saturation_r_phi`` the plateau R_Φ beyond
-    it (None when not fitted). Knots may be empty (a band without data).
+    ``saturation_r_d`` is the break of the rise-then-plateau fit and ``saturation_r_phi`` the
+    plateau R_Φ beyond it (None when not fitted). ``decision_r_d`` is Fig. 8's threshold:
+    the R_d from which Φ lasts the scope in the majority of movements (None when there is
+    no switch or too little data, ``decision_status`` says which; a file from before schema
+    1.1 has neither, and the planner then uses ``saturation_r_d``). Knots may be empty (a
+    band without data).
     """
 
     r_d: tuple[float, ...]
@@ -242,11 +246,17 @@ class RPhiBand:
     status: str | None = None
     reason: str | None = None
     n: int | None = None
+    decision_r_d: float | None = None
+    decision_r_d_ci95: tuple[float, ...] | None = None
+    decision_status: str | None = None
+    decision_reason: str | None = None
+    decision_n: int | None = None
     omitted: frozenset[str] = frozenset()
     extra: Mapping[str, Any] = field(default_factory=lambda: _EMPTY)
 
     _OPTIONAL: ClassVar = ("quantiles", "saturation_r_d_ci95", "saturation_r_phi", "status",
-                           "reason", "n")
+                           "reason", "n", "decision_r_d", "decision_r_d_ci95",
+                           "decision_status", "decision_reason", "decision_n")
     _KNOWN: ClassVar = ("r_d", "lo", "median", "hi", "saturation_r_d", *_OPTIONAL)
 
     @classmethod
@@ -260,7 +270,12 @@ class RPhiBand:
                    saturation_r_phi=r.maybe_number("saturation_r_phi", required=False),
                    status=r.maybe_string("status"),
                    reason=r.maybe_string("reason", nullable=True),
-                   n=r.maybe_integer("n"), omitted=r.omitted, extra=r.extra)
+                   n=r.maybe_integer("n"),
+                   decision_r_d=r.maybe_number("decision_r_d", required=False),
+                   decision_r_d_ci95=r.maybe_numbers("decision_r_d_ci95", nullable=True),
+                   decision_status=r.maybe_string("decision_status"),
+                   decision_reason=r.maybe_string("decision_reason", nullable=True),
+                   decision_n=r.maybe_integer("decision_n"), omitted=r.omitted, extra=r.extra)
         for name in ("lo", "median", "hi"):
             curve = getattr(band, name)
             if len(curve) != len(band.r_d):
@@ -272,7 +287,7 @@ class RPhiBand:
 
     def to_json(self) -> dict[str, Any]:
         """The band as the model file writes it."""
-        return _write(self, ("quantiles", "status", "n"))
+        return _write(self, ("quantiles", "status", "n", "decision_status", "decision_n"))
 
 
 @dataclass(frozen=True, slots=True)

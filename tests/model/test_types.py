@@ -19,7 +19,8 @@ NULLABLE_OPTIONAL = {
     ("fitts",): ("a_ci95", "b_ci95"),
     ("swivel_model",): ("intercept_rad", "arm_length_m", "rms_error_deg",
                         "heldout_rms_error_deg"),
-    ("phases", "1", "r_phi_band"): ("saturation_r_d_ci95", "saturation_r_phi", "reason"),
+    ("phases", "1", "r_phi_band"): ("saturation_r_d_ci95", "saturation_r_phi", "reason",
+                                    "decision_r_d", "decision_r_d_ci95", "decision_reason"),
 }
 
 
@@ -37,7 +38,9 @@ def exported_like() -> dict:
                                  "rms_error_deg": None}
         for phase in entry["phases"].values():
             phase["r_phi_band"].update(saturation_r_d_ci95=None, status="ok", reason=None,
-                                       n=40)
+                                       n=40, decision_r_d=1.5, decision_r_d_ci95=[1.4, 1.6],
+                                       decision_status="ok", decision_reason=None,
+                                       decision_n=40)
     return m
 
 
@@ -150,7 +153,8 @@ def test_an_object_built_in_code_writes_every_key():
     assert band.to_json() == {"r_d": [0.0, 1.0], "lo": [0.5, 0.8], "median": [0.6, 0.9],
                               "hi": [0.7, 1.0], "saturation_r_d": None,
                               "saturation_r_d_ci95": None, "saturation_r_phi": None,
-                              "reason": None}
+                              "reason": None, "decision_r_d": None,
+                              "decision_r_d_ci95": None, "decision_reason": None}
 
 
 def test_a_written_model_file_round_trips(tmp_path):
@@ -158,3 +162,30 @@ def test_a_written_model_file_round_trips(tmp_path):
     written = write_model(paper_model(), tmp_path / "model.json")
     assert "content_sha256" in written
     assert Model.from_json(load_model(tmp_path / "model.json")).to_json() == written
+
+
+def test_decision_keys_read_and_a_file_without_them_reads_as_none():
+    """Schema 1.1's ``decision_*`` keys of a band come back as attributes; a 1.0 file (the
+    paper model has none of them) reads as None and writes back without them."""
+    parsed = Model.from_json(exported_like())
+    band = parsed.tasks["delivery"].phases.whole.r_phi_band
+    assert (band.decision_r_d, band.decision_r_d_ci95, band.decision_status,
+            band.decision_n) == (1.5, (1.4, 1.6), "ok", 40)
+    old = paper_model()
+    assert old["schema_version"] == "1.0.0"
+    band = Model.from_json(copy.deepcopy(old)).tasks["delivery"].phases.whole.r_phi_band
+    assert band.decision_status is None and band.decision_r_d is None
+    assert {"decision_r_d", "decision_status", "decision_n"} <= band.omitted
+    assert Model.from_json(copy.deepcopy(old)).to_json() == old
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("decision_status", "maybe", "decision_status"),
+    ("decision_r_d", -0.5, "decision_r_d"),
+    ("decision_n", 1.5, "decision_n"),
+])
+def test_bad_decision_keys_are_model_errors(key, value, message):
+    model = exported_like()
+    model["tasks"]["pickup"]["phases"]["2"]["r_phi_band"][key] = value
+    with pytest.raises(ModelError, match=message):
+        Model.from_json(model)
