@@ -2,9 +2,10 @@
 
 R_d, R_d1, R_d2 (eq. 7) come from the static postures' ΔΦ and the hand path ΔP
 (:func:`movement_ratios`). Fig. 8 then decides the HAMPs (:func:`decide_hamps`): when the
-whole movement's R_d has reached the saturation of its R_Φ band with Φ lasting the whole
-movement, ΦPO throughout; otherwise each phase on its own (:func:`decide_hamp`), with its
-own threshold test first.
+whole movement's R_d has reached its threshold (:func:`phi_lasts_the_phase`: the model's
+``decision_r_d``, or for a model file without one the saturation of the R_Φ band with Φ
+lasting the movement), ΦPO throughout; otherwise each phase on its own
+(:func:`decide_hamp`), with its own threshold test first.
 """
 
 from __future__ import annotations
@@ -58,15 +59,23 @@ def movement_ratios(phi_rad: tuple[float, float, float], a_human_m: float, phi_M
 
 def phi_lasts_the_phase(phase_model: PhaseModel, r_d: float, phase_duration_s: float,
                         min_segment_s: float) -> bool:
-    """Whether R_d has reached the band's saturation with R_Φ so close to 1 that Φ spans it.
+    """Fig. 8's test: whether Φ lasts the scope (then its HAMP is ΦPO) at this R_d.
 
-    Fig. 8's test ``R_d ≥ saturation_r_d``, read as the paper does ("the duration of the
-    primitive Φ is close to the total duration"): the plateau R_Φ (``saturation_r_phi``, else
-    the band median at R_d) must leave a Φ-free part (1 − R_Φ)·T_k shorter than the
-    analysis' shortest segment ``min_segment_s``, which the analysis would merge into ΦPO.
-    A plateau at ≈ 0.8 (the paper's pick-up phase 2) is saturated but not ΦPO.
+    With the model's decision threshold (a band with ``decision_status``, schema 1.1,
+    docs/method.md §Decision thresholds): ``R_d ≥ decision_r_d``, never when that is None
+    (no switch, or too little data). It was estimated on whether Φ lasted the scope, so
+    ``phase_duration_s`` and ``min_segment_s`` do not enter.
+
+    A model file without it falls back to ``R_d ≥ saturation_r_d``, read as the paper does
+    ("the duration of the primitive Φ is close to the total duration"): the plateau R_Φ
+    (``saturation_r_phi``, else the band median at R_d) must leave a Φ-free part
+    (1 − R_Φ)·T_k shorter than the analysis' shortest segment ``min_segment_s``, which the
+    analysis would merge into ΦPO. A plateau at ≈ 0.8 (the paper's pick-up phase 2) is
+    saturated but not ΦPO.
     """
     band = phase_model.r_phi_band
+    if band.decision_status is not None:
+        return band.decision_r_d is not None and r_d >= float(band.decision_r_d)
     if band.saturation_r_d is None or r_d < float(band.saturation_r_d):
         return False
     plateau = band.saturation_r_phi
@@ -80,7 +89,7 @@ def phi_lasts_the_phase(phase_model: PhaseModel, r_d: float, phase_duration_s: f
 
 def decide_phase(phase_model: PhaseModel, r_d: float, phase: str, phase_duration_s: float,
                  min_segment_s: float) -> tuple[str, bool]:
-    """:func:`decide_hamp` and whether the phase's threshold test fired (ΦPO by saturation)."""
+    """:func:`decide_hamp` and whether the phase's threshold test fired (ΦPO by Fig. 8)."""
     if phi_lasts_the_phase(phase_model, r_d, phase_duration_s, min_segment_s):
         return FULL, True
     wanted = PHI_AT_THE_BOUNDARY[phase]
@@ -137,9 +146,9 @@ class HampDecision:
     phase_1, phase_2
         The HAMP of each phase.
     saturated
-        The scopes whose threshold test ``R_d ≥ saturation_r_d`` (with Φ lasting the scope,
-        :func:`phi_lasts_the_phase`) fired: ``("whole",)``, or those of ``"1"``, ``"2"``
-        that did, or none.
+        The scopes whose threshold test (:func:`phi_lasts_the_phase`: ``R_d ≥
+        decision_r_d``, or for an older model ``R_d ≥ saturation_r_d`` with Φ lasting the
+        scope) fired: ``("whole",)``, or those of ``"1"``, ``"2"`` that did, or none.
     """
 
     whole: str | None
