@@ -2,7 +2,8 @@
 
 ``compute_participant`` is the pure core: for one participant of one task it draws the body,
 the start/target postures (planted swivel model), the durations (Fitts, eq. 8), the Φ window
-that realises the planted R_Φ(R_d) relations (two passes: Φ_M and P_M need every trial first),
+that realises the planted R_Φ(R_d) relations (smooth, or Fig. 8's step: ``Relation.form``,
+``TaskParams.whole_step_r_d``; two passes: Φ_M and P_M need every trial first),
 the hand-rotation window, and then the frames of every trial at once (minimum-jerk P, eq. 13;
 cosine-bell Φ and O, eq. 11–12), solved to joint angles so that BVH forward kinematics gives
 back S, E, W, F, O and Φ. ``generate_dataset`` runs it over participants (a process pool) and
@@ -258,14 +259,19 @@ def compute_participant(params: SynthParams, task: str, index: int, seed: int,
     offset = float(effects.r_phi_offset[index])
     o_late = rng.random(n) < tp.o_late_probability
     o_delay = o_late * rng.uniform(*tp.o_late_fraction, n)  # fraction of T1
-    phi_with_o = o_late & (rng.random(n) < tp.phi_with_late_o_probability)
+    # Fig. 8's whole-movement switch: Φ lasts the whole movement (it starts with P, not O)
+    phi_whole = r_d >= tp.whole_step_r_d if tp.whole_step_r_d > 0 else np.zeros(n, bool)
+    phi_with_o = o_late & (rng.random(n) < tp.phi_with_late_o_probability) & ~phi_whole
     pattern = pattern_draws(tp, seed, task, index, o_late, phi_with_o)
+    pattern["phi_lasts_to_end"] &= ~phi_whole  # no outlier: Φ lasts the movement anyway
     r_phi1, r_phi2, r_d1 = solve_phase_ratios(
         r_d, tp.r_phi1.as_tuple(), tp.r_phi2.as_tuple(),
         offset + rng.normal(0.0, tp.r_phi_trial_sd, n),
         offset + rng.normal(0.0, tp.r_phi_trial_sd, n),
-        fixed_1=np.where(phi_with_o, 1.0 - o_delay, np.nan),
-        fixed_2=np.where(pattern["phi_lasts_to_end"], 1.0, np.nan))
+        fixed_1=np.where(phi_whole, 1.0, np.where(phi_with_o, 1.0 - o_delay, np.nan)),
+        fixed_2=np.where(phi_whole | pattern["phi_lasts_to_end"], 1.0, np.nan),
+        forms=(tp.r_phi1.form, tp.r_phi2.form),
+        root_draw=step_side_draws(tp, seed, task, index, n))
     r_d2 = 2.0 * r_d - r_d1
     t0 = rng.uniform(*params.rest_before_s, n)
     rest_after = rng.uniform(*params.rest_after_s, n)
@@ -311,6 +317,20 @@ def compute_participant(params: SynthParams, task: str, index: int, seed: int,
     }
     return ParticipantData(participant=pid, task=task, body=body, skeleton=joints, geometry=geo,
                            trials=trials, motions=motions, frames=frames, frame_trial=k)
+
+
+def step_side_draws(tp: TaskParams, seed: int, task: str, index: int, n: int
+                    ) -> NDArray[np.float64] | None:
+    """Uniform draws choosing the side of a planted step a movement falls on.
+
+    Only with a step relation (``Relation.form = "step"``): where a movement's R_d allows a
+    Φ window on either side of the switch (:func:`pipeline.synth.motion.solve_phase_ratios`),
+    each consistent one is equally likely. Own generator, seeded by (seed, task,
+    index + 1, 2), so that no other draw changes; None for smooth relations.
+    """
+    if tp.r_phi1.form == "saturating" and tp.r_phi2.form == "saturating":
+        return None
+    return np.random.default_rng([seed, TASK_CODES[task], index + 1, 2]).random(n)
 
 
 def pattern_draws(tp: TaskParams, seed: int, task: str, index: int, o_late: NDArray[np.bool_],

@@ -43,6 +43,30 @@ def saturating_ratio(r_d: ArrayLike, r0: float, r_sat: float, r_d_sat: float) ->
     return np.asarray(r0 + (r_sat - r0) * np.minimum(rd / r_d_sat, 1.0))
 
 
+def step_ratio(r_d: ArrayLike, r0: float, r_sat: float, r_d_sat: float) -> Array:
+    """Planted R_Φ(R_d) of Fig. 8's switch: r0 below R_d,sat, r_sat at and above it."""
+    rd = np.asarray(r_d, dtype=np.float64)
+    return np.asarray(np.where(rd >= r_d_sat, r_sat, r0))
+
+
+def planted_ratio(r_d: ArrayLike, relation: tuple[float, float, float], form: str,
+                  offset: ArrayLike, bounds: tuple[float, float]) -> Array:
+    """R_Φ of one phase from its planted relation and a trial's scatter ``offset``.
+
+    ``form`` ``"saturating"``: clip(:func:`saturating_ratio` + offset, *bounds);
+    ``"step"``: clip(r0 + offset, *bounds) below r_d_sat and exactly r_sat at and above it
+    (Φ lasts the phase; :func:`step_ratio` without the scatter).
+    """
+    rd = np.asarray(r_d, dtype=np.float64)
+    scatter = np.asarray(offset, dtype=np.float64)
+    if form == "saturating":
+        return np.clip(saturating_ratio(rd, *relation) + scatter, *bounds)
+    if form == "step":
+        r0, r_sat, r_d_sat = relation
+        return np.asarray(np.where(rd >= r_d_sat, r_sat, np.clip(r0 + scatter, *bounds)))
+    raise ValueError(f"unknown relation form {form!r} (expected saturating or step)")
+
+
 def solve_phase_ratios(
     r_d: ArrayLike,
     relation_1: tuple[float, float, float],
@@ -53,6 +77,8 @@ def solve_phase_ratios(
     fixed_1: ArrayLike | None = None,
     iterations: int = 60,
     fixed_2: ArrayLike | None = None,
+    forms: tuple[str, str] = ("saturating", "saturating"),
+    root_draw: ArrayLike | None = None,
 ) -> tuple[Array, Array, Array]:
     """Per-phase Φ ratios consistent with the R_d they produce (vectorised bisection).
 
@@ -60,8 +86,16 @@ def solve_phase_ratios(
     t0 + T1 + R_Φ2·T2, and T1 = T2 (minimum-jerk P), the share of ΔΦ done in phase 1 is
     g(x) = x − sin(2πx)/(2π) with x = R_Φ1/(R_Φ1 + R_Φ2); ΔP1 = ΔP/2, so (eq. 7)
     R_d1 = 2·g(x)·R_d and R_d2 = 2·R_d − R_d1. The planted relations are
-    R_Φi = clip(relation_i(R_di) + offset_i, *bounds). This solves
+    R_Φi = clip(relation_i(R_di) + offset_i, *bounds) (:func:`planted_ratio`). This solves
     h(R_d1) = R_d1 − 2·R_d·g(x(R_d1)) = 0 on [0, 2·R_d], where h changes sign.
+
+    A step relation (Fig. 8's switch) makes h jump down where R_d1 reaches its R_d,sat
+    (R_Φ1 jumps up) or R_d2 = 2·R_d − R_d1 falls below its own (R_Φ2 jumps down). Between
+    those breaks h is continuous, so each piece (a, b) with h(a⁺) ≤ 0 < h(b⁻) holds a root —
+    at least one piece does (h(0) < 0 < h(2·R_d), only downward jumps), and two or three do
+    when the movement can lie on either side of a switch (Φ lasting phase 1 moves ΔΦ into
+    it and so raises R_d1 itself). ``root_draw`` u picks the ⌊u·k⌋-th of the k consistent
+    roots in ascending order, so that both sides of the switch are populated.
 
     Parameters
     ----------
@@ -80,6 +114,11 @@ def solve_phase_ratios(
         Bisection steps.
     fixed_2
         The same for R_Φ2, e.g. 1 for a Φ window that lasts to the end of the movement.
+    forms
+        :func:`planted_ratio` form of relations 1 and 2 (``"saturating"`` or ``"step"``).
+    root_draw
+        Uniform [0, 1) per trial choosing among consistent roots (step forms only; None:
+        the smallest).
 
     Returns
     -------
@@ -94,21 +133,43 @@ def solve_phase_ratios(
                      for f in (fixed_1, fixed_2))
 
     def ratios(rd1: Array) -> tuple[Array, Array]:
-        r1 = np.clip(saturating_ratio(rd1, *relation_1) + o1, *bounds)
+        r1 = planted_ratio(rd1, relation_1, forms[0], o1, bounds)
         r1 = np.where(np.isfinite(fixed), fixed, r1)
-        r2 = np.clip(saturating_ratio(2.0 * rd - rd1, *relation_2) + o2, *bounds)
+        r2 = planted_ratio(2.0 * rd - rd1, relation_2, forms[1], o2, bounds)
         r2 = np.where(np.isfinite(fixed2), fixed2, r2)
         return r1, r2
 
-    lo = np.zeros_like(rd)
-    hi = 2.0 * rd
-    for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        r1, r2 = ratios(mid)
-        h = mid - 2.0 * rd * cosine_bell_fraction(r1 / (r1 + r2))
-        hi = np.where(h > 0.0, mid, hi)
-        lo = np.where(h > 0.0, lo, mid)
-    rd1 = 0.5 * (lo + hi)
+    def h_of(rd1: Array) -> Array:
+        r1, r2 = ratios(rd1)
+        return np.asarray(rd1 - 2.0 * rd * cosine_bell_fraction(r1 / (r1 + r2)))
+
+    def bisect(lo: Array, hi: Array) -> Array:
+        for _ in range(iterations):
+            mid = 0.5 * (lo + hi)
+            positive = h_of(mid) > 0.0
+            hi = np.where(positive, mid, hi)
+            lo = np.where(positive, lo, mid)
+        return np.asarray(0.5 * (lo + hi))
+
+    top = 2.0 * rd
+    if forms == ("saturating", "saturating"):
+        rd1 = bisect(np.zeros_like(rd), top)
+    else:
+        breaks = [np.full(rd.shape, relation_1[2])] if forms[0] == "step" else []
+        breaks += [top - relation_2[2]] if forms[1] == "step" else []
+        edges = np.sort(np.stack([np.zeros_like(rd), *(np.clip(b, 0.0, top) for b in breaks),
+                                  top]), axis=0)  # (pieces + 1, n)
+        # just inside each piece: R_Φ1 switches at R_d1 = R_d,sat (>=), R_Φ2 at
+        # R_d1 = 2·R_d − R_d,sat (R_d2 >=), so an end belongs to one piece or the other
+        inset = 1e-12 * np.maximum(top, 1.0)
+        start, end = edges[:-1] + inset, edges[1:] - inset
+        consistent = (end > start) & (h_of(start) <= 0.0) & (h_of(end) > 0.0)
+        roots = bisect(start, end)
+        u = np.zeros(rd.shape) if root_draw is None else np.asarray(root_draw, np.float64)
+        k = consistent.sum(axis=0)
+        rank = np.minimum(np.floor(u * k), np.maximum(k - 1, 0))
+        pick = np.argmax(consistent & (np.cumsum(consistent, axis=0) == rank + 1), axis=0)
+        rd1 = np.where(k > 0, np.take_along_axis(roots, pick[None], axis=0)[0], 0.0)
     r1, r2 = ratios(rd1)
     # report the R_d1 the final ratios realise exactly (differs from rd1 by < 2^-60 · R_d)
     rd1 = 2.0 * rd * cosine_bell_fraction(r1 / (r1 + r2))

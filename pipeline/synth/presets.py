@@ -3,7 +3,9 @@
 Every number that shapes the generated data is a field here and is written to
 ``ground_truth.json`` under ``planted``. ``--set KEY=VALUE`` overrides a field by its dotted
 path, e.g. ``--set skeleton_naming=fbx``, ``--set unit=cm``, ``--set pickup.fitts_a_s=0.4``,
-``--set delivery.r_phi1.r_d_sat=2.0``, ``--set rest_before_s=0.2,0.5``.
+``--set delivery.r_phi1.r_d_sat=2.0``, ``--set rest_before_s=0.2,0.5``; Fig. 8's switch instead
+of the smooth saturation: ``--set delivery.r_phi1.form=step``, ``--set
+delivery.whole_step_r_d=1.6`` (docs/method.md §Decision thresholds).
 """
 
 from __future__ import annotations
@@ -15,14 +17,24 @@ from typing import Any, Union, get_args, get_origin, get_type_hints
 
 from pipeline.errors import ConfigError
 
+#: ``Relation.form``: today's smooth rise-then-plateau, or Fig. 8's switch at ``r_d_sat``
+RELATION_FORMS = ("saturating", "step")
+
 
 @dataclass(frozen=True)
 class Relation:
-    """Planted R_Φ(R_d) = r0 + (r_sat − r0)·min(R_d / r_d_sat, 1) (paper Fig. 6, §4.2)."""
+    """Planted R_Φk(R_dk) of one phase (paper Fig. 6, §4.2), with its participant and trial noise.
+
+    ``form = "saturating"`` (the default): r0 + (r_sat − r0)·min(R_dk / r_d_sat, 1) + noise.
+    ``form = "step"`` (Fig. 8's switch, §5.2): r0 + noise below ``r_d_sat``; at and above it
+    Φ lasts the phase, R_Φk = r_sat exactly (no noise) — the phase's HAMP is ΦPO when the
+    Φ-free (1 − r_sat)·T_k is shorter than ``min_segment_s``, always for r_sat = 1.
+    """
 
     r0: float
     r_sat: float
     r_d_sat: float
+    form: str = "saturating"
 
     def as_tuple(self) -> tuple[float, float, float]:
         """(r0, r_sat, r_d_sat)."""
@@ -77,6 +89,9 @@ class TaskParams:
     # of the late-O trials whose Φ does not start with O, share whose Φ lasts to P's end
     # (R_Φ2 = 1: planted outliers of the R_Φ2 relation, `phi_lasts_to_end`)
     phi_to_end_probability: float = 0.0
+    # Fig. 8's whole-movement switch: 0 = none (the whole movement follows its phases); > 0:
+    # movements with R_d >= whole_step_r_d have Φ lasting the whole movement, R_Φ1 = R_Φ2 = 1
+    whole_step_r_d: float = 0.0
     swivel: SwivelModel = field(default_factory=SwivelModel)
     # hand tilt below the S→F line (deg): far + (near − far)·clip(1 − |SF|/reach, 0, 1)
     hand_pitch_deg: tuple[float, float] = (15.0, 90.0)
@@ -245,6 +260,12 @@ def validate_params(params: SynthParams) -> None:
             rel: Relation = getattr(tp, rel_name)
             if not (0 < rel.r0 <= 1 and 0 < rel.r_sat <= 1 and rel.r_d_sat > 0):
                 problems.append(f"{task}.{rel_name}: need 0 < r0, r_sat <= 1 and r_d_sat > 0")
+            if rel.form not in RELATION_FORMS:
+                problems.append(f"{task}.{rel_name}.form must be one of "
+                                f"{', '.join(RELATION_FORMS)}, got {rel.form!r}")
+        if not tp.whole_step_r_d >= 0:
+            problems.append(f"{task}.whole_step_r_d must be >= 0 (0: no whole-movement "
+                            f"step), got {tp.whole_step_r_d}")
         for name in ("o_late_probability", "phi_with_late_o_probability",
                      "o_early_probability", "phi_to_end_probability"):
             if not 0 <= getattr(tp, name) <= 1:

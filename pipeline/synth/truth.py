@@ -4,7 +4,10 @@ The ground truth holds every planted parameter (``planted``), the planted laws p
 evaluable form (``tasks.<task>``: Fitts a, b; R_Φ(R_d) relations; swivel model; the HAMP
 frequencies the windows produce), the participants (body, Φ_M, P_M) and one row per trial;
 ``heldout`` the same for the held-out participants of ``DIR/heldout/`` (paths relative to it).
-Floats are rounded to 9 decimals so the same data always give the same bytes.
+Floats are rounded to 9 decimals so the same data always give the same bytes. Fig. 8's step
+switches (``Relation.form``, ``TaskParams.whole_step_r_d``) appear in ``planted`` only when
+they leave the smooth default, so a data set of the default forms keeps its bytes; a stepped
+relation says ``relation_form: step`` and its planted threshold ``decision_r_d``.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import numpy as np
 from pipeline import __version__
 from pipeline.domain.vocabulary import SCOPES, TASKS
 from pipeline.io.manifest import HELDOUT_DIR
-from pipeline.synth.presets import SynthParams, TaskParams
+from pipeline.synth.presets import Relation, SynthParams, TaskParams
 
 MANIFEST_HEADER: tuple[str, ...] = (
     "path", "participant", "task", "start_id", "target_id", "repetition", "target_width_m")
@@ -31,6 +34,13 @@ RELATION_FORM = ("r0 + (r_sat - r0) * min(r_d / r_d_sat, 1) + participant offset
                  "1 - (O delay) / T1 instead; phase 2 of trials with phi_lasts_to_end "
                  "(planted outliers: o_late trials without phi_starts_with_o, with "
                  "probability phi_to_end_probability): 1 instead")
+STEP_RELATION_FORM = ("r0 + participant offset + trial noise, clipped to [0.2, 1], for "
+                      "r_d < r_d_sat; r_sat exactly (Phi lasts the phase: PhiPO when "
+                      "(1 - r_sat) * T_k < min_segment_s) for r_d >= r_d_sat; the same "
+                      "phi_starts_with_o and phi_lasts_to_end exceptions as the smooth form")
+WHOLE_STEP_FORM = ("r_phi1 = r_phi2 = 1 (Phi lasts the whole movement: every scope PhiPO but "
+                   "for a late hand rotation) for r_d >= whole_step_r_d; below it the phases' "
+                   "relations, (r_phi1 + r_phi2) / 2 (T1 = T2)")
 SWIVEL_FORM = ("phi_deg = intercept_deg + forward_deg*w_f + left_deg*w_l + up_deg*w_u "
                "(+ participant habit + noise), (w_f, w_l, w_u) = (W - S) / (upper_arm + "
                "forearm) in the body frame (forward, left, up); sign as in method.md")
@@ -99,9 +109,45 @@ def hamp_frequencies(rows: Iterable[dict[str, Any]], task: str) -> dict[str, dic
 
 
 def _relation(tp: TaskParams, name: str) -> dict[str, Any]:
-    rel = getattr(tp, name)
-    return {"form": RELATION_FORM, **dataclasses.asdict(rel),
-            "participant_sd": tp.r_phi_participant_sd, "trial_sd": tp.r_phi_trial_sd}
+    rel: Relation = getattr(tp, name)
+    law = {"r0": rel.r0, "r_sat": rel.r_sat, "r_d_sat": rel.r_d_sat}
+    noise = {"participant_sd": tp.r_phi_participant_sd, "trial_sd": tp.r_phi_trial_sd}
+    if rel.form == "step":
+        return {"form": STEP_RELATION_FORM, "relation_form": "step", **law,
+                "decision_r_d": rel.r_d_sat, **noise}
+    return {"form": RELATION_FORM, **law, **noise}
+
+
+def _whole_relation(tp: TaskParams) -> dict[str, Any]:
+    if tp.whole_step_r_d > 0:
+        return {"form": WHOLE_STEP_FORM, "relation_form": "step",
+                "decision_r_d": tp.whole_step_r_d}
+    return {"form": "(r_phi1 + r_phi2) / 2 (T1 = T2)"}
+
+
+def _has_steps(params: SynthParams) -> bool:
+    return any(tp.whole_step_r_d > 0 or tp.r_phi1.form != "saturating"
+               or tp.r_phi2.form != "saturating"
+               for tp in (getattr(params, task) for task in TASKS))
+
+
+def planted_parameters(params: SynthParams) -> dict[str, Any]:
+    """``planted``: every field of ``params`` and the forms; the step switches only if used.
+
+    ``Relation.form`` and ``TaskParams.whole_step_r_d`` are left out while every relation
+    is ``saturating`` and no whole-movement step is planted (the data of today's default).
+    """
+    planted = json_value(dataclasses.asdict(params))
+    forms = dict(PLANTED_FORMS)
+    if _has_steps(params):
+        forms["r_phi step (Relation.form = step; whole_step_r_d > 0)"] = (
+            f"phases: {STEP_RELATION_FORM}; whole movement: {WHOLE_STEP_FORM}")
+    else:
+        for task in TASKS:
+            del planted[task]["whole_step_r_d"]
+            for name in ("r_phi1", "r_phi2"):
+                del planted[task][name]["form"]
+    return {**planted, "forms": forms}
 
 
 def task_truth(tp: TaskParams, rows: list[dict[str, Any]], task: str) -> dict[str, Any]:
@@ -112,7 +158,7 @@ def task_truth(tp: TaskParams, rows: list[dict[str, Any]], task: str) -> dict[st
                           "+ trial noise)",
                   "participant_a_sd_s": tp.participant_a_sd_s, "trial_sd_s": tp.duration_sd_s},
         "r_phi_relations": {"1": _relation(tp, "r_phi1"), "2": _relation(tp, "r_phi2"),
-                            "whole": {"form": "(r_phi1 + r_phi2) / 2 (T1 = T2)"}},
+                            "whole": _whole_relation(tp)},
         "r_o": {"form": "1 - delay/T - end/T; delay = U(o_late_fraction)*T1 with probability "
                         "o_late_probability else 0; end = U(o_early_fraction)*T for "
                         "o_ends_early trials (o_late ones, with probability "
@@ -174,7 +220,7 @@ def ground_truth(params: SynthParams, preset_name: str, seed: int,
     truth = {
         "generator": {"name": "hamp synth", "version": __version__, "preset": preset_name,
                       "seed": seed, "n_trials": len(rows)},
-        "planted": {**json_value(dataclasses.asdict(params)), "forms": PLANTED_FORMS},
+        "planted": planted_parameters(params),
         "tasks": {task: task_truth(getattr(params, task), rows, task)
                   for task in TASKS},
         "participants": participants,

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
+from pipeline.errors import ConfigError
 from pipeline.kinematics.swivel import swivel_angle
+from pipeline.synth.generate import compute_participant
 from pipeline.synth.motion import (
     cosine_bell_fraction,
     elbow_position,
@@ -16,9 +18,13 @@ from pipeline.synth.motion import (
     hand_rotation,
     hinge_frames,
     minimum_jerk_fraction,
+    planted_ratio,
     saturating_ratio,
     solve_phase_ratios,
+    step_ratio,
 )
+from pipeline.synth.presets import apply_overrides, preset
+from pipeline.synth.truth import planted_parameters, task_truth
 
 UP = np.array([0.0, 1.0, 0.0])
 
@@ -165,3 +171,112 @@ def test_fixed_phase_2_ratio_overrides_the_relation_and_stays_consistent():
                               fixed_1=np.full(3, 0.7), fixed_2=np.ones(3))
     np.testing.assert_array_equal(both[0], 0.7)
     np.testing.assert_array_equal(both[1], 1.0)
+
+
+# --- Fig. 8's step relations (docs/method.md §Decision thresholds) ----------------------
+
+def test_step_ratio_and_planted_ratio_known_values():
+    """A step at 1.5 from 0.45 to 0.95: r0 below (plus the scatter, clipped), r_sat exactly
+    at and above (no scatter); the smooth form is the clipped saturating ratio."""
+    rel = (0.45, 0.95, 1.5)
+    np.testing.assert_array_equal(step_ratio([0.0, 1.49, 1.5, 3.0], *rel),
+                                  [0.45, 0.45, 0.95, 0.95])
+    got = planted_ratio([1.0, 1.0, 1.5, 2.0], rel, "step", [0.05, -0.4, 0.05, -0.3],
+                        (0.2, 1.0))
+    np.testing.assert_allclose(got, [0.5, 0.2, 0.95, 0.95], atol=1e-15)
+    smooth = planted_ratio([0.75, 3.0], rel, "saturating", [0.0, 0.1], (0.2, 1.0))
+    np.testing.assert_allclose(smooth, [0.45 + 0.5 * 0.5, 1.0], atol=1e-15)
+    with pytest.raises(ValueError, match="unknown relation form 'smooth'"):
+        planted_ratio([1.0], rel, "smooth", [0.0], (0.2, 1.0))
+
+
+def _g(x: float) -> float:
+    """Share of ΔΦ done in phase 1, x − sin(2πx)/(2π) (eq. 11 integrated)."""
+    return x - np.sin(2 * np.pi * x) / (2 * np.pi)
+
+
+@pytest.mark.parametrize(("r_d", "draw", "expected_rd1"), [
+    (0.8, 0.9, 0.8),  # only below the step: x = 0.45/0.9 = 1/2, R_d1 = R_d
+    (2.0, 0.0, 2 * 2.0 * _g(0.95 / 1.4)),  # only above: x = 0.95/(0.95 + 0.45)
+    (1.2, 0.0, 1.2),  # both consistent: the draw picks the lower ...
+    (1.2, 0.99, 2 * 1.2 * _g(0.95 / 1.4)),  # ... or the upper root
+])
+def test_step_relation_roots_in_closed_form(r_d, draw, expected_rd1):
+    """Phase 1 a step at R_d1 = 1.5 (0.45 → 0.95), R_Φ2 fixed at 0.45. Below the step the
+    root is R_d1 = 2·R_d·g(1/2) = R_d, above it 2·R_d·g(0.95/1.4) = 1.644·R_d; at R_d = 1.2
+    both lie on their own side (1.2 < 1.5 ≤ 1.973) and ``root_draw`` chooses."""
+    r1, r2, rd1 = solve_phase_ratios(np.array([r_d]), (0.45, 0.95, 1.5), (0.45, 0.9, 1.0),
+                                     np.zeros(1), np.zeros(1), fixed_2=np.array([0.45]),
+                                     forms=("step", "saturating"), root_draw=np.array([draw]))
+    np.testing.assert_allclose(rd1, expected_rd1, atol=1e-12)
+    assert r1[0] == (0.95 if expected_rd1 >= 1.5 else 0.45) and r2[0] == 0.45
+
+
+@settings(max_examples=60, deadline=None)
+@given(r_d=st.floats(0.05, 3.5), o1=st.floats(-0.1, 0.1), o2=st.floats(-0.1, 0.1),
+       c1=st.floats(0.5, 2.5), c2=st.floats(0.5, 2.5), draw=st.floats(0.0, 0.999),
+       form_2=st.sampled_from(["step", "saturating"]))
+def test_step_solutions_obey_the_planted_relations_and_eq_7(r_d, o1, o2, c1, c2, draw,
+                                                             form_2):
+    """Property: whatever root is drawn, the ratios are the planted ones at the R_d1, R_d2
+    they realise (off a break by more than 1e-9) and give back that R_d1 (fixed point)."""
+    rel_1, rel_2 = (0.45, 0.95, c1), (0.4, 0.93, c2)
+    r1, r2, rd1 = solve_phase_ratios(np.array([r_d]), rel_1, rel_2, np.array([o1]),
+                                     np.array([o2]), forms=("step", form_2),
+                                     root_draw=np.array([draw]))
+    np.testing.assert_allclose(rd1, 2 * r_d * cosine_bell_fraction(r1 / (r1 + r2)), atol=1e-12)
+    rd2 = 2 * r_d - rd1
+    assume(abs(rd1[0] - c1) > 1e-9 and abs(rd2[0] - c2) > 1e-9)
+    np.testing.assert_allclose(r1, planted_ratio(rd1, rel_1, "step", o1, (0.2, 1.0)),
+                               atol=1e-9)
+    np.testing.assert_allclose(r2, planted_ratio(rd2, rel_2, form_2, o2, (0.2, 1.0)),
+                               atol=1e-9)
+
+
+def test_explicit_saturating_forms_change_nothing():
+    rel = (0.45, 0.95, 1.8)
+    r_d = np.linspace(0.1, 3.0, 50)
+    offsets = np.linspace(-0.05, 0.05, 50)
+    plain = solve_phase_ratios(r_d, rel, rel, offsets, -offsets)
+    explicit = solve_phase_ratios(r_d, rel, rel, offsets, -offsets,
+                                  forms=("saturating", "saturating"),
+                                  root_draw=np.full(50, 0.9))
+    for a, b in zip(plain, explicit, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_the_generator_plants_the_steps_and_the_truth_says_so():
+    """Delivery with phase 1 a step at 1.2 and the whole movement at 1.6: movements with
+    R_d ≥ 1.6 have R_Φ1 = R_Φ2 = 1 and Φ in every primitive of their planted HAMPs; below
+    it R_Φ1 = r_sat = 0.95 exactly where R_d1 ≥ 1.2 and r0 + scatter (< 0.7) elsewhere
+    (none of these trials has a late hand rotation: o_late_probability = 0)."""
+    params = apply_overrides(preset("demo"), [
+        "delivery.r_phi1.form=step", "delivery.r_phi1.r_d_sat=1.2",
+        "delivery.whole_step_r_d=1.6", "delivery.o_late_probability=0"])
+    trials = compute_participant(params, "delivery", 0, 1).trials
+    whole = trials["r_d"] >= 1.6
+    assert 0 < whole.sum() < whole.size
+    np.testing.assert_array_equal(trials["r_phi1"][whole], 1.0)
+    np.testing.assert_array_equal(trials["r_phi2"][whole], 1.0)
+    assert all(all("Φ" in p for p in h.split("-")) for h in trials["hamp_whole"][whole])
+    above = ~whole & (trials["r_d1"] >= 1.2)
+    assert above.any() and (~whole & ~above).any()
+    np.testing.assert_array_equal(trials["r_phi1"][above], 0.95)
+    assert np.all(trials["r_phi1"][~whole & ~above] < 0.7)
+    relations = task_truth(params.delivery, [], "delivery")["r_phi_relations"]
+    assert relations["1"]["relation_form"] == "step" and relations["1"]["decision_r_d"] == 1.2
+    assert relations["whole"]["decision_r_d"] == 1.6 and "relation_form" not in relations["2"]
+    planted = planted_parameters(params)["delivery"]
+    assert planted["r_phi1"]["form"] == "step" and planted["whole_step_r_d"] == 1.6
+    default = planted_parameters(preset("demo"))
+    assert "form" not in default["delivery"]["r_phi1"]
+    assert "whole_step_r_d" not in default["pickup"]
+
+
+@pytest.mark.parametrize(("assignment", "message"), [
+    ("pickup.r_phi2.form=smooth", "pickup.r_phi2.form must be one of saturating, step"),
+    ("delivery.whole_step_r_d=-1", "delivery.whole_step_r_d must be >= 0"),
+])
+def test_bad_step_settings_are_refused(assignment, message):
+    with pytest.raises(ConfigError, match=message):
+        apply_overrides(preset("demo"), [assignment])
