@@ -8,7 +8,10 @@ ROS 2 YAML: one ``trajectory_msgs/msg/JointTrajectory``-shaped mapping (no heade
 ``velocities`` (rad/s), ``accelerations`` (rad/s²) and ``time_from_start: {sec, nanosec}``
 (integers, ``nanosec`` in [0, 10⁹), ``t_s`` rounded to the nearest nanosecond). The planner
 keeps no joint velocities, so both are finite differences of the sampled positions
-(:func:`joint_derivatives`).
+(:func:`joint_derivatives`): a central difference is the mean of two consecutive-sample
+differences and an end one is one of them, so the velocities keep the plan's
+``velocity_margin`` × the speed limits, and the second differences its acceleration limits
+(docs/method.md §Planner, "Safety").
 
 BVH (docs/architecture.md "Robot BVH"): Z-up, metres, the plan's rate; ``RobotBase`` (6
 channels, static) → ``RobotShoulder`` (S) → ``RobotElbow`` (E) → ``RobotWrist`` (W) → End
@@ -84,8 +87,9 @@ def joint_derivatives(t_s: np.ndarray, q_rad: np.ndarray) -> tuple[np.ndarray, n
 
     Velocities: central differences inside, ``(q[i+1] − q[i−1]) / (t[i+1] − t[i−1])`` on a
     uniform grid (:func:`numpy.gradient`, second order also on an uneven one), one-sided
-    first-order differences at the two ends, as the planner's own joint-speed check
-    (:func:`pipeline.planner.trajectory.joint_speed_ratio`) uses. Accelerations: the
+    first-order differences at the two ends; on a uniform grid each is a mean of the
+    consecutive-sample differences the planner bounds
+    (:func:`pipeline.planner.trajectory.finite_difference_ratios`). Accelerations: the
     three-point second difference inside, ``(q[i+1] − 2 q[i] + q[i−1]) / Δt²`` (its
     uneven-grid form), and at each end the value of its neighbour, i.e. the one-sided second
     difference of the first (last) three samples. Both are exact for positions quadratic in

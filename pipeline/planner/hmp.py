@@ -2,14 +2,16 @@
 
 Φ runs a cosine bell (eq. 11–12) from the static Φ0 to Φf inside the window the Fig. 8
 decision and eq. 9–10 give it; ψ follows it (Φ = Φ°(W) + ψ), moved into the joint-limit
-feasible set where it leaves it. The static postures are tried per global configuration,
-closest to the human first, and each both ways round the shoulder–wrist line.
+feasible set where it leaves it, with the move's corners smoothed. The static postures are
+tried per global configuration, closest to the human first, and each both ways round the
+shoulder–wrist line.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,7 +25,6 @@ from pipeline.planner.decision import MovementRatios, decide_hamps
 from pipeline.planner.ik import (
     arm_angle_coefficients,
     arm_angle_from_swivel,
-    inverse_kinematics,
     project_path_to_feasible_arm_angle,
 )
 from pipeline.planner.motion import Attempt
@@ -31,9 +32,20 @@ from pipeline.planner.posture import StaticPostures
 from pipeline.planner.request import PlanRequest
 from pipeline.planner.strategy import PhiPlan, PlanFn, Selection
 from pipeline.planner.timing import Timing, draw_phi_ratios
-from pipeline.planner.trajectory import FlangePath, JointSolution, SampledMotion
+from pipeline.planner.trajectory import (
+    FlangePath,
+    JointPath,
+    joints_along,
+    smooth_over_progress,
+    smoothed_move_into_feasible,
+)
 
 FloatArray = NDArray[np.float64]
+
+
+def _no_correction(progress: FloatArray) -> FloatArray:
+    """No move of ψ: zeros like the progress values."""
+    return np.zeros(np.shape(progress))
 
 
 @dataclass(frozen=True, slots=True)
@@ -113,22 +125,50 @@ class HmpStrategy:
         decision = decide_hamps(phases, ratios, fitts_duration_s, req.min_segment_s)
         return PhiPlan(decision, draw_phi_ratios(phases, decision, ratios, req.seed))
 
-    def solve(self, req: PlanRequest, postures: StaticPostures | None, timing: Timing,
-              path: FlangePath, previous: SampledMotion | None) -> JointSolution:
-        """ψ(t) of the Φ bell in the postures' GC, moved inside the feasible set, then the IK."""
+    def joint_path(self, req: PlanRequest, postures: StaticPostures | None, timing: Timing,
+                   path: FlangePath) -> JointPath:
+        """ψ(τ) of the Φ bell in the postures' GC, moved inside the feasible set, smoothed.
+
+        On the progress grid the wanted ψ (Φ bell, eq. 11, minus Φ°(W)) is moved to
+        ``req.margin_rad`` inside the feasible set where it comes closer to a limit; that
+        move δ (rad) is smoothed over ± ``config.arm_angle_smoothing`` of the progress
+        (:func:`~pipeline.planner.trajectory.smooth_over_progress`), so the joints have no
+        corner where ψ meets or leaves a boundary. ψ(τ) = wanted ψ(τ) + smoothed δ(τ),
+        exactly the wanted one wherever no move lies within the smoothing width.
+        """
         assert postures is not None and timing.phi_onset_s is not None
         assert timing.phi_duration_s is not None
         gc, poses = postures.gc, path.poses
-        phi = swivel_profile(path.t_s, postures.phi_rad[0], postures.phi_rad[2],
-                             timing.phi_onset_s, timing.phi_duration_s)
-        coef = arm_angle_coefficients(poses, gc)  # once for Φ°, the projection and the IK
-        psi_wanted = arm_angle_from_swivel(phi, poses, gc[1], coef)
-        psi = project_path_to_feasible_arm_angle(poses, psi_wanted, gc, req.margin_rad, coef)
+        phi0, phif = postures.phi_rad[0], postures.phi_rad[2]
+        duration_s, onset_s, phi_duration_s = (timing.duration_s, timing.phi_onset_s,
+                                               timing.phi_duration_s)
+
+        def wanted(progress: FloatArray, poses_: FloatArray, coef: dict[str, FloatArray]
+                   ) -> FloatArray:
+            phi = swivel_profile(progress * duration_s, phi0, phif, onset_s, phi_duration_s)
+            return arm_angle_from_swivel(phi, poses_, gc[1], coef)
+
+        coef = arm_angle_coefficients(poses, gc)
+        progress = path.progress
+        psi_wanted = wanted(progress, poses, coef)
+        psi = project_path_to_feasible_arm_angle(poses, psi_wanted, gc, req.margin_rad, coef,
+                                                 n_bisect=40)
         if not np.all(np.isfinite(psi)):
             i = int(np.flatnonzero(~np.isfinite(psi))[0])
-            raise PlanningError(f"GC {gc}: no arm angle is feasible at sample {i}")
-        q = inverse_kinematics(poses, psi, gc, coef=coef)
-        return JointSolution(q, gc, float(np.max(np.abs(wrap_angle(psi - psi_wanted)))))
+            raise PlanningError(f"GC {gc}: no arm angle is feasible at progress "
+                                f"{progress[i]:.3f}")
+        delta = wrap_angle(psi - psi_wanted)
+        correction: Callable[[FloatArray], FloatArray] = _no_correction
+        if np.any(delta != 0.0):
+            width = self.config.arm_angle_smoothing
+            knots = smoothed_move_into_feasible(
+                poses, gc, psi_wanted, delta,
+                max(req.margin_rad, self.config.feasible_margin_rad), width, coef)
+            correction = partial(smooth_over_progress, knots, width)
+
+        q, psi = joints_along(gc, psi_wanted + correction(progress), poses, coef)
+        projected = float(np.max(np.abs(wrap_angle(psi - psi_wanted))))
+        return JointPath(progress, q, gc, correction, wanted, projected)
 
     def labels(self, req: PlanRequest, postures: StaticPostures | None, timing: Timing,
                t_s: FloatArray, phi_rad: FloatArray, o_changes: bool) -> NDArray[np.str_]:
@@ -143,5 +183,6 @@ class HmpStrategy:
         onset, duration = timing.phi_onset_s, timing.phi_duration_s
         visible = duration > 0 and (
             2.0 * abs(delta_phi_rad) / duration >= self.config.phi_active_floor_radps)
+        t_s = np.minimum(t_s, timing.duration_s)  # a sample after T is the motion's end
         phi_on = (t_s >= onset - 1e-9) & (t_s <= onset + duration + 1e-9) & visible
         return primitive_labels(phi_on, True, o_changes)

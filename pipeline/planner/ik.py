@@ -656,8 +656,8 @@ def _project(coef: dict[str, FloatArray], psi: FloatArray, margin_rad: float = 0
 
 def project_path_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLike,
                                        margin_rad: float = 0.0,
-                                       coef: dict[str, FloatArray] | None = None
-                                       ) -> FloatArray:
+                                       coef: dict[str, FloatArray] | None = None,
+                                       n_bisect: int = 16) -> FloatArray:
     """:func:`project_to_feasible_arm_angle` along a path, without hopping between intervals.
 
     Sample by sample the nearest boundary can switch from the interval the path left to the
@@ -678,6 +678,8 @@ def project_path_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: 
         Inward margin.
     coef
         Optional :func:`arm_angle_coefficients` of these poses and GC (not recomputed).
+    n_bisect
+        Bisection steps of a boundary (to 2π/360/2**n_bisect rad).
 
     Returns
     -------
@@ -686,7 +688,7 @@ def project_path_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: 
     """
     psi = np.asarray(psi_rad, dtype=np.float64).ravel()
     compact = _compact(arm_angle_coefficients(pose, gc) if coef is None else coef)
-    out = _project(compact, psi.copy(), margin_rad)
+    out = _project(compact, psi.copy(), margin_rad, n_bisect=n_bisect)
     side = np.sign(np.nan_to_num(out - psi))
     moved = side != 0
     if not moved.any():
@@ -698,5 +700,5 @@ def project_path_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: 
     if hop.any():
         rows = np.flatnonzero(hop)
         out[rows] = _project(_take(compact, rows), psi[rows], margin_rad,
-                             direction=wanted_side[rows])
+                             n_bisect=n_bisect, direction=wanted_side[rows])
     return out

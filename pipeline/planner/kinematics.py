@@ -3,7 +3,9 @@
 Standard (distal) Denavit–Hartenberg convention, ``T_i = Rz(q_i) Tz(d_i) Rx(α_i)`` with every
 ``a_i = 0``. Link lengths, joint ranges and maximum axis speeds are those of the KUKA data
 sheet "LBR iiwa 7 R800, LBR iiwa 14 R820 — Technical data" (KUKA Roboter GmbH, 2016,
-section "LBR iiwa 14 R820": axis data, range of motion A1–A7 and speed with rated payload).
+section "LBR iiwa 14 R820": axis data, range of motion A1–A7 and speed with rated payload);
+the acceleration limits, which the data sheet does not give, are measured ones
+(:data:`QDD_LIMIT_RADPS2`).
 The zero configuration is the arm pointing straight up. Joint angles are in radians, lengths
 in metres, the base frame is x forward, y left, z up.
 
@@ -31,6 +33,12 @@ ARM_LENGTH_M = D_SE_M + D_EW_M
 Q_LIMIT_RAD = np.deg2rad([170.0, 120.0, 170.0, 120.0, 170.0, 120.0, 175.0])
 #: Maximum joint speeds 85, 85, 100, 75, 130, 135, 135 °/s (KUKA data sheet, 14 R820).
 QD_LIMIT_RADPS = np.deg2rad([85.0, 85.0, 100.0, 75.0, 130.0, 135.0, 135.0])
+#: Joint acceleration limits 8.57, 8.57, 8.74, 11.36, 12.23, 15.72, 15.72 rad/s² (≈ 491, 491,
+#: 501, 651, 701, 901, 901 °/s²). KUKA's data sheet gives none; these are the averages of the
+#: accelerations measured on an LBR iiwa 14 R820 by C. Larsen, "Including a collaborative
+#: robot in digital twin manufacturing systems" (MSc thesis, Chalmers, 2019, table 4), as
+#: Drake's iiwa model (``manipulation/models/iiwa_description``) uses them.
+QDD_LIMIT_RADPS2 = np.array([8.57, 8.57, 8.74, 11.36, 12.23, 15.72, 15.72])
 
 
 def _as_joints(q: ArrayLike) -> NDArray[np.float64]:

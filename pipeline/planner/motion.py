@@ -53,12 +53,12 @@ class Attempt:
     """One plan for one choice of static postures: the motion and its diagnostics.
 
     The motion's ``info`` is still empty: the sidecar is written once the plan is chosen.
+    ``projected_rad`` is the largest move of the wanted arm angle into the feasible set on
+    the continuous path's progress grid (rad; 0 = followed exactly), which the strategies
+    compare (independent of the sample rate; the sidecar gives it at the samples).
     """
 
     motion: PlannedMotion
     diagnostics: PlanDiagnostics
+    projected_rad: float = 0.0
 
-    @property
-    def projected_rad(self) -> float:
-        """Largest move of the wanted arm angle into the feasible set (rad; 0 = followed)."""
-        return self.diagnostics.phi_projected_max_rad

@@ -1,9 +1,11 @@
 """Minimum-total-potential-energy (MTPE) arm angle: the baseline planner of paper §6.
 
-At every sample of the end-effector path the arm angle ψ is the one, inside the joint-limit
-feasible set, that minimises the links' total gravitational potential energy
-``E = g Σ m_i z_i`` (z_i the height of link i's centre of mass), as in the MTPE planner the
-paper compares with (its ref. [7]).
+Along the end-effector path the arm angle ψ is the one, inside the joint-limit feasible set,
+that minimises the links' total gravitational potential energy ``E = g Σ m_i z_i`` (z_i the
+height of link i's centre of mass), as in the MTPE planner the paper compares with (its
+ref. [7]); where that ψ rides a joint limit it is kept ``feasible_margin_rad`` inside and its
+corners are rounded, so the joints keep bounded accelerations (docs/method.md §MTPE
+baseline).
 
 Link masses and centres of mass are the ``<inertial>`` values of pybullet's
 ``pybullet_data/kuka_iiwa/model.urdf`` (links 1–7: 4, 4, 3, 2.7, 1.7, 1.8, 0.3 kg), whose
@@ -13,13 +15,15 @@ link frames (checked against pybullet in ``tests/test_planner_mtpe.py``).
 
 :class:`MtpeStrategy` is the baseline's
 :class:`~pipeline.planner.strategy.ArmAngleStrategy`: the same flange path and duration as
-the human-like plan, ψ of least energy at every sample (:func:`minimum_energy_joints`).
+the human-like plan, ψ of least energy along it (:func:`minimum_energy_path`), its corners
+at the joint limits smoothed.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -32,21 +36,22 @@ from pipeline.planner.decision import MovementRatios
 from pipeline.planner.ik import (
     GLOBAL_CONFIGURATIONS,
     GcLike,
-    arm_angle,
     arm_angle_coefficients,
     inverse_kinematics,
+    project_path_to_feasible_arm_angle,
 )
 from pipeline.planner.kinematics import DH_ALPHA_RAD, DH_D_M, Q_LIMIT_RAD, QD_LIMIT_RADPS
 from pipeline.planner.posture import StaticPostures
 from pipeline.planner.request import PlanRequest
 from pipeline.planner.strategy import PlanFn, Selection
-from pipeline.planner.timing import Timing
+from pipeline.planner.timing import Timing, limit_stretch
 from pipeline.planner.trajectory import (
     FlangePath,
-    JointSolution,
-    SampledMotion,
+    JointPath,
     check_continuous,
-    joint_speed_ratio,
+    joints_along,
+    smooth_over_progress,
+    smoothed_move_into_feasible,
 )
 
 FloatArray = NDArray[np.float64]
@@ -308,28 +313,48 @@ def track_local_minimum(energy_j: FloatArray) -> NDArray[np.intp]:
     return out if energy_j.ndim == 3 else out[0]
 
 
-def minimum_energy_joints(poses: FloatArray, dt_s: float, config: PlannerConfig,
-                          gcs: Sequence[tuple[int, int, int]] = GLOBAL_CONFIGURATIONS
-                          ) -> JointSolution:
-    """MTPE: per sample the least-energy feasible ψ, followed continuously, best GC.
+def minimum_energy_path(poses: FloatArray, progress: FloatArray, fitts_duration_s: float,
+                        config: PlannerConfig,
+                        gcs: Sequence[tuple[int, int, int]] = GLOBAL_CONFIGURATIONS
+                        ) -> JointPath:
+    """MTPE on the progress grid: the least-energy feasible ψ, followed continuously, best GC.
 
-    On a subsample of the path (``config.mtpe_selection_samples``) every GC's energy is
-    evaluated on a ψ grid and its least-energy ψ followed from the start's global minimum
-    through the nearest local minima (:func:`track_local_minimum`); GCs within the joint
-    speed limits come first, then the least mean energy. The winner's ψ, interpolated to
-    every sample, is refined there by :func:`minimum_energy_arm_angle` (a local search); a GC
-    whose full path is faster than ``max_stretch_factor_mtpe / mtpe_accept_margin`` times
-    the joint speed limits is passed over for the next (the fastest-but-least one is kept
-    when none is, for the re-timing to refuse with the stretch it needs).
+    On a subsample of the grid (``config.mtpe_selection_samples`` intervals, at fixed
+    progress values) every GC's energy is evaluated on a ψ grid and its least-energy ψ
+    followed from the start's global minimum through the nearest local minima
+    (:func:`track_local_minimum`); GCs within the joint speed limits at Fitts' T come
+    first, then the least mean energy. The winner's ψ, interpolated to every grid point, is
+    refined there by :func:`minimum_energy_arm_angle` (a local search), kept
+    ``config.feasible_margin_rad`` inside the feasible set and smoothed over ±
+    ``config.arm_angle_smoothing`` of the progress
+    (:func:`~pipeline.planner.trajectory.smooth_over_progress`): the least-energy ψ rides
+    joint limits, with a corner where it meets or leaves one. A GC whose path needs a
+    stretch above ``max_stretch_factor_mtpe / mtpe_accept_margin`` for the joint limits
+    (:func:`~pipeline.planner.timing.limit_stretch`) is passed over for the next (the one
+    needing the least is kept when none is, for the re-timing to refuse with the stretch it
+    needs).
+
+    Parameters
+    ----------
+    poses
+        Flange poses at the progress grid (n + 1, 4, 4).
+    progress
+        The grid τ_k (n + 1,).
+    fitts_duration_s
+        Fitts' T (s), for the speeds the GCs are compared at.
+    config
+        The planner's constants.
+    gcs
+        The global configurations to try.
 
     Raises
     ------
     PlanningError
         No GC has a feasible, continuous least-energy arm angle along the whole path.
     """
-    stride = max(1, poses.shape[0] // config.mtpe_selection_samples)
-    coarse_index = np.unique(np.append(np.arange(0, poses.shape[0], stride),
-                                       poses.shape[0] - 1))
+    n = poses.shape[0] - 1
+    coarse_index = np.unique(np.round(
+        np.linspace(0, n, config.mtpe_selection_samples + 1)).astype(np.intp))
     coarse = poses[coarse_index]
     n_c = coarse.shape[0]
     coarse_all = np.tile(coarse, (len(gcs), 1, 1))  # every GC × the subsample in one batch
@@ -339,6 +364,7 @@ def minimum_energy_joints(poses: FloatArray, dt_s: float, config: PlannerConfig,
     index_all = track_local_minimum(energy_all.reshape(len(gcs), n_c, -1)).ravel()
     q_all = inverse_kinematics(coarse_all, grid[index_all], gcs[0], check_limits=False,
                                coef=coef_all)  # each GC's rows in its own GC
+    dt_coarse_s = np.diff(progress[coarse_index])[:, None] * fitts_duration_s
     ranked = []
     for k, gc in enumerate(gcs):  # compare the GCs on the subsample, then solve in full
         energy_k = energy_all[k * n_c:(k + 1) * n_c]
@@ -347,52 +373,38 @@ def minimum_energy_joints(poses: FloatArray, dt_s: float, config: PlannerConfig,
             continue
         psi = grid[index]
         q = q_all[k * n_c:(k + 1) * n_c]
-        speed = (np.abs(np.diff(q, axis=0)) / (dt_s * np.diff(coarse_index)[:, None])
-                 if n_c > 1 else np.zeros((1, 7)))
+        speed = (np.abs(np.diff(q, axis=0)) / dt_coarse_s if n_c > 1 else np.zeros((1, 7)))
         energy = energy_k[np.arange(n_c), index]
         key = (max(float(np.max(speed / QD_LIMIT_RADPS)), 1.0), float(energy.mean()))
         ranked.append((key, gc, psi))  # no stretch first, then least energy
     accept = config.max_stretch_factor_mtpe / config.mtpe_accept_margin
-    fallback: tuple[float, FloatArray, tuple[int, int, int]] | None = None
+    fallback: tuple[float, JointPath] | None = None
     for _, gc, psi_coarse in sorted(ranked, key=lambda r: r[0]):
-        guess = np.interp(np.arange(poses.shape[0]), coarse_index, np.unwrap(psi_coarse))
+        guess = np.interp(np.arange(n + 1), coarse_index, np.unwrap(psi_coarse))
         coef = arm_angle_coefficients(poses, gc)
         psi, energy = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess, coef=coef)
         if not np.all(np.isfinite(energy)):
             continue
-        q = inverse_kinematics(poses, psi, gc, check_limits=True, coef=coef)
-        ratio = joint_speed_ratio(q, dt_s)
-        if ratio <= accept:
+        psi = project_path_to_feasible_arm_angle(poses, psi, gc, config.feasible_margin_rad,
+                                                 coef, n_bisect=40)
+        if not np.all(np.isfinite(psi)):
+            continue
+        knots = smoothed_move_into_feasible(
+            poses, gc, np.zeros(n + 1), np.unwrap(psi), config.feasible_margin_rad,
+            config.arm_angle_smoothing, coef)
+        correction = partial(smooth_over_progress, knots, config.arm_angle_smoothing)
+        q, _ = joints_along(gc, correction(progress), poses, coef)
+        path = JointPath(progress, q, gc, correction)
+        stretch, _ = limit_stretch(q, fitts_duration_s, config.velocity_margin)
+        if stretch <= accept:
             check_continuous(q, gc, config.max_joint_step_rad)
-            return JointSolution(q, gc)
-        if fallback is None or ratio < fallback[0]:
-            fallback = (ratio, q, gc)
+            return path
+        if fallback is None or stretch < fallback[0]:
+            fallback = (stretch, path)
     if fallback is not None:  # the re-timing will refuse it with the stretch it needs
-        return JointSolution(fallback[1], fallback[2])
+        return fallback[1]
     raise PlanningError("MTPE: no global configuration has a feasible, continuous "
                         "least-energy arm angle along the whole path")
-
-
-def retimed_minimum_energy_joints(poses: FloatArray, progress: FloatArray,
-                                  previous: SampledMotion) -> JointSolution:
-    """The least-energy joints of a re-timed path, from the previous timing's solution.
-
-    The path is the same, so the previous ψ interpolated at the same progress t/T is
-    already within ~1e-6 rad of the optimum: a short local search in the previous GC; a
-    guess just outside a limit falls back to the wider search.
-    """
-    gc = previous.joints.gc
-    guess = np.interp(progress, previous.path.t_s / previous.path.duration_s,
-                      np.unwrap(arm_angle(previous.joints.q_rad)))
-    coef = arm_angle_coefficients(poses, gc)
-    psi, _ = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess, n_refine=3,
-                                      initial_step_rad=1e-4, coef=coef)
-    lost = ~np.isfinite(psi)
-    if lost.any():
-        psi[lost], _ = minimum_energy_arm_angle(poses[lost], gc, psi_guess_rad=guess[lost])
-    if not np.all(np.isfinite(psi)):
-        raise PlanningError(f"MTPE: GC {gc} has no feasible arm angle after re-timing")
-    return JointSolution(inverse_kinematics(poses, psi, gc, coef=coef), gc)
 
 
 @dataclass(frozen=True, slots=True)
@@ -416,17 +428,10 @@ class MtpeStrategy:
         """None: MTPE neither decides HAMPs nor times Φ."""
         return None
 
-    def solve(self, req: PlanRequest, postures: StaticPostures | None, timing: Timing,
-              path: FlangePath, previous: SampledMotion | None) -> JointSolution:
-        """Least-energy joints (:func:`minimum_energy_joints`).
-
-        After a re-timing, from the previous sampling's GC and ψ
-        (:func:`retimed_minimum_energy_joints`).
-        """
-        if previous is None:
-            return minimum_energy_joints(path.poses, 1.0 / req.rate_hz, self.config)
-        return retimed_minimum_energy_joints(path.poses, path.t_s / timing.duration_s,
-                                             previous)
+    def joint_path(self, req: PlanRequest, postures: StaticPostures | None, timing: Timing,
+                   path: FlangePath) -> JointPath:
+        """The least-energy joint path (:func:`minimum_energy_path`) at Fitts' T."""
+        return minimum_energy_path(path.poses, path.progress, timing.duration_s, self.config)
 
     def labels(self, req: PlanRequest, postures: StaticPostures | None, timing: Timing,
                t_s: FloatArray, phi_rad: FloatArray, o_changes: bool) -> NDArray[np.str_]:

@@ -12,8 +12,11 @@ Steps of :func:`plan_motion`, each in its module:
    the band at R_dk.
 5. Profiles (eq. 11–13) → flange poses and the arm angle by the method's
    :class:`~pipeline.planner.strategy.ArmAngleStrategy` (:mod:`.hmp`: Φ(t) → ψ(t) in one
-   global configuration; :mod:`.mtpe`: least potential energy) → joints, then the joint
-   speed check (uniform time stretch if needed) and the sidecar (:mod:`.diagnostics`).
+   global configuration; :mod:`.mtpe`: least potential energy) → the continuous joint path
+   over the progress τ = t/T on a fixed grid (:mod:`.trajectory`), the uniform time stretch
+   its joint speeds (× ``velocity_margin``) and accelerations need (:mod:`.timing`), then
+   the samples at the rate and the sidecar (:mod:`.diagnostics`). The rate only samples
+   the motion: duration, path and refusal are the same at every rate.
 
 Human → robot scaling: the robot's arm length ``L_r = d3 + d5 = 0.82 m`` stands for the
 model's ``arm_length_m`` ``L_h``; robot distances are multiplied by ``k = L_h / L_r`` to
@@ -30,6 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pipeline.domain.angles import wrap_angle
 from pipeline.domain.patterns import hamp_of_labels
 from pipeline.domain.profiles import orientation_profile
 from pipeline.errors import ModelError, PlanningError
@@ -38,7 +42,12 @@ from pipeline.planner.config import FEASIBLE_MARGIN_RAD, PlannerConfig
 from pipeline.planner.decision import decide_hamp, movement_ratios, phi_lasts_the_phase
 from pipeline.planner.diagnostics import PlanDiagnostics
 from pipeline.planner.hmp import HmpStrategy
-from pipeline.planner.ik import global_configuration, shoulder_wrist, swivel_from_joints
+from pipeline.planner.ik import (
+    arm_angle_coefficients,
+    global_configuration,
+    shoulder_wrist,
+    swivel_from_joints,
+)
 from pipeline.planner.kinematics import ARM_LENGTH_M
 from pipeline.planner.motion import Attempt, PlannedMotion
 from pipeline.planner.mtpe import MtpeStrategy
@@ -57,10 +66,14 @@ from pipeline.planner.posture import (
 )
 from pipeline.planner.request import PlanRequest, min_segment_s, task_inputs
 from pipeline.planner.strategy import ArmAngleStrategy
-from pipeline.planner.timing import band_interval, fitts_duration_s, retime
+from pipeline.planner.timing import Timing, allocate, band_interval, fitts_duration_s, retime
 from pipeline.planner.trajectory import (
+    JointSolution,
     SampledMotion,
     check_continuous,
+    flange_path,
+    joints_along,
+    progress_grid,
     sample_flange_path,
 )
 
@@ -99,7 +112,8 @@ def plan_motion(model: Mapping[str, Any] | Model, task: str, start: Sequence[flo
         ``"hmp"`` (paper §5) or ``"mtpe"`` (§6: same P(t), O(t) and duration T; ψ of least
         potential energy at every sample), a key of :data:`STRATEGIES`.
     rate_hz
-        Sample rate (Hz).
+        Sample rate (Hz); the samples are t = 0, 1/rate, … up to the first at or after T
+        (the motion rests at the target from T on).
     seed
         Seed of the R_Φ draws (eq. 9–10).
     start_joints_rad
@@ -119,8 +133,9 @@ def plan_motion(model: Mapping[str, Any] | Model, task: str, start: Sequence[flo
         Unknown major schema version, a schema violation, task absent or marked
         insufficient, unusable band.
     PlanningError
-        Unreachable start/target, no feasible arm angle, a joint-speed stretch beyond
-        ``config.max_stretch_factor`` (``max_stretch_factor_mtpe`` for MTPE).
+        Unreachable start/target, no feasible arm angle, a stretch for the joint speed and
+        acceleration limits beyond ``config.max_stretch_factor`` (``max_stretch_factor_mtpe``
+        for MTPE).
     """
     config = config or PlannerConfig()
     if method not in STRATEGIES:
@@ -194,18 +209,32 @@ def _attempt(req: PlanRequest, strategy: ArmAngleStrategy, postures: StaticPostu
     duration_fitts_s = fitts_duration_s(inputs, req.a_human_m)
     phi_plan = strategy.allocate(req, postures, ratios, duration_fitts_s)
 
-    def sample(timing: Any, previous: SampledMotion | None) -> SampledMotion:
+    phi = phi_plan.ratios if phi_plan else None
+    fitts_timing = allocate(duration_fitts_s, phi)
+    grid = progress_grid(req.config.profile_intervals)
+    profile_path = flange_path(grid * duration_fitts_s, duration_fitts_s, req.p0, req.pf,
+                               req.o0, req.of)
+    joint_path = strategy.joint_path(req, postures, fitts_timing, profile_path)
+    if not np.all(np.isfinite(joint_path.q_rad)):
+        raise PlanningError("the inverse kinematics returned non-finite joints")
+    check_continuous(joint_path.q_rad, joint_path.gc, req.config.max_joint_step_rad)
+
+    def sample(timing: Timing) -> SampledMotion:
         path = sample_flange_path(timing.duration_s, req.rate_hz, req.p0, req.pf, req.o0,
                                   req.of)
-        joints = strategy.solve(req, postures, timing, path, previous)
-        if not np.all(np.isfinite(joints.q_rad)):
+        coef = arm_angle_coefficients(path.poses, joint_path.gc)
+        psi, wanted = joint_path.arm_angles(path.progress, path.poses, coef)
+        q, psi = joints_along(joint_path.gc, psi, path.poses, coef)
+        if not np.all(np.isfinite(q)):
             raise PlanningError("the inverse kinematics returned non-finite joints")
-        return SampledMotion(path, joints)
+        projected = 0.0
+        if joint_path.wanted is not None:
+            projected = float(np.max(np.abs(wrap_angle(psi - wanted))))
+        return SampledMotion(path, JointSolution(q, joint_path.gc, projected))
 
-    retimed = retime(sample, duration_fitts_s, req.rate_hz,
-                     phi_plan.ratios if phi_plan else None, strategy.max_stretch, req.config)
+    retimed = retime(joint_path, sample, duration_fitts_s, req.rate_hz, phi,
+                     strategy.max_stretch, req.config)
     timing, path, joints = retimed.timing, retimed.sampled.path, retimed.sampled.joints
-    check_continuous(joints.q_rad, joints.gc, req.config.max_joint_step_rad)
     phi_robot = swivel_from_joints(joints.q_rad)
     phase = np.where(path.t_s < timing.t1_s - 1e-9, 1, 2)
     o_changes = bool(abs(float(np.dot(req.o0, req.of))) < 1.0 - 1e-12)
@@ -226,4 +255,4 @@ def _attempt(req: PlanRequest, strategy: ArmAngleStrategy, postures: StaticPostu
         target=(*req.pf.tolist(), *req.of.tolist()))
     motion = PlannedMotion(t_s=path.t_s, q_rad=joints.q_rad, phi_rad=phi_robot, p_m=path.p_m,
                            o_wxyz=path.o_wxyz, phase=phase, primitive=labels)
-    return Attempt(motion, diagnostics)
+    return Attempt(motion, diagnostics, joint_path.projected_rad)

@@ -1,11 +1,12 @@
 """How the arm angle is chosen along the path: the one interface the planner's core calls.
 
 The core (:mod:`pipeline.planner.plan`) runs the same steps for every method — static
-postures, R_d, durations, sampling with re-timing, checks, sidecar — and asks an
-:class:`ArmAngleStrategy` for the parts that differ: which static postures to plan from
+postures, R_d, durations, the stretch on the continuous path, sampling, checks, sidecar —
+and asks an :class:`ArmAngleStrategy` for the parts that differ: which static postures to plan from
 (:meth:`~ArmAngleStrategy.select`), whether and how Φ is timed
-(:meth:`~ArmAngleStrategy.allocate`), the joints along a sampled flange path
-(:meth:`~ArmAngleStrategy.solve`) and the primitive labels (:meth:`~ArmAngleStrategy.labels`).
+(:meth:`~ArmAngleStrategy.allocate`), the continuous joint path along the flange path
+(:meth:`~ArmAngleStrategy.joint_path`) and the primitive labels
+(:meth:`~ArmAngleStrategy.labels`).
 Implementations: :class:`pipeline.planner.hmp.HmpStrategy` (paper §5) and
 :class:`pipeline.planner.mtpe.MtpeStrategy` (the baseline of §6).
 """
@@ -25,7 +26,7 @@ if TYPE_CHECKING:
     from pipeline.planner.posture import StaticPostures
     from pipeline.planner.request import PlanRequest
     from pipeline.planner.timing import PhiRatios, Timing
-    from pipeline.planner.trajectory import FlangePath, JointSolution, SampledMotion
+    from pipeline.planner.trajectory import FlangePath, JointPath
 
 FloatArray = NDArray[np.float64]
 
@@ -78,9 +79,12 @@ class ArmAngleStrategy(Protocol):
         """The HAMP decision and R_Φ ratios, or None when Φ is not timed."""
         ...
 
-    def solve(self, req: PlanRequest, postures: StaticPostures | None, timing: Timing,
-              path: FlangePath, previous: SampledMotion | None) -> JointSolution:
-        """Joints along a sampled flange path; ``previous`` is the last sampling, if any.
+    def joint_path(self, req: PlanRequest, postures: StaticPostures | None, timing: Timing,
+                   path: FlangePath) -> JointPath:
+        """The continuous joint path along the flange path on the progress grid.
+
+        ``timing`` is the plan's at Fitts' T and ``path`` the flange path at the progress grid
+        times τ_k·T; the returned path's ψ(τ) does not depend on T.
 
         Raises
         ------

@@ -44,7 +44,8 @@ def test_csv_and_sidecar(model_path, tmp_path, method):
     info = json.loads((tmp_path / "plan.json").read_text(encoding="utf-8"))
     assert SIDECAR_KEYS <= set(info)
     assert info["method"] == method and info["seed"] == 4
-    assert frame["t_s"].iloc[-1] == pytest.approx(info["duration_s"], abs=1e-9)
+    # the last sample is the first at or after T (the motion rests at the target from T on)
+    assert 0.0 <= frame["t_s"].iloc[-1] - info["duration_s"] < 1.0 / 120 + 1e-9
     q = frame[[f"q{i}" for i in range(1, 8)]].to_numpy()
     np.testing.assert_allclose(arm_points(q)["F"], frame[["p_x", "p_y", "p_z"]].to_numpy(),
                                atol=1e-8)

@@ -19,7 +19,9 @@ from hypothesis import strategies as st
 
 from pipeline.cli import main
 from pipeline.model.io import write_model
-from pipeline.planner.export import joint_derivatives, time_from_start
+from pipeline.planner import plan_motion
+from pipeline.planner.export import joint_derivatives, joint_trajectory, time_from_start
+from pipeline.planner.kinematics import QD_LIMIT_RADPS, QDD_LIMIT_RADPS2
 from tests.paper_model import paper_model
 
 Q_COLUMNS = [f"q{i}" for i in range(1, 8)]
@@ -125,3 +127,19 @@ def test_time_from_start_is_a_duration(t):
     (1.9999999999, 2, 0), (3.0000000004, 3, 0), (7.25000000051, 7, 250_000_001)])
 def test_time_from_start_worked_values(t, sec, nanosec):
     assert time_from_start(t) == {"sec": sec, "nanosec": nanosec}
+
+
+@pytest.mark.parametrize("method", ["hmp", "mtpe"])
+@pytest.mark.parametrize("rate_hz", [100.0, 250.0])
+def test_yaml_velocities_and_accelerations_keep_the_margins(method, rate_hz):
+    """The YAML's finite differences (central inside, one-sided at the ends) are means of
+    consecutive-sample differences: within 0.95 × the speed limits and within the
+    acceleration limits (1e-12 relative for rounding)."""
+    motion = plan_motion(paper_model(), "delivery", (0.55, -0.25, 0.45), (0.5, 0.3, 0.4),
+                         method=method, rate_hz=rate_hz)
+    points = joint_trajectory(motion)["points"]
+    vel = np.array([p["velocities"] for p in points])
+    acc = np.array([p["accelerations"] for p in points])
+    assert np.all(np.abs(vel) <= 0.95 * QD_LIMIT_RADPS * (1 + 1e-12))
+    assert np.all(np.abs(acc) <= QDD_LIMIT_RADPS2 * (1 + 1e-12))
+    assert np.abs(vel).max() > 0.1  # a moving plan (rad/s)

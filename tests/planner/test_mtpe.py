@@ -121,3 +121,31 @@ def test_closed_form_energy_equals_energy_of_the_ik_joints():
         ok = np.all(np.abs(sol) <= Q_LIMIT_RAD, axis=1)
         np.testing.assert_allclose(got[i][ok], potential_energy_j(sol[ok]), atol=1e-9)
         assert np.all(np.isinf(got[i][~ok]))
+
+
+def test_mtpe_riding_a_joint_limit_stays_near_the_least_energy():
+    """A delivery whose least-energy ψ rides joint limits (q2, q3, q5, q6 at their limits):
+    the plan keeps inside every limit, and its energy at every sample is within 0.15 J
+    (≈ 0.3 % of the links' ~53 J) of the least feasible energy of a brute-force 0.018° ψ
+    grid within ±0.3 rad of its ψ (the local minimum it follows; the global one can lie in
+    another basin) — the cost of the margin and of rounding the corners where ψ meets a
+    limit."""
+    model = paper_model()
+    motion = plan_motion(model, "delivery", (0.55, -0.25, 0.45), (0.5, 0.3, 0.4),
+                         method="mtpe")
+    assert np.all(np.abs(motion.q_rad) <= Q_LIMIT_RAD)
+    gc = tuple(motion.info["global_configuration"])
+    rows = np.linspace(0, motion.t_s.size - 1, 40).round().astype(int)
+    grid = np.linspace(-np.pi, np.pi, 20001)
+    poses = forward_kinematics(motion.q_rad[rows])
+    psi = arm_angle(motion.q_rad[rows])
+    least = []
+    for pose, psi_k in zip(poses, psi, strict=True):
+        sol = inverse_kinematics(np.repeat(pose[None], grid.size, 0), grid, gc,
+                                 check_limits=False)
+        near = np.abs(np.angle(np.exp(1j * (grid - psi_k)))) <= 0.3
+        ok = np.all(np.abs(sol) <= Q_LIMIT_RAD, axis=1) & near
+        least.append(potential_energy_j(sol[ok]).min())
+    energy = potential_energy_j(motion.q_rad[rows])
+    assert np.all(energy <= np.array(least) + 0.15)
+    assert np.all(energy >= np.array(least) - 1e-3)  # the grid's own step

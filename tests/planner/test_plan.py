@@ -25,6 +25,7 @@ from pipeline.planner.kinematics import (
     D_BS_M,
     Q_LIMIT_RAD,
     QD_LIMIT_RADPS,
+    QDD_LIMIT_RADPS2,
     forward_kinematics,
 )
 from pipeline.planner.poses import DEFAULT_ORIENTATION_WXYZ
@@ -61,8 +62,10 @@ def assert_safe(motion: PlannedMotion, rate_hz: float = 120.0) -> None:
     assert motion.q_rad.shape == (n, 7) and motion.p_m.shape == (n, 3)
     np.testing.assert_allclose(np.diff(motion.t_s), 1.0 / rate_hz, rtol=1e-9)
     assert np.all(np.abs(motion.q_rad) <= Q_LIMIT_RAD + 1e-12)
-    qd = np.gradient(motion.q_rad, motion.t_s, axis=0)
-    assert np.all(np.abs(qd) <= QD_LIMIT_RADPS * (1 + 1e-9))
+    # what a controller sees: differences of consecutive samples (default margin 0.95)
+    dt = 1.0 / rate_hz
+    assert np.all(np.abs(np.diff(motion.q_rad, axis=0)) / dt <= 0.95 * QD_LIMIT_RADPS)
+    assert np.all(np.abs(np.diff(motion.q_rad, 2, axis=0)) / dt**2 <= QDD_LIMIT_RADPS2)
     # the joints reach the planned flange poses (1e-9 m / 1e-9) and Φ is the robot's own
     flange = forward_kinematics(motion.q_rad)
     np.testing.assert_allclose(flange[:, :3, 3], motion.p_m, atol=1e-9)
@@ -92,15 +95,17 @@ def fitts_duration_s(model, task, start, target):
 
 
 def test_duration_follows_fitts_and_phases_split_at_half(model):
+    model["tasks"]["pickup"]["fitts"]["a"] += 1.0  # slow enough for the joints: no stretch
     motion = plan_motion(model, "pickup", *PICKUP)
     info = motion.info
     assert info["stretch_factor"] == 1.0
     expected = fitts_duration_s(model, "pickup", *PICKUP)
     assert info["fitts_duration_s"] == pytest.approx(expected, rel=1e-12)
-    # sampled on the 120 Hz grid: within half a sample
-    assert abs(info["duration_s"] - expected) <= 0.5 / 120 + 1e-12
+    # T itself (not rounded to the rate); the last sample is the first at or after it
+    assert info["duration_s"] == pytest.approx(expected, rel=1e-12)
+    assert 0.0 <= motion.t_s[-1] - info["duration_s"] < 1.0 / 120
+    np.testing.assert_allclose(motion.p_m[-1], PICKUP[1], atol=1e-12)  # at rest there
     assert info["T1_s"] == pytest.approx(info["duration_s"] / 2, abs=1e-12)
-    assert motion.t_s[-1] == pytest.approx(info["duration_s"], abs=1e-12)
     # the flange follows the minimum-jerk profile (eq. 13): peak speed at T1
     speed = np.linalg.norm(np.gradient(motion.p_m, motion.t_s, axis=0), axis=1)
     assert abs(motion.t_s[np.argmax(speed)] - info["T1_s"]) <= 1 / 120 + 1e-12
@@ -237,7 +242,7 @@ def test_time_is_stretched_uniformly_when_joints_would_be_too_fast(model):
     assert motion.info["stretch_factor"] > 1.0
     assert_safe(motion)
     assert motion.info["duration_s"] == pytest.approx(
-        motion.info["fitts_duration_s"] * motion.info["stretch_factor"], abs=0.5 / 120 + 1e-9)
+        motion.info["fitts_duration_s"] * motion.info["stretch_factor"], rel=1e-12)
     m["tasks"]["pickup"]["fitts"].update(a=0.01, b=0.001)
     with pytest.raises(PlanningError, match="time stretch"):
         plan_motion(m, "pickup", *PICKUP)

@@ -1,7 +1,8 @@
 """The HMP plan's swivel angle follows the human-like Φ (paper §6, Fig. 9).
 
 Where the iiwa's joint limits allow the human-like Φ at start and target the plan holds it
-(within 0.5°), and along the path Φ(t) is the planned bell wherever the bell is feasible;
+(within 0.5°), and along the path Φ(t) is the planned bell wherever the bell is feasible
+(farther than twice the arm-angle smoothing width from where it is not);
 where they do not, the sidecar says so and the move is the least any global configuration
 allows. The reference is a brute force independent of the planner's projection: every GC on
 a 0.05° arm-angle grid, Φ of each feasible joint vector by docs/method.md §Swivel angle.
@@ -18,7 +19,7 @@ from pipeline.domain.profiles import cosine_bell_progress
 from pipeline.errors import PlanningError
 from pipeline.model.io import validate_model
 from pipeline.planner import plan_motion
-from pipeline.planner.config import FEASIBLE_MARGIN_RAD
+from pipeline.planner.config import FEASIBLE_MARGIN_RAD, PlannerConfig
 from pipeline.planner.ik import (
     GLOBAL_CONFIGURATIONS,
     arm_angle_from_swivel,
@@ -108,7 +109,9 @@ def check_tracking(motion):
     error = np.abs(wrap(motion.phi_rad[[0, -1]] - wanted[[0, 2]]))
     moves = least_moves(motion)
     least_each = np.min(np.stack(list(moves.values())), axis=0)  # any GC, pose by pose
-    least_sum = min(float(m.sum()) for m in moves.values())  # one GC for both ends
+    # one GC for both ends, of those whose plan did not fail (too fast, a singularity)
+    rejected = " ".join(info["global_configurations_rejected"])
+    least_sum = min(float(m.sum()) for gc, m in moves.items() if f"GC {gc}:" not in rejected)
     grid_tol = np.deg2rad(0.05)
     # start + target: the least move any single GC allows (plus margin and grid step)
     assert error.sum() <= least_sum + 2 * (FEASIBLE_MARGIN_RAD + grid_tol) + 1e-9
@@ -131,12 +134,22 @@ def check_tracking(motion):
         motion.t_s, info["phi_onset_s"], info["phi_duration_s"])
     gap = np.abs(motion.phi_rad - bell)
     assert gap.max() == pytest.approx(info["phi_projected_max_rad"], abs=1e-9)
+    # the bell is kept exactly farther than twice the smoothing width (progress) from any
+    # sample where it is infeasible or within the margin of a limit; no move is larger than
+    # the deepest such one plus the margin
     poses = pose_matrices(motion.p_m, motion.o_wxyz)
     gc = tuple(info["global_configuration"])
     psi_bell = arm_angle_from_swivel(bell, poses, gc[1])
-    q_bell = inverse_kinematics(poses, psi_bell, gc, check_limits=False)
-    feasible = np.all(np.abs(q_bell) <= Q_LIMIT_RAD, axis=1)
-    assert np.all(gap[feasible] <= FEASIBLE_MARGIN_RAD + 1e-6)
+    held = project_to_feasible_arm_angle(poses, psi_bell, gc, FEASIBLE_MARGIN_RAD)
+    moved = np.abs(wrap(held - psi_bell)) > 1e-12
+    progress = np.minimum(motion.t_s / info["duration_s"], 1.0)
+    width = PlannerConfig().arm_angle_smoothing
+    if moved.any():
+        near = np.min(np.abs(progress[:, None] - progress[moved][None, :]), axis=1)
+        assert np.all(gap[near > 2 * width] <= 1e-9)
+        assert gap.max() <= np.max(np.abs(wrap(held - psi_bell))) + FEASIBLE_MARGIN_RAD
+    else:
+        assert gap.max() <= 1e-9
     return error
 
 
