@@ -25,6 +25,7 @@ from pipeline.planner.decision import MovementRatios, decide_hamps
 from pipeline.planner.ik import (
     arm_angle_coefficients,
     arm_angle_from_swivel,
+    coefficients_of_rows,
     project_path_to_feasible_arm_angle,
 )
 from pipeline.planner.motion import Attempt
@@ -41,6 +42,11 @@ from pipeline.planner.trajectory import (
 )
 
 FloatArray = NDArray[np.float64]
+
+
+#: The hard move into the feasible set is found on every 4th point of the progress grid
+#: (the smoothing kernel spans at least 16 points on each side).
+PROJECTION_STRIDE = 4
 
 
 def _no_correction(progress: FloatArray) -> FloatArray:
@@ -151,13 +157,18 @@ class HmpStrategy:
         coef = arm_angle_coefficients(poses, gc)
         progress = path.progress
         psi_wanted = wanted(progress, poses, coef)
-        psi = project_path_to_feasible_arm_angle(poses, psi_wanted, gc, req.margin_rad, coef,
-                                                 n_bisect=40)
+        # the hard move on every PROJECTION_STRIDE-th grid point, linear between them (the
+        # smoothing spans many more points); the smoothing step checks every point
+        rows = np.unique(np.append(np.arange(0, progress.size, PROJECTION_STRIDE),
+                                   progress.size - 1))
+        psi = project_path_to_feasible_arm_angle(poses[rows], psi_wanted[rows], gc,
+                                                 req.margin_rad,
+                                                 coefficients_of_rows(coef, rows), n_bisect=30)
         if not np.all(np.isfinite(psi)):
             i = int(np.flatnonzero(~np.isfinite(psi))[0])
             raise PlanningError(f"GC {gc}: no arm angle is feasible at progress "
-                                f"{progress[i]:.3f}")
-        delta = wrap_angle(psi - psi_wanted)
+                                f"{progress[rows[i]]:.3f}")
+        delta = np.interp(progress, progress[rows], wrap_angle(psi - psi_wanted[rows]))
         correction: Callable[[FloatArray], FloatArray] = _no_correction
         if np.any(delta != 0.0):
             width = self.config.arm_angle_smoothing

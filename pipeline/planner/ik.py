@@ -584,6 +584,36 @@ def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLik
     return _project(_compact(coef), psi, margin_rad, n_grid, n_bisect, direction)
 
 
+def near_arm_angle_boundary(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLike,
+                            margin_rad: float, coef: dict[str, FloatArray] | None = None
+                            ) -> NDArray[np.bool_]:
+    """Per pose, whether ψ is infeasible or closer than ``margin_rad`` to a boundary.
+
+    The ψ :func:`project_to_feasible_arm_angle` would move, by its tests (a feasible ψ is
+    near when a joint is within ``NEAR_LIMIT_RAD`` of its limit and exactly one of ψ ±
+    ``margin_rad`` is infeasible), without the bisection. ``coef``: optional
+    :func:`arm_angle_coefficients` of these poses and GC.
+    """
+    t = _as_poses(pose)
+    psi = np.broadcast_to(np.asarray(psi_rad, dtype=np.float64), (t.shape[0],))
+    compact = _compact(arm_angle_coefficients(t, gc) if coef is None else coef)
+    slack = np.min(Q_LIMIT_RAD - np.abs(_joints_from_coefficients(compact, psi)), axis=-1)
+    out = slack < 0.0
+    near_limit = ~out & (slack < NEAR_LIMIT_RAD)
+    if margin_rad > 0.0 and near_limit.any():
+        rows = np.flatnonzero(near_limit)
+        sub = _take(compact, rows)
+        out[rows] = _feasible(sub, psi[rows] - margin_rad) != _feasible(sub, psi[rows]
+                                                                        + margin_rad)
+    return np.asarray(out, dtype=bool)
+
+
+def coefficients_of_rows(coef: dict[str, FloatArray], rows: NDArray[np.intp]
+                         ) -> dict[str, FloatArray]:
+    """The :func:`arm_angle_coefficients` of some of their poses (every entry is per pose)."""
+    return {key: value[rows] for key, value in coef.items()}
+
+
 def _project(coef: dict[str, FloatArray], psi: FloatArray, margin_rad: float = 0.0,
              n_grid: int = 360, n_bisect: int = 16, direction: ArrayLike | None = None
              ) -> FloatArray:

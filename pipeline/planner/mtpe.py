@@ -386,7 +386,7 @@ def minimum_energy_path(poses: FloatArray, progress: FloatArray, fitts_duration_
         if not np.all(np.isfinite(energy)):
             continue
         psi = project_path_to_feasible_arm_angle(poses, psi, gc, config.feasible_margin_rad,
-                                                 coef, n_bisect=40)
+                                                 coef, n_bisect=30)
         if not np.all(np.isfinite(psi)):
             continue
         knots = smoothed_move_into_feasible(

@@ -21,8 +21,11 @@ from pipeline.domain.profiles import minimum_jerk_position, orientation_profile
 from pipeline.errors import PlanningError
 from pipeline.planner.ik import (
     arm_angle_coefficients,
+    coefficients_of_rows,
     inverse_kinematics,
+    near_arm_angle_boundary,
     project_path_to_feasible_arm_angle,
+    project_to_feasible_arm_angle,
 )
 from pipeline.planner.kinematics import Q_LIMIT_RAD, QD_LIMIT_RADPS, QDD_LIMIT_RADPS2
 from pipeline.planner.poses import pose_matrices
@@ -175,15 +178,15 @@ def smoothed_move_into_feasible(poses: FloatArray, gc: tuple[int, int, int],
     delta = np.asarray(move, dtype=np.float64).copy()
     for _ in range(iterations):
         psi = base + smooth_over_progress(delta, width, progress)
-        near = project_path_to_feasible_arm_angle(poses, psi, gc, 0.5 * margin_rad, coef,
-                                                  n_bisect=40)
-        close = ~np.isclose(near, psi, rtol=0.0, atol=1e-12) & np.isfinite(near)
+        close = near_arm_angle_boundary(poses, psi, gc, 0.5 * margin_rad, coef)
         close[[0, -1]] = False
         if not close.any():
             break
-        inside = project_path_to_feasible_arm_angle(poses, psi, gc, margin_rad, coef,
-                                                    n_bisect=40)
-        delta = delta + np.where(close & np.isfinite(inside), inside - psi, 0.0)
+        rows = np.flatnonzero(close)
+        inside = project_to_feasible_arm_angle(poses[rows], psi[rows], gc, margin_rad,
+                                               n_bisect=30,
+                                               coef=coefficients_of_rows(coef, rows))
+        delta[rows] += np.where(np.isfinite(inside), inside - psi[rows], 0.0)
     return delta
 
 
