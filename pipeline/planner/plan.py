@@ -6,7 +6,8 @@ Steps of :func:`plan_motion`, each in its module:
    the model's ``swivel_model``, moved to the nearest feasible Φ per global configuration.
 2. R_d, R_d1, R_d2 (eq. 7) with the model's ``phi_M_rad``, ``p_M_m`` (:mod:`.decision`).
 3. The HAMPs (Fig. 8, :func:`~pipeline.planner.decision.decide_hamps`), thresholds = the
-   bands' ``saturation_r_d``: the whole movement first, then each phase.
+   bands' ``decision_r_d`` (``saturation_r_d`` for a schema-1.0 model file): the whole
+   movement first, then each phase.
 4. Durations (:mod:`.timing`): T by Fitts (eq. 8), T1 = T2 = T/2 (peak speed of the
    symmetric minimum-jerk P), T_Φk = R_Φk T_k (eq. 9–10) with R_Φk drawn uniformly inside
    the band at R_dk.
