@@ -501,7 +501,9 @@ def parse_bvh(path: str | Path, data: bytes) -> BvhRecording:
         joint names); missing or bad ``Frames:`` / ``Frame Time:``, zero or more than
         :data:`MAX_FRAMES` frames, a frame time outside :data:`FRAME_TIME_RANGE_S`; a frame
         line longer than channels × :data:`MAX_VALUE_CHARS`, wrong count of values per
-        frame, non-numeric or non-finite values, ``Frames:`` disagreeing with the data.
+        frame, non-numeric values, ``Frames:`` disagreeing with the data. A ``nan`` or
+        ``inf`` channel value is kept: it marks a frame the exporter could not solve, which
+        the reader of the arm flags invalid and ingest fills (docs/method.md §Data quality).
     """
     name = str(path)
     text = _decode(name, data)
@@ -543,15 +545,6 @@ def parse_bvh(path: str | Path, data: bytes) -> BvhRecording:
         kind = "truncated MOTION" if values.shape[0] < n_declared else "extra frame lines"
         raise InputError(name, f"Frames: {n_declared} but {values.shape[0]} frame lines "
                          f"({kind})")
-    if not np.isfinite(values).all():
-        bad = ~np.isfinite(values)
-        row, col = (int(v[0]) for v in np.nonzero(bad))
-        joint = int(np.searchsorted(skeleton.channel_start, col, side="right") - 1)
-        channel = skeleton.channels[joint][col - int(skeleton.channel_start[joint])]
-        frame_lines = [k for k, ln in enumerate(lines) if ln.strip()]
-        line = first_data_line + frame_lines[row]
-        raise InputError(name, f"frame {row} (line {line}): non-finite value "
-                         f"{values[row, col]} in {sanitise(skeleton.names[joint])}.{channel}")
     return BvhRecording(path=name, skeleton=skeleton, frame_time_s=frame_time_s, values=values)
 
 

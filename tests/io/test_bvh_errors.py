@@ -112,8 +112,6 @@ BAD_CASES = [
     ("truncated MOTION", _truncated, r"line \d+: expected 36 values .*, found \d+"),
     ("wrong count of values", _wrong_count, r"line 77: expected 36 values .*, found 35"),
     ("non-numeric token", _non_numeric, r"line 75: value 1 is not a number: 'abc'"),
-    ("NaN value", _nan, r"frame 7 \(line 79\): non-finite value nan in 'Hip'\.Xposition"),
-    ("inf value", _inf, r"non-finite value -inf"),
     ("Frames: too many", _frames_disagree, r"Frames: 31 but 30 frame lines"),
     ("Frames: too few", _fewer_frames_declared, r"Frames: 29 but 30 frame lines"),
     ("zero frames", _zero_frames, r"zero frames"),
@@ -137,6 +135,21 @@ def test_bad_bvh_raises_input_error_naming_file(tmp_path, case, mutate, message)
     assert info.value.path == str(path)
     assert re.search(message, info.value.reason), info.value.reason
     assert str(path) in str(info.value)
+
+
+@pytest.mark.parametrize("mutate", [_nan, _inf], ids=["nan", "-inf"])
+def test_a_non_finite_channel_value_is_an_invalid_frame_not_an_error(tmp_path, mutate) -> None:
+    """An unsolved frame (nan / inf written by the exporter) is kept by the parser and read
+    as an invalid frame: only frame 7 is flagged, the others are as without it."""
+    path = _write(tmp_path, mutate(motive_text()))
+    assert not np.isfinite(read_bvh(path).values[7]).all()
+    arm = read_recording(path, "bvh", Config())
+    clean = read_recording(_write(tmp_path, motive_text(), "clean.bvh"), "bvh", Config())
+    assert arm.valid is not None and np.flatnonzero(~arm.valid).tolist() == [7]
+    keep = np.arange(arm.n_frames) != 7
+    np.testing.assert_array_equal(arm.wrist[keep], clean.wrist[keep])
+    assert f"1 of {arm.n_frames} frames invalid (non-finite or absurd source values)" \
+        in arm.notes
 
 
 def test_binary_garbage(tmp_path) -> None:
