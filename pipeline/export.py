@@ -105,6 +105,22 @@ def _ranges(durations: pd.DataFrame) -> Ranges:
                   statistic="median over participants of their largest change")
 
 
+def _range_reasons(durations: pd.DataFrame, ranges: Ranges) -> list[str]:
+    """Why the ranges Φ_M, P_M are undefined (none when they are defined).
+
+    Names the most common reason of the ``durations`` rows when none is ok (a single trial
+    per participant, no R_d because Φ_M = 0, ...), so the model says what is missing.
+    """
+    if ranges.phi_M_rad is not None and ranges.p_M_m is not None:
+        return []
+    if durations["status"].eq("ok").any():
+        return ["ranges: Φ_M or P_M undefined for every participant with ok durations"]
+    reasons = durations["reason"].dropna().astype(str).value_counts()
+    detail = f": most trials {reasons.index[0]} ({int(reasons.iloc[0])})" if len(reasons) \
+        else ""
+    return [f"ranges: no trial with ok durations{detail} (Φ_M, P_M undefined)"]
+
+
 _SWIVEL_FRAME = ("body frame of the participant: x_f forward, x_l left, x_u up; S shoulder, "
                  "W wrist (docs/architecture.md)")
 
@@ -231,8 +247,7 @@ def build_model(t: Mapping[str, pd.DataFrame], config: Mapping[str, Any]) -> dic
         for scope in SCOPES:
             phases[scope], problems = _phase(task, scope, t, quantiles)
             phase_reasons += problems
-        range_reasons = [] if ranges.phi_M_rad is not None else \
-            ["ranges: no participant with two or more ok trials (Φ_M, P_M undefined)"]
+        range_reasons = _range_reasons(durations, ranges)
         reasons += swivel_reasons + range_reasons + phase_reasons
         status = ("insufficient_data" if n_ok == 0 or fitts.a is None
                   or not any(p.selected for p in phases.values())

@@ -240,3 +240,24 @@ def test_decision_keys_follow_the_saturation_table():
     missing = model["tasks"]["pickup"]["phases"]["1"]["r_phi_band"]
     assert missing["decision_status"] == "insufficient_data" and missing["decision_n"] == 0
     validate_model(dict(model, schema_version=SCHEMA_VERSION, created="1970-01-01T00:00:00Z"))
+
+
+def test_range_reasons_say_why_the_ranges_are_missing() -> None:
+    """No ok durations: the most common durations reason is named, not a guess."""
+    import pandas as pd
+
+    from pipeline.export import _range_reasons
+    from pipeline.model import Ranges
+
+    none = Ranges(phi_M_rad=None, p_M_m=None, n_participants=0, statistic="median")
+    rows = pd.DataFrame({"status": ["no_r_d", "no_r_d", "single_trial"],
+                         "reason": ["Φ_M = 0: the participant's Φ never changed"] * 2
+                         + ["one ok trial"]})
+    assert _range_reasons(rows, none) == [
+        "ranges: no trial with ok durations: most trials Φ_M = 0: the participant's Φ never "
+        "changed (2) (Φ_M, P_M undefined)"]
+    ok = rows.assign(status=["ok", "no_r_d", "no_r_d"])
+    assert _range_reasons(ok, none) == [
+        "ranges: Φ_M or P_M undefined for every participant with ok durations"]
+    defined = Ranges(phi_M_rad=0.5, p_M_m=0.3, n_participants=2, statistic="median")
+    assert _range_reasons(rows, defined) == []
