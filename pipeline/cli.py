@@ -115,6 +115,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", default=None)
     p.add_argument("--force", action="store_true",
                    help="replace a model with tasks by one without")
+    p.add_argument("--parquet", default=None, metavar="DIR",
+                   help="also write every table as Parquet into DIR (per-frame tables "
+                        "partitioned by task and participant)")
 
     p = sub.add_parser("plan", help="plan a human-like iiwa joint trajectory from a model file")
     p.add_argument("--model", default=DEFAULT_MODEL)

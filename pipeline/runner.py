@@ -57,6 +57,7 @@ from pipeline.config import Config, config_json, config_to_dict, load_config
 from pipeline.errors import ConfigError, InputError
 from pipeline.export import export_model, stored_config
 from pipeline.model.io import existing_model
+from pipeline.parquet import FRAME_TABLES, export_parquet
 from pipeline.stages import REGISTRY
 from pipeline.stages.base import IngestStage, Recordings, Stage
 from pipeline.stages.ingest import exit_on_sigterm, ingest_options
@@ -472,6 +473,8 @@ def _print_model_summary(model: dict[str, Any], path: str | Path) -> None:
 def cli_export(args: argparse.Namespace) -> int:
     """``hamp export``: write the model file from an analysed database.
 
+    With ``--parquet DIR`` also every table as Parquet (:mod:`pipeline.parquet`).
+
     The provenance config is the one ``hamp run`` stored; a ``--config`` that differs from
     it is refused (the tables were computed with the stored one).
     """
@@ -489,5 +492,11 @@ def cli_export(args: argparse.Namespace) -> int:
             stored = stored or given
         model = export_model(con, args.model, stored or config_to_dict(Config()), db,
                              force=bool(getattr(args, "force", False)))
+        parquet = getattr(args, "parquet", None)
+        rows = export_parquet(con, parquet) if parquet else None
     _print_model_summary(model, args.model)
+    if rows is not None:
+        frames = sum(rows.get(t, 0) for t in FRAME_TABLES)
+        print(f"parquet {parquet}: {len(rows)} tables, {frames:,} per-frame rows "
+              "(partitioned by task and participant)")
     return 0
