@@ -29,6 +29,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
+from pipeline.kinematics.signals import fill_gaps
+
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 BoolArray = NDArray[np.bool_]
@@ -390,13 +392,9 @@ def clean_tracks(tracks: Mapping[str, ArrayLike], *, frame_time_s: float,
 
     # 6. fill
     out = {}
-    ok_idx = np.flatnonzero(~bad)
-    bad_idx = np.flatnonzero(bad)
     for key, arr in arrays.items():
-        filled = arr.copy()
-        for c in range(3):
-            filled[bad_idx, c] = np.interp(bad_idx, ok_idx, arr[ok_idx, c])
-        out[key] = filled
+        holed = np.where(bad[:, None], np.nan, arr)
+        out[key] = np.stack([fill_gaps(holed[:, c]) for c in range(3)], axis=1)
     if rot is not None:
         rot = _fill_rotation(rot, bad)
 
