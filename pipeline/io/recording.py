@@ -224,26 +224,39 @@ def _tip_source(sk: BvhSkeleton, tip: int, wrist: int, upper_arm: float
                      "F = W (no fingertip)")
 
 
-def bvh_valid_frames(rec: BvhRecording, max_abs_angle_deg: float,
-                     max_abs_position_m: float | None = None, unit_scale_m: float = 1.0
-                     ) -> BoolArray:
-    """(N,) frames whose motion channels are all sane (vectorised over the motion array).
+def _rotation_channels(rec: BvhRecording) -> BoolArray:
+    """Which columns of the motion array are rotation channels."""
+    kinds = [c for chans in rec.skeleton.channels for c in chans]
+    return np.array([c.endswith("rotation") for c in kinds], dtype=bool)
 
-    False where a channel is not finite, a rotation channel has |angle| >
-    ``max_abs_angle_deg`` or (when ``max_abs_position_m`` is given) a position channel ×
-    ``unit_scale_m`` has |value| > ``max_abs_position_m``.
+
+def bvh_valid_frames(rec: BvhRecording, max_abs_angle_deg: float) -> BoolArray:
+    """(N,) frames with every motion channel finite and every |rotation| ≤ the limit (deg).
+
+    Vectorised over the motion array; the position bound needs the unit
+    (:func:`bvh_positions_within`).
     """
     values = rec.values
-    sk = rec.skeleton
-    kinds = [c for chans in sk.channels for c in chans]
-    rotation = np.array([c.endswith("rotation") for c in kinds], dtype=bool)
+    rotation = _rotation_channels(rec)
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(values).all(axis=1)
         if rotation.any():
             ok &= (np.abs(values[:, rotation]) <= max_abs_angle_deg).all(axis=1)
-        if max_abs_position_m is not None and (~rotation).any():
-            ok &= (np.abs(values[:, ~rotation]) * unit_scale_m <= max_abs_position_m).all(axis=1)
     return np.asarray(ok, dtype=bool)
+
+
+def bvh_positions_within(rec: BvhRecording, max_abs_position_m: float,
+                         unit_scale_m: float) -> BoolArray:
+    """(N,) frames with every position channel × ``unit_scale_m`` within ±the limit (m).
+
+    A non-finite value is not within.
+    """
+    position = ~_rotation_channels(rec)
+    if not position.any():
+        return np.ones(rec.values.shape[0], dtype=bool)
+    with np.errstate(invalid="ignore", over="ignore"):
+        inside = np.abs(rec.values[:, position]) * unit_scale_m <= max_abs_position_m
+    return np.asarray(inside.all(axis=1), dtype=bool)
 
 
 #: (the arm as read, not yet mirrored, without its object; the left and the right
@@ -302,8 +315,7 @@ def _bvh_tracks(path: str, config: Config, data: bytes | None, arm: str,
     _, scale = detect_unit(path, upper_arm, unit,
                            forearm=_median_length(positions[:, 2], positions[:, 1], sane),
                            head_pelvis=head_pelvis)
-    valid = bvh_valid_frames(rec, config.ingest.max_abs_angle_deg,
-                             config.ingest.max_abs_position_m, scale)
+    valid = sane & bvh_positions_within(rec, config.ingest.max_abs_position_m, scale)
     if not valid.any():
         raise InputError(path, "no valid frame: every frame has a non-finite or absurd channel "
                          "value ([ingest] max_abs_angle_deg, max_abs_position_m)")
