@@ -36,6 +36,7 @@ from pipeline.reports import figures
 from pipeline.reports.comparison import paired_table, write_comparison, write_heldout_comparison
 from pipeline.reports.figures import save_figure
 from pipeline.reports.html import Section, render_index
+from pipeline.store import has_table
 
 HANDOVER_SAMPLE = Path("data") / "motive-csv" / "kth-handover-sample"
 
@@ -47,6 +48,21 @@ def default_handover_dir() -> Path:
 
 def _numbers(frame: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
     return frame.loc[:, [c for c in columns if c in frame.columns]].reset_index(drop=True)
+
+
+def _cleaned_frames(con: duckdb.DuckDBPyConnection) -> pd.DataFrame:
+    """Per trial with any, the frames ``arm_frames`` flags excluded or interpolated."""
+    if not has_table(con, tables.ARM_FRAMES):
+        return pd.DataFrame()
+    flags = {d[0] for d in con.execute(f"SELECT * FROM {tables.ARM_FRAMES} LIMIT 0").description}
+    if not {"excluded", "interpolated"} <= flags:  # a database from before the flags
+        return pd.DataFrame()
+    return con.execute(
+        f"SELECT t.path, count_if(f.excluded) AS excluded, "
+        f"count_if(f.interpolated) AS interpolated, t.notes "
+        f"FROM {tables.ARM_FRAMES} f JOIN {tables.TRIALS} t USING (trial_id) "
+        "GROUP BY t.path, t.notes HAVING count_if(f.excluded OR f.interpolated) > 0 "
+        "ORDER BY t.path").df()
 
 
 def quality_section(con: duckdb.DuckDBPyConnection, out: Path) -> Section:
@@ -65,11 +81,10 @@ def quality_section(con: duckdb.DuckDBPyConnection, out: Path) -> Section:
         suspect = trials[trials["status"].eq(TRIAL_SUSPECT)]
         if not suspect.empty:
             section.tables.append(("Suspect trials", _numbers(suspect, ["path", "error"])))
-        noted = trials[trials["notes"].fillna("").str.contains(
-            "excluded|interpolated", regex=True)] if "notes" in trials else trials.iloc[:0]
-        if not noted.empty:
-            section.tables.append(("Frames excluded or interpolated",
-                                   _numbers(noted, ["path", "notes"])))
+    cleaned = _cleaned_frames(con)
+    if not cleaned.empty:
+        section.tables.append(("Frames excluded (rest pose) or interpolated (gaps, glitches)",
+                               cleaned))
     src = save_figure(figures.plot_quality(checks, movements), out / "quality.png")
     section.figures.append((src.name, "Trials passing and failing each check (left); how "
                                       "the analysed movement of each recording was chosen "

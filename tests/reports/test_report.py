@@ -249,3 +249,28 @@ def test_animation_writes_a_gif_with_the_requested_frames(tmp_path: Path) -> Non
     gif = animate_arms(human, robot, tmp_path / "arms.gif", n_frames=4)
     with Image.open(gif) as image:
         assert image.n_frames == 4
+
+
+def test_the_quality_section_counts_the_cleaned_frames_from_arm_frames() -> None:
+    """Per trial with any: frames flagged excluded / interpolated, read from arm_frames."""
+    import duckdb
+    import pandas as pd
+
+    from pipeline import tables
+    from pipeline.reports.cli import _cleaned_frames
+    from pipeline.store import write_tables
+
+    con = duckdb.connect()
+    assert _cleaned_frames(con).empty  # nothing ingested
+    trials = pd.DataFrame({c: [None, None] for c in tables.TRIALS_COLUMNS})
+    trials["trial_id"], trials["path"], trials["notes"] = ["a", "b"], ["a.bvh", "b.bvh"], \
+        ["frame 0 excluded", None]
+    frames = pd.DataFrame({c: [None] * 6 for c in tables.ARM_FRAMES_COLUMNS})
+    frames["trial_id"] = ["a", "a", "a", "b", "b", "b"]
+    frames["frame"] = [0, 1, 2, 0, 1, 2]
+    frames["excluded"] = [True, False, False, False, False, False]
+    frames["interpolated"] = [False, True, True, False, False, False]
+    write_tables(con, {tables.TRIALS: trials, tables.ARM_FRAMES: frames})
+    out = _cleaned_frames(con)
+    assert out.to_dict("records") == [
+        {"path": "a.bvh", "excluded": 1, "interpolated": 2, "notes": "frame 0 excluded"}]
