@@ -528,15 +528,22 @@ def _check_removal(root: Path, tasks: list[_Task], known: dict[str, str], has_ma
 
 def _tasks(root: Path, entries: list[RecordingEntry], known: dict[str, str], config: Config
            ) -> list[_Task]:
-    """One task per recording, with the salt of its ``ingest_hash`` and its stored hash."""
+    """One task per recording, with the salt of its ``ingest_hash`` and its stored hash.
+
+    An object recording named by several trials (the same baton, the same rig) is hashed
+    once.
+    """
     settings = _ingest_config_json(config)
+    object_sha256: dict[str | None, str] = {}
     tasks: list[_Task] = []
     for entry in entries:
         meta = json.dumps(dataclasses.astuple(entry))
         trial_id = trial_id_of(entry.path)
         obj = entry.object_path if entry.error is None else None  # a refused row: not opened
+        if obj not in object_sha256:
+            object_sha256[obj] = _object_sha256(root, obj)
         tasks.append(_Task(entry=entry, absolute=str(root / entry.path), trial_id=trial_id,
-                           hash_salt=f"{meta}|{_object_sha256(root, obj)}|{settings}|"
+                           hash_salt=f"{meta}|{object_sha256[obj]}|{settings}|"
                                      f"{__version__}",
                            known_hash=known.get(trial_id),
                            object_absolute=None if obj is None else str(root / obj)))
