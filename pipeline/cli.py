@@ -71,6 +71,24 @@ def _add_raw_guard_flags(p: argparse.ArgumentParser) -> None:
                         "--prune (default 0.5)")
 
 
+def _add_executor_flags(p: argparse.ArgumentParser) -> None:
+    """Where ingest reads the recordings: this machine, or a Dask cluster (docs/cluster.md)."""
+    p.add_argument("--executor", choices=("local", "dask"), default="local",
+                   help="local: a process pool of --workers (default); dask: a Dask cluster, "
+                        "the one of --scheduler or a local one of --workers processes")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="--executor dask: address of a running Dask scheduler "
+                        "(tcp://host:8786); without it a local cluster is started")
+
+
+def _usage_error(args: argparse.Namespace) -> str | None:
+    """A combination of flags the parser cannot refuse by itself, or None."""
+    if getattr(args, "scheduler", None) is not None and getattr(args, "executor",
+                                                                "local") != "dask":
+        return f"--scheduler {printable(args.scheduler, 200)} needs --executor dask"
+    return None
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     parser = argparse.ArgumentParser(prog="hamp", description=__doc__)
@@ -84,6 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--db", default=DEFAULT_DB)
     p.add_argument("--config", default=None, help="TOML config file")
     p.add_argument("--workers", type=_workers, default=None, help="process-pool size (0 = CPUs)")
+    _add_executor_flags(p)
     p.add_argument("--no-progress", action="store_true")
     _add_raw_guard_flags(p)
 
@@ -102,7 +121,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--db", default=DEFAULT_DB)
     p.add_argument("--model", default=DEFAULT_MODEL)
     p.add_argument("--config", default=None)
-    p.add_argument("--workers", type=_workers, default=None)
+    p.add_argument("--workers", type=_workers, default=None,
+                   help="ingest's process-pool size or local Dask cluster (0 = CPUs)")
+    _add_executor_flags(p)
     p.add_argument("--force", action="store_true",
                    help="rerun stages whose inputs did not change; replace a model with tasks "
                         "by one without")
@@ -188,6 +209,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``hamp`` script."""
     args = build_parser().parse_args(argv)
+    usage = _usage_error(args)
+    if usage is not None:  # before any module is imported or file touched
+        print(f"hamp {args.command}: error: {usage}", file=sys.stderr)
+        return 2
     module_name, func_name = COMMANDS[args.command].split(":")
     func = getattr(importlib.import_module(module_name), func_name)
     try:
