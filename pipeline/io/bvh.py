@@ -14,10 +14,16 @@ before the work it protects: the file size from ``os.stat`` before the file is r
 (:data:`MAX_FILE_BYTES`), the count and length of HIERARCHY lines before they are split,
 the nesting depth, joint count and name length while the tree is read, the ``Frames:``
 count, the ``Frame Time`` range and the length of every frame line before the MOTION block
-is tokenised. The MOTION block is tokenised by one ``numpy.loadtxt`` call (with
-``delimiter=" "`` first, about 25 % faster on the usual single-space frame lines, and with
-any whitespace when that fails; the values are the same, see :func:`_tokenise_motion`);
-forward kinematics then runs over all frames at once, joint by joint, each rotation channel
+is tokenised. The MOTION block is tokenised by one polars ``read_csv`` call when it is at
+least :data:`POLARS_MIN_BYTES` and made only of numbers and blanks (:meth:`_Motion.block`;
+~4x faster than numpy on a trial-sized file), else — and whenever polars refuses it or
+finds a value missing — by one ``numpy.loadtxt`` call (with ``delimiter=" "`` first, and
+with any whitespace when that fails, see :func:`_tokenise_motion`), which also words every
+error; the values are the same bit for bit either way. :func:`parse_bvh_batch` reads many
+files at once, their MOTION blocks tokenised together by one polars call per channel count
+(~10x faster than numpy per file on trial-sized files; docs/method.md §Tokenising). The
+HIERARCHY of the last few distinct headers is remembered (:func:`_cached_hierarchy`).
+Forward kinematics then runs over all frames at once, joint by joint, each rotation channel
 applied to every frame in one vectorised step (:func:`forward_kinematics`). Position
 channels *replace* the matching OFFSET component (bvhio's reading); rotation channels
 compose intrinsically in file order (see :mod:`pipeline.kinematics.rotations`). Every bad
@@ -487,30 +493,119 @@ def _tokenise_motion(path: str, lines: list[str], first_line: int, n_channels: i
     return values
 
 
-def parse_bvh(path: str | Path, data: bytes) -> BvhRecording:
-    """Parse BVH bytes (already read from ``path``, which names the file in errors).
+#: MOTION blocks of at least this many bytes are tokenised by polars, smaller ones by
+#: numpy.loadtxt: a polars call costs ~0.5 ms whatever its size, loadtxt ~30 µs plus
+#: ~20 ns a byte, so they break even near 30 KB (~45 frames of 66 channels; measured with
+#: benchmarks/ingest.py, docs/method.md §Tokenising).
+POLARS_MIN_BYTES = 32 * 1024
+#: Bytes of MOTION blocks tokenised by one polars call in :func:`parse_bvh_batch` (larger
+#: groups are split), bounding the concatenated buffer and its parsed copy.
+POLARS_BATCH_BYTES = 64 * 2**20
+#: The bytes of a MOTION block polars may tokenise: digits, signs, point, exponent, spaces,
+#: tabs and LF. Any other byte (the letters of ``nan`` / ``inf``, another control
+#: character, a non-ASCII character; ``\r`` is gone after decoding) leaves the block to
+#: numpy.loadtxt.
+_POLARS_BYTES = b"0123456789.-+eE \t\n"
+_TAB_TO_SPACE = bytes.maketrans(b"\t", b" ")
+_POLARS_SCHEMAS: dict[tuple[int, bool, bool], dict[str, Any]] = {}
+_polars_pid: int | None = None  # the process that first called polars
 
-    Raises
-    ------
-    InputError
-        A file of more than :data:`MAX_FILE_BYTES`; empty or binary file, not UTF-8;
-        malformed HIERARCHY (unbalanced braces, a line out of place, more than
-        :data:`MAX_HEADER_LINES` lines or a line of more than :data:`MAX_HEADER_LINE_CHARS`
-        characters, nesting deeper than :data:`MAX_DEPTH`, more than :data:`MAX_JOINTS`
-        joints, a name longer than :data:`MAX_NAME_CHARS`, unknown channel names, duplicate
-        joint names); missing or bad ``Frames:`` / ``Frame Time:``, zero or more than
-        :data:`MAX_FRAMES` frames, a frame time outside :data:`FRAME_TIME_RANGE_S`; a frame
-        line longer than channels × :data:`MAX_VALUE_CHARS`, wrong count of values per
-        frame, non-numeric values, ``Frames:`` disagreeing with the data. A ``nan`` or
-        ``inf`` channel value is kept: it marks a frame the exporter could not solve, which
-        the reader of the arm flags invalid and ingest fills (docs/method.md §Data quality).
+
+def _polars_usable() -> bool:
+    """Whether polars may tokenise in this process.
+
+    Not in a child forked from a process that had already used polars: its thread pool is
+    not there after ``fork`` and a polars call could wait for it for ever, so such a child
+    tokenises with numpy.loadtxt (same values).
     """
+    global _polars_pid
+    if _polars_pid is None:
+        _polars_pid = os.getpid()
+    return _polars_pid == os.getpid()
+
+
+@dataclass(frozen=True)
+class _Motion:
+    """A BVH file read and checked up to its frame lines (everything but tokenising).
+
+    ``lines_start`` is the offset in ``text`` of the first frame line and ``first_line``
+    its line number; ``has_lines`` is False when ``Frame Time:`` ends the text.
+    """
+
+    path: str
+    skeleton: BvhSkeleton
+    frame_time_s: float
+    n_declared: int
+    text: str
+    lines_start: int
+    first_line: int
+    has_lines: bool
+
+    def block(self) -> bytes | None:
+        """The frame lines as ASCII bytes when polars may tokenise them, else None.
+
+        A block polars may read has no byte outside :data:`_POLARS_BYTES` and exactly
+        ``n_declared`` lines (an LF after the last one or not). When its first line has a
+        tab or a run of blanks (OptiTrack Motive separates values by four spaces), every
+        tab becomes a space and every run of spaces one space: the tokens and lines, all
+        numpy.loadtxt reads, stay the same. Other doubled, leading or trailing spaces and
+        blank lines need no search here: polars reads them as empty values and
+        :func:`_polars_values` gives up on any. On the rest polars and numpy.loadtxt take
+        the same tokens and give the same float64 of each (both correctly rounded;
+        tests/io/test_bvh_batch.py); any other block is read (or refused, with its line) by
+        :func:`_tokenise_motion`.
+        """
+        if not self.has_lines:
+            return None
+        try:
+            block = self.text[self.lines_start:].encode("ascii")
+        except UnicodeEncodeError:
+            return None
+        if block.translate(None, _POLARS_BYTES):
+            return None
+        end = block.find(b"\n")
+        first = block if end < 0 else block[:end]
+        if b"\t" in first or b"  " in first:  # tabs or runs of spaces: one space each
+            block = block.translate(_TAB_TO_SPACE)
+            while b"  " in block:
+                block = block.replace(b"    ", b" ").replace(b"  ", b" ")
+        rows = block.count(b"\n") + (not block.endswith(b"\n"))
+        if rows != self.n_declared:
+            return None
+        return block
+
+
+_HIERARCHY_CACHE: dict[str, BvhSkeleton] = {}
+_HIERARCHY_CACHE_SIZE = 16
+
+
+def _cached_hierarchy(path: str, header: str) -> BvhSkeleton:
+    """:func:`_parse_hierarchy` of ``header``, remembered for the last few distinct headers.
+
+    The files of one capture share their HIERARCHY text, and reading it is a third of a
+    trial-sized file's parse; a skeleton is immutable (frozen, arrays read-only), so the
+    same object serves every file with that text. A header that fails is not remembered.
+    """
+    skeleton = _HIERARCHY_CACHE.get(header)
+    if skeleton is None:
+        skeleton = _parse_hierarchy(path, header)
+        for array in (skeleton.parents, skeleton.offsets, skeleton.channel_start,
+                      *skeleton.end_sites.values()):
+            array.flags.writeable = False
+        if len(_HIERARCHY_CACHE) >= _HIERARCHY_CACHE_SIZE:
+            del _HIERARCHY_CACHE[next(iter(_HIERARCHY_CACHE))]
+        _HIERARCHY_CACHE[header] = skeleton
+    return skeleton
+
+
+def _read_motion_header(path: str | Path, data: bytes) -> _Motion:
+    """Every check of :func:`parse_bvh` before tokenising: bytes, HIERARCHY, counts, lengths."""
     name = str(path)
     text = _decode(name, data)
     motion = _find_motion(name, text)
     _check_header_text(name, text, motion.start())
     header = text[: motion.start()]
-    skeleton = _parse_hierarchy(name, header)
+    skeleton = _cached_hierarchy(name, header)
     counts = _FRAMES_LINE.match(text, motion.end() + 1)
     if counts is None:
         raise InputError(name, "MOTION must be followed by 'Frames: N' and 'Frame Time: T'")
@@ -538,14 +633,165 @@ def parse_bvh(path: str | Path, data: bytes) -> BvhRecording:
         raise InputError(name, f"{n_lines} lines after 'Frame Time:' for Frames: "
                          f"{n_declared} (blank lines included)")
     check_line_lengths(name, text, data_start, first_data_line, skeleton.n_channels)
-    # the frame lines, split from the whole text (a copy of the MOTION block costs more)
-    lines = text.split("\n")[first_data_line - 1:] if counts.group(0).endswith("\n") else []
-    values = _tokenise_motion(name, lines, first_data_line, skeleton.n_channels)
-    if values.shape[0] != n_declared:
-        kind = "truncated MOTION" if values.shape[0] < n_declared else "extra frame lines"
-        raise InputError(name, f"Frames: {n_declared} but {values.shape[0]} frame lines "
-                         f"({kind})")
-    return BvhRecording(path=name, skeleton=skeleton, frame_time_s=frame_time_s, values=values)
+    return _Motion(name, skeleton, frame_time_s, n_declared, text, data_start,
+                   first_data_line, counts.group(0).endswith("\n"))
+
+
+def _layout(block: bytes) -> tuple[bool, bool]:
+    """Whether the first frame line of ``block`` starts and ends with a space.
+
+    Exporters often end every frame line with one space (and a few start them with one);
+    polars reads such a blank as an empty value before or after the C values, so it is
+    given a column of its own (:func:`_polars_values`).
+    """
+    end = block.find(b"\n")
+    end = len(block) if end < 0 else end
+    return block[:1] == b" ", block[end - 1:end] == b" "
+
+
+def _polars_values(block: bytes, n_channels: int, n_rows: int,
+                   layout: tuple[bool, bool] = (False, False)) -> FloatArray | None:
+    """The (n_rows, n_channels) float64 values of a block by one polars call.
+
+    ``layout`` (:func:`_layout`) adds an empty column before and/or after the values. None
+    when polars refuses the block, its row count differs, a value is missing (an empty
+    field: a doubled, leading or trailing space where the first line has none, a blank
+    line, a short line) or a layout column holds a value: the caller then reads the
+    file(s) with numpy.loadtxt, which reports the first bad line.
+    """
+    import polars as pl  # here: ~0.2 s of start-up, paid only by a process that tokenises
+
+    lead, trail = layout
+    key = (n_channels, lead, trail)
+    schema = _POLARS_SCHEMAS.get(key)
+    if schema is None:
+        names = ["lead"] * lead + [f"c{i}" for i in range(n_channels)] + ["trail"] * trail
+        schema = _POLARS_SCHEMAS.setdefault(key, dict.fromkeys(names, pl.Float64))
+    try:
+        frame = pl.read_csv(block, has_header=False, separator=" ", schema=schema,
+                            quote_char=None, comment_prefix=None, raise_if_empty=True)
+    except (pl.exceptions.PolarsError, ValueError):
+        return None
+    nulls = frame.null_count().row(0)
+    empty = (nulls[0] == n_rows if lead else True) and (nulls[-1] == n_rows if trail else True)
+    if frame.height != n_rows or not empty or sum(nulls[lead:len(nulls) - trail]):
+        return None
+    if lead or trail:
+        frame = frame.select([f"c{i}" for i in range(n_channels)])
+    values = np.asarray(frame.to_numpy(order="c"), dtype=np.float64)
+    return values if values.flags.writeable else values.copy()
+
+
+def _finish_recording(motion: _Motion, values: FloatArray | None = None) -> BvhRecording:
+    """The :class:`BvhRecording` of ``motion`` and its values (tokenised here when None)."""
+    if values is None:
+        block = motion.block()
+        if (block is not None and len(block) >= POLARS_MIN_BYTES and _polars_usable()):
+            values = _polars_values(block, motion.skeleton.n_channels, motion.n_declared,
+                                    _layout(block))
+    if values is None:
+        # the frame lines, split from the whole text (a copy of the MOTION block costs more)
+        lines = motion.text.split("\n")[motion.first_line - 1:] if motion.has_lines else []
+        values = _tokenise_motion(motion.path, lines, motion.first_line,
+                                  motion.skeleton.n_channels)
+    if values.shape[0] != motion.n_declared:
+        kind = "truncated MOTION" if values.shape[0] < motion.n_declared else "extra frame lines"
+        raise InputError(motion.path, f"Frames: {motion.n_declared} but {values.shape[0]} "
+                         f"frame lines ({kind})")
+    return BvhRecording(path=motion.path, skeleton=motion.skeleton,
+                        frame_time_s=motion.frame_time_s, values=values)
+
+
+def parse_bvh(path: str | Path, data: bytes) -> BvhRecording:
+    """Parse BVH bytes (already read from ``path``, which names the file in errors).
+
+    The MOTION block is tokenised by polars when it is at least :data:`POLARS_MIN_BYTES`
+    and laid out as polars and numpy.loadtxt read alike (:meth:`_Motion.block`), else by
+    numpy.loadtxt (:func:`_tokenise_motion`); the values are the same either way.
+
+    Raises
+    ------
+    InputError
+        A file of more than :data:`MAX_FILE_BYTES`; empty or binary file, not UTF-8;
+        malformed HIERARCHY (unbalanced braces, a line out of place, more than
+        :data:`MAX_HEADER_LINES` lines or a line of more than :data:`MAX_HEADER_LINE_CHARS`
+        characters, nesting deeper than :data:`MAX_DEPTH`, more than :data:`MAX_JOINTS`
+        joints, a name longer than :data:`MAX_NAME_CHARS`, unknown channel names, duplicate
+        joint names); missing or bad ``Frames:`` / ``Frame Time:``, zero or more than
+        :data:`MAX_FRAMES` frames, a frame time outside :data:`FRAME_TIME_RANGE_S`; a frame
+        line longer than channels × :data:`MAX_VALUE_CHARS`, wrong count of values per
+        frame, non-numeric values, ``Frames:`` disagreeing with the data. A ``nan`` or
+        ``inf`` channel value is kept: it marks a frame the exporter could not solve, which
+        the reader of the arm flags invalid and ingest fills (docs/method.md §Data quality).
+    """
+    return _finish_recording(_read_motion_header(path, data))
+
+
+def parse_bvh_batch(items: Sequence[tuple[str, bytes]]) -> list[BvhRecording | InputError]:
+    """Parse several BVH files, tokenising their MOTION blocks together.
+
+    Each file's header is read and checked as by :func:`parse_bvh`; the frame lines of all
+    files with the same number of channels whose blocks polars reads as numpy.loadtxt does
+    (:meth:`_Motion.block`) are concatenated and tokenised by ONE polars call (at most
+    :data:`POLARS_BATCH_BYTES` a call) and split back by row counts. Every other file, and
+    every file of a call that polars refuses, goes through :func:`parse_bvh`'s own path.
+    So each result is exactly what ``parse_bvh(path, data)`` returns, or the
+    :class:`~pipeline.errors.InputError` it raises (same message, file and line).
+
+    Parameters
+    ----------
+    items
+        ``(path, bytes)`` of each file, ``path`` naming it in errors.
+
+    Returns
+    -------
+    list
+        One :class:`BvhRecording` or :class:`~pipeline.errors.InputError` per item, in
+        order.
+    """
+    results: list[BvhRecording | InputError | None] = [None] * len(items)
+    motions: dict[int, _Motion] = {}
+    groups: dict[tuple[int, bool, bool], list[tuple[int, bytes]]] = {}
+    for k, (path, data) in enumerate(items):
+        try:
+            motion = _read_motion_header(path, data)
+        except InputError as exc:
+            results[k] = exc
+            continue
+        motions[k] = motion
+        block = motion.block()
+        if block is not None:
+            if not block.endswith(b"\n"):
+                block += b"\n"
+            key = (motion.skeleton.n_channels, *_layout(block))
+            groups.setdefault(key, []).append((k, block))
+    batched: dict[int, FloatArray] = {}
+    usable = _polars_usable() and sum(len(b) for g in groups.values() for _, b in g) \
+        >= POLARS_MIN_BYTES
+    for (n_channels, *layout), members in groups.items() if usable else ():
+        start = 0
+        while start < len(members):
+            stop, size = start, 0
+            while stop < len(members) and (stop == start or size + len(members[stop][1])
+                                           <= POLARS_BATCH_BYTES):
+                size += len(members[stop][1])
+                stop += 1
+            part = members[start:stop]
+            rows = [motions[k].n_declared for k, _ in part]
+            values = _polars_values(b"".join(b for _, b in part), n_channels, sum(rows),
+                                    (layout[0], layout[1]))
+            if values is not None:
+                bounds = np.cumsum([0, *rows])
+                for (k, _), a, b in zip(part, bounds[:-1], bounds[1:], strict=True):
+                    batched[k] = values[a:b].copy()  # each recording owns its values
+            start = stop
+    for k, motion in motions.items():
+        try:
+            results[k] = _finish_recording(motion, batched.get(k))
+        except InputError as exc:
+            results[k] = exc
+    assert all(r is not None for r in results)
+    return [r for r in results if r is not None]
 
 
 def read_bvh(path: str | Path) -> BvhRecording:
