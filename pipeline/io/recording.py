@@ -288,8 +288,11 @@ def _finish(read: _Read, arm: str, object_path: str | Path | None) -> ArmRecordi
 
 
 def _bvh_tracks(path: str, config: Config, data: bytes | None, arm: str,
-                up_axis: str | None) -> _Read:
-    rec = read_bvh(path) if data is None else parse_bvh(path, data)
+                up_axis: str | None, parsed: BvhRecording | None = None) -> _Read:
+    if parsed is not None:
+        rec = parsed
+    else:
+        rec = read_bvh(path) if data is None else parse_bvh(path, data)
     sk = rec.skeleton
     profile = detect_profile(path, sk.names, sk.parents, config.ingest.profile)
     chain: ArmChain = arm_chain(path, profile, arm, sk.names, sk.parents)
@@ -426,8 +429,8 @@ def _motive_tracks(prefix: str, config: Config, arm: str, up_axis: str | None) -
 
 def read_recording(path: str | Path, source_format: str, config: Config,
                    data: bytes | None = None, *, arm: str = "right",
-                   up_axis: str | None = None, object_path: str | Path | None = None
-                   ) -> ArmRecording:
+                   up_axis: str | None = None, object_path: str | Path | None = None,
+                   parsed: BvhRecording | None = None) -> ArmRecording:
     """Read one arm of a recording into an :class:`ArmRecording` (pure apart from reading).
 
     Parameters
@@ -451,6 +454,10 @@ def read_recording(path: str | Path, source_format: str, config: Config,
     object_path
         The object's pose recording (:func:`pipeline.io.objects.read_object_positions`),
         or None.
+    parsed
+        The BVH file already parsed (:func:`pipeline.io.bvh.parse_bvh_batch`, which ingest
+        runs on a chunk of files): used instead of ``data`` or the file, which are then not
+        read. It must be the parse of ``path`` (its errors name ``path``); BVH only.
 
     Raises
     ------
@@ -458,8 +465,10 @@ def read_recording(path: str | Path, source_format: str, config: Config,
         For every file that cannot be read or mapped; the message names the file and problem.
     """
     name = str(path)
+    if parsed is not None and source_format != "bvh":
+        raise ValueError(f"parsed= is a BVH recording, not {source_format!r}")
     if source_format == "bvh":
-        tracks = _bvh_tracks(name, config, data, arm, up_axis)
+        tracks = _bvh_tracks(name, config, data, arm, up_axis, parsed)
     elif source_format == "motive-csv":
         tracks = _motive_tracks(name, config, arm, up_axis)
     else:

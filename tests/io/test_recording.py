@@ -466,3 +466,39 @@ def test_motive_gaps_read_as_nan_are_invalid_frames(tmp_path, monkeypatch) -> No
     assert np.isnan(arm.wrist_rotation[gap[-1]]).all() and np.isnan(arm.elbow[gap]).all()
     ok = given(arm.valid)
     np.testing.assert_allclose(arm.fingertip[ok], take.fingertip[ok], atol=1e-12)
+
+
+# ------------------------------------------------------------------ an already parsed file
+
+
+@pytest.mark.parametrize("arm", ["right", "left"])
+def test_an_already_parsed_bvh_reads_as_the_file(tmp_path, monkeypatch, arm) -> None:
+    """``parsed=`` (a batch parse of the file) gives the arm reading the file gives, field
+    for field and bit for bit, without reading the file again."""
+    from dataclasses import fields
+
+    from pipeline.io.bvh import parse_bvh_batch
+
+    sk = skeleton()
+    path = write(tmp_path, "a.bvh", sk, moving_arms(sk))
+    expected = read_recording(path, "bvh", Config(), arm=arm)
+    parsed = parse_bvh_batch([(str(path), path.read_bytes())])[0]
+    assert not isinstance(parsed, InputError)
+
+    def no_read(self: Path) -> bytes:
+        raise AssertionError(f"{self} read again")
+    monkeypatch.setattr(Path, "read_bytes", no_read)
+    got = read_recording(path, "bvh", Config(), arm=arm, parsed=parsed)
+    for f in fields(expected):
+        a, b = getattr(got, f.name), getattr(expected, f.name)
+        if isinstance(b, np.ndarray):
+            assert a.tobytes() == b.tobytes(), f.name
+        else:
+            assert a == b, f.name
+
+
+def test_parsed_is_for_bvh_only(tmp_path) -> None:
+    sk = skeleton()
+    path = write(tmp_path, "a.bvh", sk, moving_arms(sk, n=5))
+    with pytest.raises(ValueError, match="parsed= is a BVH recording"):
+        read_recording(tmp_path / "giver", "motive-csv", Config(), parsed=read_bvh(path))
