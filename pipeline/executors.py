@@ -12,6 +12,9 @@ are cancelled and the workers stopped.
 - :func:`dask_executor`: a ``distributed`` client of a running scheduler, or of a
   ``LocalCluster`` of worker processes started and closed with the context.
 - :func:`chunked`: the chunks of a list of tasks for a number of workers.
+- :func:`executor_for`: one of them by name, as ``hamp run --executor`` gives it.
+
+docs/cluster.md tells how to run on a cluster and where the data must live.
 
 ``fn`` must be importable by the workers (a module-level function of ``pipeline``); its
 arguments and results cross process boundaries by pickling, so they should be small.
@@ -26,6 +29,7 @@ import sys
 from collections import deque
 from collections.abc import Callable, Generator, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
+from contextlib import AbstractContextManager as ContextManager
 from contextlib import contextmanager
 from typing import Any, Protocol, TypeVar
 
@@ -273,3 +277,29 @@ def dask_executor(scheduler: str | None, workers: int, *,
             client.close()
     finally:
         cluster.close()
+
+
+#: the executors :func:`executor_for` knows (``hamp run --executor``)
+EXECUTORS = ("local", "dask")
+
+
+def executor_for(kind: str, scheduler: str | None, workers: int) -> ContextManager[Executor]:
+    """The executor a command line names: ``--executor``, ``--scheduler``, ``--workers``.
+
+    ``workers`` 0 means one per CPU. ``local``: :func:`local_executor`; ``dask``:
+    :func:`dask_executor` (a local cluster of ``workers`` processes without a scheduler).
+
+    Raises
+    ------
+    ConfigError
+        For an unknown kind, or a scheduler with the local executor.
+    """
+    if kind not in EXECUTORS:
+        raise ConfigError(f"executor: unknown {printable(kind, 40)!r} "
+                          f"(known: {', '.join(EXECUTORS)})")
+    n = workers if workers > 0 else (os.cpu_count() or 1)
+    if kind == "dask":
+        return dask_executor(scheduler, n)
+    if scheduler is not None:
+        raise ConfigError(f"--scheduler {printable(scheduler, 200)} needs --executor dask")
+    return local_executor(n)

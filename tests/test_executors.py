@@ -17,15 +17,23 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
-from contextlib import ExitStack
+from contextlib import ExitStack, nullcontext
 from pathlib import Path
+from typing import Any
 
 import psutil
 import pytest
 
+from pipeline import executors
 from pipeline.cli import main
 from pipeline.errors import ConfigError
-from pipeline.executors import Executor, chunked, dask_executor, local_executor
+from pipeline.executors import (
+    Executor,
+    chunked,
+    dask_executor,
+    executor_for,
+    local_executor,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 WORKERS = 2
@@ -362,6 +370,37 @@ def test_the_local_cluster_shuts_down_with_its_context(cluster) -> None:
     assert _alive(cluster.pids, 10.0) == set()
 
 
+# ---------------------------------------------------------------- by name
+
+
+def test_executor_for_names_the_local_and_dask_executors(monkeypatch) -> None:
+    made: list[tuple[str | None, int]] = []
+
+    def fake_dask(scheduler: str | None, workers: int) -> Any:
+        made.append((scheduler, workers))
+        return nullcontext("dask")
+
+    monkeypatch.setattr(executors, "dask_executor", fake_dask)
+    with executor_for("dask", None, 0) as ex:
+        assert ex == "dask"
+    with executor_for("dask", "tcp://h:8786", 3):
+        pass
+    assert made == [(None, os.cpu_count() or 1), ("tcp://h:8786", 3)]
+    with executor_for("local", None, 1) as ex:
+        assert ex.workers == 1
+    with executor_for("local", None, 0) as ex:  # 0: one per CPU
+        assert ex.workers == (os.cpu_count() or 1)
+
+
+@pytest.mark.parametrize(("kind", "scheduler", "message"), [
+    ("ray", None, "executor: unknown 'ray' (known: local, dask)"),
+    ("local", "tcp://h:8786", "--scheduler tcp://h:8786 needs --executor dask")])
+def test_executor_for_refuses_a_bad_combination(kind, scheduler, message) -> None:
+    with pytest.raises(ConfigError) as caught:
+        executor_for(kind, scheduler, 2)
+    assert str(caught.value) == message
+
+
 # ---------------------------------------------------------------- command line
 
 
@@ -389,5 +428,7 @@ def test_the_executor_flags_are_parsed(command) -> None:
     args = build_parser().parse_args([command, "--executor", "dask", "--scheduler",
                                       "tcp://h:8786", "--workers", "3"])
     assert (args.executor, args.scheduler, args.workers) == ("dask", "tcp://h:8786", 3)
+    for kind in executors.EXECUTORS:  # every executor executor_for knows can be named
+        assert build_parser().parse_args([command, "--executor", kind]).executor == kind
     with pytest.raises(SystemExit):
         build_parser().parse_args([command, "--executor", "ray"])
