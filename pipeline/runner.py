@@ -62,6 +62,7 @@ from pipeline.stages import REGISTRY
 from pipeline.stages.base import IngestStage, Recordings, Stage
 from pipeline.stages.ingest import exit_on_sigterm, ingest_options
 from pipeline.store import (
+    dataset_paths,
     ensure_run_config,
     ensure_stage_runs,
     has_table,
@@ -89,13 +90,20 @@ class StageReport:
 def table_fingerprint(con: duckdb.DuckDBPyConnection, name: str) -> str:
     """Content fingerprint of a table: columns, types, row count and Σ hash(row).
 
-    Independent of row order; any changed value, added or removed row changes it.
+    Independent of row order; any changed value, added or removed row changes it. A
+    per-frame view over Parquet files (:func:`pipeline.store.dataset_paths`) is
+    fingerprinted by its sorted file list instead, without reading a row: each file is
+    named by the sha256 of its bytes, so the list changes whenever a row does.
     """
     columns = con.execute(
         "SELECT column_name, data_type FROM information_schema.columns "
         "WHERE table_name = ? ORDER BY ordinal_position", [name]).fetchall()
     if not columns:
         raise KeyError(name)
+    paths = dataset_paths(con, name)
+    if paths is not None:
+        return json.dumps([columns, "parquet",
+                           hashlib.sha256(json.dumps(paths).encode()).hexdigest()])
     count, total = con.execute(
         f'SELECT count(*), coalesce(sum(hash(t)::HUGEINT), 0) FROM "{name}" t').fetchone() \
         or (0, 0)

@@ -16,13 +16,17 @@ interrupted atomic writes beside a file are removed by :func:`remove_stale_temps
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
-from collections.abc import Callable, Iterator, Mapping
+import secrets
+import shutil
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 import duckdb
 import numpy as np
@@ -35,6 +39,7 @@ from pipeline.errors import HampError, InputError
 from pipeline.tables import (
     ARM_FRAMES,
     ARM_FRAMES_COLUMNS,
+    FRAME_PRIMITIVES,
     OBJECT_FRAMES,
     OBJECT_FRAMES_COLUMNS,
     TRIAL_QUALITY,
@@ -55,6 +60,360 @@ INGEST_TABLES: tuple[str, ...] = (ARM_FRAMES, OBJECT_FRAMES, TRIAL_QUALITY, TRIA
 #   close then writes a second time); ~20 % less DuckDB time for the benchmark's 36,000
 #   frames, equally durable.
 WRITE_SETTINGS: dict[str, Any] = {"threads": 1, "checkpoint_threshold": "1KB"}
+
+
+# --- per-frame tables as a Parquet dataset --------------------------------------------------
+#: the per-frame tables; in a database file they are Parquet files beside it behind views
+DATASET_TABLES: tuple[str, ...] = (ARM_FRAMES, OBJECT_FRAMES, FRAME_PRIMITIVES)
+#: those of them that ingest writes
+INGEST_DATASET_TABLES: tuple[str, ...] = (ARM_FRAMES, OBJECT_FRAMES)
+#: the DuckDB schema of the store's own bookkeeping (not an analysis table)
+STORE_SCHEMA = "hamp_store"
+#: which Parquet file holds which trial's rows of which table (paths relative to the folder)
+FRAME_FILES = f"{STORE_SCHEMA}.frame_files"
+#: at most about this many trials per Parquet file of ingest (a partition of more trials is
+#: split by the leading bits of the trial id); file-per-trial cost 5x the scan time and
+#: 9 ms per written file on the paper preset (docs/decisions.md)
+TRIALS_PER_FILE = 64
+UNKNOWN_PARTITION = "unknown"  # partition value of a trial without task or participant
+
+
+@dataclass(frozen=True)
+class DatasetFile:
+    """One Parquet file of a per-frame table: path (relative to the folder), its trials.
+
+    ``trials``: the (trial id, ingest hash) of every trial whose rows it holds.
+    """
+
+    table: str
+    path: str
+    trials: tuple[tuple[str, str | None], ...]
+
+
+@dataclass(frozen=True)
+class GroupFiles:
+    """The new files of one group of trials (:func:`frame_group`); none when it is empty."""
+
+    key: str
+    files: tuple[DatasetFile, ...] = ()
+
+
+def database_file(con: duckdb.DuckDBPyConnection) -> Path | None:
+    """The file of the connection's database, None for an in-memory one."""
+    row = con.execute("SELECT path FROM duckdb_databases() "
+                      "WHERE database_name = current_database()").fetchone()
+    return Path(row[0]) if row and row[0] else None
+
+
+def frames_folder_of(db: str | Path) -> Path:
+    """The folder of the per-frame Parquet dataset of database file ``db``: ``<name>.frames``."""
+    db = Path(db).absolute()
+    name = db.stem if db.suffix and db.suffix != ".frames" else db.name
+    return db.with_name(name + ".frames")
+
+
+def frames_folder(con: duckdb.DuckDBPyConnection) -> Path | None:
+    """The Parquet dataset folder of a database file, None for an in-memory database."""
+    db = database_file(con)
+    return None if db is None else frames_folder_of(db)
+
+
+def _partition_value(value: str | None) -> str:
+    """A task or participant as a folder name: percent-encoded, never ``.`` or ``..``."""
+    if value is None:
+        return UNKNOWN_PARTITION
+    encoded = quote(value, safe="")
+    return encoded.replace(".", "%2E") if encoded.strip(".") == "" else encoded or "%20"
+
+
+def partition_folder(task: str | None, participant: str | None) -> str:
+    """``task=<task>/participant=<participant>`` of a trial (``unknown`` where not given)."""
+    return f"task={_partition_value(task)}/participant={_partition_value(participant)}"
+
+
+def frame_group(trial_id: str, partition: str, partition_trials: int) -> str:
+    """The group of trials sharing a Parquet file: the partition, split by trial-id bits.
+
+    A partition of ``n`` trials is split into 2**b groups by the leading ``b`` bits of the
+    (hexadecimal, uniformly distributed) trial id, b the least with n / 2**b at most
+    :data:`TRIALS_PER_FILE`; so a group depends on the trial and its partition's size only.
+    """
+    bits = 0
+    while partition_trials > TRIALS_PER_FILE << bits and bits < 16:
+        bits += 1
+    index = int(trial_id[:4], 16) >> (16 - bits) if bits else 0
+    return f"{partition}/g{bits}-{index}"
+
+
+def _literal(text: str) -> str:
+    return "'" + text.replace("'", "''") + "'"
+
+
+def _relation_type(con: duckdb.DuckDBPyConnection, name: str) -> str | None:
+    """``BASE TABLE`` | ``VIEW`` of ``main.name`` in the connection's database, or None."""
+    row = con.execute("SELECT table_type FROM information_schema.tables WHERE table_catalog = "
+                      "current_database() AND table_schema = 'main' AND table_name = ?",
+                      [name]).fetchone()
+    return None if row is None else str(row[0])
+
+
+def _drop(con: duckdb.DuckDBPyConnection, name: str) -> None:
+    kind = _relation_type(con, name)
+    if kind is not None:
+        con.execute(f'DROP {"VIEW" if kind == "VIEW" else "TABLE"} "{name}"')
+
+
+def ensure_frame_files(con: duckdb.DuckDBPyConnection) -> None:
+    """Create the bookkeeping schema and :data:`FRAME_FILES` if they are not there."""
+    con.execute(f"CREATE SCHEMA IF NOT EXISTS {STORE_SCHEMA}")
+    con.execute(f"CREATE TABLE IF NOT EXISTS {FRAME_FILES} (table_name VARCHAR, path VARCHAR, "
+                "group_key VARCHAR, trial_id VARCHAR, ingest_hash VARCHAR)")
+
+
+def _has_frame_files(con: duckdb.DuckDBPyConnection) -> bool:
+    row = con.execute("SELECT count(*) FROM duckdb_tables() WHERE database_name = "
+                      "current_database() AND schema_name = ? AND table_name = 'frame_files'",
+                      [STORE_SCHEMA]).fetchone()
+    return bool(row and row[0])
+
+
+def dataset_paths(con: duckdb.DuckDBPyConnection, table: str) -> list[str] | None:
+    """The Parquet files (relative, sorted) behind view ``table``; None when it is no such view."""
+    if table not in DATASET_TABLES or frames_folder(con) is None \
+            or _relation_type(con, table) != "VIEW" or not _has_frame_files(con):
+        return None
+    return [p for (p,) in con.execute(f"SELECT DISTINCT path FROM {FRAME_FILES} "
+                                      "WHERE table_name = ? ORDER BY path", [table]).fetchall()]
+
+
+def _view_ddl(table: str, folder: Path, paths: list[str], *, temp: bool = False) -> str:
+    """The view ``table`` over the files, columns exactly the schema's (no files: typed, empty)."""
+    of = schema.table(table)
+    if paths:
+        files = ", ".join(_literal(str(folder / p)) for p in paths)
+        body = (f"SELECT {_quoted(of.column_names)} FROM read_parquet([{files}], "
+                "hive_partitioning = false)")
+    else:
+        cast = ", ".join(f'CAST(NULL AS {of.types[c]}) AS "{c}"' for c in of.column_names)
+        body = f"SELECT {cast} WHERE false"
+    return f'CREATE OR REPLACE {"TEMP " if temp else ""}VIEW "{table}" AS {body}'
+
+
+def refresh_views(con: duckdb.DuckDBPyConnection, tables: tuple[str, ...], *,
+                  temp: bool = False) -> None:
+    """(Re)create the views of ``tables`` over the files :data:`FRAME_FILES` lists.
+
+    Call it inside the transaction that changes :data:`FRAME_FILES`, so that the views and
+    the bookkeeping commit together. A plain table of the same name (an older layout) is
+    dropped first; ``temp``: temporary views (a read-only connection, a moved folder).
+    """
+    folder = frames_folder(con)
+    if folder is None:
+        raise ValueError("an in-memory database keeps the per-frame tables as tables")
+    for table in tables:
+        paths = [p for (p,) in con.execute(f"SELECT DISTINCT path FROM {FRAME_FILES} "
+                                           "WHERE table_name = ? ORDER BY path",
+                                           [table]).fetchall()]
+        if not temp and _relation_type(con, table) == "BASE TABLE":
+            _drop(con, table)
+        con.execute(_view_ddl(table, folder, paths, temp=temp))
+
+
+def attach_frames(con: duckdb.DuckDBPyConnection) -> bool:
+    """Point the views at the Parquet folder beside the database; True when they moved.
+
+    Views name their files by absolute path; when the database and its ``.frames`` folder
+    were moved together, a writable connection recreates them, a read-only one shadows them
+    with temporary views of the same names. Nothing to do for an in-memory database or
+    views that already point here.
+    """
+    folder = frames_folder(con)
+    if folder is None or not _has_frame_files(con):
+        return False
+    prefix = _literal(str(folder) + os.sep)[:-1]
+    rows = con.execute("SELECT view_name, sql FROM duckdb_views() WHERE database_name = "
+                       "current_database() AND schema_name = 'main' AND view_name IN "
+                       "(SELECT unnest(?))", [list(DATASET_TABLES)]).fetchall()
+    stale = tuple(name for name, sql in rows if "read_parquet(" in sql and prefix not in sql)
+    if not stale:
+        return False
+    row = con.execute("SELECT readonly FROM duckdb_databases() "
+                      "WHERE database_name = current_database()").fetchone()
+    if row and row[0]:
+        refresh_views(con, stale, temp=True)
+        return True
+    con.execute("BEGIN TRANSACTION")
+    try:
+        refresh_views(con, stale)
+        con.execute("COMMIT")
+    except BaseException:
+        _rollback(con)
+        raise
+    return True
+
+
+def connect(db: str | Path, *, read_only: bool = True) -> duckdb.DuckDBPyConnection:
+    """``duckdb.connect(db)`` with the per-frame views pointing at the folder beside it.
+
+    For notebooks and scripts: a plain ``duckdb.connect`` works too as long as the database
+    and its ``.frames`` folder have not been moved since a ``hamp`` command last wrote it.
+    """
+    con = duckdb.connect(str(db), read_only=read_only)
+    try:
+        attach_frames(con)
+    except BaseException:
+        con.close()
+        raise
+    return con
+
+
+_WRITER: tuple[int, duckdb.DuckDBPyConnection] | None = None
+
+
+def _writer() -> duckdb.DuckDBPyConnection:
+    """The process's in-memory DuckDB for writing Parquet files (one thread: same bytes)."""
+    global _WRITER
+    if _WRITER is None or _WRITER[0] != os.getpid():
+        con = duckdb.connect()
+        con.execute("SET threads = 1")
+        _WRITER = (os.getpid(), con)
+    return _WRITER[1]
+
+
+def write_dataset_file(folder: Path, table: str, group: str, *,
+                       trials: Sequence[tuple[str, Mapping[str, NDArray[Any]]]] = (),
+                       frame: pd.DataFrame | None = None,
+                       keep: Mapping[str, list[str]] | None = None) -> tuple[str, int] | None:
+    """Write one Parquet file of ``table`` for ``group``; (relative path, rows), None if empty.
+
+    Its rows: the ``trials`` (id, columns but ``trial_id``) and/or ``frame`` (every column),
+    and the rows of the trials ``keep`` names from earlier files (path relative to
+    ``folder`` → trial ids), cast to the schema's types (NaN stored as NULL, as DuckDB
+    inserts NumPy and pandas columns) and ordered by trial id and frame. It is written under
+    a temporary name, synced and renamed to ``<table>/<group>-<sha256 of its bytes>.parquet``,
+    so a visible file is complete and the same rows give the same name and bytes.
+    """
+    of = schema.table(table)
+    con = _writer()
+    parts: list[str] = []
+    params: list[Any] = []
+    registered: list[str] = []
+    try:
+        if trials:
+            counts = [int(cols["frame"].shape[0]) for _, cols in trials]
+            batch: dict[str, NDArray[Any]] = {
+                "trial_index": np.repeat(np.arange(1, len(trials) + 1, dtype=np.int32), counts)}
+            for c in of.column_names[1:]:
+                batch[c] = np.concatenate([cols[c] for _, cols in trials])
+            con.register("_new_trials", batch)
+            registered.append("_new_trials")
+            parts.append("SELECT (?::VARCHAR[])[trial_index] AS trial_id, "
+                         f"{_quoted(of.column_names[1:])} FROM _new_trials")
+            params.append([t for t, _ in trials])
+        if frame is not None:
+            con.register("_new_frame", frame)
+            registered.append("_new_frame")
+            parts.append(f"SELECT {_quoted(of.column_names)} FROM _new_frame")
+        for path, ids in sorted((keep or {}).items()):
+            parts.append(f"SELECT {_quoted(of.column_names)} FROM read_parquet("
+                         f"{_literal(str(folder / path))}, hive_partitioning = false) "
+                         "WHERE trial_id IN (SELECT unnest(?::VARCHAR[]))")
+            params.append(sorted(ids))
+        if not parts:
+            return None
+        cast = ", ".join(f'CAST("{c}" AS {of.types[c]}) AS "{c}"' for c in of.column_names)
+        where, label = group.rpartition("/")[::2]
+        target_dir = folder / table / where
+        target_dir.mkdir(parents=True, exist_ok=True)
+        temp = target_dir / f".{label}.{secrets.token_hex(6)}.tmp"
+        try:
+            row = con.execute(f"COPY (SELECT {cast} FROM ({' UNION ALL '.join(parts)}) "
+                              f'ORDER BY "trial_id", "frame") TO {_literal(str(temp))} '
+                              "(FORMAT PARQUET)", params).fetchone()
+            n_rows = int(row[0]) if row else 0
+            if n_rows == 0:
+                temp.unlink(missing_ok=True)
+                return None
+            with temp.open("rb") as handle:
+                digest = hashlib.file_digest(handle, "sha256").hexdigest()[:16]
+                os.fsync(handle.fileno())
+            name = f"{label}-{digest}.parquet"
+            os.replace(temp, target_dir / name)
+        except BaseException:
+            temp.unlink(missing_ok=True)
+            raise
+    finally:
+        for view in registered:
+            con.unregister(view)
+    return f"{table}/{where}/{name}" if where else f"{table}/{name}", n_rows
+
+
+def stored_frame_files(con: duckdb.DuckDBPyConnection, tables: tuple[str, ...]
+                       ) -> list[tuple[str, str, str, str | None, str | None]]:
+    """The :data:`FRAME_FILES` rows (table, path, group, trial id, ingest hash) of ``tables``."""
+    if not _has_frame_files(con):
+        return []
+    return [tuple(r) for r in con.execute(
+        f"SELECT table_name, path, group_key, trial_id, ingest_hash FROM {FRAME_FILES} "
+        "WHERE table_name IN (SELECT unnest(?)) ORDER BY ALL", [list(tables)]).fetchall()]
+
+
+def _replace_groups(con: duckdb.DuckDBPyConnection, groups: list[GroupFiles],
+                    tables: tuple[str, ...]) -> list[str]:
+    """Replace the groups' :data:`FRAME_FILES` rows by their new files; the old paths.
+
+    Runs inside the caller's transaction.
+    """
+    if not groups:
+        return []
+    keys = [g.key for g in groups]
+    old = [p for (p,) in con.execute(
+        f"SELECT DISTINCT path FROM {FRAME_FILES} WHERE group_key IN (SELECT unnest(?)) "
+        "AND table_name IN (SELECT unnest(?))", [keys, list(tables)]).fetchall()]
+    con.execute(f"DELETE FROM {FRAME_FILES} WHERE group_key IN (SELECT unnest(?)) "
+                "AND table_name IN (SELECT unnest(?))", [keys, list(tables)])
+    rows = [(f.table, f.path, g.key, t, h) for g in groups for f in g.files for t, h in f.trials]
+    if rows:
+        con.executemany(f"INSERT INTO {FRAME_FILES} VALUES (?, ?, ?, ?, ?)", rows)
+    return old
+
+
+def remove_unlisted(con: duckdb.DuckDBPyConnection, paths: list[str]) -> None:
+    """Remove those of the dataset files ``paths`` that :data:`FRAME_FILES` no longer lists."""
+    folder = frames_folder(con)
+    if folder is None or not paths:
+        return
+    listed = {p for (p,) in con.execute(f"SELECT DISTINCT path FROM {FRAME_FILES} "
+                                        "WHERE path IN (SELECT unnest(?))",
+                                        [paths]).fetchall()}
+    for path in set(paths) - listed:
+        (folder / path).unlink(missing_ok=True)
+
+
+def remove_orphans(con: duckdb.DuckDBPyConnection) -> list[Path]:
+    """Remove the files of the dataset folder that no view lists (crash leftovers); return them.
+
+    Call it while holding the database lock (no other ``hamp`` command is writing). Empty
+    partition folders are removed too.
+    """
+    folder = frames_folder(con)
+    if folder is None or not folder.is_dir():
+        return []
+    listed = {p for (p,) in con.execute(f"SELECT DISTINCT path FROM {FRAME_FILES}"
+                                        ).fetchall()} if _has_frame_files(con) else set()
+    removed: list[Path] = []
+    for where, dirs, names in os.walk(folder, topdown=False):
+        for name in names:
+            path = Path(where) / name
+            if path.relative_to(folder).as_posix() not in listed:
+                path.unlink(missing_ok=True)
+                removed.append(path)
+        for name in dirs:
+            try:
+                (Path(where) / name).rmdir()
+            except OSError:
+                pass
+    return removed
 
 
 def _rollback(con: duckdb.DuckDBPyConnection) -> None:
@@ -112,29 +471,45 @@ class TrialFrames:
 def create_tables(con: duckdb.DuckDBPyConnection) -> None:
     """Create the :data:`INGEST_TABLES` that do not exist.
 
-    When one of them has an older layout (other columns) all are dropped and recreated, so
-    that the next ingest re-reads every trial into the current columns. All of it is one
-    transaction (one commit to sync instead of one per statement).
+    In a database file ``arm_frames`` and ``object_frames`` are views over the Parquet
+    dataset beside it (:func:`refresh_views`; no files: typed and empty). When one of the
+    tables has an older layout (other columns, or a plain per-frame table in a database
+    file) all are dropped and recreated, so that the next ingest re-reads every trial into
+    the current layout. All of it is one transaction (one commit to sync instead of one per
+    statement).
     """
+    files = frames_folder(con) is not None
     con.execute("BEGIN TRANSACTION")
     try:
         # duckdb_tables() and a LIMIT 0 query: information_schema.columns costs ~15 ms to
         # bind on a fresh connection
-        existing = {name for (name,) in con.execute(
-            "SELECT table_name FROM duckdb_tables() WHERE database_name = current_database() "
-            "AND schema_name = current_schema() AND table_name IN (SELECT unnest(?))",
-            [list(INGEST_TABLES)]).fetchall()}
+        existing = {name: kind for name, kind in con.execute(
+            "SELECT table_name, table_type FROM information_schema.tables WHERE "
+            "table_catalog = current_database() AND table_schema = 'main' "
+            "AND table_name IN (SELECT unnest(?))", [list(INGEST_TABLES)]).fetchall()}
+        if files:
+            ensure_frame_files(con)
         for table in INGEST_TABLES:
             if table not in existing:
                 continue
+            wrong_kind = files and table in INGEST_DATASET_TABLES and \
+                existing[table] != "VIEW"
             found = tuple(d[0] for d in
                           con.execute(f'SELECT * FROM "{table}" LIMIT 0').description)
-            if found != schema.table(table).column_names:
+            if wrong_kind or found != schema.table(table).column_names:
                 for name in INGEST_TABLES:
-                    con.execute(f'DROP TABLE IF EXISTS "{name}"')
+                    _drop(con, name)
+                if files:
+                    con.execute(f"DELETE FROM {FRAME_FILES} WHERE table_name IN "
+                                "(SELECT unnest(?))", [list(INGEST_DATASET_TABLES)])
+                existing = {}
                 break
         for table in INGEST_TABLES:
-            con.execute(schema.table(table).ddl(if_not_exists=True))
+            if files and table in INGEST_DATASET_TABLES:
+                if table not in existing:
+                    refresh_views(con, (table,))
+            else:
+                con.execute(schema.table(table).ddl(if_not_exists=True))
         con.execute("COMMIT")
     except BaseException:
         _rollback(con)
@@ -159,23 +534,30 @@ def trial_status(con: duckdb.DuckDBPyConnection, trial_id: str) -> tuple[str, st
 
 
 def write_trials(con: duckdb.DuckDBPyConnection, rows: list[dict[str, Any]],
-                 frames: list[TrialFrames], replace: list[str]) -> None:
+                 frames: list[TrialFrames], replace: list[str],
+                 groups: list[GroupFiles] | None = None) -> None:
     """Write whole trials in one transaction: delete the ``replace`` ids' rows, insert all.
 
     Every trial is written completely or not at all (a crash rolls the transaction back), so
-    a rerun after a crash finds each trial either fully present or absent. The frames go
-    to DuckDB as plain NumPy columns (one array per column for the whole batch); trial ids
-    are a list parameter indexed by a per-row int32, not a string or categorical column.
+    a rerun after a crash finds each trial either fully present or absent. In-memory
+    (``groups`` None) the frames go to DuckDB as plain NumPy columns (one array per column
+    for the whole batch); trial ids are a list parameter indexed by a per-row int32, not a
+    string or categorical column. In a database file the workers have written the frames'
+    Parquet files already: ``groups`` replaces the groups' entries of :data:`FRAME_FILES`
+    and the views are recreated in the same transaction (``frames`` then only carry the
+    quality rows); the files no longer listed are removed after the commit.
     """
     trials = pd.DataFrame(rows, columns=list(TRIALS_COLUMNS))
     quality = pd.DataFrame([(f.trial_id, *q) for f in frames for q in f.quality],
                            columns=list(TRIAL_QUALITY_COLUMNS))
+    tables = INGEST_TABLES if groups is None else (TRIAL_QUALITY, TRIALS)
+    old: list[str] = []
     con.execute("BEGIN TRANSACTION")
     try:
         if replace:
             ids = pd.DataFrame({"trial_id": replace})
             con.register("_ingest_ids", ids)
-            for table in INGEST_TABLES:
+            for table in tables:
                 con.execute(f'DELETE FROM "{table}" WHERE trial_id IN '
                             "(SELECT trial_id FROM _ingest_ids)")
             con.unregister("_ingest_ids")
@@ -185,14 +567,21 @@ def write_trials(con: duckdb.DuckDBPyConnection, rows: list[dict[str, Any]],
             con.register("_ingest_rows", frame)
             con.execute(f'INSERT INTO "{table}" SELECT * FROM _ingest_rows')
             con.unregister("_ingest_rows")
-        _insert_frames(con, ARM_FRAMES, ARM_FRAMES_COLUMNS,
-                       [(f.trial_id, f.columns) for f in frames])
-        _insert_frames(con, OBJECT_FRAMES, OBJECT_FRAMES_COLUMNS,
-                       [(f.trial_id, f.objects) for f in frames if f.objects is not None])
+        if groups is None:
+            _insert_frames(con, ARM_FRAMES, ARM_FRAMES_COLUMNS,
+                           [(f.trial_id, f.columns) for f in frames])
+            _insert_frames(con, OBJECT_FRAMES, OBJECT_FRAMES_COLUMNS,
+                           [(f.trial_id, f.objects) for f in frames if f.objects is not None])
+        elif groups:
+            old = _replace_groups(con, groups, INGEST_DATASET_TABLES)
+            refresh_views(con, INGEST_DATASET_TABLES)
         con.execute("COMMIT")
     except BaseException:
         _rollback(con)
+        if groups:
+            remove_unlisted(con, [f.path for g in groups for f in g.files])
         raise
+    remove_unlisted(con, old)
 
 
 def _insert_frames(con: duckdb.DuckDBPyConnection, table: str, columns: tuple[str, ...],
@@ -211,13 +600,18 @@ def _insert_frames(con: duckdb.DuckDBPyConnection, table: str, columns: tuple[st
 
 
 def delete_trials(con: duckdb.DuckDBPyConnection, trial_ids: list[str]) -> None:
-    """Remove every row of the trials from the :data:`INGEST_TABLES`, in one transaction."""
+    """Remove every row of the trials from the :data:`INGEST_TABLES`, in one transaction.
+
+    In a database file the per-frame rows are in Parquet files: the trials' groups have
+    been rewritten without them (``write_trials``), so only the tables are touched.
+    """
     if not trial_ids:
         return
+    tables = [t for t in INGEST_TABLES if _relation_type(con, t) == "BASE TABLE"]
     con.execute("BEGIN TRANSACTION")
     try:
         for trial_id in trial_ids:
-            for table in INGEST_TABLES:
+            for table in tables:
                 con.execute(f'DELETE FROM "{table}" WHERE trial_id = ?', [trial_id])
         con.execute("COMMIT")
     except BaseException:
@@ -264,8 +658,11 @@ def write_tables(con: duckdb.DuckDBPyConnection, frames: Mapping[str, pd.DataFra
 
     Each table is created from its :mod:`pipeline.schema` DDL (so its columns, their order
     and types are the schema's whether or not the frame has rows) and the frame's columns
-    are inserted by name, cast to those types. ``before_commit(rows)`` runs last inside the
-    transaction. On any error nothing is changed.
+    are inserted by name, cast to those types. In a database file a per-frame table
+    (:data:`DATASET_TABLES`) is written instead as one Parquet file per task and
+    participant beside it (:func:`write_dataset_file`) behind a view of the same name.
+    ``before_commit(rows)`` runs last inside the transaction. On any error nothing is
+    changed.
 
     Raises
     ------
@@ -273,13 +670,23 @@ def write_tables(con: duckdb.DuckDBPyConnection, frames: Mapping[str, pd.DataFra
         When a frame's columns are not exactly its table's (the message names both).
     """
     rows = {name: len(frame) for name, frame in frames.items()}
+    folder = frames_folder(con)
+    for name, frame in frames.items():
+        of = schema.table(name)
+        if sorted(map(str, frame.columns)) != sorted(of.column_names):
+            raise ValueError(f"{name}: frame columns {list(frame.columns)} are not the "
+                             f"schema's {list(of.column_names)}")
+    datasets = [n for n in frames if n in DATASET_TABLES] if folder is not None else []
+    new = {name: _write_dataset(con, folder, name, frames[name])
+           for name in datasets} if folder is not None else {}
+    old: list[str] = []
     con.execute("BEGIN TRANSACTION")
     try:
         for name, frame in frames.items():
             of = schema.table(name)
-            if sorted(map(str, frame.columns)) != sorted(of.column_names):
-                raise ValueError(f"{name}: frame columns {list(frame.columns)} are not the "
-                                 f"schema's {list(of.column_names)}")
+            if name in new:
+                old += _replace_table_files(con, name, new[name])
+                continue
             con.register("_stage_frame", frame)
             con.execute(of.ddl(replace=True))
             con.execute(f'INSERT INTO "{name}" SELECT {_quoted(of.column_names)} '
@@ -290,8 +697,41 @@ def write_tables(con: duckdb.DuckDBPyConnection, frames: Mapping[str, pd.DataFra
         con.execute("COMMIT")
     except BaseException:
         _rollback(con)
+        remove_unlisted(con, [f.path for files in new.values() for f in files])
         raise
+    remove_unlisted(con, old)
     return rows
+
+
+def _write_dataset(con: duckdb.DuckDBPyConnection, folder: Path, name: str,
+                   frame: pd.DataFrame) -> list[DatasetFile]:
+    """The Parquet files of a stage's per-frame table: one per task and participant."""
+    where = {t: partition_folder(k, p) for t, k, p in con.execute(
+        f"SELECT trial_id, task, participant FROM {TRIALS}").fetchall()} \
+        if has_table(con, TRIALS) else {}
+    unknown = partition_folder(None, None)
+    parts = frame["trial_id"].map(lambda t: where.get(t, unknown)) if len(frame) else \
+        pd.Series([], dtype=object)
+    files: list[DatasetFile] = []
+    for partition, rows in frame.groupby(parts.to_numpy(), sort=True):
+        written = write_dataset_file(folder, name, f"{partition}/all", frame=rows)
+        if written is not None:
+            files.append(DatasetFile(name, written[0], ()))
+    return files
+
+
+def _replace_table_files(con: duckdb.DuckDBPyConnection, name: str,
+                         files: list[DatasetFile]) -> list[str]:
+    """In the open transaction: table ``name`` becomes the view over ``files`` alone."""
+    ensure_frame_files(con)
+    old = [p for (p,) in con.execute(f"SELECT DISTINCT path FROM {FRAME_FILES} "
+                                     "WHERE table_name = ?", [name]).fetchall()]
+    con.execute(f"DELETE FROM {FRAME_FILES} WHERE table_name = ?", [name])
+    if files:
+        con.executemany(f"INSERT INTO {FRAME_FILES} VALUES (?, ?, ?, NULL, NULL)",
+                        [(f.table, f.path, f.path.rpartition("/")[0]) for f in files])
+    refresh_views(con, (name,))
+    return old
 
 
 @contextmanager
@@ -396,6 +836,7 @@ def open_database(path: str | Path, *, read_only: bool = False
                 raise
             raise known from exc
         try:
+            attach_frames(con)
             yield con
         finally:
             con.close()
@@ -415,6 +856,7 @@ def open_database(path: str | Path, *, read_only: bool = False
 def _remove_database(path: Path) -> None:
     for name in (path, path.with_name(path.name + ".wal")):
         name.unlink(missing_ok=True)
+    shutil.rmtree(frames_folder_of(path), ignore_errors=True)
 
 
 def remove_stale_temps(path: str | Path) -> list[Path]:

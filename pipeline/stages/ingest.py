@@ -41,7 +41,7 @@ import signal
 import sys
 import threading
 import time
-from collections import deque
+from collections import Counter, defaultdict, deque
 from collections.abc import Generator, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import closing, contextmanager
@@ -69,21 +69,30 @@ from pipeline.kinematics.quality import QualityCheck, quality_checks, suspect_re
 from pipeline.kinematics.swivel import up_vector
 from pipeline.stages.base import IngestStage, Recordings
 from pipeline.store import (
+    INGEST_DATASET_TABLES,
     INGEST_TABLES,
     WRITE_SETTINGS,
+    DatasetFile,
+    GroupFiles,
     TrialFrames,
     create_tables,
     delete_trials,
     duckdb_settings,
+    frame_group,
+    frames_folder,
     ingest_hashes,
     known_trials,
     open_database,
+    partition_folder,
+    remove_orphans,
     remove_stale_temps,
     store_run_config,
+    stored_frame_files,
     trial_status,
+    write_dataset_file,
     write_trials,
 )
-from pipeline.tables import TRIALS_COLUMNS
+from pipeline.tables import ARM_FRAMES, TRIALS_COLUMNS
 
 # Whole trials are committed together in batches of at most this many frames / trials: each
 # DuckDB commit syncs its log (tens of ms), which would dominate many short trials; the
@@ -233,12 +242,52 @@ class _Task:
 
 @dataclass(frozen=True)
 class _Outcome:
-    """What processing one task gave; ``row`` is None when the trial is unchanged."""
+    """What processing one task gave; ``row`` is None when the trial is unchanged.
+
+    ``frames`` holds the trial's rows (None when skipped, unchanged, or already written to
+    Parquet by the worker, whose ``quality`` rows then travel alone).
+    """
 
     trial_id: str
     path: str
     row: dict[str, Any] | None
     frames: TrialFrames | None
+    quality: tuple[tuple[str, float, str, bool], ...] = ()
+
+
+@dataclass(frozen=True)
+class _Stored:
+    """Where a stored trial's frames are: its group, ingest hash and file per table."""
+
+    group: str
+    ingest_hash: str | None
+    files: dict[str, str]
+
+
+@dataclass(frozen=True)
+class _Chunk:
+    """Tasks processed together by one worker call.
+
+    In a database file (``folder``: its Parquet folder) the chunk holds whole groups
+    (:func:`pipeline.store.frame_group`) and (re)writes their files itself: ``group_of`` is
+    each task's group, ``stored`` where the stored frames of its tasks and of its groups'
+    stored trials are.
+    """
+
+    tasks: list[_Task]
+    folder: str | None = None
+    groups: tuple[str, ...] = ()
+    group_of: dict[str, str] = field(default_factory=dict)
+    stored: dict[str, _Stored] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class _ChunkResult:
+    """A chunk's outcomes in task order, its rewritten groups, the trials they dropped."""
+
+    outcomes: list[_Outcome]
+    groups: list[GroupFiles] = field(default_factory=list)
+    dropped: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -379,8 +428,74 @@ def _process(task: _Task, config: Config) -> _Outcome:
     return _Outcome(task.trial_id, e.path, row, frames)
 
 
-def _process_chunk(tasks: list[_Task], config: Config) -> list[_Outcome]:
-    return [_process(task, config) for task in tasks]
+def _process_chunk(chunk: _Chunk, config: Config) -> _ChunkResult:
+    """Process a chunk's tasks; in a database file write its changed groups' Parquet files."""
+    outcomes = [_process(task, config) for task in chunk.tasks]
+    if chunk.folder is None:
+        return _ChunkResult(outcomes)
+    return _write_groups(chunk, outcomes)
+
+
+def _process_chunks(chunks: list[_Chunk], config: Config) -> list[_ChunkResult]:
+    """:func:`_process_chunk` of each (the unit a worker is sent)."""
+    return [_process_chunk(chunk, config) for chunk in chunks]
+
+
+def _write_groups(chunk: _Chunk, outcomes: list[_Outcome]) -> _ChunkResult:
+    """Write the Parquet files of the chunk's groups whose trials changed.
+
+    A group's trials: its tasks with frames (new rows, or the stored rows of an unchanged
+    trial, copied from its earlier file). A group whose (trial id, ingest hash) set equals
+    the stored one is left as it is; another gets new files (none when it has no rows
+    left), and its stored trials that no task names any more are dropped. The outcomes
+    keep their quality rows but not their frames (small results to send back).
+    """
+    folder = Path(str(chunk.folder))
+    by_id = {o.trial_id: o for o in outcomes}
+    new: dict[str, dict[str, str | None]] = {g: {} for g in chunk.groups}
+    for out in outcomes:
+        now = new[chunk.group_of[out.trial_id]]
+        stored = chunk.stored.get(out.trial_id)
+        if out.row is None and stored is not None:
+            now[out.trial_id] = stored.ingest_hash
+        elif out.row is not None and out.frames is not None:
+            now[out.trial_id] = out.row["ingest_hash"]
+    old: dict[str, dict[str, str | None]] = {g: {} for g in chunk.groups}
+    for trial_id, stored in chunk.stored.items():
+        if stored.group in old:
+            old[stored.group][trial_id] = stored.ingest_hash
+    named = {t.trial_id for t in chunk.tasks}
+    written: list[GroupFiles] = []
+    dropped: list[str] = []
+    for group in chunk.groups:
+        if new[group] == old[group]:
+            continue
+        files: list[DatasetFile] = []
+        for table in INGEST_DATASET_TABLES:
+            trials: list[tuple[str, dict[str, NDArray[Any]]]] = []
+            keep: dict[str, list[str]] = defaultdict(list)
+            members: list[tuple[str, str | None]] = []
+            for trial_id in sorted(new[group]):
+                out = by_id[trial_id]
+                if out.row is not None and out.frames is not None:
+                    columns = out.frames.columns if table == ARM_FRAMES else out.frames.objects
+                    if columns is None:
+                        continue
+                    trials.append((trial_id, columns))
+                else:
+                    path = chunk.stored[trial_id].files.get(table)
+                    if path is None:
+                        continue
+                    keep[path].append(trial_id)
+                members.append((trial_id, new[group][trial_id]))
+            done = write_dataset_file(folder, table, group, trials=trials, keep=keep)
+            if done is not None:
+                files.append(DatasetFile(table, done[0], tuple(members)))
+        written.append(GroupFiles(group, tuple(files)))
+        dropped += [t for t in old[group] if t not in named]
+    light = [dataclasses.replace(o, frames=None, quality=o.frames.quality)
+             if o.frames is not None else o for o in outcomes]
+    return _ChunkResult(light, written, dropped)
 
 
 def _die_with_parent() -> None:
@@ -419,34 +534,90 @@ def _stop(pool: ProcessPoolExecutor) -> None:
         process.join(timeout=5)
 
 
-def _results(tasks: list[_Task], config: Config, workers: int) -> Generator[_Outcome]:
-    """Per-task outcomes in task order, serially or from a process pool.
+def _results(chunks: list[_Chunk], config: Config, workers: int
+             ) -> Generator[_ChunkResult]:
+    """Per-chunk results in chunk order, serially or from a process pool.
 
     With a pool at most ``2 × workers`` chunks are in flight, so memory stays bounded by a
     few files whatever the size of the data set. When the consumer stops early (an
     exception, ``close()``, SIGTERM through :func:`exit_on_sigterm`) the workers are
     terminated instead of finishing their chunks.
     """
-    if workers <= 1 or len(tasks) <= 1:
-        for task in tasks:
-            yield _process(task, config)
+    if workers <= 1 or len(chunks) <= 1:
+        for chunk in chunks:
+            yield _process_chunk(chunk, config)
         return
-    size = max(1, min(16, len(tasks) // (4 * workers)))  # fewer round trips per file
-    chunks = [tasks[i:i + size] for i in range(0, len(tasks), size)]
     pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
                                initargs=(os.getpid(),))
     try:
-        in_flight: deque[Future[list[_Outcome]]] = deque()
+        in_flight: deque[Future[_ChunkResult]] = deque()
         for chunk in chunks:
             in_flight.append(pool.submit(_process_chunk, chunk, config))
             if len(in_flight) >= 2 * workers:
-                yield from in_flight.popleft().result()
+                yield in_flight.popleft().result()
         while in_flight:
-            yield from in_flight.popleft().result()
+            yield in_flight.popleft().result()
     except BaseException:
         _stop(pool)
         raise
     pool.shutdown(wait=True)
+
+
+def _chunks(tasks: list[_Task], workers: int) -> list[_Chunk]:
+    """In-memory chunks: size ``max(1, min(16, n // (4 × workers)))``, fewer round trips."""
+    size = max(1, min(16, len(tasks) // (4 * max(1, workers))))
+    return [_Chunk(tasks[i:i + size]) for i in range(0, len(tasks), size)]
+
+
+def _group_chunks(con: duckdb.DuckDBPyConnection, tasks: list[_Task], folder: Path
+                  ) -> list[_Chunk]:
+    """Chunks of whole groups of trials, each (re)writing its groups' Parquet files.
+
+    A task's group is :func:`pipeline.store.frame_group` of its partition (task and
+    participant) and the partition's size. Groups between which a stored trial moves (a
+    changed participant, a partition grown past a split) share a chunk, so that the trial
+    leaves one file in the same commit in which it enters the other; stored groups no task
+    names any more get a chunk of their own (which removes their files). Chunks follow the
+    order of their first task.
+    """
+    stored: dict[str, _Stored] = {}
+    for table, path, group, trial_id, ingest_hash in stored_frame_files(
+            con, INGEST_DATASET_TABLES):
+        if trial_id is not None:
+            stored.setdefault(trial_id, _Stored(group, ingest_hash, {})).files[table] = path
+    partition = {t.trial_id: partition_folder(t.entry.task, t.entry.participant)
+                 for t in tasks}
+    sizes = Counter(partition.values())
+    group_of = {t: frame_group(t, p, sizes[p]) for t, p in partition.items()}
+    parent: dict[str, str] = {g: g for g in (*group_of.values(),
+                                             *(s.group for s in stored.values()))}
+
+    def root(g: str) -> str:
+        while parent[g] != g:
+            parent[g] = parent[parent[g]]
+            g = parent[g]
+        return g
+
+    for trial_id, group in group_of.items():
+        if trial_id in stored and stored[trial_id].group != group:
+            parent[root(stored[trial_id].group)] = root(group)
+    members: dict[str, list[_Task]] = defaultdict(list)
+    for task in tasks:
+        members[root(group_of[task.trial_id])].append(task)
+    components: dict[str, list[str]] = defaultdict(list)
+    for group in sorted(parent):
+        components[root(group)].append(group)
+    order = list(members) + sorted(set(components) - set(members))
+    chunks = []
+    for key in order:
+        chunk_tasks = members.get(key, [])
+        groups = tuple(components[key])
+        ids = {t.trial_id for t in chunk_tasks}
+        chunks.append(_Chunk(chunk_tasks, str(folder), groups,
+                             {t: group_of[t] for t in ids},
+                             {t: s for t, s in stored.items()
+                              if t in ids or s.group in groups}))
+    return chunks
 
 
 @contextmanager
@@ -551,29 +722,52 @@ def _tasks(root: Path, entries: list[RecordingEntry], known: dict[str, str], con
 
 
 class _Batch:
-    """Whole trials waiting for one commit (at most ``WRITE_BATCH_*`` frames / trials)."""
+    """Whole trials waiting for one commit (at most ``WRITE_BATCH_*`` frames / trials).
 
-    def __init__(self, con: duckdb.DuckDBPyConnection, known: dict[str, str]) -> None:
-        self.con, self.known = con, known
+    In a database file the batch holds whole chunks (their groups' files are already
+    written), so it is committed only between chunks.
+    """
+
+    def __init__(self, con: duckdb.DuckDBPyConnection, known: dict[str, str],
+                 files: bool) -> None:
+        self.con, self.known, self.files = con, known, files
         self.rows: list[dict[str, Any]] = []
         self.frames: list[TrialFrames] = []
+        self.groups: list[GroupFiles] = []
+        self.dropped: list[str] = []
         self.n_frames = 0
 
-    def add(self, row: dict[str, Any], frames: TrialFrames | None) -> None:
-        """Queue a trial; commit the batch when it is full."""
-        self.rows.append(row)
-        if frames is not None:
-            self.frames.append(frames)
-            self.n_frames += frames.n_frames
+    def add(self, result: _ChunkResult) -> None:
+        """Queue a chunk's trials; commit when the batch is full."""
+        for outcome in result.outcomes:
+            if outcome.row is None:
+                continue
+            self.rows.append(outcome.row)
+            if outcome.frames is not None:
+                self.frames.append(outcome.frames)
+                self.n_frames += outcome.frames.n_frames
+            elif outcome.quality:
+                self.frames.append(TrialFrames(outcome.trial_id, {}, None, outcome.quality))
+            if not self.files:
+                self._flush_if_full()
+        self.groups += result.groups
+        self.dropped += result.dropped
+        if self.files:
+            self._flush_if_full()
+
+    def _flush_if_full(self) -> None:
         if self.n_frames >= WRITE_BATCH_FRAMES or len(self.rows) >= WRITE_BATCH_TRIALS:
             self.flush()
 
     def flush(self) -> None:
         """Write the queued trials in one transaction (replacing their old rows)."""
-        if self.rows:
+        if self.rows or self.groups:
             replace = [r["trial_id"] for r in self.rows if r["trial_id"] in self.known]
-            write_trials(self.con, self.rows, self.frames, replace)
+            replace += [t for t in self.dropped if t not in set(replace)]
+            write_trials(self.con, self.rows, self.frames, replace,
+                         self.groups if self.files else None)
         self.rows, self.frames, self.n_frames = [], [], 0
+        self.groups, self.dropped = [], []
 
 
 def _count(summary: IngestSummary, con: duckdb.DuckDBPyConnection, outcome: _Outcome) -> None:
@@ -648,14 +842,19 @@ def ingest_recordings(recordings: Recordings, con: duckdb.DuckDBPyConnection, co
     n_workers = (config.ingest.workers if workers is None else workers) or (os.cpu_count() or 1)
     bar = tqdm(total=len(tasks), desc="ingest", unit="file", disable=not progress,
                file=sys.stderr)
-    batch = _Batch(con, known)
+    folder = frames_folder(con)
+    if folder is not None:
+        remove_orphans(con)
+    chunks = _chunks(tasks, n_workers) if folder is None else \
+        _group_chunks(con, tasks, folder)
+    batch = _Batch(con, known, folder is not None)
     with duckdb_settings(con, WRITE_SETTINGS), \
-            closing(_results(tasks, config, n_workers)) as results:
-        for outcome in results:
-            bar.update(1)
-            if outcome.row is not None:
-                batch.add(outcome.row, outcome.frames)
-            _count(summary, con, outcome)
+            closing(_results(chunks, config, n_workers)) as results:
+        for result in results:
+            bar.update(len(result.outcomes))
+            batch.add(result)
+            for outcome in result.outcomes:
+                _count(summary, con, outcome)
         batch.flush()
         bar.close()
         current = {t.trial_id for t in tasks}
