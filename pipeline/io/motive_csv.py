@@ -19,6 +19,11 @@ between rows as a frame of NaN (blank lines at the end of a file are no frames);
 file up to 10 % shorter than the longest of the recording is padded at the end with NaN
 rows. Nothing is interpolated here (:mod:`pipeline.kinematics.cleaning` does that); text
 that is not a number is still an error naming the file, line and column.
+
+Tokenising: a bone file of at least :data:`pipeline.io.bvh.POLARS_MIN_BYTES` whose rows are
+numbers, commas and line ends only is read by one polars call (:func:`_polars_rows`, ~2.5x
+faster than numpy.loadtxt on the KTH sample), every other one — and every error — by
+numpy.loadtxt; the values and missing cells are the same (docs/method.md §Tokenising).
 """
 
 from __future__ import annotations
@@ -54,6 +59,8 @@ MAX_ABS_POSITION = 1e4
 MAX_SHORT_SHARE = 0.1
 #: A line with an empty or blank cell (or no cell at all).
 _MISSING_CELL = re.compile(r"^\s*(?:,|$)|,\s*(?:,|$)", re.MULTILINE)
+#: The bytes of data rows polars may read (:func:`_polars_rows`).
+_POLARS_BYTES = b"0123456789.-+eE,\n"
 
 
 @dataclass(frozen=True)
@@ -135,11 +142,16 @@ def _read_bone(path: Path) -> tuple[FloatArray, bytes]:
     if len(lines) > MAX_FRAMES:
         raise InputError(name, f"{len(lines)} frames, more than the {MAX_FRAMES} read from one "
                          "file")
-    missing = _mark_missing(body, lines)
-    try:
-        values = np.loadtxt(lines, delimiter=",", dtype=np.float64, ndmin=2, comments=None)
-    except ValueError as exc:
-        raise InputError(name, f"bad data: {_first_bad_row(lines)}") from exc
+    read = _polars_rows(body, lines) if len(body) >= bvh.POLARS_MIN_BYTES else None
+    if read is not None:
+        values, missing = read
+    else:
+        missing = _mark_missing(body, lines)
+        try:
+            values = np.loadtxt(lines, delimiter=",", dtype=np.float64, ndmin=2,
+                                comments=None)
+        except ValueError as exc:
+            raise InputError(name, f"bad data: {_first_bad_row(lines)}") from exc
     if values.shape != (len(lines), len(HEADER)):
         raise InputError(name, f"expected {len(HEADER)} values per row, "
                          f"found {values.shape[1]}")
@@ -166,6 +178,45 @@ def _read_bone(path: Path) -> tuple[FloatArray, bytes]:
         raise InputError(name, f"line {int(off[0]) + 2}: quaternion norm "
                          f"{norms[off[0]]:.4f}, expected 1")
     return values, data
+
+
+def _polars_rows(body: str, lines: list[str]) -> tuple[FloatArray, NDArray[np.bool_]] | None:
+    """The (N, 7) values and missing cells of the data rows ``body`` by one polars call.
+
+    Only for a body of digits, signs, points, exponents, commas and LF (no blank, no
+    letter: a written ``nan`` or a cell with spaces is left to numpy.loadtxt, as is every
+    error). polars reads an empty cell, and every cell of an empty row, as a missing value,
+    as :func:`_mark_missing` does; a row with fewer than 7 cells would also read as
+    missing ones, so each row with a missing value must be empty or have 7 cells. None
+    when any of this fails: the caller reads ``lines`` with numpy.loadtxt, which reports
+    the bad row. The values are numpy.loadtxt's, bit for bit (docs/method.md §Tokenising).
+    """
+    if not bvh._polars_usable():
+        return None
+    try:
+        block = body.encode("ascii")
+    except UnicodeEncodeError:
+        return None
+    if block.translate(None, _POLARS_BYTES):
+        return None
+    import polars as pl  # here, not at import: ~0.2 s of start-up
+
+    try:
+        frame = pl.read_csv(block, has_header=False, separator=",",
+                            schema=dict.fromkeys(HEADER, pl.Float64),
+                            quote_char=None, comment_prefix=None, raise_if_empty=True)
+    except (pl.exceptions.PolarsError, ValueError):
+        return None
+    if frame.height != len(lines):
+        return None
+    values = np.asarray(frame.to_numpy(order="c"), dtype=np.float64)
+    if not values.flags.writeable:
+        values = values.copy()
+    missing = np.isnan(values)  # no letters: every NaN is an empty cell
+    for k in np.flatnonzero(missing.any(axis=1)):
+        if lines[k] and lines[k].count(",") != len(HEADER) - 1:
+            return None
+    return values, missing
 
 
 def _mark_missing(body: str, lines: list[str]) -> NDArray[np.bool_]:
