@@ -126,7 +126,7 @@ def _stop(pool: ProcessPoolExecutor) -> None:
 
 
 class _Pool:
-    """``workers`` processes; the pool starts with the first map of more than one chunk."""
+    """``workers`` processes, started by a map of more than one chunk and ended with it."""
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
@@ -153,10 +153,12 @@ class _Pool:
             while in_flight:
                 yield in_flight.popleft().result()
         except BaseException:  # GeneratorExit (close), SystemExit (SIGTERM), Ctrl-C, errors
+            self._open -= 1
             self.stop()
             raise
-        finally:
-            self._open -= 1
+        self._open -= 1
+        if not self._open:  # no idle workers holding memory between maps
+            self.close()
 
     def stop(self) -> None:
         """Terminate the workers now; a later map starts a new pool."""
@@ -177,11 +179,11 @@ class _Pool:
 def local_executor(workers: int) -> Iterator[Executor]:
     """An executor on this machine: in-process for ``workers <= 1``, else a process pool.
 
-    The pool of ``workers`` processes starts with the first map of more than one chunk (a
-    single chunk is computed in this process). Its workers ignore SIGINT, get SIGTERM when
-    this process dies (Linux) and are terminated when a map stops early or the block exits
-    with an exception (Ctrl-C, ``SystemExit`` from a SIGTERM handler); after a normal exit
-    the block waits for them to end.
+    The pool of ``workers`` processes starts with a map of more than one chunk (a single
+    chunk is computed in this process) and ends with it, so no idle worker holds memory
+    between maps. Its workers ignore SIGINT, get SIGTERM when this process dies (Linux) and
+    are terminated when a map stops early or the block exits with an exception (Ctrl-C,
+    ``SystemExit`` from a SIGTERM handler).
     """
     if workers <= 1:
         yield _InProcess()

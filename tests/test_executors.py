@@ -223,6 +223,17 @@ def test_the_pool_runs_in_other_processes() -> None:
     assert len(pids) == WORKERS
 
 
+def test_the_pool_ends_with_its_map() -> None:
+    with local_executor(WORKERS) as ex:
+        results = ex.map_chunks(sleepy, [[i] for i in range(4)], 0.2)
+        next(results)
+        pids = _pool_pids()
+        assert len(pids) == WORKERS
+        assert len(list(results)) == 3  # the rest of the map
+        assert _alive(pids, 0.0) == set()  # joined at the end of the map, no idle workers
+        assert [len(c) for c in ex.map_chunks(_pid_after, [[1], [2]])] == [1, 1]  # a new pool
+
+
 def test_closing_the_map_early_stops_the_pool_workers() -> None:
     started = time.monotonic()
     with local_executor(WORKERS) as ex:
