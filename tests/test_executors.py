@@ -374,6 +374,41 @@ def test_closing_a_dask_map_early_cancels_the_queued_chunks(cluster, tmp_path) -
     assert len(list(tmp_path.glob("*.start"))) <= 2 * WORKERS + WORKERS
 
 
+class _DoneFuture:
+    def __init__(self, value: Any) -> None:
+        self.value = value
+
+    def result(self) -> Any:
+        return self.value
+
+
+class _GrowingClient:
+    """A stand-in ``distributed.Client`` whose cluster gains workers while a map runs."""
+
+    status = "running"
+
+    def __init__(self) -> None:
+        self.threads, self.submitted = 1, 0
+
+    def nthreads(self) -> dict[str, int]:
+        return {f"worker-{i}": 1 for i in range(self.threads)}
+
+    def submit(self, fn: Any, chunk: list[int], *args: Any, pure: bool) -> _DoneFuture:
+        self.submitted += 1
+        return _DoneFuture(fn(chunk, *args))
+
+
+def test_the_dask_bound_grows_with_the_cluster() -> None:
+    client = _GrowingClient()
+    in_flight = []
+    for i, _ in enumerate(executors._Dask(client).map_chunks(squares, [[i] for i in range(20)], 0)):
+        in_flight.append(client.submitted - i)  # submitted, not yet consumed
+        if i == 3:
+            client.threads = 3  # jobs that started late
+    assert in_flight[:4] == [2, 2, 2, 2]  # 2 x 1 worker
+    assert max(in_flight) == 6  # 2 x 3 workers once they are there
+
+
 def test_the_local_cluster_shuts_down_with_its_context(cluster) -> None:
     # last Dask test of the module: the fixture's cluster is closed here
     assert _alive(cluster.pids, 0.0) == cluster.pids
