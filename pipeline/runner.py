@@ -87,27 +87,41 @@ class StageReport:
     summary: str = ""
 
 
-def table_fingerprint(con: duckdb.DuckDBPyConnection, name: str) -> str:
-    """Content fingerprint of a table: columns, types, row count and Σ hash(row).
+def content_fingerprint(con: duckdb.DuckDBPyConnection, name: str) -> str:
+    """Content fingerprint of a table or view: columns, types, row count and Σ hash(row).
 
-    Independent of row order; any changed value, added or removed row changes it. A
-    per-frame view over Parquet files (:func:`pipeline.store.dataset_paths`) is
-    fingerprinted by its sorted file list instead, without reading a row: each file is
-    named by the sha256 of its bytes, so the list changes whenever a row does.
+    Independent of row order and of how the rows are stored; any changed value, added or
+    removed row changes it.
     """
+    columns = _columns(con, name)
+    count, total = con.execute(
+        f'SELECT count(*), coalesce(sum(hash(t)::HUGEINT), 0) FROM "{name}" t').fetchone() \
+        or (0, 0)
+    return json.dumps([columns, int(count), str(total)])
+
+
+def _columns(con: duckdb.DuckDBPyConnection, name: str) -> list[tuple[str, str]]:
     columns = con.execute(
         "SELECT column_name, data_type FROM information_schema.columns "
         "WHERE table_name = ? ORDER BY ordinal_position", [name]).fetchall()
     if not columns:
         raise KeyError(name)
+    return columns
+
+
+def table_fingerprint(con: duckdb.DuckDBPyConnection, name: str) -> str:
+    """The fingerprint of a stage's input table: changes whenever its content does.
+
+    :func:`content_fingerprint`, except for a per-frame view over Parquet files
+    (:func:`pipeline.store.dataset_paths`): its columns and sorted file list, without
+    reading a row (each file is named by the sha256 of its bytes, so the list changes
+    whenever a row does).
+    """
     paths = dataset_paths(con, name)
-    if paths is not None:
-        return json.dumps([columns, "parquet",
-                           hashlib.sha256(json.dumps(paths).encode()).hexdigest()])
-    count, total = con.execute(
-        f'SELECT count(*), coalesce(sum(hash(t)::HUGEINT), 0) FROM "{name}" t').fetchone() \
-        or (0, 0)
-    return json.dumps([columns, int(count), str(total)])
+    if paths is None:
+        return content_fingerprint(con, name)
+    return json.dumps([_columns(con, name), "parquet",
+                       hashlib.sha256(json.dumps(paths).encode()).hexdigest()])
 
 
 def _module_source(path: str) -> bytes:

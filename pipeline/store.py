@@ -17,6 +17,7 @@ interrupted atomic writes beside a file are removed by :func:`remove_stale_temps
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import re
 import secrets
@@ -67,10 +68,8 @@ WRITE_SETTINGS: dict[str, Any] = {"threads": 1, "checkpoint_threshold": "1KB"}
 DATASET_TABLES: tuple[str, ...] = (ARM_FRAMES, OBJECT_FRAMES, FRAME_PRIMITIVES)
 #: those of them that ingest writes
 INGEST_DATASET_TABLES: tuple[str, ...] = (ARM_FRAMES, OBJECT_FRAMES)
-#: the DuckDB schema of the store's own bookkeeping (not an analysis table)
-STORE_SCHEMA = "hamp_store"
-#: which Parquet file holds which trial's rows of which table (paths relative to the folder)
-FRAME_FILES = f"{STORE_SCHEMA}.frame_files"
+#: key of a view's comment (JSON) that lists its files (relative to the folder) and trials
+FILES_KEY = "hamp_files"
 #: at most about this many trials per Parquet file of ingest (a partition of more trials is
 #: split by the leading bits of the trial id); file-per-trial cost 5x the scan time and
 #: 9 ms per written file on the paper preset (docs/decisions.md)
@@ -163,27 +162,54 @@ def _drop(con: duckdb.DuckDBPyConnection, name: str) -> None:
         con.execute(f'DROP {"VIEW" if kind == "VIEW" else "TABLE"} "{name}"')
 
 
-def ensure_frame_files(con: duckdb.DuckDBPyConnection) -> None:
-    """Create the bookkeeping schema and :data:`FRAME_FILES` if they are not there."""
-    con.execute(f"CREATE SCHEMA IF NOT EXISTS {STORE_SCHEMA}")
-    con.execute(f"CREATE TABLE IF NOT EXISTS {FRAME_FILES} (table_name VARCHAR, path VARCHAR, "
-                "group_key VARCHAR, trial_id VARCHAR, ingest_hash VARCHAR)")
+def dataset_files(con: duckdb.DuckDBPyConnection, table: str) -> dict[str, list[str]] | None:
+    """File (relative to the folder) → trial ids of the per-frame view ``table``.
 
-
-def _has_frame_files(con: duckdb.DuckDBPyConnection) -> bool:
-    row = con.execute("SELECT count(*) FROM duckdb_tables() WHERE database_name = "
-                      "current_database() AND schema_name = ? AND table_name = 'frame_files'",
-                      [STORE_SCHEMA]).fetchone()
-    return bool(row and row[0])
+    The list is the view's comment (JSON under :data:`FILES_KEY`), written in the same
+    transaction as the view; None when ``table`` is not such a view (an in-memory database,
+    a plain table).
+    """
+    if table not in DATASET_TABLES:
+        return None
+    row = con.execute("SELECT comment FROM duckdb_views() WHERE database_name = "
+                      "current_database() AND schema_name = 'main' AND view_name = ?",
+                      [table]).fetchone()
+    if row is None or not row[0]:
+        return None
+    try:
+        files = json.loads(row[0])[FILES_KEY]
+    except (ValueError, KeyError, TypeError):
+        return None
+    return {str(k): [str(t) for t in v] for k, v in files.items()}
 
 
 def dataset_paths(con: duckdb.DuckDBPyConnection, table: str) -> list[str] | None:
     """The Parquet files (relative, sorted) behind view ``table``; None when it is no such view."""
-    if table not in DATASET_TABLES or frames_folder(con) is None \
-            or _relation_type(con, table) != "VIEW" or not _has_frame_files(con):
-        return None
-    return [p for (p,) in con.execute(f"SELECT DISTINCT path FROM {FRAME_FILES} "
-                                      "WHERE table_name = ? ORDER BY path", [table]).fetchall()]
+    files = dataset_files(con, table)
+    return None if files is None else sorted(files)
+
+
+def group_of_path(table: str, path: str) -> str:
+    """The group of a dataset file: ``<table>/<group>-<sha256>.parquet`` → ``<group>``."""
+    return path[len(table) + 1:path.rindex("-")]
+
+
+def _set_view(con: duckdb.DuckDBPyConnection, table: str, files: Mapping[str, list[str]]
+              ) -> None:
+    """Create or replace view ``table`` over ``files`` (relative path → trial ids).
+
+    Its comment holds the list (:func:`dataset_files`); a plain table of the same name (an
+    older layout) is dropped first. Run it inside the transaction that commits the files.
+    """
+    folder = frames_folder(con)
+    if folder is None:
+        raise ValueError("an in-memory database keeps the per-frame tables as tables")
+    if _relation_type(con, table) == "BASE TABLE":
+        _drop(con, table)
+    ordered = {k: sorted(files[k]) for k in sorted(files)}
+    con.execute(_view_ddl(table, folder, list(ordered)))
+    con.execute(f'COMMENT ON VIEW "{table}" IS '
+                f"{_literal(json.dumps({FILES_KEY: ordered}, separators=(',', ':')))}")
 
 
 def _view_ddl(table: str, folder: Path, paths: list[str], *, temp: bool = False) -> str:
@@ -199,26 +225,6 @@ def _view_ddl(table: str, folder: Path, paths: list[str], *, temp: bool = False)
     return f'CREATE OR REPLACE {"TEMP " if temp else ""}VIEW "{table}" AS {body}'
 
 
-def refresh_views(con: duckdb.DuckDBPyConnection, tables: tuple[str, ...], *,
-                  temp: bool = False) -> None:
-    """(Re)create the views of ``tables`` over the files :data:`FRAME_FILES` lists.
-
-    Call it inside the transaction that changes :data:`FRAME_FILES`, so that the views and
-    the bookkeeping commit together. A plain table of the same name (an older layout) is
-    dropped first; ``temp``: temporary views (a read-only connection, a moved folder).
-    """
-    folder = frames_folder(con)
-    if folder is None:
-        raise ValueError("an in-memory database keeps the per-frame tables as tables")
-    for table in tables:
-        paths = [p for (p,) in con.execute(f"SELECT DISTINCT path FROM {FRAME_FILES} "
-                                           "WHERE table_name = ? ORDER BY path",
-                                           [table]).fetchall()]
-        if not temp and _relation_type(con, table) == "BASE TABLE":
-            _drop(con, table)
-        con.execute(_view_ddl(table, folder, paths, temp=temp))
-
-
 def attach_frames(con: duckdb.DuckDBPyConnection) -> bool:
     """Point the views at the Parquet folder beside the database; True when they moved.
 
@@ -228,23 +234,26 @@ def attach_frames(con: duckdb.DuckDBPyConnection) -> bool:
     views that already point here.
     """
     folder = frames_folder(con)
-    if folder is None or not _has_frame_files(con):
+    if folder is None:
         return False
     prefix = _literal(str(folder) + os.sep)[:-1]
     rows = con.execute("SELECT view_name, sql FROM duckdb_views() WHERE database_name = "
                        "current_database() AND schema_name = 'main' AND view_name IN "
                        "(SELECT unnest(?))", [list(DATASET_TABLES)]).fetchall()
-    stale = tuple(name for name, sql in rows if "read_parquet(" in sql and prefix not in sql)
+    stale = {name: files for name, sql in rows if "read_parquet(" in sql and prefix not in sql
+             and (files := dataset_files(con, name)) is not None}
     if not stale:
         return False
     row = con.execute("SELECT readonly FROM duckdb_databases() "
                       "WHERE database_name = current_database()").fetchone()
     if row and row[0]:
-        refresh_views(con, stale, temp=True)
+        for name, files in stale.items():
+            con.execute(_view_ddl(name, folder, sorted(files), temp=True))
         return True
     con.execute("BEGIN TRANSACTION")
     try:
-        refresh_views(con, stale)
+        for name, files in stale.items():
+            _set_view(con, name, files)
         con.execute("COMMIT")
     except BaseException:
         _rollback(con)
@@ -349,44 +358,49 @@ def write_dataset_file(folder: Path, table: str, group: str, *,
 
 
 def stored_frame_files(con: duckdb.DuckDBPyConnection, tables: tuple[str, ...]
-                       ) -> list[tuple[str, str, str, str | None, str | None]]:
-    """The :data:`FRAME_FILES` rows (table, path, group, trial id, ingest hash) of ``tables``."""
-    if not _has_frame_files(con):
-        return []
-    return [tuple(r) for r in con.execute(
-        f"SELECT table_name, path, group_key, trial_id, ingest_hash FROM {FRAME_FILES} "
-        "WHERE table_name IN (SELECT unnest(?)) ORDER BY ALL", [list(tables)]).fetchall()]
+                       ) -> list[tuple[str, str, str, str, str | None]]:
+    """(table, path, group, trial id, ingest hash) of every stored trial in a view's files."""
+    hashes = ingest_hashes(con) if has_table(con, TRIALS) else {}
+    rows = []
+    for table in tables:
+        for path, trial_ids in (dataset_files(con, table) or {}).items():
+            group = group_of_path(table, path)
+            rows += [(table, path, group, t, hashes.get(t)) for t in trial_ids]
+    return rows
 
 
 def _replace_groups(con: duckdb.DuckDBPyConnection, groups: list[GroupFiles],
                     tables: tuple[str, ...]) -> list[str]:
-    """Replace the groups' :data:`FRAME_FILES` rows by their new files; the old paths.
+    """Replace the groups' files in the views of ``tables`` by their new ones; the old paths.
 
     Runs inside the caller's transaction.
     """
     if not groups:
         return []
-    keys = [g.key for g in groups]
-    old = [p for (p,) in con.execute(
-        f"SELECT DISTINCT path FROM {FRAME_FILES} WHERE group_key IN (SELECT unnest(?)) "
-        "AND table_name IN (SELECT unnest(?))", [keys, list(tables)]).fetchall()]
-    con.execute(f"DELETE FROM {FRAME_FILES} WHERE group_key IN (SELECT unnest(?)) "
-                "AND table_name IN (SELECT unnest(?))", [keys, list(tables)])
-    rows = [(f.table, f.path, g.key, t, h) for g in groups for f in g.files for t, h in f.trials]
-    if rows:
-        con.executemany(f"INSERT INTO {FRAME_FILES} VALUES (?, ?, ?, ?, ?)", rows)
+    keys = {g.key for g in groups}
+    old: list[str] = []
+    for table in tables:
+        files = dataset_files(con, table) or {}
+        replaced = [p for p in files if group_of_path(table, p) in keys]
+        old += replaced
+        kept = {p: t for p, t in files.items() if p not in set(replaced)}
+        new = {f.path: [t for t, _ in f.trials] for g in groups for f in g.files
+               if f.table == table}
+        if replaced or new or table not in files:
+            _set_view(con, table, kept | new)
     return old
 
 
+def _listed(con: duckdb.DuckDBPyConnection) -> set[str]:
+    return {p for t in DATASET_TABLES for p in (dataset_files(con, t) or {})}
+
+
 def remove_unlisted(con: duckdb.DuckDBPyConnection, paths: list[str]) -> None:
-    """Remove those of the dataset files ``paths`` that :data:`FRAME_FILES` no longer lists."""
+    """Remove those of the dataset files ``paths`` that no view lists any more."""
     folder = frames_folder(con)
     if folder is None or not paths:
         return
-    listed = {p for (p,) in con.execute(f"SELECT DISTINCT path FROM {FRAME_FILES} "
-                                        "WHERE path IN (SELECT unnest(?))",
-                                        [paths]).fetchall()}
-    for path in set(paths) - listed:
+    for path in set(paths) - _listed(con):
         (folder / path).unlink(missing_ok=True)
 
 
@@ -399,8 +413,7 @@ def remove_orphans(con: duckdb.DuckDBPyConnection) -> list[Path]:
     folder = frames_folder(con)
     if folder is None or not folder.is_dir():
         return []
-    listed = {p for (p,) in con.execute(f"SELECT DISTINCT path FROM {FRAME_FILES}"
-                                        ).fetchall()} if _has_frame_files(con) else set()
+    listed = _listed(con)
     removed: list[Path] = []
     for where, dirs, names in os.walk(folder, topdown=False):
         for name in names:
@@ -414,7 +427,6 @@ def remove_orphans(con: duckdb.DuckDBPyConnection) -> list[Path]:
             except OSError:
                 pass
     return removed
-
 
 def _rollback(con: duckdb.DuckDBPyConnection) -> None:
     """Roll the open transaction back; nothing to do when a failed COMMIT already ended it.
@@ -472,7 +484,7 @@ def create_tables(con: duckdb.DuckDBPyConnection) -> None:
     """Create the :data:`INGEST_TABLES` that do not exist.
 
     In a database file ``arm_frames`` and ``object_frames`` are views over the Parquet
-    dataset beside it (:func:`refresh_views`; no files: typed and empty). When one of the
+    dataset beside it (:func:`dataset_files`; no files: typed and empty). When one of the
     tables has an older layout (other columns, or a plain per-frame table in a database
     file) all are dropped and recreated, so that the next ingest re-reads every trial into
     the current layout. All of it is one transaction (one commit to sync instead of one per
@@ -487,8 +499,6 @@ def create_tables(con: duckdb.DuckDBPyConnection) -> None:
             "SELECT table_name, table_type FROM information_schema.tables WHERE "
             "table_catalog = current_database() AND table_schema = 'main' "
             "AND table_name IN (SELECT unnest(?))", [list(INGEST_TABLES)]).fetchall()}
-        if files:
-            ensure_frame_files(con)
         for table in INGEST_TABLES:
             if table not in existing:
                 continue
@@ -499,15 +509,12 @@ def create_tables(con: duckdb.DuckDBPyConnection) -> None:
             if wrong_kind or found != schema.table(table).column_names:
                 for name in INGEST_TABLES:
                     _drop(con, name)
-                if files:
-                    con.execute(f"DELETE FROM {FRAME_FILES} WHERE table_name IN "
-                                "(SELECT unnest(?))", [list(INGEST_DATASET_TABLES)])
                 existing = {}
                 break
         for table in INGEST_TABLES:
             if files and table in INGEST_DATASET_TABLES:
                 if table not in existing:
-                    refresh_views(con, (table,))
+                    _set_view(con, table, {})
             else:
                 con.execute(schema.table(table).ddl(if_not_exists=True))
         con.execute("COMMIT")
@@ -543,8 +550,8 @@ def write_trials(con: duckdb.DuckDBPyConnection, rows: list[dict[str, Any]],
     (``groups`` None) the frames go to DuckDB as plain NumPy columns (one array per column
     for the whole batch); trial ids are a list parameter indexed by a per-row int32, not a
     string or categorical column. In a database file the workers have written the frames'
-    Parquet files already: ``groups`` replaces the groups' entries of :data:`FRAME_FILES`
-    and the views are recreated in the same transaction (``frames`` then only carry the
+    Parquet files already: ``groups`` replaces the groups' files in the views' file lists
+    (:func:`dataset_files`) in the same transaction (``frames`` then only carry the
     quality rows); the files no longer listed are removed after the commit.
     """
     trials = pd.DataFrame(rows, columns=list(TRIALS_COLUMNS))
@@ -574,7 +581,6 @@ def write_trials(con: duckdb.DuckDBPyConnection, rows: list[dict[str, Any]],
                            [(f.trial_id, f.objects) for f in frames if f.objects is not None])
         elif groups:
             old = _replace_groups(con, groups, INGEST_DATASET_TABLES)
-            refresh_views(con, INGEST_DATASET_TABLES)
         con.execute("COMMIT")
     except BaseException:
         _rollback(con)
@@ -723,14 +729,8 @@ def _write_dataset(con: duckdb.DuckDBPyConnection, folder: Path, name: str,
 def _replace_table_files(con: duckdb.DuckDBPyConnection, name: str,
                          files: list[DatasetFile]) -> list[str]:
     """In the open transaction: table ``name`` becomes the view over ``files`` alone."""
-    ensure_frame_files(con)
-    old = [p for (p,) in con.execute(f"SELECT DISTINCT path FROM {FRAME_FILES} "
-                                     "WHERE table_name = ?", [name]).fetchall()]
-    con.execute(f"DELETE FROM {FRAME_FILES} WHERE table_name = ?", [name])
-    if files:
-        con.executemany(f"INSERT INTO {FRAME_FILES} VALUES (?, ?, ?, NULL, NULL)",
-                        [(f.table, f.path, f.path.rpartition("/")[0]) for f in files])
-    refresh_views(con, (name,))
+    old = list(dataset_files(con, name) or {})
+    _set_view(con, name, {f.path: [] for f in files})
     return old
 
 

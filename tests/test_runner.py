@@ -23,6 +23,7 @@ from pipeline.model import load_model
 from pipeline.runner import (
     ImportGraph,
     cli_export,
+    content_fingerprint,
     run_stages,
     stage_code_sha256,
     store_run_config,
@@ -163,9 +164,9 @@ def test_the_registry_on_an_in_memory_duckdb_gives_the_tables_of_hamp_run(analys
         assert reports[0].summary.startswith("ingest: ")
         names = [t.name for t in schema.TABLES if t not in (schema.RUN_CONFIG,
                                                               schema.STAGE_RUNS)]
-        got = {name: table_fingerprint(memory, name) for name in names}
+        got = {name: content_fingerprint(memory, name) for name in names}
     with duckdb.connect(str(analysed_set["db"]), read_only=True) as stored:
-        assert got == {name: table_fingerprint(stored, name) for name in names}
+        assert got == {name: content_fingerprint(stored, name) for name in names}
 
 
 def test_fingerprint_is_order_free_and_value_sensitive(con):

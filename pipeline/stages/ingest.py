@@ -12,8 +12,14 @@ after a zero-lag low-pass, the swivel conditioning) and its data-quality checks
 (:func:`pipeline.kinematics.quality.quality_checks`; a failed hard check makes the trial
 ``suspect``; docs/method.md §Data quality). :mod:`pipeline.store` writes whole trials in
 transactions (delete their rows, insert the new ones; several trials per commit, see
-``WRITE_BATCH_FRAMES``), so a crash followed by a rerun leaves the same tables.
-:func:`run_ingest` reads the changed recordings in a process pool with a progress bar. A
+``WRITE_BATCH_FRAMES``), so a crash followed by a rerun leaves the same tables. In a
+database file the per-frame rows are Parquet files beside it (views ``arm_frames``,
+``object_frames``): the worker that computed a group of trials writes the group's files
+(:func:`_write_groups`; complete under their final name or not there), the driver then
+commits the trials' rows with the new file list, removes the replaced files after the
+commit and, at the next ingest, any file a crash left behind.
+:func:`run_ingest` reads the changed recordings in chunks on an executor
+(:mod:`pipeline.executors`; default a local process pool) with a progress bar. A
 trial is unchanged when its ``ingest_hash`` (file bytes, the object file's, the manifest row
 and the :data:`INGEST_SECTIONS` of the config) is the same. :data:`STAGE` is stage 0 of the
 registry: :func:`ingest_recordings` on the run's :class:`~pipeline.stages.base.Recordings`
@@ -23,16 +29,14 @@ Hostile or mistaken input is refused rather than guessed at. Every recording pat
 resolve inside the root (:mod:`pipeline.io.manifest`; ``allow_outside_raw`` lifts it). A run
 never wipes the database by accident: a root with no recordings, or one that would remove
 (or turn into manifest refusals) more than ``max_removed_share`` of the trials stored, is
-refused with nothing changed unless ``prune``. The pool's workers die with the run: they
-ignore SIGINT (the parent stops them), ask the kernel for SIGTERM when the parent dies
-(Linux ``PR_SET_PDEATHSIG``), and are terminated when the parent stops for any reason;
-:func:`exit_on_sigterm` turns the parent's SIGTERM into ``SystemExit`` so that this happens
-and the open transaction is rolled back.
+refused with nothing changed unless ``prune``. The executor's workers die with the run
+(:func:`pipeline.executors.local_executor`); :func:`exit_on_sigterm` turns the parent's
+SIGTERM into ``SystemExit`` so that they are stopped and the open transaction is rolled
+back.
 """
 
 from __future__ import annotations
 
-import ctypes
 import dataclasses
 import hashlib
 import json
@@ -41,10 +45,9 @@ import signal
 import sys
 import threading
 import time
-from collections import Counter, defaultdict, deque
+from collections import Counter, defaultdict
 from collections.abc import Generator, Iterator
-from concurrent.futures import Future, ProcessPoolExecutor
-from contextlib import closing, contextmanager
+from contextlib import closing, contextmanager, nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -57,6 +60,7 @@ from tqdm import tqdm
 from pipeline import __version__
 from pipeline.config import Config, config_json, load_config
 from pipeline.errors import ConfigError, InputError, printable, printable_name
+from pipeline.executors import Executor, local_executor
 from pipeline.io import motive_csv
 from pipeline.io.bvh import check_file_size
 from pipeline.io.manifest import MANIFEST_NAME, RecordingEntry, confine, discover_recordings
@@ -103,7 +107,6 @@ WRITE_BATCH_TRIALS = 256
 INGEST_SECTIONS = ("ingest", "filter", "quality", "swivel")
 #: default largest share of the stored trials a run may remove without ``prune``
 MAX_REMOVED_SHARE = 0.5
-_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 #: the tracks whose frame-to-frame jumps reveal glitches and rest poses (the fingertip may
@@ -498,69 +501,17 @@ def _write_groups(chunk: _Chunk, outcomes: list[_Outcome]) -> _ChunkResult:
     return _ChunkResult(light, written, dropped)
 
 
-def _die_with_parent() -> None:
-    """Ask the kernel to send this process SIGTERM when its parent dies (Linux only)."""
-    if not sys.platform.startswith("linux"):
-        return
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
-    except (OSError, AttributeError):  # pragma: no cover - no prctl in this libc
-        pass
-
-
-def _worker_init(parent_pid: int) -> None:
-    """Set up a pool worker: SIGINT ignored, default SIGTERM, dies with its parent.
-
-    Ctrl-C reaches the whole process group; the parent then stops the workers itself, so
-    they print no traceback of their own. The parent's SIGTERM handler (inherited through
-    ``fork``) is reset. When the parent died before ``prctl`` took effect, exit at once.
-    """
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    _die_with_parent()
-    if os.getppid() != parent_pid:
-        os._exit(1)
-
-
-def _stop(pool: ProcessPoolExecutor) -> None:
-    """Cancel the queued chunks and terminate the pool's workers now (no waiting)."""
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        if process.is_alive():
-            process.terminate()
-    for process in processes:
-        process.join(timeout=5)
-
-
-def _results(chunks: list[_Chunk], config: Config, workers: int
+def _results(chunks: list[_Chunk], config: Config, executor: Executor
              ) -> Generator[_ChunkResult]:
-    """Per-chunk results in chunk order, serially or from a process pool.
+    """Per-chunk results in chunk order, from the executor's workers.
 
-    With a pool at most ``2 × workers`` chunks are in flight, so memory stays bounded by a
-    few files whatever the size of the data set. When the consumer stops early (an
-    exception, ``close()``, SIGTERM through :func:`exit_on_sigterm`) the workers are
-    terminated instead of finishing their chunks.
+    The executor (:mod:`pipeline.executors`) keeps at most ``2 × workers`` chunks in flight,
+    so memory stays bounded by a few chunks whatever the size of the data set; when the
+    consumer stops early (an exception, ``close()``, SIGTERM through
+    :func:`exit_on_sigterm`) its workers are stopped instead of finishing their chunks.
     """
-    if workers <= 1 or len(chunks) <= 1:
-        for chunk in chunks:
-            yield _process_chunk(chunk, config)
-        return
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
-                               initargs=(os.getpid(),))
-    try:
-        in_flight: deque[Future[_ChunkResult]] = deque()
-        for chunk in chunks:
-            in_flight.append(pool.submit(_process_chunk, chunk, config))
-            if len(in_flight) >= 2 * workers:
-                yield in_flight.popleft().result()
-        while in_flight:
-            yield in_flight.popleft().result()
-    except BaseException:
-        _stop(pool)
-        raise
-    pool.shutdown(wait=True)
+    for results in executor.map_chunks(_process_chunks, [[c] for c in chunks], config):
+        yield from results
 
 
 def _chunks(tasks: list[_Task], workers: int) -> list[_Chunk]:
@@ -646,7 +597,8 @@ def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Conf
                workers: int | None = None, progress: bool = True,
                allow_outside_raw: bool = False, prune: bool = False,
                max_removed_share: float = MAX_REMOVED_SHARE,
-               require_recordings: bool = False) -> IngestSummary:
+               require_recordings: bool = False, executor: Executor | None = None
+               ) -> IngestSummary:
     """Ingest every recording of ``raw_dir`` into ``trials`` and ``arm_frames``.
 
     :func:`ingest_recordings` of ``Recordings(raw_dir)``: the root's manifest, or without
@@ -655,7 +607,7 @@ def run_ingest(raw_dir: str | Path, con: duckdb.DuckDBPyConnection, config: Conf
     return ingest_recordings(Recordings(Path(raw_dir)), con, config, workers=workers,
                              progress=progress, allow_outside_raw=allow_outside_raw,
                              prune=prune, max_removed_share=max_removed_share,
-                             require_recordings=require_recordings)
+                             require_recordings=require_recordings, executor=executor)
 
 
 def _entries(recordings: Recordings, allow_outside: bool) -> tuple[list[RecordingEntry], bool]:
@@ -793,7 +745,8 @@ def ingest_recordings(recordings: Recordings, con: duckdb.DuckDBPyConnection, co
                       *, workers: int | None = None, progress: bool = True,
                       allow_outside_raw: bool = False, prune: bool = False,
                       max_removed_share: float = MAX_REMOVED_SHARE,
-                      require_recordings: bool = False) -> IngestSummary:
+                      require_recordings: bool = False, executor: Executor | None = None
+                      ) -> IngestSummary:
     """Ingest the recordings into ``trials`` and ``arm_frames``; stage 0's function.
 
     ``recordings.entries`` None: the root's ``manifest.csv`` (without one, every recording
@@ -801,13 +754,15 @@ def ingest_recordings(recordings: Recordings, con: duckdb.DuckDBPyConnection, co
 
     Every file is read once: its sha256 (with the manifest row and the ingest-relevant
     config, the ``ingest_hash``) decides whether the trial is unchanged, and a changed or new
-    one is parsed from the same bytes (in a process pool of ``workers``, default ``[ingest]
-    workers``, 0 = CPUs). Each is written in whole in a transaction shared with a bounded
-    batch of other trials (never part of a trial); trials no longer in the dataset are
-    removed. Meanwhile DuckDB runs on one thread and checkpoints at every commit instead of
-    writing a write-ahead log (:data:`pipeline.store.WRITE_SETTINGS`, restored after). The
-    effective config is stored in ``run_config`` (key ``config``), with this run's summary
-    (key ``ingest``).
+    one is parsed from the same bytes, chunk by chunk on ``executor`` (default
+    :func:`~pipeline.executors.local_executor` of ``workers``, default ``[ingest] workers``,
+    0 = CPUs; in a database file a chunk is whole groups of trials, whose Parquet files its
+    worker writes, :func:`_group_chunks`). Each is written in whole in a transaction shared
+    with a bounded batch of other trials (never part of a trial); trials no longer in the
+    dataset are removed. Meanwhile DuckDB runs on one thread and checkpoints at every commit
+    instead of writing a write-ahead log (:data:`pipeline.store.WRITE_SETTINGS`, restored
+    after). The effective config is stored in ``run_config`` (key ``config``), with this
+    run's summary (key ``ingest``).
 
     A recording path that resolves outside the root is a skipped trial, never opened
     (unless ``allow_outside_raw``). Without ``prune`` the run is refused, before anything is
@@ -849,7 +804,8 @@ def ingest_recordings(recordings: Recordings, con: duckdb.DuckDBPyConnection, co
         _group_chunks(con, tasks, folder)
     batch = _Batch(con, known, folder is not None)
     with duckdb_settings(con, WRITE_SETTINGS), \
-            closing(_results(chunks, config, n_workers)) as results:
+            (local_executor(n_workers) if executor is None else nullcontext(executor)) as ex, \
+            closing(_results(chunks, config, ex)) as results:
         for result in results:
             bar.update(len(result.outcomes))
             batch.add(result)

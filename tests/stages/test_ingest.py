@@ -194,16 +194,17 @@ def test_crash_mid_run_then_rerun_gives_the_same_tables(tmp_path, monkeypatch) -
     calls = {"n": 0}
     real_write = ingest.write_trials
 
-    def crashing_write(c, rows, frames, replace):
+    def crashing_write(c, rows, frames, replace, groups=None):
         calls["n"] += 1
-        if calls["n"] == 2:  # die half-way through the second trial's transaction
+        if calls["n"] == 2:  # die half-way through the second commit's transaction
             c.execute("BEGIN TRANSACTION")
             c.execute(f"DELETE FROM {TRIALS}")
-            c.execute(f"INSERT INTO {ARM_FRAMES} SELECT * FROM {ARM_FRAMES}")
             raise KeyboardInterrupt
-        real_write(c, rows, frames, replace)
+        real_write(c, rows, frames, replace, groups)
 
-    monkeypatch.setattr(ingest, "WRITE_BATCH_TRIALS", 1)  # one trial per commit
+    monkeypatch.setattr(ingest, "WRITE_BATCH_TRIALS", 1)  # one chunk per commit
+    monkeypatch.setattr(ingest, "TRIALS_PER_FILE", 1, raising=False)
+    monkeypatch.setattr("pipeline.store.TRIALS_PER_FILE", 1)  # one group per trial
     monkeypatch.setattr(ingest, "write_trials", crashing_write)
     with pytest.raises(KeyboardInterrupt):
         run_ingest(root, con, Config(), workers=1, progress=False)
