@@ -111,23 +111,13 @@ def _skew(u: FloatArray) -> FloatArray:
     return k
 
 
-def _r03(q1: FloatArray, q2: FloatArray, q3: FloatArray) -> FloatArray:
-    """Shoulder rotation ``R_03`` of the DH chain, shape (N, 3, 3)."""
-    c1, s1, c2, s2, c3, s3 = (np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2), np.cos(q3),
-                              np.sin(q3))
-    r = np.empty((*q1.shape, 3, 3))
-    r[..., 0, :] = np.stack([c1 * c2 * c3 - s1 * s3, c1 * s2, c1 * c2 * s3 + s1 * c3], -1)
-    r[..., 1, :] = np.stack([s1 * c2 * c3 + c1 * s3, s1 * s2, s1 * c2 * s3 - c1 * c3], -1)
-    r[..., 2, :] = np.stack([-s2 * c3, c2, -s2 * s3], -1)
-    return r
-
-
 def _r34(q4: FloatArray) -> FloatArray:
     """Elbow rotation ``R_34``, shape (N, 3, 3)."""
     c4, s4 = np.cos(q4), np.sin(q4)
-    z = np.zeros_like(q4)
-    return np.stack([np.stack([c4, z, -s4], -1), np.stack([s4, z, c4], -1),
-                     np.stack([z, z - 1.0, z], -1)], -2)
+    r = np.zeros((*q4.shape, 3, 3))
+    r[..., 0, 0], r[..., 0, 2], r[..., 1, 0], r[..., 1, 2] = c4, -s4, s4, c4
+    r[..., 2, 1] = -1.0
+    return r
 
 
 def _as_poses(pose: ArrayLike) -> FloatArray:
@@ -169,7 +159,12 @@ def reference_shoulder_rotation(x_sw: FloatArray, q4: FloatArray) -> FloatArray:
     horiz = np.hypot(x_sw[:, 0], x_sw[:, 1])
     q1 = np.where(horiz > 1e-12, np.arctan2(x_sw[:, 1], x_sw[:, 0]), 0.0)
     q2 = np.arctan2(horiz, x_sw[:, 2]) - beta
-    return _r03(q1, q2, np.zeros_like(q1))
+    c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)
+    r = np.empty((q1.size, 3, 3))  # Rz(q1°) Rx(−π/2) Rz(q2°) Rx(π/2) Rz(0) Rx(π/2)
+    r[:, 0, 0], r[:, 0, 1], r[:, 0, 2] = c1 * c2, c1 * s2, s1
+    r[:, 1, 0], r[:, 1, 1], r[:, 1, 2] = s1 * c2, s1 * s2, -c1
+    r[:, 2, 0], r[:, 2, 1], r[:, 2, 2] = -s2, c2, 0.0
+    return r
 
 
 GcLike = tuple[int, int, int] | NDArray[np.int_]
@@ -194,7 +189,8 @@ def arm_angle_coefficients(pose: ArrayLike, gc: GcLike) -> dict[str, FloatArray]
     Returns
     -------
     dict
-        ``As, Bs, Cs, Aw, Bw, Cw`` (N, 3, 3), ``q4`` (N,), ``u`` (N, 3) unit SW, ``S``, ``W``,
+        ``flat`` (N, 3, 18): the matrices A, B, C of ``R_03 = A sin ψ + B cos ψ + C`` and of
+        ``R_47`` flattened side by side; ``q4`` (N,), ``u`` (N, 3) unit SW, ``S``, ``W``,
         ``gc`` (N, 3), ``R_ref`` (N, 3, 3) = ``R_03°``, and the entries the joints are read
         from (``K``, ``L``, signs). Pass it as ``coef`` to the functions below to reuse it for the
         same poses and GC.
@@ -207,14 +203,12 @@ def arm_angle_coefficients(pose: ArrayLike, gc: GcLike) -> dict[str, FloatArray]
     u = x_sw / np.linalg.norm(x_sw, axis=-1, keepdims=True)
     r_ref = reference_shoulder_rotation(x_sw, q4)
     k = _skew(u)
-    a_s = k @ r_ref
-    b_s = -(k @ k) @ r_ref
-    c_s = (u[:, :, None] * u[:, None, :]) @ r_ref
-    r34_t = np.swapaxes(_r34(q4), -1, -2)
-    r07 = t[:, :3, :3]
-    a_w, b_w, c_w = (r34_t @ np.swapaxes(m, -1, -2) @ r07 for m in (a_s, b_s, c_s))
-    coef = {"As": a_s, "Bs": b_s, "Cs": c_s, "Aw": a_w, "Bw": b_w, "Cw": c_w, "q4": q4,
-            "u": u, "S": s, "W": w, "gc": gcs.astype(np.float64), "R_ref": r_ref}
+    # As, Bs, Cs = [u]× R_03°, −[u]×² R_03°, u uᵀ R_03°; Aw, Bw, Cw = R_34ᵀ (·)ᵀ R_07
+    shoulder = np.stack([k, -(k @ k), u[:, :, None] * u[:, None, :]]) @ r_ref
+    wrist = np.swapaxes(_r34(q4), -1, -2) @ np.swapaxes(shoulder, -1, -2) @ t[:, :3, :3]
+    coef = {"q4": q4, "u": u, "S": s, "W": w, "gc": gcs.astype(np.float64), "R_ref": r_ref,
+            "flat": np.concatenate([shoulder.reshape(3, -1, 9), wrist.reshape(3, -1, 9)],
+                                   axis=2).transpose(1, 0, 2)}
     coef.update(_compact_entries(coef))
     return coef
 
@@ -239,6 +233,10 @@ _SPLIT_MAP[[0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7],
            [3, 2, 0, 5, 3, 2, 0, 5, 12, 10, 9, 13, 12, 10, 9, 13]] = [
     1, 1, 1, -1, -1, 1, -1, -1, 1, -1, 1, 1, -1, -1, -1, 1]
 
+#: The two columns of each _SPLIT_MAP row and their signs, shapes (2, 8).
+_SPLIT_COL = np.array([np.flatnonzero(row) for row in _SPLIT_MAP]).T
+_SPLIT_SIGN = np.take_along_axis(_SPLIT_MAP, _SPLIT_COL.T, axis=1).T
+
 _COMPACT_KEYS = ("K0", "K1", "K2", "L0", "L1", "L2", "acos_sign", "q4", "q4_ok")
 
 
@@ -255,16 +253,16 @@ def _compact_entries(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
     arccos results. ``L0 sin ψ + L1 cos ψ + L2`` (N, 8) are the ``_SPLIT_MAP`` rows, read
     only at aligned axes (:func:`_aligned_axes`).
     """
-    n = coef["q4"].shape[0]
     gc2, gc6 = coef["gc"][:, 0:1], coef["gc"][:, 2:3]
     atan_sign = np.concatenate([gc2, -gc2, gc6, gc6, gc2, -gc2, gc6, -gc6], axis=1)
-    k = {}
-    for i, (a, b) in enumerate((("As", "Aw"), ("Bs", "Bw"), ("Cs", "Cw"))):
-        flat = np.concatenate([coef[a].reshape(n, 9), coef[b].reshape(n, 9)], axis=1)
-        k[f"K{i}"] = np.take(flat, _FLAT, axis=1)
-        k[f"K{i}"][:, :8] *= atan_sign
-        k[f"L{i}"] = flat @ _SPLIT_MAP.T
-    return {**k, "acos_sign": np.concatenate([gc2, gc6], axis=1),
+    flat = coef["flat"]
+    k = np.ascontiguousarray(flat[:, :, _FLAT].transpose(1, 0, 2))
+    k[:, :, :8] *= atan_sign
+    # each _SPLIT_MAP row is ±1 times two entries: exactly the matrix product's sum
+    split = (flat[:, :, _SPLIT_COL[0]] * _SPLIT_SIGN[0]
+             + flat[:, :, _SPLIT_COL[1]] * _SPLIT_SIGN[1]).transpose(1, 0, 2)
+    return {"K0": k[0], "K1": k[1], "K2": k[2], "L0": split[0], "L1": split[1],
+            "L2": split[2], "acos_sign": np.concatenate([gc2, gc6], axis=1),
             "q4": coef["q4"], "q4_ok": np.abs(coef["q4"]) <= Q_LIMIT_RAD[3]}
 
 

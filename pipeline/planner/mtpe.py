@@ -138,12 +138,17 @@ _ROWS = np.array([0, 1, 2, 2, 2, 0, 1, 2, 2, 2])
 _COLS = np.array([1, 1, 0, 1, 2, 2, 2, 0, 1, 2])
 
 
+_ENERGY_FLAT = 9 * _WHICH + 3 * _ROWS + _COLS  # into R_03, R_47 flattened side by side
+
+
 def _energy_terms(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
-    """Per-pose parts of :func:`_energy_at_arm_angles`, computed once per pose set."""
-    m = np.stack([np.stack([coef[a], coef[b]], 1)
-                  for a, b in (("As", "Aw"), ("Bs", "Bw"), ("Cs", "Cw"))], 1)
-    return {"K": m[:, :, _WHICH, _ROWS, _COLS], "gc2": coef["gc"][:, 0],
-            "gc6": coef["gc"][:, 2], "cos4": np.cos(coef["q4"]), "sin4": np.sin(coef["q4"])}
+    """Per-pose parts of :func:`_energy_at_arm_angles`, computed once per pose set.
+
+    ``K`` (3, 10, N): the A, B, C parts of the 10 entries, each row contiguous.
+    """
+    k = np.ascontiguousarray(coef["flat"][:, :, _ENERGY_FLAT].transpose(1, 2, 0))
+    return {"K": k, "gc2": coef["gc"][:, 0], "gc6": coef["gc"][:, 2],
+            "cos4": np.cos(coef["q4"]), "sin4": np.sin(coef["q4"])}
 
 
 def _energy_at_arm_angles(coef: dict[str, FloatArray], psi: FloatArray) -> FloatArray:
@@ -156,20 +161,22 @@ def _energy_at_arm_angles(coef: dict[str, FloatArray], psi: FloatArray) -> Float
     """
     terms = coef if "cos4" in coef else _energy_terms(coef)
     extra = (slice(None),) + (None,) * (psi.ndim - 1)
-    k = terms["K"][extra]
-    r = k[..., 0, :] * np.sin(psi)[..., None] + k[..., 1, :] * np.cos(psi)[..., None] \
-        + k[..., 2, :]
+    k0, k1, k2 = terms["K"]
+    sin, cos = np.sin(psi), np.cos(psi)
+
+    def entry(j: int) -> FloatArray:  # entry j of the 10 at ψ
+        return np.asarray(k0[j][extra] * sin + k1[j][extra] * cos + k2[j][extra])
+
     gc2, gc6 = terms["gc2"][extra], terms["gc6"][extra]
-    c2 = np.clip(r[..., 3], -1.0, 1.0)
+    c2 = np.minimum(np.maximum(entry(3), -1.0), 1.0)
     n2 = np.maximum(np.sqrt(1.0 - c2 * c2), 1e-12)
-    c6 = np.clip(r[..., 9], -1.0, 1.0)
+    c6 = np.minimum(np.maximum(entry(9), -1.0), 1.0)
     n6 = np.maximum(np.sqrt(1.0 - c6 * c6), 1e-12)
     shape = c2.shape
-    cos4 = np.broadcast_to(terms["cos4"][extra], shape)
-    sin4 = np.broadcast_to(terms["sin4"][extra], shape)
-    cos_q = [gc2 * r[..., 0] / n2, c2, -gc2 * r[..., 2] / n2, cos4, gc6 * r[..., 5] / n6, c6,
-             -gc6 * r[..., 7] / n6]
-    sin_q = [gc2 * n2, -gc2 * r[..., 4] / n2, sin4, gc6 * r[..., 6] / n6, gc6 * n6]  # q2–q6
+    cos4, sin4 = terms["cos4"][extra], terms["sin4"][extra]
+    cos_q = [gc2 * entry(0) / n2, c2, -gc2 * entry(2) / n2, cos4, gc6 * entry(5) / n6, c6,
+             -gc6 * entry(7) / n6]
+    sin_q = [gc2 * n2, -gc2 * entry(4) / n2, sin4, gc6 * entry(6) / n6, gc6 * n6]  # q2–q6
     energy = GRAVITY_MPS2 * _com_heights(cos_q[1:6], sin_q, shape) @ LINK_MASS_KG
     feasible = cos_q[0] >= _COS_LIMIT[0]
     for i in (1, 2, 4, 5, 6):
