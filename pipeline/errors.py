@@ -55,6 +55,11 @@ class InputError(HampError):
         shown = printable(reason)
         super().__init__(f"{printable_name(self.path)}: {shown}" if self.path else shown)
 
+    def __reduce__(self) -> tuple[type[InputError], tuple[str, str]]:
+        # rebuilt from (path, reason), not from the message: a worker process's error
+        # reaches the driver as itself, not as a broken pool
+        return (type(self), (self.path, self.reason))
+
 
 class ConfigError(HampError):
     """An invalid configuration file or value; the message lists every problem found."""
