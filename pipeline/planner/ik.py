@@ -96,6 +96,16 @@ SPLIT_NOISE = 1e-12
 NEAR_LIMIT_RAD = np.deg2rad(10.0)
 
 
+def _norm(v: FloatArray) -> FloatArray:
+    """Euclidean norms over the last axis, shape (..., 1): ``np.linalg.norm``'s arithmetic."""
+    return np.asarray(np.sqrt(np.sum(v * v, axis=-1, keepdims=True)))
+
+
+def _clip_unit(x: FloatArray) -> FloatArray:
+    """``np.clip(x, -1, 1)`` (NaN stays NaN), without its wrapper's overhead."""
+    return np.minimum(np.maximum(x, -1.0), 1.0)
+
+
 def global_configuration(q: ArrayLike) -> NDArray[np.int_]:
     """GC = (sign q2, sign q4, sign q6) of joint vectors (..., 7); zero counts as +1."""
     q_ = np.asarray(q, dtype=np.float64)
@@ -137,7 +147,7 @@ def shoulder_wrist(pose: ArrayLike) -> tuple[FloatArray, FloatArray]:
 
 def elbow_joint_rad(x_sw: FloatArray, gc4: int | NDArray[np.int_]) -> FloatArray:
     """q4 from the shoulder–wrist vectors (N, 3); :class:`PlanningError` when out of reach."""
-    dist = np.linalg.norm(x_sw, axis=-1)
+    dist = _norm(x_sw)[:, 0]
     cos4 = (dist**2 - D_SE_M**2 - D_EW_M**2) / (2.0 * D_SE_M * D_EW_M)
     bad = np.flatnonzero((cos4 > 1.0 + 1e-12) | (cos4 < -1.0 + 1e-9))
     if bad.size:
@@ -145,7 +155,7 @@ def elbow_joint_rad(x_sw: FloatArray, gc4: int | NDArray[np.int_]) -> FloatArray
         raise PlanningError(
             f"pose {i}: wrist at {dist[i]:.4f} m from the shoulder is out of reach "
             f"(the arm spans {abs(D_SE_M - D_EW_M):.2f}–{D_SE_M + D_EW_M:.2f} m)")
-    return np.asarray(gc4 * np.arccos(np.clip(cos4, -1.0, 1.0)), dtype=np.float64)
+    return np.asarray(gc4 * np.arccos(_clip_unit(cos4)), dtype=np.float64)
 
 
 def reference_shoulder_rotation(x_sw: FloatArray, q4: FloatArray) -> FloatArray:
@@ -200,7 +210,7 @@ def arm_angle_coefficients(pose: ArrayLike, gc: GcLike) -> dict[str, FloatArray]
     s, w = shoulder_wrist(t)
     x_sw = w - s
     q4 = elbow_joint_rad(x_sw, gcs[:, 1])
-    u = x_sw / np.linalg.norm(x_sw, axis=-1, keepdims=True)
+    u = x_sw / _norm(x_sw)
     r_ref = reference_shoulder_rotation(x_sw, q4)
     k = _skew(u)
     # As, Bs, Cs = [u]× R_03°, −[u]×² R_03°, u uᵀ R_03°; Aw, Bw, Cw = R_34ᵀ (·)ᵀ R_07
@@ -330,7 +340,7 @@ def _joint_parts(compact: dict[str, FloatArray], psi: FloatArray
     """(q1, q3, q5, q7) and (q2, q6) for ψ (N,) or (N, M), shapes (..., 4) and (..., 2)."""
     r = _entries(compact, psi)
     atan = np.arctan2(r[..., 0:4], r[..., 4:8])
-    acos = np.arccos(np.clip(r[..., 8:10], -1.0, 1.0))
+    acos = np.arccos(_clip_unit(r[..., 8:10]))
     if _any_aligned(acos):
         _aligned_axes(compact, psi, r, atan, acos)
     extra = (slice(None),) + (None,) * (psi.ndim - 1)
@@ -462,7 +472,7 @@ def _feasible(coef: dict[str, FloatArray], psi: FloatArray,
     """
     r = _entries(coef, psi, trig)
     ok = np.all(np.abs(np.arctan2(r[..., 0:4], r[..., 4:8])) <= _LIMIT_ATAN, axis=-1)
-    acos = np.arccos(np.clip(r[..., 8:10], -1.0, 1.0))
+    acos = np.arccos(_clip_unit(r[..., 8:10]))
     if _any_aligned(acos):  # rare: read (q1, q3, q5, q7) again, as the IK does
         atan = np.arctan2(r[..., 0:4], r[..., 4:8])
         _aligned_axes(coef, psi, r, atan, acos)

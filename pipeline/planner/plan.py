@@ -199,6 +199,13 @@ def _request(model: Model, task: str, start: Sequence[float] | None, target: Seq
     return req, poses, q_start
 
 
+def _hamp(labels: NDArray[np.str_]) -> str:
+    """:func:`~pipeline.domain.patterns.hamp_of_labels` of per-sample labels, read per run."""
+    starts = np.ones(labels.shape, dtype=bool)
+    starts[1:] = labels[1:] != labels[:-1]
+    return hamp_of_labels(labels[starts])  # the first label of each run: the same merge
+
+
 def _attempt(req: PlanRequest, strategy: ArmAngleStrategy, postures: StaticPostures | None
              ) -> Attempt:
     """Steps 2–5 of the planner for one choice of static postures (GC and Φ values)."""
@@ -243,8 +250,7 @@ def _attempt(req: PlanRequest, strategy: ArmAngleStrategy, postures: StaticPostu
     diagnostics = PlanDiagnostics(
         method=req.method, task=inputs.task, seed=req.seed, rate_hz=req.rate_hz,
         timing=timing, fitts_duration_s=duration_fitts_s,
-        hamps=(hamp_of_labels(labels), hamp_of_labels(labels[phase == 1]),
-               hamp_of_labels(labels[phase == 2])),
+        hamps=(_hamp(labels), _hamp(labels[phase == 1]), _hamp(labels[phase == 2])),
         decision=phi_plan.decision if phi_plan else None, ratios=ratios,
         phi=phi_plan.ratios if phi_plan else None, stretch_factor=retimed.stretch,
         max_joint_speed_ratio=retimed.speed_ratio, phi_start_rad=float(phi_robot[0]),

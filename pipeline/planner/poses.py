@@ -59,7 +59,8 @@ def parse_pose(values: Sequence[float], name: str) -> tuple[FloatArray, FloatArr
 
 def pose_matrices(p_m: FloatArray, o_wxyz: FloatArray) -> FloatArray:
     """Homogeneous flange poses (N, 4, 4) from positions (N, 3) and quaternions (N, 4)."""
-    w, x, y, z = (o_wxyz / np.linalg.norm(o_wxyz, axis=1, keepdims=True)).T
+    # np.linalg.norm's arithmetic, without its wrapper
+    w, x, y, z = (o_wxyz / np.sqrt(np.add.reduce(o_wxyz * o_wxyz, axis=1, keepdims=True))).T
     t = np.zeros((p_m.shape[0], 4, 4))
     t[:, 0, :3] = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], 1)
     t[:, 1, :3] = np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], 1)

@@ -77,7 +77,7 @@ class FlangePath:
     @property
     def progress(self) -> FloatArray:
         """τ = t/T clipped to [0, 1], shape (N,)."""
-        return np.asarray(np.clip(self.t_s / self.duration_s, 0.0, 1.0), dtype=np.float64)
+        return np.minimum(np.maximum(self.t_s / self.duration_s, 0.0), 1.0)  # np.clip's values
 
 
 def flange_path(t_s: FloatArray, duration_s: float, p0: FloatArray, pf: FloatArray,
@@ -119,28 +119,58 @@ def smooth_over_progress(values: FloatArray, width: float, at: FloatArray) -> Fl
         S at ``at``, shape (N,).
     """
     values = np.asarray(values, dtype=np.float64)
-    n = values.size - 1
-    radius = int(np.ceil(width * n))
-    extended = np.concatenate([values[radius:0:-1], values, values[-2:-radius - 2:-1]])
-    at = np.asarray(at, dtype=np.float64)
+    return SmoothingKernel.of(values.size - 1, width, np.asarray(at, dtype=np.float64))(values)
 
-    def kernel_mean(tau: FloatArray) -> FloatArray:
-        centre = tau * n
-        knots = np.floor(centre).astype(np.intp)[:, None] + np.arange(-radius, radius + 2)
-        knots = np.clip(knots, -radius, n + radius)
-        u = (centre[:, None] - knots) / (width * n)
-        weight = np.where(np.abs(u) < 1.0, (1.0 - u * u) ** 3, 0.0)
-        return np.asarray(np.sum(weight * extended[knots + radius], axis=1)
-                          / np.sum(weight, axis=1), dtype=np.float64)
 
-    ends = kernel_mean(np.array([0.0, 1.0]))
+@dataclass(frozen=True, slots=True)
+class SmoothingKernel:
+    """The weights of :func:`smooth_over_progress` at some progress values, for any values.
 
-    def bump(s: FloatArray) -> FloatArray:
-        u = s / width
-        return np.where(u < 1.0, (1.0 - u * u) ** 3, 0.0)
+    Built once (:meth:`of`) where the same progress values smooth several value arrays.
+    ``index`` (N, K) into the mirrored values, ``weight`` (N, K), the end rows likewise
+    (``end_index``, ``end_weight``, τ = 0 and 1) and the end corrections' kernels ``bump0``
+    = K(τ/w), ``bump1`` = K((1 − τ)/w) (N,).
+    """
 
-    return np.asarray(kernel_mean(at) + (values[0] - ends[0]) * bump(at)
-                      + (values[-1] - ends[1]) * bump(1.0 - at), dtype=np.float64)
+    radius: int
+    index: NDArray[np.intp]
+    weight: FloatArray
+    end_index: NDArray[np.intp]
+    end_weight: FloatArray
+    bump0: FloatArray
+    bump1: FloatArray
+
+    @classmethod
+    def of(cls, n_intervals: int, width: float, at: FloatArray) -> SmoothingKernel:
+        """The kernel of grid :func:`progress_grid` (``n_intervals``), half-width w, at τ."""
+        n = n_intervals
+        radius = int(np.ceil(width * n))
+
+        def rows(tau: FloatArray) -> tuple[NDArray[np.intp], FloatArray]:
+            centre = tau * n
+            knots = np.floor(centre).astype(np.intp)[:, None] + np.arange(-radius, radius + 2)
+            knots = np.clip(knots, -radius, n + radius)
+            u = (centre[:, None] - knots) / (width * n)
+            return knots + radius, np.where(np.abs(u) < 1.0, (1.0 - u * u) ** 3, 0.0)
+
+        def bump(s: FloatArray) -> FloatArray:
+            u = s / width
+            return np.where(u < 1.0, (1.0 - u * u) ** 3, 0.0)
+
+        index, weight = rows(at)
+        end_index, end_weight = rows(np.array([0.0, 1.0]))
+        return cls(radius, index, weight, end_index, end_weight, bump(at), bump(1.0 - at))
+
+    def __call__(self, values: FloatArray) -> FloatArray:
+        """S at the kernel's progress values of ``values`` on the grid (n + 1,)."""
+        r = self.radius
+        extended = np.concatenate([values[r:0:-1], values, values[-2:-r - 2:-1]])
+        mean = (np.sum(self.weight * extended[self.index], axis=1)
+                / np.sum(self.weight, axis=1))
+        ends = (np.sum(self.end_weight * extended[self.end_index], axis=1)
+                / np.sum(self.end_weight, axis=1))
+        return np.asarray(mean + (values[0] - ends[0]) * self.bump0
+                          + (values[-1] - ends[1]) * self.bump1, dtype=np.float64)
 
 
 def smoothed_move_into_feasible(poses: FloatArray, gc: tuple[int, int, int],
@@ -174,10 +204,10 @@ def smoothed_move_into_feasible(poses: FloatArray, gc: tuple[int, int, int],
     ndarray
         The move δ (n + 1,) to smooth: ψ(τ) = base(τ) + S(δ)(τ).
     """
-    progress = progress_grid(base.size - 1)
+    smooth = SmoothingKernel.of(base.size - 1, width, progress_grid(base.size - 1))
     delta = np.asarray(move, dtype=np.float64).copy()
     for _ in range(iterations):
-        psi = base + smooth_over_progress(delta, width, progress)
+        psi = base + smooth(delta)
         close = near_arm_angle_boundary(poses, psi, gc, 0.5 * margin_rad, coef)
         close[[0, -1]] = False
         if not close.any():
