@@ -817,18 +817,38 @@ def _required_joints(skeleton: BvhSkeleton, joints: Sequence[int]) -> list[int]:
 
 
 def _turn_columns(r: FloatArray, axis: int, cos: FloatArray, sin: FloatArray) -> None:
-    """In place ``R ← R @ R_axis(θ)`` for stacked matrices in (3, 3, N) layout.
+    """In place ``R ← R @ R_axis(θ)`` for stacked matrices in (…, 3, 3, N) layout.
 
-    ``cos``, ``sin`` are cos θ and sin θ, shape (N,). Right-multiplying by an elementary
-    rotation mixes only the two columns ⟂ the axis, so each channel costs four
-    multiplications per frame instead of a full 3×3 product.
+    ``cos``, ``sin`` are cos θ and sin θ, shape (…, N) (one row per matrix of the stack).
+    Right-multiplying by an elementary rotation mixes only the two columns ⟂ the axis, so
+    each channel costs four multiplications per frame instead of a full 3×3 product.
     """
     j, k = (axis + 1) % 3, (axis + 2) % 3
-    col_j = r[:, j] * cos
-    col_j += r[:, k] * sin
-    r[:, k] *= cos
-    r[:, k] -= r[:, j] * sin
-    r[:, j] = col_j
+    c, s = cos[..., None, :], sin[..., None, :]
+    col_j = r[..., j, :] * c
+    col_j += r[..., k, :] * s
+    r[..., k, :] *= c
+    r[..., k, :] -= r[..., j, :] * s
+    r[..., j, :] = col_j
+
+
+#: Frames forward kinematics evaluates at once: every step is per frame, so blocks bound
+#: the working arrays (joints × 12 values a frame) without changing a value.
+FK_BLOCK_FRAMES = 8192
+
+
+def _fk_levels(skeleton: BvhSkeleton, chain: list[int]) -> list[list[int]]:
+    """The non-root joints of ``chain`` by depth below the root (parents one level up)."""
+    depth: dict[int, int] = {}
+    levels: list[list[int]] = []
+    for j in chain:
+        parent = int(skeleton.parents[j])
+        depth[j] = 0 if parent < 0 else depth[parent] + 1
+        if depth[j] > 0:
+            if depth[j] > len(levels):
+                levels.append([])
+            levels[depth[j] - 1].append(j)
+    return levels
 
 
 def forward_kinematics(
@@ -843,9 +863,11 @@ def forward_kinematics(
     components; ``R_world = R_parent_world @ R_local`` and
     ``p_world = p_parent_world + R_parent_world @ t_local``. Internally matrices are kept as
     (3, 3, N) so that each rotation channel is applied to the parent's world rotation as a
-    column mix (:func:`_turn_columns`), vectorised over frames. Only the channels of the
-    evaluated joints are touched; the cosines and sines of all their rotation channels come
-    from one ``numpy.cos`` / ``numpy.sin`` call each (the trigonometry is most of the cost).
+    column mix (:func:`_turn_columns`), vectorised over frames and over all the joints of
+    one depth below the root (a trial-sized file costs a few numpy calls per level, not per
+    joint; every value is the same as joint by joint). Only the channels of the evaluated
+    joints are touched; the cosines and sines of all their rotation channels come from one
+    ``numpy.cos`` / ``numpy.sin`` call each. Frames go :data:`FK_BLOCK_FRAMES` at a time.
 
     Parameters
     ----------
@@ -865,42 +887,67 @@ def forward_kinematics(
     values = recording.values if frames is None else recording.values[frames]
     n = values.shape[0]
     wanted = list(range(len(skeleton.names))) if joints is None else [int(j) for j in joints]
-    chain = _required_joints(skeleton, wanted)
-    rotation_columns = [int(skeleton.channel_start[j]) + i for j in chain
-                        for i, c in enumerate(skeleton.channels[j]) if c.endswith("rotation")]
+    chain = _required_joints(skeleton, wanted)  # starts with the root
+    slot = {j: i for i, j in enumerate(chain)}
+    rotation_columns: list[int] = []
+    turns: dict[int, list[tuple[int, int]]] = {}  # joint -> (axis, row of cos / sin) in order
+    positions_of: dict[int, list[tuple[int, int]]] = {}  # joint -> (axis, value column)
+    for j in chain:
+        start = int(skeleton.channel_start[j])
+        for i, c in enumerate(skeleton.channels[j]):
+            if c.endswith("rotation"):
+                turns.setdefault(j, []).append((_AXIS[c[0]], len(rotation_columns)))
+                rotation_columns.append(start + i)
+            else:
+                positions_of.setdefault(j, []).append((_AXIS[c[0]], start + i))
     angles_rad = np.radians(np.ascontiguousarray(values[:, rotation_columns].T))  # (R, N)
     cos, sin = np.cos(angles_rad), np.sin(angles_rad)
-    world_p: dict[int, FloatArray] = {}  # (3, N)
-    world_r: dict[int, FloatArray] = {}  # (3, 3, N)
-    identity = np.eye(3)[:, :, None]
-    row = 0  # next row of cos / sin
-    for j in chain:
-        chans = skeleton.channels[j]
-        start = int(skeleton.channel_start[j])
-        # OFFSET components stay scalars (broadcast) unless a position channel replaces them
-        t_local: list[Any] = [float(v) for v in skeleton.offsets[j]]
-        for i, c in enumerate(chans):
-            if c.endswith("position"):
-                t_local[_AXIS[c[0]]] = values[:, start + i]
-        parent = int(skeleton.parents[j])
-        if parent < 0:
-            p = np.empty((3, n))
-            for axis, t in enumerate(t_local):
-                p[axis] = t
-            r = np.repeat(identity, n, axis=2)
-        else:
-            r_parent = world_r[parent]
-            p = world_p[parent] + (r_parent[:, 0] * t_local[0] + r_parent[:, 1] * t_local[1]
-                                   + r_parent[:, 2] * t_local[2])
-            r = r_parent.copy()
-        for c in chans:
-            if c.endswith("rotation"):
-                _turn_columns(r, _AXIS[c[0]], cos[row], sin[row])
-                row += 1
-        world_p[j], world_r[j] = p, r
-    positions = np.stack([world_p[j].T for j in wanted], axis=1)
-    rotations = np.stack([np.moveaxis(world_r[j], 2, 0) for j in wanted], axis=1)
-    return positions, rotations
+    levels = _fk_levels(skeleton, chain)
+    offsets = np.asarray(skeleton.offsets, dtype=np.float64)
+    out_p = np.empty((n, len(wanted), 3))
+    out_r = np.empty((n, len(wanted), 3, 3))
+    wanted_slots = [slot[j] for j in wanted]
+    for b0 in range(0, n, FK_BLOCK_FRAMES):
+        b1 = min(n, b0 + FK_BLOCK_FRAMES)
+        block = values[b0:b1]
+        m = b1 - b0
+        world_p = np.empty((len(chain), 3, m))
+        world_r = np.empty((len(chain), 3, 3, m))
+        root = chain[0]
+        world_p[0] = offsets[root][:, None]
+        for axis, col in positions_of.get(root, []):
+            world_p[0, axis] = block[:, col]
+        world_r[0] = np.eye(3)[:, :, None]
+        for axis, row in turns.get(root, []):
+            _turn_columns(world_r[0], axis, cos[row, b0:b1], sin[row, b0:b1])
+        for level in levels:
+            slots = [slot[j] for j in level]
+            r = world_r[[slot[int(skeleton.parents[j])] for j in level]]  # (L, 3, 3, m)
+            t = offsets[level][:, :, None]  # (L, 3, 1): OFFSETs, unless position channels
+            if any(j in positions_of for j in level):
+                t = np.repeat(t, m, axis=2)
+                for i, j in enumerate(level):
+                    for axis, col in positions_of.get(j, []):
+                        t[i, axis] = block[:, col]
+            world_p[slots] = world_p[[slot[int(skeleton.parents[j])] for j in level]] + (
+                r[:, :, 0] * t[:, 0:1] + r[:, :, 1] * t[:, 1:2] + r[:, :, 2] * t[:, 2:3])
+            for step in range(max((len(turns.get(j, [])) for j in level), default=0)):
+                groups: dict[int, list[int]] = {}  # axis -> members of the level
+                for i, j in enumerate(level):
+                    if step < len(turns.get(j, [])):
+                        groups.setdefault(turns[j][step][0], []).append(i)
+                for axis, members in groups.items():
+                    rows = [turns[level[i]][step][1] for i in members]
+                    if len(members) == len(level):
+                        _turn_columns(r, axis, cos[rows, b0:b1], sin[rows, b0:b1])
+                    else:
+                        part = r[members]
+                        _turn_columns(part, axis, cos[rows, b0:b1], sin[rows, b0:b1])
+                        r[members] = part
+            world_r[slots] = r
+        out_p[b0:b1] = world_p[wanted_slots].transpose(2, 0, 1)
+        out_r[b0:b1] = world_r[wanted_slots].transpose(3, 0, 1, 2)
+    return out_p, out_r
 
 
 def end_site_positions(
