@@ -11,6 +11,7 @@ checks every plan passes: finite-difference speeds and accelerations, and contin
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -133,6 +134,7 @@ class SmoothingKernel:
     """
 
     radius: int
+    at: FloatArray
     index: NDArray[np.intp]
     weight: FloatArray
     end_index: NDArray[np.intp]
@@ -142,7 +144,30 @@ class SmoothingKernel:
 
     @classmethod
     def of(cls, n_intervals: int, width: float, at: FloatArray) -> SmoothingKernel:
-        """The kernel of grid :func:`progress_grid` (``n_intervals``), half-width w, at τ."""
+        """The kernel of grid :func:`progress_grid` (``n_intervals``), half-width w, at τ.
+
+        Rows at the grid's own τ_k are those of :func:`grid_smoothing_kernel` (the same
+        numbers: each row depends on its τ only), so only the others are computed; a path's
+        progress t/T at the grid times is τ_k up to rounding at a few points.
+        """
+        if at.shape != (n_intervals + 1,):
+            return cls._compute(n_intervals, width, at)
+        grid = grid_smoothing_kernel(n_intervals, width)
+        other = np.flatnonzero(at != grid.at)
+        if other.size == 0:
+            return grid
+        part = cls._compute(n_intervals, width, at[other])
+        arrays = []
+        for name in ("index", "weight", "bump0", "bump1"):
+            whole = getattr(grid, name).copy()
+            whole[other] = getattr(part, name)
+            arrays.append(whole)
+        index, weight, bump0, bump1 = arrays
+        return cls(grid.radius, at, index, weight, grid.end_index, grid.end_weight, bump0,
+                   bump1)
+
+    @classmethod
+    def _compute(cls, n_intervals: int, width: float, at: FloatArray) -> SmoothingKernel:
         n = n_intervals
         radius = int(np.ceil(width * n))
 
@@ -159,7 +184,7 @@ class SmoothingKernel:
 
         index, weight = rows(at)
         end_index, end_weight = rows(np.array([0.0, 1.0]))
-        return cls(radius, index, weight, end_index, end_weight, bump(at), bump(1.0 - at))
+        return cls(radius, at, index, weight, end_index, end_weight, bump(at), bump(1.0 - at))
 
     def __call__(self, values: FloatArray) -> FloatArray:
         """S at the kernel's progress values of ``values`` on the grid (n + 1,)."""
@@ -171,6 +196,18 @@ class SmoothingKernel:
                 / np.sum(self.end_weight, axis=1))
         return np.asarray(mean + (values[0] - ends[0]) * self.bump0
                           + (values[-1] - ends[1]) * self.bump1, dtype=np.float64)
+
+
+@functools.lru_cache(maxsize=8)
+def grid_smoothing_kernel(n_intervals: int, width: float) -> SmoothingKernel:
+    """:class:`SmoothingKernel` at the grid :func:`progress_grid` itself (read-only arrays).
+
+    It depends on the two numbers only (the planner's configuration), so it is built once.
+    """
+    kernel = SmoothingKernel._compute(n_intervals, width, progress_grid(n_intervals))
+    for name in ("at", "index", "weight", "end_index", "end_weight", "bump0", "bump1"):
+        getattr(kernel, name).setflags(write=False)
+    return kernel
 
 
 def smoothed_move_into_feasible(poses: FloatArray, gc: tuple[int, int, int],
@@ -204,7 +241,7 @@ def smoothed_move_into_feasible(poses: FloatArray, gc: tuple[int, int, int],
     ndarray
         The move δ (n + 1,) to smooth: ψ(τ) = base(τ) + S(δ)(τ).
     """
-    smooth = SmoothingKernel.of(base.size - 1, width, progress_grid(base.size - 1))
+    smooth = grid_smoothing_kernel(base.size - 1, width)
     delta = np.asarray(move, dtype=np.float64).copy()
     for _ in range(iterations):
         psi = base + smooth(delta)
