@@ -276,6 +276,20 @@ def connect(db: str | Path, *, read_only: bool = True) -> duckdb.DuckDBPyConnect
     return con
 
 
+def copy_database(source: str | Path, target: str | Path) -> None:
+    """Copy a closed database file and its ``.frames`` folder (the per-frame Parquet files).
+
+    The copy's views still name the source's files until it is opened through
+    :func:`connect` or a ``hamp`` command (:func:`attach_frames`), which re-points them.
+    An earlier folder of ``target`` is replaced.
+    """
+    shutil.copyfile(source, target)
+    frames, copy = frames_folder_of(source), frames_folder_of(target)
+    shutil.rmtree(copy, ignore_errors=True)
+    if frames.is_dir():
+        shutil.copytree(frames, copy)
+
+
 _WRITER: tuple[int, duckdb.DuckDBPyConnection] | None = None
 
 

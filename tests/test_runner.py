@@ -7,7 +7,6 @@ import argparse
 import dataclasses
 import importlib
 import json
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -31,6 +30,7 @@ from pipeline.runner import (
 )
 from pipeline.schema import Column, Table
 from pipeline.stages import REGISTRY, STAGES, Input, Recordings, Stage
+from pipeline.store import copy_database
 from tests.test_export import _analysis_tables
 
 # toy tables, added to the schema for these tests only
@@ -309,7 +309,7 @@ def test_code_hash_of_every_stage_takes_milliseconds():
 def test_editing_a_module_primitives_imports_reruns_the_stages_that_reach_it(
         analysed_set, tmp_path, monkeypatch):
     db = tmp_path / "hamp.duckdb"
-    shutil.copy(analysed_set["db"], db)
+    copy_database(analysed_set["db"], db)
     by_name = {s.name: s for s in STAGES}
     graph = ImportGraph()
     reach = {s.name: graph.closure(s.compute.__module__) for s in STAGES}
