@@ -216,10 +216,10 @@ def arm_angle_coefficients(pose: ArrayLike, gc: GcLike) -> dict[str, FloatArray]
     # As, Bs, Cs = [u]× R_03°, −[u]×² R_03°, u uᵀ R_03°; Aw, Bw, Cw = R_34ᵀ (·)ᵀ R_07
     shoulder = np.stack([k, -(k @ k), u[:, :, None] * u[:, None, :]]) @ r_ref
     wrist = np.swapaxes(_r34(q4), -1, -2) @ np.swapaxes(shoulder, -1, -2) @ t[:, :3, :3]
+    flat = np.concatenate([shoulder.reshape(3, -1, 9), wrist.reshape(3, -1, 9)], axis=2)
     coef = {"q4": q4, "u": u, "S": s, "W": w, "gc": gcs.astype(np.float64), "R_ref": r_ref,
-            "flat": np.concatenate([shoulder.reshape(3, -1, 9), wrist.reshape(3, -1, 9)],
-                                   axis=2).transpose(1, 0, 2)}
-    coef.update(_compact_entries(coef))
+            "flat": flat.transpose(1, 0, 2)}
+    coef.update(_compact_entries(flat, coef["gc"], q4))
     return coef
 
 
@@ -255,25 +255,25 @@ def _compact(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
     return {k: coef[k] for k in _COMPACT_KEYS}
 
 
-def _compact_entries(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
+def _compact_entries(flat: FloatArray, gc: FloatArray, q4: FloatArray
+                     ) -> dict[str, FloatArray]:
     """The 10 entries the joints need, ``K0, K1, K2`` (N, 10), and signs (N, 2).
 
     ``K0 sin ψ + K1 cos ψ + K2`` are those entries of R_03, R_47 with the GC signs of the
     atan2 arguments already applied (exact: they are ±1); ``acos_sign`` multiplies the
     arccos results. ``L0 sin ψ + L1 cos ψ + L2`` (N, 8) are the ``_SPLIT_MAP`` rows, read
-    only at aligned axes (:func:`_aligned_axes`).
+    only at aligned axes (:func:`_aligned_axes`). ``flat`` (3, N, 18): the A, B, C matrices
+    of R_03 and R_47 flattened side by side; ``gc`` (N, 3) and ``q4`` (N,) of the poses.
     """
-    gc2, gc6 = coef["gc"][:, 0:1], coef["gc"][:, 2:3]
+    gc2, gc6 = gc[:, 0:1], gc[:, 2:3]
     atan_sign = np.concatenate([gc2, -gc2, gc6, gc6, gc2, -gc2, gc6, -gc6], axis=1)
-    flat = coef["flat"]
-    k = np.ascontiguousarray(flat[:, :, _FLAT].transpose(1, 0, 2))
+    k = flat[:, :, _FLAT]
     k[:, :, :8] *= atan_sign
     # each _SPLIT_MAP row is ±1 times two entries: exactly the matrix product's sum
-    split = (flat[:, :, _SPLIT_COL[0]] * _SPLIT_SIGN[0]
-             + flat[:, :, _SPLIT_COL[1]] * _SPLIT_SIGN[1]).transpose(1, 0, 2)
+    split = flat[:, :, _SPLIT_COL[0]] * _SPLIT_SIGN[0] + flat[:, :, _SPLIT_COL[1]] * _SPLIT_SIGN[1]
     return {"K0": k[0], "K1": k[1], "K2": k[2], "L0": split[0], "L1": split[1],
             "L2": split[2], "acos_sign": np.concatenate([gc2, gc6], axis=1),
-            "q4": coef["q4"], "q4_ok": np.abs(coef["q4"]) <= Q_LIMIT_RAD[3]}
+            "q4": q4, "q4_ok": np.abs(q4) <= Q_LIMIT_RAD[3]}
 
 
 def _take(compact: dict[str, FloatArray], rows: NDArray[np.intp] | NDArray[np.bool_]
@@ -543,6 +543,46 @@ def feasible_arm_angle_intervals(pose: ArrayLike, gc: tuple[int, int, int],
     return out
 
 
+#: Arm angles tested per pose and call at most when :func:`_bisect` looks ahead
+#: (the cost of one call is then its overhead, not its arithmetic).
+BISECT_BATCH = 4096
+
+
+def _bisect(coef: dict[str, FloatArray], inside: FloatArray, outside: FloatArray,
+            n_steps: int) -> tuple[FloatArray, FloatArray]:
+    """``n_steps`` bisection steps of [inside, outside] per pose (a feasible, an infeasible ψ).
+
+    Each step tests mid = (inside + outside)/2 and keeps the half with a feasible and an
+    infeasible end. Several steps are taken per :func:`_feasible` call: every midpoint
+    the next ``depth`` steps can test (2^depth − 1, level by level, each from its own
+    interval's ends as the step would compute it) is tested at once, then the path through
+    them is followed: the same midpoints, tests and results as one step at a time.
+    ``coef``: compact coefficients of the poses.
+    """
+    rows = np.arange(inside.size)
+    done = 0
+    while done < n_steps:
+        depth = min(n_steps - done, 6, max(1, int(np.log2(BISECT_BATCH / max(rows.size, 1)
+                                                          + 1))))
+        lo, hi = inside[:, None], outside[:, None]
+        levels = []
+        for _ in range(depth):  # children of a node: (its inside, mid) then (mid, its outside)
+            mid = 0.5 * (lo + hi)
+            levels.append(mid)
+            lo = np.stack([lo, mid], axis=-1).reshape(rows.size, -1)
+            hi = np.stack([mid, hi], axis=-1).reshape(rows.size, -1)
+        mids = np.concatenate(levels, axis=1)  # heap order: level by level
+        feasible = _feasible(coef, mids)
+        node = np.zeros(rows.size, dtype=np.intp)
+        for level in range(depth):
+            at = 2**level - 1 + node
+            f, mid = feasible[rows, at], mids[rows, at]
+            inside, outside = np.where(f, mid, inside), np.where(f, outside, mid)
+            node = 2 * node + f
+        done += depth
+    return inside, outside
+
+
 def project_to_feasible_arm_angle(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLike,
                                   margin_rad: float = 0.0, n_grid: int = 360,
                                   n_bisect: int = 16,
@@ -678,11 +718,8 @@ def _project(coef: dict[str, FloatArray], psi: FloatArray, margin_rad: float = 0
         return psi
     rows = np.concatenate(rows_list)
     sub = _take(coef, rows)
-    inside, outside = np.concatenate(inside_list), np.concatenate(outside_list)
-    for _ in range(n_bisect):  # vectorised over every moved pose
-        mid = 0.5 * (inside + outside)
-        f = _feasible(sub, mid)
-        inside, outside = np.where(f, mid, inside), np.where(f, outside, mid)
+    inside, _ = _bisect(sub, np.concatenate(inside_list),
+                        np.concatenate(outside_list), n_bisect)
     moved = inside + np.concatenate(inward_list) * margin_rad  # margin inside the boundary
     result = np.where(_feasible(sub, moved), moved, inside)
     n_found = found.size
