@@ -122,7 +122,7 @@ def _partition_value(value: str | None) -> str:
     if value is None:
         return UNKNOWN_PARTITION
     encoded = quote(value, safe="")
-    return encoded.replace(".", "%2E") if encoded.strip(".") == "" else encoded or "%20"
+    return encoded.replace(".", "%2E") if encoded.strip(".") == "" else encoded
 
 
 def partition_folder(task: str | None, participant: str | None) -> str:
