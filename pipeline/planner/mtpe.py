@@ -107,8 +107,13 @@ def _com_heights(cos_q: list[FloatArray], sin_q: list[FloatArray], shape: tuple[
         if DH_D_M[i]:
             z = z + DH_D_M[i] * r2
         c, s = cos_q[i - 1], sin_q[i - 1]
-        a, b = r0 * c + r1 * s, -r0 * s + r1 * c
-        r0, r1, r2 = a, b * ca[i] + r2 * sa[i], -b * sa[i] + r2 * ca[i]
+        a, b = r0 * c + r1 * s, r1 * c - r0 * s
+        if sa[i] == 1.0:  # sin α = ±1 exactly: its products are sign changes, written so
+            r0, r1, r2 = a, b * ca[i] + r2, r2 * ca[i] - b
+        elif sa[i] == -1.0:
+            r0, r1, r2 = a, b * ca[i] - r2, r2 * ca[i] + b
+        else:
+            r0, r1, r2 = a, b * ca[i] + r2 * sa[i], r2 * ca[i] - b * sa[i]
         heights[..., i] = _com_height(z, (r0, r1, r2), LINK_COM_M[i])
     z = z + DH_D_M[6] * r2  # link 7: α7 = 0 keeps the z row's third entry, COM on z7
     heights[..., 6] = z + r2 * LINK_COM_M[6, 2]
@@ -136,18 +141,24 @@ _COS_ALPHA, _SIN_ALPHA = np.cos(DH_ALPHA_RAD), np.sin(DH_ALPHA_RAD)
 _WHICH = np.array([0, 0, 0, 0, 0, 1, 1, 1, 1, 1])
 _ROWS = np.array([0, 1, 2, 2, 2, 0, 1, 2, 2, 2])
 _COLS = np.array([1, 1, 0, 1, 2, 2, 2, 0, 1, 2])
-
-
-_ENERGY_FLAT = 9 * _WHICH + 3 * _ROWS + _COLS  # into R_03, R_47 flattened side by side
+#: ... of which these 8 (R03[1,1] and R47[2,1] are not read), into R_03, R_47 flattened
+#: side by side (``arm_angle_coefficients``' ``flat``).
+_ENERGY_FLAT = (9 * _WHICH + 3 * _ROWS + _COLS)[[0, 2, 3, 4, 5, 6, 7, 9]]
 
 
 def _energy_terms(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
     """Per-pose parts of :func:`_energy_at_arm_angles`, computed once per pose set.
 
-    ``K`` (3, 10, N): the A, B, C parts of the 10 entries, each row contiguous.
+    ``K`` (3, 8, N): the A, B, C parts of the entries 0, 2, 3, 4, 5, 6, 7, 9 of
+    :data:`_WHICH` (1 and 8 are not needed), each times the GC sign it is read with
+    (GC2·R03[0,1], −GC2·R03[2,0], R03[2,1], −GC2·R03[2,2], GC6·R47[0,2], GC6·R47[1,2],
+    −GC6·R47[2,0], R47[2,2]): ±1, so the entries at ψ are the signed ones exactly.
     """
-    k = np.ascontiguousarray(coef["flat"][:, :, _ENERGY_FLAT].transpose(1, 2, 0))
-    return {"K": k, "gc2": coef["gc"][:, 0], "gc6": coef["gc"][:, 2],
+    gc2, gc6 = coef["gc"][:, 0], coef["gc"][:, 2]
+    one = np.ones_like(gc2)
+    signs = np.stack([gc2, -gc2, one, -gc2, gc6, gc6, -gc6, one])  # (8, N)
+    k = coef["flat"][:, :, _ENERGY_FLAT].transpose(1, 2, 0)
+    return {"K": np.ascontiguousarray(k * signs), "gc2": gc2, "gc6": gc6,
             "cos4": np.cos(coef["q4"]), "sin4": np.sin(coef["q4"])}
 
 
@@ -164,19 +175,18 @@ def _energy_at_arm_angles(coef: dict[str, FloatArray], psi: FloatArray) -> Float
     k0, k1, k2 = terms["K"]
     sin, cos = np.sin(psi), np.cos(psi)
 
-    def entry(j: int) -> FloatArray:  # entry j of the 10 at ψ
+    def entry(j: int) -> FloatArray:  # signed entry j of _energy_terms' 8 at ψ
         return np.asarray(k0[j][extra] * sin + k1[j][extra] * cos + k2[j][extra])
 
     gc2, gc6 = terms["gc2"][extra], terms["gc6"][extra]
-    c2 = np.minimum(np.maximum(entry(3), -1.0), 1.0)
+    c2 = np.minimum(np.maximum(entry(2), -1.0), 1.0)
     n2 = np.maximum(np.sqrt(1.0 - c2 * c2), 1e-12)
-    c6 = np.minimum(np.maximum(entry(9), -1.0), 1.0)
+    c6 = np.minimum(np.maximum(entry(7), -1.0), 1.0)
     n6 = np.maximum(np.sqrt(1.0 - c6 * c6), 1e-12)
     shape = c2.shape
     cos4, sin4 = terms["cos4"][extra], terms["sin4"][extra]
-    cos_q = [gc2 * entry(0) / n2, c2, -gc2 * entry(2) / n2, cos4, gc6 * entry(5) / n6, c6,
-             -gc6 * entry(7) / n6]
-    sin_q = [gc2 * n2, -gc2 * entry(4) / n2, sin4, gc6 * entry(6) / n6, gc6 * n6]  # q2–q6
+    cos_q = [entry(0) / n2, c2, entry(1) / n2, cos4, entry(4) / n6, c6, entry(6) / n6]
+    sin_q = [gc2 * n2, entry(3) / n2, sin4, entry(5) / n6, gc6 * n6]  # q2–q6
     energy = GRAVITY_MPS2 * _com_heights(cos_q[1:6], sin_q, shape) @ LINK_MASS_KG
     feasible = cos_q[0] >= _COS_LIMIT[0]
     for i in (1, 2, 4, 5, 6):
