@@ -62,7 +62,7 @@ from pipeline.config import Config, config_json, load_config
 from pipeline.errors import ConfigError, InputError, printable, printable_name
 from pipeline.executors import Executor, local_executor
 from pipeline.io import motive_csv
-from pipeline.io.bvh import check_file_size
+from pipeline.io.bvh import BvhRecording, check_file_size, parse_bvh_batch
 from pipeline.io.manifest import MANIFEST_NAME, RecordingEntry, confine, discover_recordings
 from pipeline.io.objects import object_file
 from pipeline.io.profiles import PROFILES
@@ -388,16 +388,24 @@ def _trial_row(task: _Task, sha256: str, ingest_hash: str, **values: Any) -> dic
     return row
 
 
-def _process(task: _Task, config: Config) -> _Outcome:
+def _read_task(task: _Task) -> tuple[bytes | None, str, str]:
+    """A task's file bytes (None when not read here), sha256 and ``ingest_hash``."""
+    data = _recording_bytes(task)
+    sha = _sha256_of(task, data)
+    return data, sha, hashlib.sha256(f"{sha}|{task.hash_salt}".encode()).hexdigest()
+
+
+def _process(task: _Task, config: Config, read: tuple[bytes | None, str, str] | None = None,
+             parsed: BvhRecording | InputError | None = None) -> _Outcome:
     """Hash one recording and, unless unchanged, read it: its trials row and frames.
 
     The file is read once: its bytes are hashed and, when the trial is new or changed,
-    parsed. ``row`` is None when the ``ingest_hash`` equals the stored one (nothing is
-    parsed then); ``frames`` is None when the trial is skipped.
+    parsed (or ``parsed`` is its parse by :func:`pipeline.io.bvh.parse_bvh_batch`, or the
+    error that parse gave; ``read`` its :func:`_read_task`). ``row`` is None when the
+    ``ingest_hash`` equals the stored one (nothing is parsed then); ``frames`` is None when
+    the trial is skipped.
     """
-    data = _recording_bytes(task)
-    sha = _sha256_of(task, data)
-    ingest_hash = hashlib.sha256(f"{sha}|{task.hash_salt}".encode()).hexdigest()
+    data, sha, ingest_hash = _read_task(task) if read is None else read
     if ingest_hash == task.known_hash:
         return _Outcome(task.trial_id, task.entry.path, None, None)
 
@@ -409,9 +417,12 @@ def _process(task: _Task, config: Config) -> _Outcome:
                         row_of(status="skipped", error=task.entry.error), None)
     e = task.entry
     try:
+        if isinstance(parsed, InputError):
+            raise parsed
         arm = read_recording(task.absolute, e.source_format, config, data, arm=e.arm,
-                             up_axis=e.up_axis, object_path=task.object_absolute)
-        del data  # only the arrays from here on
+                             up_axis=e.up_axis, object_path=task.object_absolute,
+                             parsed=parsed)
+        del data, parsed  # only the arrays from here on
         trial = recording_frames(arm, config)
     except InputError as exc:
         reason = exc.reason if exc.path == task.absolute else str(exc)
@@ -432,8 +443,21 @@ def _process(task: _Task, config: Config) -> _Outcome:
 
 
 def _process_chunk(chunk: _Chunk, config: Config) -> _ChunkResult:
-    """Process a chunk's tasks; in a database file write its changed groups' Parquet files."""
-    outcomes = [_process(task, config) for task in chunk.tasks]
+    """Process a chunk's tasks; in a database file write its changed groups' Parquet files.
+
+    The changed BVH files of the chunk are parsed together
+    (:func:`pipeline.io.bvh.parse_bvh_batch`: one tokeniser call per channel count).
+    """
+    reads = [_read_task(task) for task in chunk.tasks]
+    batch = [k for k, (task, (data, _, ingest_hash)) in enumerate(zip(chunk.tasks, reads,
+                                                                     strict=True))
+             if data is not None and ingest_hash != task.known_hash
+             and task.entry.error is None and task.entry.source_format == "bvh"]
+    items = [(chunk.tasks[k].absolute, data) for k in batch
+             if (data := reads[k][0]) is not None]
+    parsed = dict(zip(batch, parse_bvh_batch(items), strict=True))
+    outcomes = [_process(task, config, reads[k], parsed.pop(k, None))
+                for k, task in enumerate(chunk.tasks)]
     if chunk.folder is None:
         return _ChunkResult(outcomes)
     return _write_groups(chunk, outcomes)

@@ -390,7 +390,8 @@ def test_each_file_is_read_once_and_unchanged_files_are_not_parsed(tmp_path, mon
     root = make_dataset(tmp_path / "raw", GOOD_ROWS)
     reads: list[str] = []
     parses: list[str] = []
-    real_read, real_parse = Path.read_bytes, recording.parse_bvh
+    real_read, real_parse, real_batch = Path.read_bytes, recording.parse_bvh, \
+        ingest.parse_bvh_batch
 
     def counting_read(self: Path) -> bytes:
         reads.append(self.name)
@@ -400,8 +401,13 @@ def test_each_file_is_read_once_and_unchanged_files_are_not_parsed(tmp_path, mon
         parses.append(Path(path).name)
         return real_parse(path, data)
 
+    def counting_batch(items):  # the chunk's files, parsed together
+        parses.extend(Path(path).name for path, _ in items)
+        return real_batch(items)
+
     monkeypatch.setattr(Path, "read_bytes", counting_read)
     monkeypatch.setattr(recording, "parse_bvh", counting_parse)
+    monkeypatch.setattr(ingest, "parse_bvh_batch", counting_batch)
     con = duckdb.connect()
     run_ingest(root, con, Config(), workers=1, progress=False)
     assert sorted(reads) == sorted(parses) == ["a.bvh", "b.bvh", "bad.bvh"]
