@@ -61,13 +61,17 @@ def dh_transforms(q: ArrayLike) -> NDArray[np.float64]:
     ndarray
         Shape (..., 7, 4, 4): ``Rz(q_i) Tz(d_i) Rx(α_i)``.
     """
-    q_ = _as_joints(q)
-    c, s = np.cos(q_), np.sin(q_)
-    ca, sa = np.cos(DH_ALPHA_RAD), np.sin(DH_ALPHA_RAD)
-    t = np.zeros((*q_.shape, 4, 4))
+    return _transforms(_as_joints(q), N_JOINTS)
+
+
+def _transforms(q: NDArray[np.float64], n: int) -> NDArray[np.float64]:
+    """:func:`dh_transforms` of the first ``n`` links only, shape (..., n, 4, 4)."""
+    c, s = np.cos(q[..., :n]), np.sin(q[..., :n])
+    ca, sa = np.cos(DH_ALPHA_RAD[:n]), np.sin(DH_ALPHA_RAD[:n])
+    t = np.zeros((*c.shape, 4, 4))
     t[..., 0, 0], t[..., 0, 1], t[..., 0, 2] = c, -s * ca, s * sa
     t[..., 1, 0], t[..., 1, 1], t[..., 1, 2] = s, c * ca, -c * sa
-    t[..., 2, 1], t[..., 2, 2], t[..., 2, 3] = sa, ca, DH_D_M
+    t[..., 2, 1], t[..., 2, 2], t[..., 2, 3] = sa, ca, DH_D_M[:n]
     t[..., 3, 3] = 1.0
     return t
 
@@ -87,8 +91,8 @@ def link_frames(q: ArrayLike, n_frames: int = N_JOINTS) -> NDArray[np.float64]:
     ndarray
         Shape (..., n_frames, 4, 4).
     """
-    t = dh_transforms(q)
-    out = np.empty_like(t[..., :n_frames, :, :])
+    t = _transforms(_as_joints(q), n_frames)
+    out = np.empty_like(t)
     acc = t[..., 0, :, :]
     out[..., 0, :, :] = acc
     for i in range(1, n_frames):  # over the links, vectorised over samples
