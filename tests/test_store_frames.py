@@ -55,19 +55,21 @@ def _kind(con: duckdb.DuckDBPyConnection, name: str) -> str:
     return row[0]
 
 
-def _four_trials(root: Path) -> Path:
-    """Three good recordings of two participants and one refused (bad frame count)."""
+def _five_trials(root: Path) -> Path:
+    """Four good recordings of two participants (two of P02 share a file) and one refused."""
     make_dataset(root, GOOD_ROWS)
     (root / "p02").mkdir(exist_ok=True)
     (root / "p02" / "c.bvh").write_text(motive_text(45, 30.0))
+    (root / "p02" / "d.bvh").write_text(motive_text(35, 15.0))
     (root / "manifest.csv").write_text(HEADER + "".join(
-        r + "\n" for r in [*GOOD_ROWS, "p02/c.bvh,P02,pickup,s1,t3,1,0.02"]))
+        r + "\n" for r in [*GOOD_ROWS, "p02/c.bvh,P02,pickup,s1,t3,1,0.02",
+                           "p02/d.bvh,P02,pickup,s1,t3,2,0.02"]))
     return root
 
 
 @pytest.fixture()
 def raw(tmp_path: Path) -> Path:
-    return _four_trials(tmp_path / "raw")
+    return _five_trials(tmp_path / "raw")
 
 
 def _ingest(raw: Path, db: Path | None, config: Config | None = None, **kw
@@ -91,7 +93,7 @@ def test_a_database_file_keeps_the_frames_as_hive_partitioned_parquet_behind_vie
                           "WHERE table_name = ? ORDER BY ordinal_position", [name]).fetchall()
         assert got == declared
     pd.testing.assert_frame_equal(_frames(con), _frames(memory))
-    assert len(_frames(con)) == 40 + 50 + 45  # a.bvh, b.bvh, c.bvh; bad.bvh refused
+    assert len(_frames(con)) == 40 + 50 + 45 + 35  # a, b, c, d.bvh; bad.bvh refused
     files = sorted(_files(db))
     # one partition per (task, participant), the trials of a group in one file
     assert [f.rsplit("/", 1)[0] for f in files] == [
@@ -133,19 +135,19 @@ def test_a_changed_trial_replaces_its_groups_file_and_the_old_one_is_removed(raw
     con = _ingest(raw, db)
     before = _files(db)
     fingerprint = table_fingerprint(con, tables.ARM_FRAMES)
-    (raw / "p01" / "b.bvh").write_text(motive_text(60, 25.0))  # delivery, P01
+    (raw / "p02" / "c.bvh").write_text(motive_text(60, 25.0))  # shares a file with d.bvh
     summary = run_ingest(raw, con, Config(), workers=1, progress=False)
-    assert (summary.n_read, summary.n_unchanged) == (1, 3)
+    assert (summary.n_read, summary.n_unchanged) == (1, 4)
     after = _files(db)
     changed = {p for p in before if p not in after}
-    assert [p.split("/")[1] for p in changed] == ["task=delivery"]
+    assert [p.split("/")[2] for p in changed] == ["participant=P02"]
     assert len(after) == len(before)  # the old file is gone, the others kept
     assert {p: d for p, d in after.items() if p in before} == \
         {p: d for p, d in before.items() if p not in changed}
     assert table_fingerprint(con, tables.ARM_FRAMES) != fingerprint
     memory = _ingest(raw, None)
     pd.testing.assert_frame_equal(_frames(con), _frames(memory))
-    assert len(_frames(con)) == 40 + 60 + 45
+    assert len(_frames(con)) == 40 + 50 + 60 + 35  # d.bvh's rows kept from the old file
 
 
 def test_fingerprint_of_a_view_is_its_file_list_and_follows_the_content(raw, tmp_path):
@@ -173,9 +175,10 @@ def test_a_trial_no_longer_named_leaves_its_file(raw, tmp_path):
     (raw / "manifest.csv").write_text("\n".join(r for r in rows if "p02/c.bvh" not in r) + "\n")
     summary = run_ingest(raw, con, Config(), workers=1, progress=False)
     assert summary.n_removed == 1
-    assert not any("participant=P02" in p for p in _files(db))
-    assert len(_frames(con)) == 40 + 50
-    assert con.execute(f"SELECT count(*) FROM {tables.TRIALS}").fetchone() == (3,)
+    assert len([p for p in _files(db) if "participant=P02" in p]) == 1  # d.bvh's, rewritten
+    assert len(_frames(con)) == 40 + 50 + 35
+    assert con.execute(f"SELECT count(*) FROM {tables.TRIALS}").fetchone() == (4,)
+    pd.testing.assert_frame_equal(_frames(con), _frames(_ingest(raw, None)))
 
 
 def test_crash_leftovers_are_removed_by_the_next_ingest(raw, tmp_path):
@@ -291,7 +294,7 @@ def test_an_older_database_with_frame_tables_is_read_again_into_the_dataset(raw,
         con.execute(schema.table(name).ddl())
     con.execute(f"INSERT INTO {tables.TRIALS} (trial_id, ingest_hash) VALUES ('old', 'x')")
     summary = run_ingest(raw, con, Config(), workers=1, progress=False, prune=True)
-    assert summary.n_read == 3 and summary.n_unchanged == 0
+    assert summary.n_read == 4 and summary.n_unchanged == 0
     assert _kind(con, tables.ARM_FRAMES) == "VIEW"
     pd.testing.assert_frame_equal(_frames(con), _frames(_ingest(raw, None)))
 
@@ -316,7 +319,7 @@ def test_export_parquet_reads_the_views_of_a_database_file(raw, tmp_path):
     db = tmp_path / "hamp.duckdb"
     con = _ingest(raw, db)
     rows = export_parquet(con, tmp_path / "pq")
-    assert rows[tables.ARM_FRAMES] == 40 + 50 + 45
+    assert rows[tables.ARM_FRAMES] == 40 + 50 + 45 + 35
     back = duckdb.sql(f"SELECT * EXCLUDE (task, participant) FROM read_parquet("
                       f"'{tmp_path / 'pq' / 'arm_frames'}/*/*/*.parquet') {FRAME_ORDER}").df()
     pd.testing.assert_frame_equal(back, _frames(con))
