@@ -569,8 +569,10 @@ def _bisect(coef: dict[str, FloatArray], inside: FloatArray, outside: FloatArray
         for _ in range(depth):  # children of a node: (its inside, mid) then (mid, its outside)
             mid = 0.5 * (lo + hi)
             levels.append(mid)
-            lo = np.stack([lo, mid], axis=-1).reshape(rows.size, -1)
-            hi = np.stack([mid, hi], axis=-1).reshape(rows.size, -1)
+            children = np.empty((2, rows.size, 2 * mid.shape[1]))
+            children[0, :, 0::2], children[0, :, 1::2] = lo, mid
+            children[1, :, 0::2], children[1, :, 1::2] = mid, hi
+            lo, hi = children
         mids = np.concatenate(levels, axis=1)  # heap order: level by level
         feasible = _feasible(coef, mids)
         node = np.zeros(rows.size, dtype=np.intp)

@@ -50,6 +50,7 @@ from pipeline.planner.ik import (
     swivel_from_joints,
 )
 from pipeline.planner.kinematics import ARM_LENGTH_M
+from pipeline.planner.memory import keep_heap_pad
 from pipeline.planner.motion import Attempt, PlannedMotion
 from pipeline.planner.mtpe import MtpeStrategy
 from pipeline.planner.poses import (
@@ -138,6 +139,7 @@ def plan_motion(model: Mapping[str, Any] | Model, task: str, start: Sequence[flo
         acceleration limits beyond ``config.max_stretch_factor`` (``max_stretch_factor_mtpe``
         for MTPE).
     """
+    keep_heap_pad()
     config = config or PlannerConfig()
     if method not in STRATEGIES:
         raise PlanningError(f"method must be {' or '.join(map(repr, STRATEGIES))}, got "
