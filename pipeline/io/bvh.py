@@ -232,11 +232,27 @@ def _find_motion(path: str, text: str) -> re.Match[str]:
     each line is matched from its start (a few characters unless it opens with MOTION) and
     ``str.find`` jumps to the next, so a long line or a flood of lines costs one pass in C.
 
+    First, the lines of the first few occurrences of the word (``str.find``) are tried: the
+    first of them that is a MOTION line within those lines is the answer (any earlier
+    MOTION line would hold an earlier occurrence); else the line-by-line walk decides, and
+    words every error.
+
     Raises
     ------
     InputError
         No MOTION line, or none within the lines a HIERARCHY may take.
     """
+    at = text.find("MOTION")
+    for _ in range(8):
+        if at < 0:
+            break
+        start = text.rfind("\n", 0, at) + 1
+        line = _MOTION_LINE.match(text, start)
+        if line is not None:
+            if text.count("\n", 0, start) <= MAX_HEADER_LINES:
+                return line
+            break
+        at = text.find("MOTION", at + 1)
     pos = 0
     for _ in range(MAX_HEADER_LINES + 1):
         line = _MOTION_LINE.match(text, pos)
@@ -529,7 +545,8 @@ class _Motion:
     """A BVH file read and checked up to its frame lines (everything but tokenising).
 
     ``lines_start`` is the offset in ``text`` of the first frame line and ``first_line``
-    its line number; ``has_lines`` is False when ``Frame Time:`` ends the text.
+    its line number; ``has_lines`` is False when ``Frame Time:`` ends the text;
+    ``n_newlines`` counts the line ends from ``lines_start`` on.
     """
 
     path: str
@@ -540,6 +557,7 @@ class _Motion:
     lines_start: int
     first_line: int
     has_lines: bool
+    n_newlines: int
 
     def block(self) -> bytes | None:
         """The frame lines as ASCII bytes when polars may tokenise them, else None.
@@ -569,7 +587,7 @@ class _Motion:
             block = block.translate(_TAB_TO_SPACE)
             while b"  " in block:
                 block = block.replace(b"    ", b" ").replace(b"  ", b" ")
-        rows = block.count(b"\n") + (not block.endswith(b"\n"))
+        rows = self.n_newlines + (not block.endswith(b"\n"))
         if rows != self.n_declared:
             return None
         return block
@@ -634,7 +652,7 @@ def _read_motion_header(path: str | Path, data: bytes) -> _Motion:
                          f"{n_declared} (blank lines included)")
     check_line_lengths(name, text, data_start, first_data_line, skeleton.n_channels)
     return _Motion(name, skeleton, frame_time_s, n_declared, text, data_start,
-                   first_data_line, counts.group(0).endswith("\n"))
+                   first_data_line, counts.group(0).endswith("\n"), n_lines - 1)
 
 
 def _layout(block: bytes) -> tuple[bool, bool]:

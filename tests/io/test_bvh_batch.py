@@ -389,3 +389,41 @@ def test_polars_start_up_is_not_paid_at_import(tmp_path: Path) -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=Path(__file__).resolve().parents[2])
     assert out.stdout.strip() == "False"
+
+
+def motion_line_walk(text: str, max_lines: int) -> tuple[int, int] | str:
+    """The first line that is MOTION alone (blanks around), among the first max_lines + 1."""
+    lines = text.split("\n")
+    pos = 0
+    for number, line in enumerate(lines):
+        if number > max_lines:
+            return "beyond"
+        if line.strip(" \t") == "MOTION":
+            return pos, pos + len(line)
+        pos += len(line) + 1
+    return "none"
+
+
+LINE = st.sampled_from(["MOTION", " \tMOTION  ", "MOTIONS", "xMOTION", "MOTION x", "",
+                        "HIERARCHY", "MOT", "ION", "MOTIONMOTION", "\tMOTION\t"])
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.lists(LINE, max_size=14), st.integers(0, 6))
+def test_the_motion_line_is_the_first_within_the_bound(lines, max_lines) -> None:
+    """The word search finds the line the line-by-line walk finds, or fails as it does."""
+    text = "\n".join(lines)
+    expected = motion_line_walk(text, max_lines)
+    old = bvh.MAX_HEADER_LINES
+    try:
+        bvh.MAX_HEADER_LINES = max_lines
+        found = bvh._find_motion("f.bvh", text)
+    except InputError as exc:
+        if expected == "none":
+            assert exc.reason == "no MOTION line (truncated file or not BVH)"
+        else:
+            assert expected == "beyond" and "no MOTION line in the first" in exc.reason
+        return
+    finally:
+        bvh.MAX_HEADER_LINES = old
+    assert (found.start(), found.end()) == expected
