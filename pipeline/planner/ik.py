@@ -471,13 +471,14 @@ def _feasible(coef: dict[str, FloatArray], psi: FloatArray,
     aligned axes re-read alike (:func:`_aligned_axes`).
     """
     r = _entries(coef, psi, trig)
-    ok = np.all(np.abs(np.arctan2(r[..., 0:4], r[..., 4:8])) <= _LIMIT_ATAN, axis=-1)
+    ok = np.logical_and.reduce(np.abs(np.arctan2(r[..., 0:4], r[..., 4:8])) <= _LIMIT_ATAN,
+                               axis=-1)
     acos = np.arccos(_clip_unit(r[..., 8:10]))
     if _any_aligned(acos):  # rare: read (q1, q3, q5, q7) again, as the IK does
         atan = np.arctan2(r[..., 0:4], r[..., 4:8])
         _aligned_axes(coef, psi, r, atan, acos)
-        ok = np.all(np.abs(atan) <= _LIMIT_ATAN, axis=-1)
-    ok &= np.all(acos <= _LIMIT_ACOS, axis=-1)
+        ok = np.logical_and.reduce(np.abs(atan) <= _LIMIT_ATAN, axis=-1)
+    ok &= np.logical_and.reduce(acos <= _LIMIT_ACOS, axis=-1)
     return np.asarray(ok & coef["q4_ok"][(slice(None),) + (None,) * (psi.ndim - 1)])
 
 
@@ -647,7 +648,8 @@ def near_arm_angle_boundary(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLike,
     t = _as_poses(pose)
     psi = np.broadcast_to(np.asarray(psi_rad, dtype=np.float64), (t.shape[0],))
     compact = _compact(arm_angle_coefficients(t, gc) if coef is None else coef)
-    slack = np.min(Q_LIMIT_RAD - np.abs(_joints_from_coefficients(compact, psi)), axis=-1)
+    slack = np.minimum.reduce(Q_LIMIT_RAD - np.abs(_joints_from_coefficients(compact, psi)),
+                              axis=-1)
     out = slack < 0.0
     near_limit = ~out & (slack < NEAR_LIMIT_RAD)
     if margin_rad > 0.0 and near_limit.any():
@@ -672,7 +674,8 @@ def _project(coef: dict[str, FloatArray], psi: FloatArray, margin_rad: float = 0
     ``psi`` (N,) is overwritten. Both kinds of moved ψ (near a boundary, beyond it) are
     bisected together.
     """
-    slack = np.min(Q_LIMIT_RAD - np.abs(_joints_from_coefficients(coef, psi)), axis=-1)
+    slack = np.minimum.reduce(Q_LIMIT_RAD - np.abs(_joints_from_coefficients(coef, psi)),
+                              axis=-1)
     ok = slack >= 0.0
     # rows to bisect: ``inside`` feasible, ``outside`` not, ``inward`` = sign(inside − outside)
     rows_list, inside_list, outside_list, inward_list = [], [], [], []

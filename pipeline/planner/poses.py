@@ -62,9 +62,12 @@ def pose_matrices(p_m: FloatArray, o_wxyz: FloatArray) -> FloatArray:
     # np.linalg.norm's arithmetic, without its wrapper
     w, x, y, z = (o_wxyz / np.sqrt(np.add.reduce(o_wxyz * o_wxyz, axis=1, keepdims=True))).T
     t = np.zeros((p_m.shape[0], 4, 4))
-    t[:, 0, :3] = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], 1)
-    t[:, 1, :3] = np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], 1)
-    t[:, 2, :3] = np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], 1)
+    t[:, 0, 0], t[:, 0, 1], t[:, 0, 2] = (1 - 2 * (y * y + z * z), 2 * (x * y - w * z),
+                                          2 * (x * z + w * y))
+    t[:, 1, 0], t[:, 1, 1], t[:, 1, 2] = (2 * (x * y + w * z), 1 - 2 * (x * x + z * z),
+                                          2 * (y * z - w * x))
+    t[:, 2, 0], t[:, 2, 1], t[:, 2, 2] = (2 * (x * z - w * y), 2 * (y * z + w * x),
+                                          1 - 2 * (x * x + y * y))
     t[:, :3, 3] = p_m
     t[:, 3, 3] = 1.0
     return t
