@@ -88,7 +88,7 @@ def _com_heights_from_cos_sin(cos_q: FloatArray, sin_q: FloatArray) -> FloatArra
 
 def _com_heights(cos_q: list[FloatArray], sin_q: list[FloatArray], shape: tuple[int, ...]
                  ) -> FloatArray:
-    """COM heights (..., 7) from the cosines and sines of q2 … q6 (arrays of ``shape``).
+    """COM heights (..., 7) from the cosines and sines of q2 … q6 (broadcasting to ``shape``).
 
     Only the third row of each ``R_{0,i}`` is propagated (``row_i = row_{i-1} Rz(q_i)
     Rx(α_i)``). q1 and q7 do not change a height: joint 1 turns about the base z axis and
