@@ -362,6 +362,7 @@ def write_dataset_file(folder: Path, table: str, group: str, *,
                 os.fsync(handle.fileno())
             name = f"{label}-{digest}.parquet"
             os.replace(temp, target_dir / name)
+            _sync_folder(target_dir)
         except BaseException:
             temp.unlink(missing_ok=True)
             raise
@@ -369,6 +370,20 @@ def write_dataset_file(folder: Path, table: str, group: str, *,
         for view in registered:
             con.unregister(view)
     return f"{table}/{where}/{name}" if where else f"{table}/{name}", n_rows
+
+
+def _sync_folder(folder: Path) -> None:
+    """Sync a folder, so that a rename in it is on disk before the commit naming the file."""
+    try:
+        handle = os.open(folder, os.O_RDONLY)
+    except OSError:  # pragma: no cover - a platform without directory handles
+        return
+    try:
+        os.fsync(handle)
+    except OSError:  # pragma: no cover - a file system that cannot sync folders
+        pass
+    finally:
+        os.close(handle)
 
 
 def stored_frame_files(con: duckdb.DuckDBPyConnection, tables: tuple[str, ...]
