@@ -7,6 +7,18 @@ frame's columns inserted by name). Ingest writes whole trials in transactions
 every trial either fully present or absent. The runner and ingest record the effective
 config in ``run_config`` (:func:`store_run_config`) and the runs in ``stage_runs``.
 
+In a database file ``<dir>/<name>.duckdb`` the per-frame tables (:data:`DATASET_TABLES`)
+are a hive-partitioned Parquet dataset beside it,
+``<dir>/<name>.frames/<table>/task=<task>/participant=<participant>/<group>-<sha>.parquet``
+(:func:`frames_folder`, found from the connection), behind DuckDB views of the same names
+and exactly the schema's columns; each view's comment lists its files and their trials
+(:func:`dataset_files`), committed with the rows that name them. Files are written by the
+process that computed them (:func:`write_dataset_file`: a temporary name, synced, renamed to
+the sha256 of its bytes); files no view lists any more are removed after the commit
+(:func:`remove_unlisted`) or by the next ingest (:func:`remove_orphans`). A moved database
+is re-pointed on open (:func:`attach_frames`, :func:`connect`). An in-memory DuckDB keeps
+plain tables.
+
 The command line opens the database with :func:`open_database`: a file that is not a
 DuckDB database is refused before DuckDB touches it, and DuckDB's errors for a database
 locked by another process, a corrupt file or a full disk become one-line
