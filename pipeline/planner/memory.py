@@ -25,13 +25,13 @@ def keep_heap_pad() -> bool:
     """Set glibc's ``M_TOP_PAD`` to :data:`HEAP_TOP_PAD_BYTES` once (process-wide).
 
     Left alone when the environment sets ``MALLOC_TOP_PAD_``. Returns whether it was set
-    (False without glibc: macOS, Windows, musl's no-op).
+    (False without glibc: macOS, Windows, musl).
     """
     if "MALLOC_TOP_PAD_" in os.environ:
         return False
     try:
         mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError):  # not glibc (macOS, Windows)
+    except (OSError, AttributeError, TypeError):  # no mallopt (macOS, Windows, musl)
         return False
     mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
     mallopt.restype = ctypes.c_int
