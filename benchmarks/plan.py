@@ -154,7 +154,7 @@ def main() -> None:
     err = np.abs(forward_kinematics(q)[:, :3, 3] - poses[:, :3, 3]).max()
     print(f"pybullet calculateInverseKinematics: median {med * 1e3:.2f} ms per {N_SAMPLES} "
           f"poses of the HMP plan (max position error {err * 1e3:.3f} mm, arm angle free)")
-    figures["pybullet_median_ms"] = med * 1e3
+    figures["pybullet_median_ms"] = pybullet_ms = med * 1e3
     if not args.no_ikpy:
         ikpy_s, _, q = timed(ikpy_ik(poses, first.q_rad[0]), 1)
         err = np.abs(forward_kinematics(q)[:, :3, 3] - poses[:, :3, 3]).max()
@@ -163,7 +163,7 @@ def main() -> None:
         figures["ikpy_ms"] = ikpy_s * 1e3
     all_pass = True
     for method, target in TARGET_RATIO.items():
-        ratio = figures["pybullet_median_ms"] / figures[f"{method}_median_ms"]
+        ratio = pybullet_ms / (results[method][0] * 1e3)
         verdict = "pass" if ratio >= target else "FAIL"
         all_pass &= ratio >= target
         print(f"pybullet / {method}: {ratio:.1f}x (target >= {target:g}x): {verdict}")
