@@ -530,14 +530,19 @@ _polars_pid: int | None = None  # the process that first called polars
 def _polars_usable() -> bool:
     """Whether polars may tokenise in this process.
 
-    Not in a child forked from a process that had already used polars: its thread pool is
-    not there after ``fork`` and a polars call could wait for it for ever, so such a child
-    tokenises with numpy.loadtxt (same values).
+    Not in a child forked from a process that had already called polars: its thread pool
+    is not there after ``fork`` and a polars call could wait for it for ever, so such a
+    child tokenises with numpy.loadtxt (same values). :func:`polars_started` marks a
+    process as one that called polars.
     """
+    return _polars_pid is None or _polars_pid == os.getpid()
+
+
+def polars_started() -> None:
+    """Note that this process calls polars (before each call; see :func:`_polars_usable`)."""
     global _polars_pid
     if _polars_pid is None:
         _polars_pid = os.getpid()
-    return _polars_pid == os.getpid()
 
 
 @dataclass(frozen=True)
@@ -679,6 +684,7 @@ def _polars_values(block: bytes, n_channels: int, n_rows: int,
     """
     import polars as pl  # here: ~0.2 s of start-up, paid only by a process that tokenises
 
+    polars_started()
     lead, trail = layout
     key = (n_channels, lead, trail)
     schema = _POLARS_SCHEMAS.get(key)

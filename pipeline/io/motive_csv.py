@@ -201,6 +201,7 @@ def _polars_rows(body: str, lines: list[str]) -> tuple[FloatArray, NDArray[np.bo
         return None
     import polars as pl  # here, not at import: ~0.2 s of start-up
 
+    bvh.polars_started()
     try:
         frame = pl.read_csv(block, has_header=False, separator=",",
                             schema=dict.fromkeys(HEADER, pl.Float64),

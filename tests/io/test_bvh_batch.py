@@ -328,6 +328,35 @@ def test_no_polars_in_a_child_forked_after_polars_ran(monkeypatch) -> None:
     assert spy.calls == 0
 
 
+def _child_parse(items, out) -> None:
+    got = parse_bvh_batch(items)[0]
+    assert isinstance(got, BvhRecording)
+    out.put((got.values.tobytes(), bvh._polars_pid == os.getpid()))
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+def test_a_child_forked_after_its_parent_used_polars_reads_with_numpy() -> None:
+    """A real fork: the child gives the same values without touching polars (whose thread
+    pool it lacks), and finishes."""
+    import multiprocessing
+
+    items = [("/d/a.bvh", base_text().encode())]
+    expected = parse_bvh_batch(items)[0]
+    assert isinstance(expected, BvhRecording) and bvh._polars_pid == os.getpid()
+    context = multiprocessing.get_context("fork")
+    out = context.Queue()
+    child = context.Process(target=_child_parse, args=(items, out))
+    child.start()
+    try:
+        values, used_polars = out.get(timeout=60)  # before join: the values fill the pipe
+    finally:
+        child.join(timeout=10)
+        if child.is_alive():
+            child.kill()
+    assert child.exitcode == 0
+    assert values == expected.values.tobytes() and not used_polars
+
+
 def test_hierarchy_is_read_once_per_distinct_header(monkeypatch) -> None:
     calls: list[str] = []
     real = bvh._parse_hierarchy
