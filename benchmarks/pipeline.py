@@ -209,12 +209,16 @@ def main() -> int:
     print(f"  {'total':<11} {full['run_s']:8.2f} s  target < {TARGET_S:.0f} s: "
           f"{'met' if full['run_s'] < TARGET_S else 'MISSED'}")
     print(f"\n{'part':<8} {'trials':>7} {'frames':>10} {'run s':>8} {'ms/trial':>9} "
-          f"{'numpy s':>8} {'run/numpy':>9} {'ratio':>6} {'peak GB':>8}")
+          f"{'ingest ms/trial':>15} {'numpy s':>8} {'run/numpy':>9} {'ratio':>6} "
+          f"{'peak GB':>8}")
     for name, r in results.items():
         ms = 1000 * r["run_s"] / max(r["trials"], 1)
+        ingest_ms = 1000 * dict(r["stages"]).get("ingest", float("nan")) / max(r["trials"], 1)
         times = r["run_s"] / max(r["tokenise_s"], 1e-9)
         print(f"{name:<8} {r['trials']:7,} {r['frames']:10,} {r['run_s']:8.2f} {ms:9.2f} "
-              f"{r['tokenise_s']:8.2f} {times:9.2f} {1 / times:6.2f} {r['peak'] / 1024**3:8.2f}")
+              f"{ingest_ms:15.2f} {r['tokenise_s']:8.2f} {times:9.2f} {1 / times:6.2f} "
+              f"{r['peak'] / 1024**3:8.2f}")
+        figures[f"ingest_ms_per_trial_{name}"] = round(ingest_ms, 3)
         figures[f"trials_{name}"] = r["trials"]
         figures[f"frames_{name}"] = r["frames"]
         figures[f"run_s_{name}"] = round(r["run_s"], 2)

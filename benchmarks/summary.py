@@ -18,8 +18,10 @@ from pathlib import Path
 from typing import Any
 
 #: the metrics of a scale curve, ``<metric>_<part>`` (benchmarks/pipeline.py)
-PART_METRICS = ("trials", "frames", "run_s", "ms_per_trial", "tokenise_s", "run_over_numpy",
-                "ratio", "peak_gb")
+PART_METRICS = ("trials", "frames", "run_s", "ms_per_trial", "ingest_ms_per_trial",
+                "tokenise_s", "run_over_numpy", "ratio", "peak_gb")
+PART_LABELS = {"run_s": "run s", "ms_per_trial": "ms/trial", "ingest_ms_per_trial": "ingest ms/t",
+               "tokenise_s": "numpy s", "run_over_numpy": "run/numpy", "peak_gb": "peak GB"}
 WIDTH = 100
 
 
@@ -72,9 +74,10 @@ def summarise(name: str, data: dict[str, Any]) -> list[str]:
     parts = part_names(data)
     if parts:
         metrics = [m for m in PART_METRICS if any(f"{m}_{p}" in data for p in parts)]
-        widths = [max(len(m), 7) + 1 for m in metrics]
+        labels = [PART_LABELS.get(m, m) for m in metrics]
+        widths = [max(len(label), 9) + 1 for label in labels]
         lines.append("  " + f"{'part':8s}" + "".join(
-            f"{m:>{w}s}" for m, w in zip(metrics, widths, strict=True)))
+            f"{label:>{w}s}" for label, w in zip(labels, widths, strict=True)))
         for part in parts:
             lines.append("  " + f"{part:8s}" + "".join(
                 f"{fmt(data.get(f'{m}_{part}', '')):>{w}s}"
