@@ -40,10 +40,15 @@ lint: install
 	$(BIN)/ruff check pipeline tests benchmarks
 	$(BIN)/mypy
 
+# Each benchmark prints its figures and writes its headline numbers to build/bench/*.json;
+# the last step prints them on one page.
 bench: install
-	$(BIN)/python benchmarks/ingest.py
-	$(BIN)/python benchmarks/plan.py
-	$(BIN)/python benchmarks/pipeline.py
+	mkdir -p build/bench
+	$(BIN)/python benchmarks/ingest.py --json build/bench/ingest.json
+	$(BIN)/python benchmarks/plan.py --json build/bench/plan.json
+	$(BIN)/python benchmarks/pipeline.py --json build/bench/pipeline.json
+	$(BIN)/python benchmarks/summary.py build/bench/ingest.json build/bench/plan.json \
+		build/bench/pipeline.json
 
 # Mutation testing of the domain modules listed in pyproject's [tool.mutmut] (not in CI).
 # Bounded and resumable: it stops after MUTATE_MINUTES, and the results (mutmut's per-module

@@ -16,15 +16,15 @@ the nesting depth, joint count and name length while the tree is read, the ``Fra
 count, the ``Frame Time`` range and the length of every frame line before the MOTION block
 is tokenised. The MOTION block is tokenised by one polars ``read_csv`` call when it is at
 least :data:`POLARS_MIN_BYTES` and made only of numbers and blanks (:meth:`_Motion.block`;
-~4x faster than numpy on a trial-sized file), else — and whenever polars refuses it or
+~3x faster than numpy on a trial-sized file), else — and whenever polars refuses it or
 finds a value missing — by one ``numpy.loadtxt`` call (with ``delimiter=" "`` first, and
 with any whitespace when that fails, see :func:`_tokenise_motion`), which also words every
 error; the values are the same bit for bit either way. :func:`parse_bvh_batch` reads many
 files at once, their MOTION blocks tokenised together by one polars call per channel count
-(~10x faster than numpy per file on trial-sized files; docs/method.md §Tokenising). The
+(~5x faster than numpy per file on trial-sized files; docs/method.md §Tokenising). The
 HIERARCHY of the last few distinct headers is remembered (:func:`_cached_hierarchy`).
-Forward kinematics then runs over all frames at once, joint by joint, each rotation channel
-applied to every frame in one vectorised step (:func:`forward_kinematics`). Position
+Forward kinematics then runs over all frames at once, the joints of one depth together, each
+rotation channel applied to every frame in one vectorised step (:func:`forward_kinematics`). Position
 channels *replace* the matching OFFSET component (bvhio's reading); rotation channels
 compose intrinsically in file order (see :mod:`pipeline.kinematics.rotations`). Every bad
 file ends in one :class:`~pipeline.errors.InputError` whose reason quotes file content only
