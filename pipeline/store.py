@@ -83,8 +83,9 @@ INGEST_DATASET_TABLES: tuple[str, ...] = (ARM_FRAMES, OBJECT_FRAMES)
 #: key of a view's comment (JSON) that lists its files (relative to the folder) and trials
 FILES_KEY = "hamp_files"
 #: at most about this many trials per Parquet file of ingest (a partition of more trials is
-#: split by the leading bits of the trial id); file-per-trial cost 5x the scan time and
-#: 9 ms per written file on the paper preset (docs/decisions.md)
+#: split by the leading bits of the trial id). On the paper preset ~one file per trial
+#: (5,695 files) made ingest 2.4x and a sorted scan of arm_frames 2.4x slower than these
+#: 168 files, which scan as fast as a DuckDB table (docs/decisions.md)
 TRIALS_PER_FILE = 64
 UNKNOWN_PARTITION = "unknown"  # partition value of a trial without task or participant
 
