@@ -60,7 +60,7 @@ from pipeline.model.io import existing_model
 from pipeline.parquet import FRAME_TABLES, export_parquet
 from pipeline.stages import REGISTRY
 from pipeline.stages.base import IngestStage, Recordings, Stage
-from pipeline.stages.ingest import exit_on_sigterm, ingest_options
+from pipeline.stages.ingest import cli_executor, exit_on_sigterm, ingest_options
 from pipeline.store import (
     dataset_paths,
     ensure_run_config,
@@ -445,16 +445,19 @@ def cli_run(args: argparse.Namespace) -> int:
     db = Path(args.db)
     raw = Path(args.raw)
     existing_model(args.model)  # a file that is not a model: refused before any work
-    db.parent.mkdir(parents=True, exist_ok=True)
-    with exit_on_sigterm(), open_database(db) as con:
-        for path in (db, Path(args.model)):
-            remove_stale_temps(path)
-        run_stages(con, config, recordings=Recordings(raw), force=args.force,
-                   db_path=str(db), log=print, workers=args.workers,
-                   progress=not args.no_progress, ingest_options=ingest_options(args))
-        store_run_config(con, config, raw_dir=str(raw.resolve()))
-        choices = movement_choices(con)
-        model = export_model(con, args.model, config_to_dict(config), db, force=args.force)
+    with exit_on_sigterm(), cli_executor(args, config) as executor:
+        db.parent.mkdir(parents=True, exist_ok=True)
+        with open_database(db) as con:
+            for path in (db, Path(args.model)):
+                remove_stale_temps(path)
+            run_stages(con, config, recordings=Recordings(raw), force=args.force,
+                       db_path=str(db), log=print, workers=executor.workers,
+                       progress=not args.no_progress,
+                       ingest_options={**ingest_options(args), "executor": executor})
+            store_run_config(con, config, raw_dir=str(raw.resolve()))
+            choices = movement_choices(con)
+            model = export_model(con, args.model, config_to_dict(config), db,
+                                 force=args.force)
     if choices:
         print(choices)
     _print_model_summary(model, args.model)

@@ -253,6 +253,7 @@ def attach_frames(con: duckdb.DuckDBPyConnection) -> bool:
     rows = con.execute("SELECT view_name, sql FROM duckdb_views() WHERE database_name = "
                        "current_database() AND schema_name = 'main' AND view_name IN "
                        "(SELECT unnest(?))", [list(DATASET_TABLES)]).fetchall()
+    _check_frames_present(con, folder, [name for name, _ in rows])
     stale = {name: files for name, sql in rows if "read_parquet(" in sql and prefix not in sql
              and (files := dataset_files(con, name)) is not None}
     if not stale:
@@ -272,6 +273,28 @@ def attach_frames(con: duckdb.DuckDBPyConnection) -> bool:
         _rollback(con)
         raise
     return True
+
+
+def _check_frames_present(con: duckdb.DuckDBPyConnection, folder: Path,
+                          views: list[str]) -> None:
+    """Refuse a database whose views list Parquet files that are not in ``folder``.
+
+    A database file copied or moved without its ``.frames`` folder would otherwise fail at
+    the first query of a frame table with DuckDB's "no files found" (or, for a copy, quietly
+    read the original's files).
+
+    Raises
+    ------
+    InputError
+        Naming the database, the folder and the first missing file.
+    """
+    missing = [path for name in views for path in sorted(dataset_files(con, name) or {})
+               if not (folder / path).is_file()]
+    if missing:
+        db = database_file(con)
+        raise InputError(str(db), f"{len(missing)} of its per-frame Parquet files are not in "
+                                  f"{folder} (first: {missing[0]}); a database is copied or "
+                                  "moved together with its .frames folder")
 
 
 def connect(db: str | Path, *, read_only: bool = True) -> duckdb.DuckDBPyConnection:

@@ -21,6 +21,7 @@ import pytest
 
 from pipeline import schema, store, tables
 from pipeline.config import Config, FilterConfig
+from pipeline.errors import InputError
 from pipeline.parquet import export_parquet
 from pipeline.runner import content_fingerprint, table_fingerprint
 from pipeline.stages.ingest import run_ingest
@@ -249,6 +250,23 @@ def test_a_moved_database_folder_is_read_through_the_store(raw, tmp_path):
     shutil.rmtree(moved)  # the copy reads its own files
     with store.connect(copy) as con:
         pd.testing.assert_frame_equal(_frames(con), expected)
+
+
+def test_a_database_copied_without_its_frames_folder_is_refused_naming_it(raw, tmp_path):
+    db = tmp_path / "a" / "hamp.duckdb"
+    db.parent.mkdir()
+    _ingest(raw, db).close()
+    lone = tmp_path / "b" / "hamp.duckdb"
+    lone.parent.mkdir()
+    shutil.copyfile(db, lone)  # the file only: its views list files that are not beside it
+    for open_it in (store.connect, store.open_database):
+        with pytest.raises(InputError) as caught, open_it(lone):
+            pass
+        message = str(caught.value)
+        assert message.startswith(f"{lone}: ") and "\n" not in message
+        assert str(tmp_path / "b" / "hamp.frames") in message and ".frames folder" in message
+    with store.connect(db) as con:  # the original is untouched and still reads
+        assert len(_frames(con)) > 0
 
 
 def _primitives_frame(trial_ids: list[str], n: int = 3) -> pd.DataFrame:

@@ -19,6 +19,7 @@ from pipeline.evaluation.rula import robot_trunk_frame
 from pipeline.kinematics.arm_motion import ArmMotion, TrunkFrame
 from pipeline.kinematics.rotations import make_sign_continuous, quaternion_from_matrix
 from pipeline.kinematics.swivel import swivel_angle, up_vector
+from pipeline.store import connect as store_connect
 from pipeline.store import has_table
 
 POINT_COLUMNS = {name: [f"{name.lower()}_{a}" for a in "xyz"] for name in "SEWF"}
@@ -26,11 +27,14 @@ QUAT_COLUMNS = ["q_w", "q_x", "q_y", "q_z"]
 
 
 def connect(db: str | Path) -> duckdb.DuckDBPyConnection:
-    """Open the store read-only; :class:`InputError` when it does not exist."""
+    """Open the store read-only, its frame views on the folder beside it (store.connect).
+
+    :class:`InputError` when it does not exist or lacks its per-frame Parquet files.
+    """
     path = Path(db)
     if not path.is_file():
         raise InputError(str(path), "database not found (run `hamp run` first)")
-    return duckdb.connect(str(path), read_only=True)
+    return store_connect(path)
 
 
 def read_table(con: duckdb.DuckDBPyConnection, name: str) -> pd.DataFrame:

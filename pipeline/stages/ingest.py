@@ -47,7 +47,7 @@ import threading
 import time
 from collections import Counter, defaultdict
 from collections.abc import Generator, Iterator
-from contextlib import closing, contextmanager, nullcontext
+from contextlib import AbstractContextManager, closing, contextmanager, nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -60,7 +60,7 @@ from tqdm import tqdm
 from pipeline import __version__
 from pipeline.config import Config, config_json, load_config
 from pipeline.errors import ConfigError, InputError, printable, printable_name
-from pipeline.executors import Executor, local_executor
+from pipeline.executors import Executor, executor_for, local_executor
 from pipeline.io import motive_csv
 from pipeline.io.bvh import BvhRecording, check_file_size, parse_bvh_batch
 from pipeline.io.manifest import MANIFEST_NAME, RecordingEntry, confine, discover_recordings
@@ -869,18 +869,32 @@ def ingest_options(args: Any) -> dict[str, Any]:
             "require_recordings": True}
 
 
+def cli_executor(args: Any, config: Config) -> AbstractContextManager[Executor]:
+    """The executor of a command line: ``--executor``, ``--scheduler``, ``--workers``.
+
+    ``--workers`` unset: ``[ingest] workers`` (0 = one per CPU). Entered before the database
+    is opened, so that an unreachable scheduler is refused before any file is touched.
+    """
+    workers = config.ingest.workers if args.workers is None else args.workers
+    return executor_for(getattr(args, "executor", "local"), getattr(args, "scheduler", None),
+                        workers)
+
+
 def cli_main(args: Any) -> int:
     """``hamp ingest``: ``--raw`` into ``--db``.
 
-    Args ``raw``, ``db``, ``config``, ``workers``, ``no_progress`` and those of
-    :func:`ingest_options`; a root without recordings is refused.
+    Args ``raw``, ``db``, ``config``, ``workers``, ``executor``, ``scheduler``,
+    ``no_progress`` and those of :func:`ingest_options`; a root without recordings is
+    refused.
     """
     config = load_config(args.config)
     db = Path(args.db)
-    db.parent.mkdir(parents=True, exist_ok=True)
-    with exit_on_sigterm(), open_database(db) as con:
-        remove_stale_temps(db)
-        summary = run_ingest(args.raw, con, config, workers=args.workers,
-                             progress=not args.no_progress, **ingest_options(args))
+    with exit_on_sigterm(), cli_executor(args, config) as executor:
+        db.parent.mkdir(parents=True, exist_ok=True)
+        with open_database(db) as con:
+            remove_stale_temps(db)
+            summary = run_ingest(args.raw, con, config, workers=executor.workers,
+                                 progress=not args.no_progress, executor=executor,
+                                 **ingest_options(args))
     print(summary.format())
     return 0

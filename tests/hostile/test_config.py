@@ -22,6 +22,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import pipeline
+from pipeline import store
 from pipeline.cli import main
 from pipeline.config import Config, config_from_dict, load_config
 from pipeline.errors import ConfigError
@@ -240,7 +241,7 @@ def test_hamp_run_refuses_before_touching_the_database(analysed_set, analysed_di
                                                        tmp_path, capsys, section, key, value,
                                                        message) -> None:
     db, model = tmp_path / "hamp.duckdb", tmp_path / "model.json"
-    shutil.copyfile(analysed_set["db"], db)
+    store.copy_database(analysed_set["db"], db)
     shutil.copyfile(analysed_set["model"], model)
     config = tmp_path / "bad.toml"
     config.write_text(f"[{section}]\n{key} = {value}\n", encoding="utf-8")
@@ -254,7 +255,7 @@ def test_hamp_run_refuses_before_touching_the_database(analysed_set, analysed_di
     assert _digests(db) == analysed_digests["tables"]
     assert _sha256(model) == analysed_digests["model"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml", "hamp.duckdb",
-                                                          "model.json"]
+                                                          "hamp.frames", "model.json"]
 
 
 def test_hamp_run_creates_no_folder_for_a_bad_config(analysed_set, tmp_path) -> None:

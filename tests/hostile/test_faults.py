@@ -206,7 +206,7 @@ def test_a_commit_failing_on_a_full_disk_raises_that_error(work, small_tmpfs) ->
     """DuckDB ends the transaction when COMMIT fails; the store must not hide the error
     under a second one ("cannot rollback - no transaction is active")."""
     db = small_tmpfs / "hamp.duckdb"
-    shutil.copyfile(work["db"], db)
+    store.copy_database(work["db"], db)
     with duckdb.connect(str(db)) as con:
         movements = con.execute("SELECT * FROM movements").df()
         _fill(small_tmpfs)
@@ -216,7 +216,7 @@ def test_a_commit_failing_on_a_full_disk_raises_that_error(work, small_tmpfs) ->
 
 def test_disk_full_in_duckdb_rolls_back_and_is_one_line(work, capsys, small_tmpfs) -> None:
     db, model = small_tmpfs / "hamp.duckdb", small_tmpfs / "model.json"
-    shutil.copyfile(work["db"], db)
+    store.copy_database(work["db"], db)
     shutil.copyfile(work["model"], model)
     filler = _fill(small_tmpfs)
     code = main(["run", "--raw", str(work["raw"]), "--db", str(db), "--model", str(model),

@@ -40,6 +40,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from pipeline import store
 from pipeline.cli import main
 from pipeline.errors import InputError
 from pipeline.io.manifest import discover_recordings, normalise_path, read_manifest
@@ -72,7 +73,7 @@ def copy_set(analysed_set: dict[str, Path], tmp_path: Path) -> dict[str, Any]:
     (raw / "manifest.csv").unlink()  # its own file, so that a test can rewrite it
     shutil.copyfile(analysed_set["raw"] / "manifest.csv", raw / "manifest.csv")
     db, model = tmp_path / "hamp.duckdb", tmp_path / "model.json"
-    shutil.copyfile(analysed_set["db"], db)
+    store.copy_database(analysed_set["db"], db)
     shutil.copyfile(analysed_set["model"], model)
     rows = (raw / "manifest.csv").read_text(encoding="utf-8").splitlines()[1:]
     return {"raw": raw, "db": db, "model": model, "rows": rows, "tmp": tmp_path,
