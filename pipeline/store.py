@@ -87,6 +87,9 @@ FILES_KEY = "hamp_files"
 #: (5,695 files) made ingest 2.4x and a sorted scan of arm_frames 2.4x slower than these
 #: 168 files, which scan as fast as a DuckDB table (docs/decisions.md)
 TRIALS_PER_FILE = 64
+#: at most about this many bytes of recordings per group of trials (a group's frames, about
+#: half the size of their BVH text, are held by one worker until its file is written)
+GROUP_RECORDING_BYTES = 256 * 2**20
 UNKNOWN_PARTITION = "unknown"  # partition value of a trial without task or participant
 
 
@@ -143,15 +146,20 @@ def partition_folder(task: str | None, participant: str | None) -> str:
     return f"task={_partition_value(task)}/participant={_partition_value(participant)}"
 
 
-def frame_group(trial_id: str, partition: str, partition_trials: int) -> str:
+def frame_group(trial_id: str, partition: str, partition_trials: int,
+                partition_bytes: int = 0) -> str:
     """The group of trials sharing a Parquet file: the partition, split by trial-id bits.
 
-    A partition of ``n`` trials is split into 2**b groups by the leading ``b`` bits of the
-    (hexadecimal, uniformly distributed) trial id, b the least with n / 2**b at most
-    :data:`TRIALS_PER_FILE`; so a group depends on the trial and its partition's size only.
+    A partition of ``n`` trials whose recordings hold ``partition_bytes`` bytes is split
+    into 2**b groups by the leading ``b`` bits of the (hexadecimal, uniformly distributed)
+    trial id, b the least with n / 2**b at most :data:`TRIALS_PER_FILE` and
+    ``partition_bytes`` / 2**b at most :data:`GROUP_RECORDING_BYTES` (a worker holds a
+    group's frames until it writes the file); so a group depends on the trial and its
+    partition's size only.
     """
     bits = 0
-    while partition_trials > TRIALS_PER_FILE << bits and bits < 16:
+    while bits < 16 and (partition_trials > TRIALS_PER_FILE << bits
+                         or partition_bytes > GROUP_RECORDING_BYTES << bits):
         bits += 1
     index = int(trial_id[:4], 16) >> (16 - bits) if bits else 0
     return f"{partition}/g{bits}-{index}"

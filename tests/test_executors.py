@@ -410,6 +410,40 @@ def test_the_dask_bound_grows_with_the_cluster() -> None:
     assert max(in_flight) == 6  # 2 x 3 workers once they are there
 
 
+# ---------------------------------------------------------------- the command line, end to end
+
+
+def _run_tables(db: Path) -> dict[str, str]:
+    """Content fingerprint of every table and view of a database (row order ignored)."""
+    from pipeline.runner import content_fingerprint
+    from pipeline.store import connect
+
+    with connect(db) as con:
+        names = [n for (n,) in con.execute(
+            "SELECT table_name FROM information_schema.tables ORDER BY table_name").fetchall()]
+        return {n: content_fingerprint(con, n) for n in names
+                if n not in ("run_config", "stage_runs")}  # times and paths of the run
+
+
+def test_hamp_run_on_the_dask_cluster_gives_the_local_pools_tables_and_model(
+        cluster, analysed_set, tmp_path) -> None:
+    address = cluster.executor.client.scheduler.address  # type: ignore[attr-defined]
+    runs = {"local": ["--workers", "2"], "dask": ["--executor", "dask", "--scheduler", address]}
+    out = {}
+    for name, flags in runs.items():
+        db, model = tmp_path / name / "hamp.duckdb", tmp_path / name / "model.json"
+        assert main(["run", "--raw", str(analysed_set["raw"]), "--db", str(db), "--model",
+                     str(model), "--no-progress", *flags]) == 0
+        files = sorted(p.relative_to(db.parent).as_posix()
+                       for p in (tmp_path / name / "hamp.frames").rglob("*.parquet"))
+        document = json.loads(model.read_text(encoding="utf-8").replace(str(db), "DB"))
+        document.pop("created")  # the export's time
+        out[name] = (_run_tables(db), document, files)
+    assert out["dask"][0] == out["local"][0]  # every table, frames read through the views
+    assert out["dask"][2] == out["local"][2]  # the same Parquet files (content-named)
+    assert out["dask"][1] == out["local"][1]  # content_sha256 included
+
+
 def test_the_local_cluster_shuts_down_with_its_context(cluster) -> None:
     # last Dask test of the module: the fixture's cluster is closed here
     assert _alive(cluster.pids, 0.0) == cluster.pids
@@ -479,37 +513,3 @@ def test_the_executor_flags_are_parsed(command) -> None:
         assert build_parser().parse_args([command, "--executor", kind]).executor == kind
     with pytest.raises(SystemExit):
         build_parser().parse_args([command, "--executor", "ray"])
-
-
-# ---------------------------------------------------------------- the command line, end to end
-
-
-def _run_tables(db: Path) -> dict[str, str]:
-    """Content fingerprint of every table and view of a database (row order ignored)."""
-    from pipeline.runner import content_fingerprint
-    from pipeline.store import connect
-
-    with connect(db) as con:
-        names = [n for (n,) in con.execute(
-            "SELECT table_name FROM information_schema.tables ORDER BY table_name").fetchall()]
-        return {n: content_fingerprint(con, n) for n in names
-                if n not in ("run_config", "stage_runs")}  # times and paths of the run
-
-
-def test_hamp_run_on_the_dask_cluster_gives_the_local_pools_tables_and_model(
-        cluster, analysed_set, tmp_path) -> None:
-    address = cluster.executor.client.scheduler.address  # type: ignore[attr-defined]
-    runs = {"local": ["--workers", "2"], "dask": ["--executor", "dask", "--scheduler", address]}
-    out = {}
-    for name, flags in runs.items():
-        db, model = tmp_path / name / "hamp.duckdb", tmp_path / name / "model.json"
-        assert main(["run", "--raw", str(analysed_set["raw"]), "--db", str(db), "--model",
-                     str(model), "--no-progress", *flags]) == 0
-        files = sorted(p.relative_to(db.parent).as_posix()
-                       for p in (tmp_path / name / "hamp.frames").rglob("*.parquet"))
-        document = json.loads(model.read_text(encoding="utf-8").replace(str(db), "DB"))
-        document.pop("created")  # the export's time
-        out[name] = (_run_tables(db), document, files)
-    assert out["dask"][0] == out["local"][0]  # every table, frames read through the views
-    assert out["dask"][2] == out["local"][2]  # the same Parquet files (content-named)
-    assert out["dask"][1] == out["local"][1]  # content_sha256 included

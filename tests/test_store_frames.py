@@ -333,6 +333,15 @@ def test_a_large_partition_is_split_by_the_leading_bits_of_the_trial_id(monkeypa
     assert frame_group("2000aaaa", "p", 257) == "p/g3-1"
 
 
+def test_a_partition_of_large_recordings_is_split_by_their_bytes(monkeypatch):
+    monkeypatch.setattr(store, "TRIALS_PER_FILE", 64)
+    monkeypatch.setattr(store, "GROUP_RECORDING_BYTES", 256)
+    assert frame_group("f000aaaa", "p", 10, 256) == "p/g0-0"  # at the bound: one group
+    assert frame_group("f000aaaa", "p", 10, 600) == "p/g2-3"  # 600 / 2**2 <= 256; 0xf000 >> 14
+    assert frame_group("f000aaaa", "p", 200, 600) == "p/g2-3"  # both rules give b = 2
+    assert frame_group("f000aaaa", "p", 300, 600) == "p/g3-7"  # the count rule: 300 / 8 <= 64
+
+
 def test_export_parquet_reads_the_views_of_a_database_file(raw, tmp_path):
     db = tmp_path / "hamp.duckdb"
     con = _ingest(raw, db)

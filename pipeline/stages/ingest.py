@@ -107,6 +107,10 @@ WRITE_BATCH_TRIALS = 256
 INGEST_SECTIONS = ("ingest", "filter", "quality", "swivel")
 #: default largest share of the stored trials a run may remove without ``prune``
 MAX_REMOVED_SHARE = 0.5
+#: files read and parsed together by a chunk (their MOTION blocks tokenised by one polars
+#: call), and their largest total size in bytes: a chunk's raw bytes in memory stay bounded
+PARSE_BATCH_FILES = 16
+PARSE_BATCH_BYTES = 64 * 2**20
 
 
 #: the tracks whose frame-to-frame jumps reveal glitches and rest poses (the fingertip may
@@ -442,22 +446,47 @@ def _process(task: _Task, config: Config, read: tuple[bytes | None, str, str] | 
     return _Outcome(task.trial_id, e.path, row, frames)
 
 
+def _parse_batches(tasks: list[_Task]) -> Iterator[list[int]]:
+    """Consecutive task indices read and parsed together by :func:`_process_chunk`.
+
+    At most :data:`PARSE_BATCH_FILES` files and :data:`PARSE_BATCH_BYTES` bytes (by the
+    files' sizes; a larger file is a batch of its own), so a chunk's raw bytes in memory stay
+    bounded whatever its number of trials and the size of its files.
+    """
+    batch: list[int] = []
+    size = 0
+    for k, task in enumerate(tasks):
+        n = _recording_size(task)
+        if batch and (len(batch) >= PARSE_BATCH_FILES or size + n > PARSE_BATCH_BYTES):
+            yield batch
+            batch, size = [], 0
+        batch.append(k)
+        size += n
+    if batch:
+        yield batch
+
+
 def _process_chunk(chunk: _Chunk, config: Config) -> _ChunkResult:
     """Process a chunk's tasks; in a database file write its changed groups' Parquet files.
 
-    The changed BVH files of the chunk are parsed together
-    (:func:`pipeline.io.bvh.parse_bvh_batch`: one tokeniser call per channel count).
+    The tasks are read in batches (:func:`_parse_batches`); the changed BVH files of a batch
+    are parsed together (:func:`pipeline.io.bvh.parse_bvh_batch`: one tokeniser call per
+    channel count) and the batch's bytes are dropped before the next is read.
     """
-    reads = [_read_task(task) for task in chunk.tasks]
-    batch = [k for k, (task, (data, _, ingest_hash)) in enumerate(zip(chunk.tasks, reads,
-                                                                     strict=True))
-             if data is not None and ingest_hash != task.known_hash
-             and task.entry.error is None and task.entry.source_format == "bvh"]
-    items = [(chunk.tasks[k].absolute, data) for k in batch
-             if (data := reads[k][0]) is not None]
-    parsed = dict(zip(batch, parse_bvh_batch(items), strict=True))
-    outcomes = [_process(task, config, reads[k], parsed.pop(k, None))
-                for k, task in enumerate(chunk.tasks)]
+    outcomes: list[_Outcome] = []
+    for indices in _parse_batches(chunk.tasks):
+        tasks = [chunk.tasks[k] for k in indices]
+        reads = [_read_task(task) for task in tasks]
+        batch = [k for k, (task, (data, _, ingest_hash)) in enumerate(zip(tasks, reads,
+                                                                         strict=True))
+                 if data is not None and ingest_hash != task.known_hash
+                 and task.entry.error is None and task.entry.source_format == "bvh"]
+        items = [(tasks[k].absolute, data) for k in batch
+                 if (data := reads[k][0]) is not None]
+        parsed = dict(zip(batch, parse_bvh_batch(items), strict=True))
+        del items
+        outcomes += [_process(task, config, reads[k], parsed.pop(k, None))
+                     for k, task in enumerate(tasks)]
     if chunk.folder is None:
         return _ChunkResult(outcomes)
     return _write_groups(chunk, outcomes)
@@ -544,6 +573,19 @@ def _chunks(tasks: list[_Task], workers: int) -> list[_Chunk]:
     return [_Chunk(tasks[i:i + size]) for i in range(0, len(tasks), size)]
 
 
+def _recording_size(task: _Task) -> int:
+    """Bytes of a task's recording file(s) (0 when they cannot be listed): for grouping."""
+    paths = ([motive_csv.bone_path(task.absolute, bone) for bone in motive_csv.RECORDING_BONES]
+             if task.entry.source_format == "motive-csv" else [Path(task.absolute)])
+    total = 0
+    for path in paths:
+        try:
+            total += path.stat().st_size
+        except OSError:
+            pass
+    return total
+
+
 def _group_chunks(con: duckdb.DuckDBPyConnection, tasks: list[_Task], folder: Path
                   ) -> list[_Chunk]:
     """Chunks of whole groups of trials, each (re)writing its groups' Parquet files.
@@ -563,7 +605,11 @@ def _group_chunks(con: duckdb.DuckDBPyConnection, tasks: list[_Task], folder: Pa
     partition = {t.trial_id: partition_folder(t.entry.task, t.entry.participant)
                  for t in tasks}
     sizes = Counter(partition.values())
-    group_of = {t: frame_group(t, p, sizes[p]) for t, p in partition.items()}
+    recording_bytes: Counter[str] = Counter()
+    for t in tasks:
+        recording_bytes[partition[t.trial_id]] += _recording_size(t)
+    group_of = {t: frame_group(t, p, sizes[p], recording_bytes[p])
+                for t, p in partition.items()}
     parent: dict[str, str] = {g: g for g in (*group_of.values(),
                                              *(s.group for s in stored.values()))}
 

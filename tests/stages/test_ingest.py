@@ -13,6 +13,7 @@ from pipeline.config import Config, FilterConfig, IngestConfig
 from pipeline.errors import InputError
 from pipeline.io import recording
 from pipeline.io.bvh import format_bvh, make_skeleton
+from pipeline.io.manifest import RecordingEntry
 from pipeline.io.recording import ArmRecording, read_recording
 from pipeline.kinematics.arm_frames import arm_frame_columns, compute_arm_frames
 from pipeline.stages import ingest
@@ -415,6 +416,36 @@ def test_each_file_is_read_once_and_unchanged_files_are_not_parsed(tmp_path, mon
     parses.clear()
     assert run_ingest(root, con, Config(), workers=1, progress=False).n_unchanged == 3
     assert sorted(reads) == ["a.bvh", "b.bvh", "bad.bvh"] and parses == []  # hashed only
+
+
+def test_a_chunk_reads_its_files_in_batches_bounded_by_count_and_bytes(tmp_path, monkeypatch
+                                                                      ) -> None:
+    sizes = [10, 30, 5, 100, 5, 1, 1, 1]
+    tasks = []
+    for k, n in enumerate(sizes):
+        path = tmp_path / f"{k}.bvh"
+        path.write_bytes(b"x" * n)
+        entry = RecordingEntry(path=path.name, participant="P", task="pickup", start_id=None,
+                               target_id=None, repetition=k, target_width_m=None,
+                               source_format="bvh")
+        tasks.append(ingest._Task(entry, str(path), f"{k:016x}", "", None))
+    monkeypatch.setattr(ingest, "PARSE_BATCH_BYTES", 35)
+    monkeypatch.setattr(ingest, "PARSE_BATCH_FILES", 3)
+    # by hand: 10 + 30 > 35, so 30 starts a batch; 30 + 5 = 35 fits; 100 alone (larger than
+    # the bound); 5 + 1 + 1 fits, a fourth file is one too many
+    assert list(ingest._parse_batches(tasks)) == [[0], [1, 2], [3], [4, 5, 6], [7]]
+
+
+def test_the_tables_do_not_depend_on_the_parse_batches(tmp_path, monkeypatch) -> None:
+    root = make_dataset(tmp_path / "raw", GOOD_ROWS)
+    tables_of = {}
+    for files in (16, 1):
+        monkeypatch.setattr(ingest, "PARSE_BATCH_FILES", files)
+        con = duckdb.connect()
+        run_ingest(root, con, Config(), workers=1, progress=False)
+        tables_of[files] = {t: con.execute(f'SELECT * FROM "{t}" ORDER BY ALL').fetchall()
+                            for t in ("trials", "arm_frames", "trial_quality")}
+    assert tables_of[1] == tables_of[16]
 
 
 def test_duckdb_settings_are_restored_and_the_wal_is_not_left_behind(tmp_path) -> None:
