@@ -23,12 +23,13 @@ error; the values are the same bit for bit either way. :func:`parse_bvh_batch` r
 files at once, their MOTION blocks tokenised together by one polars call per channel count
 (~5x faster than numpy per file on trial-sized files; docs/method.md §Tokenising). The
 HIERARCHY of the last few distinct headers is remembered (:func:`_cached_hierarchy`).
-Forward kinematics then runs over all frames at once, the joints of one depth together, each
-rotation channel applied to every frame in one vectorised step (:func:`forward_kinematics`). Position
-channels *replace* the matching OFFSET component (bvhio's reading); rotation channels
-compose intrinsically in file order (see :mod:`pipeline.kinematics.rotations`). Every bad
-file ends in one :class:`~pipeline.errors.InputError` whose reason quotes file content only
-through :func:`sanitise`.
+Forward kinematics then runs over all frames at once, the joints of one depth together,
+each rotation channel applied to every frame in one vectorised step
+(:func:`forward_kinematics`). Position channels *replace* the matching OFFSET component
+(bvhio's reading); rotation channels compose intrinsically in file order (see
+:mod:`pipeline.kinematics.rotations`). Every bad file ends in one
+:class:`~pipeline.errors.InputError` whose reason quotes file content only through
+:func:`sanitise`.
 
 Writing (the conventions of OptiTrack Motive and bvhio): rotation channels are Euler angles
 in degrees composed in channel order as intrinsic rotations (``Zrotation Xrotation
