@@ -46,7 +46,7 @@ bench: install
 	mkdir -p build/bench
 	$(BIN)/python benchmarks/ingest.py --json build/bench/ingest.json
 	$(BIN)/python benchmarks/plan.py --json build/bench/plan.json
-	$(BIN)/python benchmarks/pipeline.py --json build/bench/pipeline.json
+	$(BIN)/python benchmarks/pipeline.py --scale --json build/bench/pipeline.json
 	$(BIN)/python benchmarks/summary.py build/bench/ingest.json build/bench/plan.json \
 		build/bench/pipeline.json
 

@@ -142,10 +142,16 @@ def _alive(pids: set[int], seconds: float) -> set[int]:
         time.sleep(0.05)
 
 
-def _pool_pids() -> set[int]:
+def _children() -> set[int]:
+    """This process's child processes but multiprocessing's resource tracker."""
     return {p.pid for p in psutil.Process().children(recursive=True)
-            if "dask" not in " ".join(p.cmdline()) and "resource_tracker" not in
-            " ".join(p.cmdline())}
+            if "resource_tracker" not in " ".join(p.cmdline())}
+
+
+def _pool_pids(before: set[int]) -> set[int]:
+    """The children started since ``before`` (by pid: a Dask worker of the module's cluster
+    is not recognisable by its command line where setproctitle is not installed)."""
+    return _children() - before
 
 
 # ---------------------------------------------------------------- chunked
@@ -225,10 +231,11 @@ def test_the_pool_runs_in_other_processes() -> None:
 
 
 def test_the_pool_ends_with_its_map() -> None:
+    before = _children()
     with local_executor(WORKERS) as ex:
         results = ex.map_chunks(sleepy, [[i] for i in range(4)], 0.2)
         next(results)
-        pids = _pool_pids()
+        pids = _pool_pids(before)
         assert len(pids) == WORKERS
         assert len(list(results)) == 3  # the rest of the map
         assert _alive(pids, 0.0) == set()  # joined at the end of the map, no idle workers
@@ -236,11 +243,12 @@ def test_the_pool_ends_with_its_map() -> None:
 
 
 def test_closing_the_map_early_stops_the_pool_workers() -> None:
+    before = _children()
     started = time.monotonic()
     with local_executor(WORKERS) as ex:
         results = ex.map_chunks(sleepy, [[i] for i in range(8)], 60.0)
         next(results)
-        pids = _pool_pids()
+        pids = _pool_pids(before)
         assert len(pids) == WORKERS
         results.close()
         assert _alive(pids, 5.0) == set()
@@ -248,11 +256,12 @@ def test_closing_the_map_early_stops_the_pool_workers() -> None:
 
 
 def test_an_exception_in_the_block_stops_the_pool_workers() -> None:
+    before = _children()
     started = time.monotonic()
     with pytest.raises(RuntimeError, match="consumer failed"), local_executor(WORKERS) as ex:
         results = ex.map_chunks(sleepy, [[i] for i in range(8)], 60.0)
         next(results)
-        pids = _pool_pids()
+        pids = _pool_pids(before)
         raise RuntimeError("consumer failed")
     assert len(pids) == WORKERS
     assert _alive(pids, 5.0) == set()
