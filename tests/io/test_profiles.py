@@ -385,3 +385,24 @@ def test_the_detected_up_axis_turns_with_the_recording(m, seed, bent) -> None:
     image = m @ np.array([0, 1, 0])
     k = int(np.argmax(np.abs(image)))
     assert up == ("+" if image[k] > 0 else "-") + "xyz"[k]
+
+
+def test_motionbuilder_and_mixamo_joint_names() -> None:
+    """The MotionBuilder (HumanIK) arm names S = RightArm, E = RightForeArm, W = RightHand
+    (LeftArm ... for the other side), Head, Hips, the feet; Mixamo prefixes each with
+    ``mixamorig:``. The profile table is built from these at import, where the mutation run
+    cannot see a change, so the builder is called here too."""
+    from pipeline.io.profiles import SkeletonProfile, _mb
+
+    names = {"shoulder": "RightArm", "elbow": "RightForeArm", "wrist": "RightHand",
+             "left_shoulder": "LeftArm", "left_elbow": "LeftForeArm", "left_wrist": "LeftHand",
+             "head": "Head", "pelvis": "Hips", "feet": ("LeftFoot", "RightFoot")}
+    assert _mb() == names
+    assert _mb("mixamorig:") == {
+        k: (tuple(f"mixamorig:{x}" for x in v) if isinstance(v, tuple) else f"mixamorig:{v}")
+        for k, v in names.items()}
+    assert SkeletonProfile(name="x", signature=(), **_mb()).required == (
+        "RightArm", "RightForeArm", "RightHand")
+    for profile in ("fbx", "cmu-mb"):
+        assert (PROFILES[profile].shoulder, PROFILES[profile].wrist) == ("RightArm", "RightHand")
+    assert PROFILES["mixamo"].elbow == "mixamorig:RightForeArm"

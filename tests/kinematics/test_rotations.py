@@ -9,6 +9,7 @@ from scipy.spatial.transform import Rotation
 
 from pipeline.kinematics.rotations import (
     make_sign_continuous,
+    matrix_from_axis_angle,
     matrix_from_intrinsic_euler,
     matrix_from_quaternion,
     quaternion_from_matrix,
@@ -36,6 +37,23 @@ def test_euler_known_answer_and_gimbal_lock() -> None:
                                np.tile(np.eye(3), (2, 1, 1)))
     np.testing.assert_allclose(matrix_from_intrinsic_euler("Z", np.array([[90.0]]))[0] @
                                [1, 0, 0], [0, 1, 0], atol=1e-12)
+
+
+
+def test_single_precision_angles_are_computed_in_double() -> None:
+    """A float32 angle (as a single-precision parser gives it) is widened exactly to float64
+    before any arithmetic: Rz(θ) = [[cos θ, -sin θ, 0], [sin θ, cos θ, 0], [0, 0, 1]] of the
+    float64 value, to 1e-15 (float32 arithmetic would be off by ~1e-8)."""
+    theta = np.float64(np.float32(0.3))
+    c, s = np.cos(theta), np.sin(theta)
+    rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    got = matrix_from_axis_angle("Z", np.array([0.3], dtype=np.float32))
+    np.testing.assert_allclose(got[0], rz, rtol=0, atol=1e-15)
+    deg = np.float64(np.float32(17.3))
+    a = deg * np.pi / 180.0
+    ry = np.array([[np.cos(a), 0.0, np.sin(a)], [0.0, 1.0, 0.0], [-np.sin(a), 0.0, np.cos(a)]])
+    got = matrix_from_intrinsic_euler("Y", np.array([[17.3]], dtype=np.float32))
+    np.testing.assert_allclose(got[0], ry, rtol=0, atol=1e-15)
 
 
 @settings(max_examples=50, deadline=None)

@@ -114,3 +114,38 @@ def test_no_usable_trial_gives_empty_typed_tables():
     assert types["durations_s"] == "DOUBLE[]" and types["hamp"] == "VARCHAR"
     for name in (tables.SEGMENTS, tables.HAMPS, tables.HAMP_FREQUENCIES, tables.MPCSI_MEANS):
         assert con.execute(f"SELECT count(*) FROM {name}").fetchone() == (0,)
+
+
+def test_frequency_rows_in_task_then_scope_order_and_other_gaps_ignored():
+    """Rows sorted by task (alphabetical), scope in the vocabulary's order (whole, 1, 2) and
+    rank; only a missing task or HAMP leaves a trial out (a missing participant does not)."""
+    h = pd.DataFrame({
+        "task": ["pickup", "pickup", "delivery", "delivery", "pickup", "delivery", "pickup"],
+        "scope": ["2", "whole", "1", "whole", "1", "whole", "2"],
+        "hamp": ["P", "ΦPO", "P", "ΦP", "PO", "ΦP", "P"],
+        "participant": ["p1", None, "p1", "p1", "p2", None, "p3"],
+    })
+    f = hamp_frequencies(h)
+    # scope order is not count order: pick-up phase 2 has the most trials but comes last
+    assert list(zip(f["task"], f["scope"], strict=True)) == [
+        ("delivery", "whole"), ("delivery", "1"),
+        ("pickup", "whole"), ("pickup", "1"), ("pickup", "2")]
+    # delivery/whole: both "ΦP" trials are counted although one has no participant
+    assert f["count"].tolist() == [2, 1, 1, 1, 2]
+    np.testing.assert_allclose(f["frequency"], 1.0)
+
+
+def test_hamps_keep_trials_without_movement_info_and_integer_counts():
+    """A trial with segments but no ``movements`` row keeps its HAMP (task missing, so the
+    frequency table leaves it out); ``n_primitives`` is an integer column; a segment's other
+    columns do not decide whether it belongs to the HAMP, only its primitive does."""
+    seg = _segments([("a", "whole", [("ΦPO", 0.6), ("PO", 0.3)]),
+                     ("z", "whole", [("PO", 0.5)])])
+    seg.loc[1, "t_start_s"] = np.nan
+    mv = pd.DataFrame({"trial_id": ["a"], "participant": "p1", "task": "pickup"})
+    res = compute_hamps(seg, mv)
+    h = res.hamps.set_index("trial_id")
+    assert h.loc["a", "hamp"] == "ΦPO-PO" and h.loc["a", "n_primitives"] == 2
+    assert h.loc["z", "hamp"] == "PO" and pd.isna(h.loc["z", "task"])
+    assert res.hamps["n_primitives"].dtype == np.int64
+    assert res.hamp_frequencies["hamp"].tolist() == ["ΦPO-PO"]

@@ -18,6 +18,7 @@ from pipeline.stages.mpcsi import (
     compute_mpcsi,
     connection_frequencies,
     mpcsi_matrix,
+    select_hamps,
     similarity_matrix,
 )
 
@@ -207,3 +208,34 @@ def test_stage_follows_include_ill_conditioned():
     included = Config(swivel=SwivelConfig(include_ill_conditioned=True))
     counts = mpcsi_stage.STAGE.run(con, included)
     assert counts[tables.MPCSI_MATRIX] == 16
+
+
+def test_selection_edges():
+    """No HAMP: nothing selected (an empty boolean array); one HAMP: it is the best; a HAMP
+    exactly ``margin`` below the best is within the margin (values exact in binary)."""
+    none = select_hamps([], 0.01)
+    assert none.shape == (0,) and none.dtype == np.bool_
+    assert select_hamps([0.9], 0.0).tolist() == [True]
+    assert select_hamps([1.0, 0.75, 0.25, 0.74], 0.25).tolist() == [True, True, False, False]
+
+
+def test_groups_in_task_and_scope_order_targets_by_frequency():
+    """Groups by task, then scope in the vocabulary's order (whole, 1, 2); within a group the
+    HAMPs by decreasing frequency, ties alphabetical ("PO-ΦPO" < "ΦPO-PO": 'P' < 'Φ'); the
+    frequencies are renormalised to sum to 1 (counts 3 and 1 give 0.75 and 0.25); the
+    tables have a fresh 0..n-1 index."""
+    freq = pd.DataFrame([
+        ("pickup", "1", "ΦPO", 3.0), ("pickup", "1", "PO", 1.0),
+        ("pickup", "whole", "ΦPO-PO", 2.0), ("pickup", "whole", "PO-ΦPO", 2.0),
+        ("pickup", "whole", "P", 4.0), ("delivery", "2", "ΦPO", 1.0),
+    ], columns=["task", "scope", "hamp", "frequency"])
+    res = compute_mpcsi(freq, MpcsiConfig())
+    means = res.mpcsi_means
+    assert list(zip(means["task"], means["phase"], means["hamp"], strict=True)) == [
+        ("delivery", "2", "ΦPO"), ("pickup", "whole", "P"), ("pickup", "whole", "PO-ΦPO"),
+        ("pickup", "whole", "ΦPO-PO"), ("pickup", "1", "ΦPO"), ("pickup", "1", "PO")]
+    np.testing.assert_allclose(means["frequency"], [1.0, 0.5, 0.25, 0.25, 0.75, 0.25],
+                               rtol=1e-12)
+    assert res.mpcsi_matrix["target"].tolist()[:4] == ["ΦPO", "P", "P", "P"]
+    for table in res:
+        assert table.index.equals(pd.RangeIndex(len(table)))

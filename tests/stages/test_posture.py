@@ -209,3 +209,46 @@ def test_stage_reads_postures_at_movement_start_and_end():
                        "ORDER BY list_position(['intercept','forward','left','up'], term)"
                        ).fetchall()
     np.testing.assert_allclose([c for (c,) in coef], PLANTED, atol=1e-8)
+
+
+def test_held_out_trials_follow_the_fraction_and_the_seed():
+    """The held-out set is round(fraction × trials) distinct trials, at least one, with all
+    their postures (two per trial here), drawn from ``seed`` (the same every call):
+    10 trials × 0.5 → 5 trials = 10 postures; 2 trials × 0.2 → round(0.4) = 0 → 1 trial."""
+    rng = np.random.default_rng(3)
+    x = rng.uniform(-0.5, 0.5, (20, 3))
+    phi = PLANTED[0] + x @ PLANTED[1:] + rng.normal(0, 0.05, 20)
+    groups = np.repeat([f"t{i}" for i in range(10)], 2)
+    for seed in range(5):
+        config = PostureConfig(holdout_fraction=0.5, seed=seed)
+        fit = posture.fit_swivel_model(x, phi, groups, config)
+        assert fit["n"] == 20 and fit["n_heldout"] == 10, seed
+        again = posture.fit_swivel_model(x, phi, groups, config)
+        assert again["heldout_rms_error_deg"] == fit["heldout_rms_error_deg"]
+    two = posture.fit_swivel_model(x[:4], phi[:4], groups[:4], PostureConfig())
+    assert two["n"] == 4 and two["n_heldout"] == 2
+
+
+def test_two_trials_are_enough_one_is_not():
+    """The model needs ``min_postures`` usable postures from at least 2 trials: 10 noise-free
+    postures split 6 + 4 over two trials fit (planted coefficients back to 1e-8); the same
+    postures as one trial are reported as insufficient."""
+    frame = _postures(5, seed=5)
+    frame["trial_id"] = ["a"] * 6 + ["b"] * 4
+    terms, fit = posture.compute_swivel_model(frame, PostureConfig())
+    assert fit["status"].tolist() == ["ok"] and fit["n"].tolist() == [10]
+    np.testing.assert_allclose(terms["coefficient_rad"], PLANTED, atol=1e-8)
+    frame["trial_id"] = "a"
+    terms, fit = posture.compute_swivel_model(frame, PostureConfig())
+    assert fit["status"].tolist() == ["insufficient_data"] and terms.empty
+    # a task without a model does not stop the next one ("delivery" before "pickup")
+    both = pd.concat([frame, _postures(5, seed=6, task="pickup")], ignore_index=True)
+    terms, fit = posture.compute_swivel_model(both, PostureConfig())
+    assert fit["task"].tolist() == ["delivery", "pickup"]
+    assert fit["status"].tolist() == ["insufficient_data", "ok"]
+    assert terms["task"].tolist() == ["pickup"] * 4
+
+
+def test_no_postures_give_empty_features():
+    features = posture.posture_features(_postures(1).iloc[:0])
+    assert features.x.shape == (0, 3) and features.phi_rad.shape == (0,)
