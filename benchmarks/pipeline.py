@@ -160,6 +160,25 @@ def run_pipeline(root: Path, out_dir: Path, workers: int | None, echo: bool
     return wall_s, peak_bytes, stages
 
 
+CODE_HASH = """
+import time
+from pipeline.runner import ImportGraph, stage_code_sha256
+from pipeline.stages import REGISTRY
+start = time.perf_counter()
+graph = ImportGraph()
+for stage in REGISTRY:
+    stage_code_sha256(stage, graph)
+print((time.perf_counter() - start) * 1e3)
+"""
+
+
+def code_hash_ms() -> float:
+    """Milliseconds to hash the code of every stage once (imports excluded), in a fresh process."""
+    out = subprocess.run([sys.executable, "-c", CODE_HASH], check=True, capture_output=True,
+                         text=True, cwd=Path(__file__).resolve().parents[1])
+    return round(float(out.stdout.strip().splitlines()[-1]), 1)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", default=str(Path(tempfile.gettempdir()) / "hamp-bench-paper"),
@@ -183,6 +202,9 @@ def main() -> int:
         print(f"hamp synth: {gen_s:.1f} s (not part of the pipeline timing)")
         figures["synth_s"] = round(gen_s, 2)
 
+    figures["stage_code_hash_ms"] = code_hash_ms()
+    print(f"code hash of every stage (the cache key's code part): "
+          f"{figures['stage_code_hash_ms']:.1f} ms")
     names = list(FRACTIONS) if args.scale else ["all"]
     results: dict[str, dict[str, Any]] = {}
     with tempfile.TemporaryDirectory(prefix="hamp-bench-") as tmp:

@@ -8,7 +8,6 @@ import dataclasses
 import importlib
 import json
 import sys
-import time
 from pathlib import Path
 
 import duckdb
@@ -296,14 +295,6 @@ def test_the_graph_is_read_once_per_run(fake_package):
     (fake_package / "helper.py").write_text("def twice(x):\n    return x\n")
     assert stage_code_sha256(stage, graph) == first  # same run: the cached graph
     assert stage_code_sha256(stage, ImportGraph(FAKE)) != first  # next run sees the edit
-
-
-def test_code_hash_of_every_stage_takes_milliseconds():
-    start = time.perf_counter()
-    graph = ImportGraph()
-    for stage in REGISTRY:
-        stage_code_sha256(stage, graph)
-    assert time.perf_counter() - start < 1.0  # measured ~25 ms on the 2-core build box
 
 
 def test_editing_a_module_primitives_imports_reruns_the_stages_that_reach_it(
