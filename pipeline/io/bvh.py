@@ -39,6 +39,7 @@ of decimals, so the same arrays always give the same bytes.
 
 from __future__ import annotations
 
+import itertools
 import os
 import re
 from collections.abc import Mapping, Sequence
@@ -973,6 +974,38 @@ def forward_kinematics(
         out_p[b0:b1] = world_p[wanted_slots].transpose(2, 0, 1)
         out_r[b0:b1] = world_r[wanted_slots].transpose(3, 0, 1, 2)
     return out_p, out_r
+
+
+def forward_kinematics_batch(recordings: Sequence[BvhRecording], joints: Sequence[int]
+                             ) -> list[tuple[FloatArray, FloatArray]]:
+    """:func:`forward_kinematics` of several recordings of one skeleton, in one call.
+
+    Their frames are stacked and evaluated together (every step of the forward kinematics
+    is per frame, so each frame's values are those of its own recording's call, bit for
+    bit: tests/io/test_bvh_fk_levels.py), then split back. Returns (positions, rotations)
+    of each recording, shapes (N_i, K, 3) and (N_i, K, 3, 3).
+
+    Raises
+    ------
+    ValueError
+        When the recordings do not share one skeleton (the same joints and channels).
+    """
+    if not recordings:
+        return []
+    first = recordings[0].skeleton
+    for rec in recordings[1:]:
+        sk = rec.skeleton
+        if sk is not first and (sk.names != first.names or sk.channels != first.channels
+                                or not np.array_equal(sk.parents, first.parents)
+                                or not np.array_equal(sk.offsets, first.offsets)):
+            raise ValueError(f"{rec.path}: another skeleton than {recordings[0].path}")
+    if len(recordings) == 1:
+        return [forward_kinematics(recordings[0], joints=joints)]
+    stacked = BvhRecording(recordings[0].path, first, recordings[0].frame_time_s,
+                           np.concatenate([r.values for r in recordings]))
+    positions, rotations = forward_kinematics(stacked, joints=joints)
+    bounds = np.cumsum([0, *(r.n_frames for r in recordings)]).tolist()
+    return [(positions[a:b], rotations[a:b]) for a, b in itertools.pairwise(bounds)]
 
 
 def end_site_positions(

@@ -17,6 +17,7 @@ hand orientation O are measured the same way for both (:mod:`pipeline.kinematics
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -32,12 +33,20 @@ from pipeline.io.bvh import (
     BvhSkeleton,
     end_site_positions,
     forward_kinematics,
+    forward_kinematics_batch,
     parse_bvh,
     read_bvh,
     sanitise,
 )
 from pipeline.io.objects import read_object_positions
-from pipeline.io.profiles import ArmChain, arm_chain, detect_profile, detect_unit, detect_up_axis
+from pipeline.io.profiles import (
+    ArmChain,
+    SkeletonProfile,
+    arm_chain,
+    detect_profile,
+    detect_unit,
+    detect_up_axis,
+)
 from pipeline.kinematics.rotations import matrix_from_quaternion
 from pipeline.kinematics.swivel import up_vector
 
@@ -287,12 +296,25 @@ def _finish(read: _Read, arm: str, object_path: str | Path | None) -> ArmRecordi
                    notes=tuple(notes), arm=arm, other_wrist=other, object_position=obj)
 
 
-def _bvh_tracks(path: str, config: Config, data: bytes | None, arm: str,
-                up_axis: str | None, parsed: BvhRecording | None = None) -> _Read:
-    if parsed is not None:
-        rec = parsed
-    else:
-        rec = read_bvh(path) if data is None else parse_bvh(path, data)
+@dataclass(frozen=True)
+class _BvhJoints:
+    """The joints of a BVH skeleton that one arm is read from (:func:`_bvh_joints`).
+
+    ``joints`` lists the forward kinematics' joints: S, E, W, the fingertip joint, then
+    those of ``extra`` (opposite shoulder and wrist, head, pelvis; the ones present) and
+    the feet.
+    """
+
+    profile: SkeletonProfile
+    wrist: int
+    tip: int
+    extra: tuple[str, ...]
+    n_feet: int
+    joints: tuple[int, ...]
+
+
+def _bvh_joints(path: str, rec: BvhRecording, config: Config, arm: str) -> _BvhJoints:
+    """The profile of ``rec`` and the joints its ``arm`` is read from (InputError if none)."""
     sk = rec.skeleton
     profile = detect_profile(path, sk.names, sk.parents, config.ingest.profile)
     chain: ArmChain = arm_chain(path, profile, arm, sk.names, sk.parents)
@@ -302,10 +324,39 @@ def _bvh_tracks(path: str, config: Config, data: bytes | None, arm: str,
         ("other_shoulder", chain.other_shoulder), ("other_wrist", chain.other_wrist),
         ("head", profile.head), ("pelvis", profile.pelvis)) if name and name in sk.names}
     feet = [sk.index(n) for n in profile.feet if n in sk.names]
-    joints = [s, e, w, tip, *extra.values(), *feet]
+    return _BvhJoints(profile, w, tip, tuple(extra), len(feet),
+                      (s, e, w, tip, *extra.values(), *feet))
+
+
+def _bvh_kinematics(rec: BvhRecording, joints: tuple[int, ...]
+                    ) -> tuple[FloatArray, FloatArray]:
+    """:func:`~pipeline.io.bvh.forward_kinematics` of ``joints`` (overflow to inf allowed)."""
     with np.errstate(invalid="ignore", over="ignore"):
-        positions, rotations = forward_kinematics(rec, joints=joints)
-    column = {key: 4 + i for i, key in enumerate(extra)}
+        return forward_kinematics(rec, joints=list(joints))
+
+
+def _bvh_tracks(path: str, config: Config, data: bytes | None, arm: str,
+                up_axis: str | None, parsed: BvhRecording | None = None,
+                kinematics: tuple[BvhRecording, _BvhJoints, FloatArray, FloatArray] | None
+                = None) -> _Read:
+    """The arm of a BVH recording; ``kinematics``: its parse, joints and their world poses.
+
+    ``kinematics`` is what :func:`read_bvh_recordings` computed for several recordings at
+    once; without it the file is parsed (unless ``parsed``) and its joints evaluated here.
+    """
+    if kinematics is not None:
+        rec, found, positions, rotations = kinematics
+    else:
+        if parsed is not None:
+            rec = parsed
+        else:
+            rec = read_bvh(path) if data is None else parse_bvh(path, data)
+        found = _bvh_joints(path, rec, config, arm)
+        positions, rotations = _bvh_kinematics(rec, found.joints)
+    sk = rec.skeleton
+    profile, w, tip, joints = found.profile, found.wrist, found.tip, found.joints
+    feet = joints[len(joints) - found.n_feet:] if found.n_feet else ()
+    column = {key: 4 + i for i, key in enumerate(found.extra)}
     track = {key: positions[:, col] for key, col in column.items()}
     sane = bvh_valid_frames(rec, config.ingest.max_abs_angle_deg)
     if not sane.any():
@@ -474,3 +525,52 @@ def read_recording(path: str | Path, source_format: str, config: Config,
     else:
         raise InputError(name, f"unknown source format {source_format!r}")
     return _finish(tracks, arm, object_path)
+
+
+@dataclass(frozen=True)
+class BvhRequest:
+    """One parsed BVH recording to read an arm from (:func:`read_bvh_recordings`).
+
+    The arguments of :func:`read_recording` for a BVH file given as ``parsed``.
+    """
+
+    path: str
+    parsed: BvhRecording
+    arm: str = "right"
+    up_axis: str | None = None
+    object_path: str | Path | None = None
+
+
+def read_bvh_recordings(requests: Sequence[BvhRequest], config: Config
+                        ) -> list[ArmRecording | InputError]:
+    """:func:`read_recording` of several parsed BVH files, their forward kinematics together.
+
+    The recordings of one skeleton (the same parsed HIERARCHY) whose arm needs the same
+    joints are evaluated by one :func:`~pipeline.io.bvh.forward_kinematics_batch` call;
+    everything else is done per recording as :func:`read_recording` does it, so each result
+    is the :class:`ArmRecording` it returns, or the :class:`~pipeline.errors.InputError` it
+    raises.
+    """
+    results: list[ArmRecording | InputError | None] = [None] * len(requests)
+    found: dict[int, _BvhJoints] = {}
+    for k, req in enumerate(requests):
+        try:
+            found[k] = _bvh_joints(req.path, req.parsed, config, req.arm)
+        except InputError as exc:
+            results[k] = exc
+    groups: dict[tuple[int, tuple[int, ...]], list[int]] = {}
+    for k, chosen in found.items():
+        groups.setdefault((id(requests[k].parsed.skeleton), chosen.joints), []).append(k)
+    for (_, joints), members in groups.items():
+        with np.errstate(invalid="ignore", over="ignore"):
+            poses = forward_kinematics_batch([requests[k].parsed for k in members], joints)
+        for k, (positions, rotations) in zip(members, poses, strict=True):
+            req = requests[k]
+            try:
+                read = _bvh_tracks(req.path, config, None, req.arm, req.up_axis,
+                                   kinematics=(req.parsed, found[k], positions, rotations))
+                results[k] = _finish(read, req.arm, req.object_path)
+            except InputError as exc:
+                results[k] = exc
+    assert all(r is not None for r in results)
+    return [r for r in results if r is not None]

@@ -116,17 +116,21 @@ def _segments(points: FloatArray, ok: BoolArray, frame_time_s: float, max_speed:
     return _Blocks(first, last, speed[cut]), jump[cut]
 
 
-def _blocks(points: FloatArray, ok: BoolArray, frame_time_s: float, max_speed: float
-            ) -> _Blocks:
-    """Split the valid frames at jumps only (invalid runs stay inside a block)."""
-    seg, jump = _segments(points, ok, frame_time_s, max_speed)
+def _blocks(points: FloatArray, ok: BoolArray, frame_time_s: float, max_speed: float,
+            segments: tuple[_Blocks, BoolArray] | None = None) -> _Blocks:
+    """Split the valid frames at jumps only (invalid runs stay inside a block).
+
+    ``segments`` is :func:`_segments` of the same arguments when the caller has it.
+    """
+    seg, jump = _segments(points, ok, frame_time_s, max_speed) if segments is None \
+        else segments
     cut = np.flatnonzero(jump)
     return _Blocks(seg.first[np.concatenate([[0], cut + 1])],
                    seg.last[np.concatenate([cut, [seg.first.size - 1]])], seg.speed[cut])
 
 
 def _glitches(points: FloatArray, ok: BoolArray, frame_time_s: float, max_speed: float,
-              max_frames: int) -> BoolArray:
+              max_frames: int) -> tuple[BoolArray, tuple[_Blocks, BoolArray] | None]:
     """Frames of short glitches (teleports): (N,) bool, repeated until none is left.
 
     At most :data:`MAX_GLITCH_PASSES` passes.
@@ -134,7 +138,8 @@ def _glitches(points: FloatArray, ok: BoolArray, frame_time_s: float, max_speed:
     A segment (valid frames between jumps and invalid runs) spanning at most ``max_frames``
     frames, neither the first nor the last, is a glitch when it has a jump on either side,
     or a jump on one side and an invalid run on the other and the valid frames around it
-    are no jump apart.
+    are no jump apart. Also returns :func:`_segments` of ``ok`` without the glitch frames
+    (None when the passes ran out before it was computed), so that it is not redone.
     """
     n = ok.size
     found = np.zeros(n, dtype=bool)
@@ -143,16 +148,16 @@ def _glitches(points: FloatArray, ok: BoolArray, frame_time_s: float, max_speed:
         k = np.arange(1, seg.first.size - 1)
         k = k[seg.extent[k] <= max_frames]
         if k.size == 0:
-            break
+            return found, (seg, jump)
         before, after = seg.last[k - 1], seg.first[k + 1]
         span = np.linalg.norm(points[after] - points[before], axis=2).max(axis=1)
         bridged = span <= max_speed * frame_time_s * (after - before)
         both, either = jump[k - 1] & jump[k], jump[k - 1] | jump[k]
         hit = k[both | (either & bridged)]
         if hit.size == 0:
-            break
+            return found, (seg, jump)
         found |= _mark(n, seg.first[hit], seg.last[hit])
-    return found
+    return found, None
 
 
 def _mark(n: int, first: IntArray, last: IntArray) -> BoolArray:
@@ -344,21 +349,24 @@ def clean_tracks(tracks: Mapping[str, ArrayLike], *, frame_time_s: float,
     jumping = points[:, [names.index(k) for k in keys]]
     jumping = np.where(bad[:, None, None], 0.0, jumping)  # invalid frames never compared
 
-    def blocks_of(ok: BoolArray) -> _Blocks:
-        return _blocks(jumping, ok, frame_time_s, max_joint_speed_mps)
+    def blocks_of(ok: BoolArray, segments: tuple[_Blocks, BoolArray] | None = None
+                  ) -> _Blocks:
+        return _blocks(jumping, ok, frame_time_s, max_joint_speed_mps, segments)
 
     notes: list[str] = []
     # 3. teleports: short stretches jumped into and out of
-    teleport = _glitches(jumping, ~bad, frame_time_s, max_joint_speed_mps, max_gap_frames)
+    teleport, segments = _glitches(jumping, ~bad, frame_time_s, max_joint_speed_mps,
+                                   max_gap_frames)
     bad |= teleport
     # 4. long glitches: longer blocks jumped into and back out of
-    b = blocks_of(~bad)
+    b = blocks_of(~bad, segments)  # the glitch search's last split is that of ~bad
     g_first, g_last = _excursions(jumping, b, frame_time_s, max_joint_speed_mps,
                                   max_rest_pose_share * n)
     long_glitch = _mark(n, g_first, g_last) & ~bad
-    bad |= long_glitch
     # 5. rest poses at either end of the longest block; other blocks reported
-    b = blocks_of(~bad)
+    if long_glitch.any():
+        bad |= long_glitch
+        b = blocks_of(~bad)
     extent = b.extent
     main = int(np.argmax(extent))
     share = max_rest_pose_share * n
@@ -392,7 +400,11 @@ def clean_tracks(tracks: Mapping[str, ArrayLike], *, frame_time_s: float,
 
     # 6. fill
     out = {}
+    any_bad = bool(bad.any())
     for key, arr in arrays.items():
+        if not any_bad:  # nothing to fill: the copy made above
+            out[key] = arr
+            continue
         holed = np.where(bad[:, None], np.nan, arr)
         out[key] = np.stack([fill_gaps(holed[:, c]) for c in range(3)], axis=1)
     if rot is not None:

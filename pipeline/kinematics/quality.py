@@ -65,12 +65,15 @@ def _median(x: FloatArray) -> float:
     return float(np.median(x)) if x.size else float("nan")
 
 
-def _spread(x: FloatArray) -> float:
-    """(99th − 1st percentile) / median of a length over frames (0 for a rigid segment)."""
-    if not x.size or not np.median(x) > 0:
+def _spread(x: FloatArray, median: float) -> float:
+    """(99th − 1st percentile) / median of a length over frames (0 for a rigid segment).
+
+    ``median`` is :func:`_median` of ``x`` (computed once by the caller).
+    """
+    if not x.size or not median > 0:
         return float("nan")
     p1, p99 = np.percentile(x, [1.0, 99.0])
-    return float((p99 - p1) / np.median(x))
+    return float((p99 - p1) / median)
 
 
 def quality_checks(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray,
@@ -109,16 +112,18 @@ def quality_checks(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray,
     """
     upper = _lengths(shoulder, elbow)
     fore = _lengths(elbow, wrist)
-    checks = [_between("upper_arm_m", _median(upper), upper_arm_m, "m"),
-              _between("forearm_m", _median(fore), forearm_m, "m")]
-    if fingertip is not None:
-        checks.append(_between("hand_m", _median(_lengths(wrist, fingertip)), hand_m, "m"))
-    checks += [_at_most("upper_arm_spread", _spread(upper), max_length_spread),
-               _at_most("forearm_spread", _spread(fore), max_length_spread)]
-    if fingertip is not None:
-        checks.append(_at_most("hand_spread", _spread(_lengths(wrist, fingertip)),
-                               max_length_spread))
-    ratio = _median(fore) / _median(upper) if _median(upper) > 0 else float("nan")
+    hand = None if fingertip is None else _lengths(wrist, fingertip)
+    upper_m, fore_m = _median(upper), _median(fore)
+    checks = [_between("upper_arm_m", upper_m, upper_arm_m, "m"),
+              _between("forearm_m", fore_m, forearm_m, "m")]
+    hand_median = float("nan") if hand is None else _median(hand)
+    if hand is not None:
+        checks.append(_between("hand_m", hand_median, hand_m, "m"))
+    checks += [_at_most("upper_arm_spread", _spread(upper, upper_m), max_length_spread),
+               _at_most("forearm_spread", _spread(fore, fore_m), max_length_spread)]
+    if hand is not None:
+        checks.append(_at_most("hand_spread", _spread(hand, hand_median), max_length_spread))
+    ratio = fore_m / upper_m if upper_m > 0 else float("nan")
     checks.append(_between("forearm_ratio", ratio, forearm_ratio))
     if other_wrist is not None:
         separation = _median(_lengths(wrist, other_wrist))

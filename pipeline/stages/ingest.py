@@ -66,7 +66,12 @@ from pipeline.io.bvh import BvhRecording, check_file_size, parse_bvh_batch
 from pipeline.io.manifest import MANIFEST_NAME, RecordingEntry, confine, discover_recordings
 from pipeline.io.objects import object_file
 from pipeline.io.profiles import PROFILES
-from pipeline.io.recording import ArmRecording, read_recording
+from pipeline.io.recording import (
+    ArmRecording,
+    BvhRequest,
+    read_bvh_recordings,
+    read_recording,
+)
 from pipeline.kinematics.arm_frames import arm_frame_columns
 from pipeline.kinematics.cleaning import clean_tracks
 from pipeline.kinematics.quality import QualityCheck, quality_checks, suspect_reason
@@ -400,14 +405,16 @@ def _read_task(task: _Task) -> tuple[bytes | None, str, str]:
 
 
 def _process(task: _Task, config: Config, read: tuple[bytes | None, str, str] | None = None,
-             parsed: BvhRecording | InputError | None = None) -> _Outcome:
+             parsed: BvhRecording | InputError | None = None,
+             arm: ArmRecording | InputError | None = None) -> _Outcome:
     """Hash one recording and, unless unchanged, read it: its trials row and frames.
 
     The file is read once: its bytes are hashed and, when the trial is new or changed,
     parsed (or ``parsed`` is its parse by :func:`pipeline.io.bvh.parse_bvh_batch`, or the
-    error that parse gave; ``read`` its :func:`_read_task`). ``row`` is None when the
-    ``ingest_hash`` equals the stored one (nothing is parsed then); ``frames`` is None when
-    the trial is skipped.
+    error that parse gave; ``read`` its :func:`_read_task`; ``arm`` the arm read from it by
+    :func:`pipeline.io.recording.read_bvh_recordings`, or the error that gave). ``row`` is
+    None when the ``ingest_hash`` equals the stored one (nothing is parsed then);
+    ``frames`` is None when the trial is skipped.
     """
     data, sha, ingest_hash = _read_task(task) if read is None else read
     if ingest_hash == task.known_hash:
@@ -423,9 +430,12 @@ def _process(task: _Task, config: Config, read: tuple[bytes | None, str, str] | 
     try:
         if isinstance(parsed, InputError):
             raise parsed
-        arm = read_recording(task.absolute, e.source_format, config, data, arm=e.arm,
-                             up_axis=e.up_axis, object_path=task.object_absolute,
-                             parsed=parsed)
+        if isinstance(arm, InputError):
+            raise arm
+        if arm is None:
+            arm = read_recording(task.absolute, e.source_format, config, data, arm=e.arm,
+                                 up_axis=e.up_axis, object_path=task.object_absolute,
+                                 parsed=parsed)
         del data, parsed  # only the arrays from here on
         trial = recording_frames(arm, config)
     except InputError as exc:
@@ -471,7 +481,9 @@ def _process_chunk(chunk: _Chunk, config: Config) -> _ChunkResult:
 
     The tasks are read in batches (:func:`_parse_batches`); the changed BVH files of a batch
     are parsed together (:func:`pipeline.io.bvh.parse_bvh_batch`: one tokeniser call per
-    channel count) and the batch's bytes are dropped before the next is read.
+    channel count), their arms read together (:func:`pipeline.io.recording.read_bvh_recordings`:
+    one forward kinematics call per skeleton) and the batch's bytes are dropped before the
+    next is read.
     """
     outcomes: list[_Outcome] = []
     for indices in _parse_batches(chunk.tasks):
@@ -485,7 +497,14 @@ def _process_chunk(chunk: _Chunk, config: Config) -> _ChunkResult:
                  if (data := reads[k][0]) is not None]
         parsed = dict(zip(batch, parse_bvh_batch(items), strict=True))
         del items
-        outcomes += [_process(task, config, reads[k], parsed.pop(k, None))
+        requests = {k: BvhRequest(tasks[k].absolute, rec, arm=tasks[k].entry.arm,
+                                  up_axis=tasks[k].entry.up_axis,
+                                  object_path=tasks[k].object_absolute)
+                    for k, rec in parsed.items() if isinstance(rec, BvhRecording)}
+        arms = dict(zip(requests, read_bvh_recordings(list(requests.values()), config),
+                        strict=True))
+        del requests
+        outcomes += [_process(task, config, reads[k], parsed.pop(k, None), arms.pop(k, None))
                      for k, task in enumerate(tasks)]
     if chunk.folder is None:
         return _ChunkResult(outcomes)
