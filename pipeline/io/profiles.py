@@ -423,9 +423,14 @@ class UpCue:
     share: float
 
 
-def _median_cue(name: str, vectors: FloatArray) -> UpCue | None:
-    """The dominant axis of the median unit vector of ``vectors``, with its per-frame share."""
-    codes = axis_codes(vectors)
+def _median_cue(name: str, vectors: FloatArray, codes: NDArray[np.int64] | None = None
+                ) -> UpCue | None:
+    """The dominant axis of the median unit vector of ``vectors``, with its per-frame share.
+
+    ``codes`` is :func:`axis_codes` of ``vectors`` when the caller has it.
+    """
+    if codes is None:
+        codes = axis_codes(vectors)
     usable = codes >= 0
     if not usable.any():
         return None
@@ -450,11 +455,11 @@ def up_cues(head: FloatArray, pelvis: FloatArray, feet: FloatArray | None = None
     Frames where a vector is zero or not finite are left out of that cue.
     """
     trunk = np.asarray(head, dtype=np.float64) - np.asarray(pelvis, dtype=np.float64)
-    cues = [_median_cue("head-pelvis median", trunk)]
+    trunk_codes = axis_codes(trunk)
+    cues = [_median_cue("head-pelvis median", trunk, trunk_codes)]
     if feet is not None:
         cues.append(_median_cue("head-feet median", np.asarray(head) - np.asarray(feet)))
-    codes = axis_codes(trunk)
-    codes = codes[codes >= 0]
+    codes = trunk_codes[trunk_codes >= 0]
     if codes.size:
         counts = np.bincount(codes, minlength=len(UP_AXIS_LABELS))
         top = int(np.argmax(counts))

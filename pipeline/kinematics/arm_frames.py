@@ -10,6 +10,8 @@ arrays and numbers; nothing here reads files or configuration.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -24,7 +26,7 @@ from pipeline.kinematics.signals import (
     lowpass_zero_lag,
     scalar_speed,
 )
-from pipeline.kinematics.swivel import phi_conditioned, swivel_angle
+from pipeline.kinematics.swivel import phi_conditioned, swivel_angle, unwrap_finite
 from pipeline.tables import ARM_FRAMES_COLUMNS
 
 FloatArray = NDArray[np.float64]
@@ -45,6 +47,26 @@ def _span_slice(span: tuple[int, int] | None, n: int) -> slice:
         raise ValueError(f"span {tuple(span)} must be (first, last) frames with "
                          f"0 <= first <= last < {n}")
     return slice(first, last + 1)
+
+
+@dataclass(frozen=True)
+class ArmTrack:
+    """The inputs of one recording's ``arm_frames`` values (:func:`arm_frame_columns_batch`).
+
+    The arguments of :func:`arm_frame_columns` that differ from recording to recording:
+    S, E, W, F (N, 3) m, the wrist's world rotations (N, 3, 3), Δt (s), the unit up vector
+    (3,), the analysed span and the interpolated frames.
+    """
+
+    shoulder: FloatArray
+    elbow: FloatArray
+    wrist: FloatArray
+    fingertip: FloatArray
+    wrist_rotation: FloatArray
+    frame_time_s: float
+    up: FloatArray
+    span: tuple[int, int] | None = None
+    interpolated: NDArray[np.bool_] | None = None
 
 
 def arm_frame_columns(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray,
@@ -103,32 +125,137 @@ def arm_frame_columns(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray
         When the cutoff is not below the Nyquist frequency 1 / (2 ``frame_time_s``), the
         span is not inside the frames or ``interpolated`` is not of shape (N,).
     """
-    n = int(np.shape(shoulder)[0])
-    dt = frame_time_s
-    inside = _span_slice(span, n)
-    if interpolated is None:
-        interpolated_ = np.zeros(n, dtype=np.bool_)
-    else:
-        interpolated_ = np.asarray(interpolated, dtype=np.bool_)
-        if interpolated_.shape != (n,):
-            raise ValueError(f"interpolated has shape {interpolated_.shape}, expected ({n},)")
-    q = make_sign_continuous(quaternion_from_matrix(wrist_rotation))
-    phi = np.atleast_1d(swivel_angle(shoulder, elbow, wrist, up))
-    conditioned = np.atleast_1d(phi_conditioned(
-        shoulder, elbow, wrist, up, min_elbow_flexion_deg=min_elbow_flexion_deg,
-        min_sw_tilt_deg=min_sw_tilt_deg)) & np.isfinite(phi)
-    # Φ of the span's conditioned frames, unwrapped over them (a jump of more than π across
-    # an ill-conditioned stretch is the reference turning, not the elbow); gaps filled
-    phi_in = np.where(conditioned[inside], phi[inside], np.nan)
-    finite = np.isfinite(phi_in)
-    if finite.any():
-        phi_in[finite] = np.unwrap(phi_in[finite])
-    # F, O and Φ filtered as the columns of one array (one filter call, column by column
-    # the same values as three calls)
-    signals = [fingertip[inside], q[inside]]
-    if finite.any():
-        signals.append(fill_gaps(phi_in)[:, None])
-    filtered = lowpass_zero_lag(np.hstack(signals), dt, cutoff_hz, order)
+    track = ArmTrack(shoulder, elbow, wrist, fingertip, wrist_rotation, frame_time_s,
+                     np.asarray(up, dtype=np.float64), span, interpolated)
+    (columns,) = arm_frame_columns_batch([track], cutoff_hz=cutoff_hz, order=order,
+                                         min_elbow_flexion_deg=min_elbow_flexion_deg,
+                                         min_sw_tilt_deg=min_sw_tilt_deg)
+    if isinstance(columns, ValueError):
+        raise columns
+    return columns
+
+
+def _checked(track: ArmTrack) -> tuple[int, slice, NDArray[np.bool_]]:
+    """Frames, the analysed span as a slice and the interpolated frames (N,) of a track.
+
+    Raises
+    ------
+    ValueError
+        A span outside the frames, or ``interpolated`` not of shape (N,).
+    """
+    n = int(np.shape(track.shoulder)[0])
+    inside = _span_slice(track.span, n)
+    if track.interpolated is None:
+        return n, inside, np.zeros(n, dtype=np.bool_)
+    interpolated = np.asarray(track.interpolated, dtype=np.bool_)
+    if interpolated.shape != (n,):
+        raise ValueError(f"interpolated has shape {interpolated.shape}, expected ({n},)")
+    return n, inside, interpolated
+
+
+def _stacked(tracks: Sequence[ArmTrack], name: str) -> FloatArray:
+    """One field of several tracks, their frames one after another."""
+    return np.concatenate([np.asarray(getattr(t, name), dtype=np.float64) for t in tracks])
+
+
+def arm_frame_columns_batch(tracks: Sequence[ArmTrack], *, cutoff_hz: float | None,
+                            order: int, min_elbow_flexion_deg: float = 0.0,
+                            min_sw_tilt_deg: float = 0.0
+                            ) -> list[dict[str, NDArray[Any]] | ValueError]:
+    """:func:`arm_frame_columns` of several recordings, their per-frame steps together.
+
+    What is computed frame by frame (O as a quaternion, Φ before it is unwrapped, the
+    conditioning) runs once over the frames of all tracks stacked (those with one up
+    vector together); what runs along time (sign continuity, unwrapping, gap filling, the
+    speeds) runs per track, so nothing crosses from one recording into the next; the
+    low-pass filters the spans of one length and Δt as the columns of one array (column by
+    column the same values as one call each). Each result is the dict
+    :func:`arm_frame_columns` returns for that track, bit for bit, or the ValueError it
+    raises.
+    """
+    results: list[dict[str, NDArray[Any]] | ValueError | None] = [None] * len(tracks)
+    checked: dict[int, tuple[int, slice, NDArray[np.bool_]]] = {}
+    for k, track in enumerate(tracks):
+        try:
+            checked[k] = _checked(track)
+        except ValueError as exc:
+            results[k] = exc
+    ok = list(checked)
+    bounds = np.cumsum([0, *(checked[k][0] for k in ok)]).tolist()
+    start = dict(zip(ok, bounds[:-1], strict=True))
+    quaternions = quaternion_from_matrix(_stacked([tracks[k] for k in ok], "wrist_rotation")) \
+        if ok else np.empty((0, 4))
+    by_up: dict[bytes, list[int]] = {}
+    for k in ok:
+        by_up.setdefault(np.asarray(tracks[k].up, dtype=np.float64).tobytes(), []).append(k)
+    phis: dict[int, FloatArray] = {}
+    conditioning: dict[int, NDArray[np.bool_]] = {}
+    for members in by_up.values():
+        group = [tracks[k] for k in members]
+        s, e, w = (_stacked(group, name) for name in ("shoulder", "elbow", "wrist"))
+        up = group[0].up
+        phi_all = np.atleast_1d(swivel_angle(s, e, w, up, unwrap=False))
+        cond_all = np.atleast_1d(phi_conditioned(
+            s, e, w, up, min_elbow_flexion_deg=min_elbow_flexion_deg,
+            min_sw_tilt_deg=min_sw_tilt_deg)) & np.isfinite(phi_all)
+        at = 0
+        for k in members:
+            n = checked[k][0]
+            phis[k] = unwrap_finite(phi_all[at:at + n])
+            conditioning[k] = cond_all[at:at + n]
+            at += n
+    # the signals to filter of each track: F, O and Φ as the columns of one array
+    signals: dict[int, FloatArray] = {}
+    quats: dict[int, FloatArray] = {}
+    phi_span: dict[int, FloatArray] = {}
+    for k in ok:
+        n, inside, _ = checked[k]
+        q = make_sign_continuous(quaternions[start[k]:start[k] + n])
+        quats[k] = q
+        # Φ of the span's conditioned frames, unwrapped over them (a jump of more than π
+        # across an ill-conditioned stretch is the reference turning, not the elbow); gaps
+        # filled
+        phi_in = np.where(conditioning[k][inside], phis[k][inside], np.nan)
+        finite = np.isfinite(phi_in)
+        if finite.any():
+            phi_in[finite] = np.unwrap(phi_in[finite])
+        phi_span[k] = phi_in
+        parts = [np.asarray(tracks[k].fingertip)[inside], q[inside]]
+        if finite.any():
+            parts.append(fill_gaps(phi_in)[:, None])
+        signals[k] = np.hstack(parts)
+    by_length: dict[tuple[int, float], list[int]] = {}
+    for k in ok:
+        by_length.setdefault((signals[k].shape[0], float(tracks[k].frame_time_s)),
+                             []).append(k)
+    filtered: dict[int, FloatArray] = {}
+    for (_, dt), members in by_length.items():
+        try:
+            together = lowpass_zero_lag(np.hstack([signals[k] for k in members]), dt,
+                                        cutoff_hz, order)
+        except ValueError as exc:
+            for k in members:
+                results[k] = exc
+            continue
+        at = 0
+        for k in members:
+            width = signals[k].shape[1]
+            filtered[k] = together[:, at:at + width]
+            at += width
+    for k, f in filtered.items():
+        track = tracks[k]
+        n, inside, interpolated = checked[k]
+        results[k] = _columns(track, n, inside, interpolated, quats[k], phis[k],
+                              conditioning[k], f, phi_span[k])
+    assert all(r is not None for r in results)
+    return [r for r in results if r is not None]
+
+
+def _columns(track: ArmTrack, n: int, inside: slice, interpolated: NDArray[np.bool_],
+             q: FloatArray, phi: FloatArray, conditioned: NDArray[np.bool_],
+             filtered: FloatArray, phi_in: FloatArray) -> dict[str, NDArray[Any]]:
+    """The ``arm_frames`` columns of one track from its per-frame values and filtered span."""
+    dt = track.frame_time_s
     p_f, q_f = filtered[:, :3], filtered[:, 3:7]
     phi_f = filtered[:, 7] if filtered.shape[1] > 7 else phi_in
     q_f = q_f / np.linalg.norm(q_f, axis=1, keepdims=True)
@@ -136,7 +263,8 @@ def arm_frame_columns(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray
         "frame": np.arange(n, dtype=np.int32),
         "t_s": np.arange(n) * dt,
     }
-    for prefix, points in (("s", shoulder), ("e", elbow), ("w", wrist), ("f", fingertip)):
+    for prefix, points in (("s", track.shoulder), ("e", track.elbow), ("w", track.wrist),
+                           ("f", track.fingertip)):
         for k, axis in enumerate("xyz"):
             data[f"{prefix}_{axis}"] = points[:, k]
     for k, comp in enumerate("wxyz"):
@@ -152,7 +280,7 @@ def arm_frame_columns(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray
     excluded = np.ones(n, dtype=np.bool_)
     excluded[inside] = False
     data["excluded"] = excluded
-    data["interpolated"] = interpolated_
+    data["interpolated"] = interpolated
     data["phi_conditioned"] = conditioned
     return data
 

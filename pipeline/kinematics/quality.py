@@ -65,14 +65,33 @@ def _median(x: FloatArray) -> float:
     return float(np.median(x)) if x.size else float("nan")
 
 
-def _spread(x: FloatArray, median: float) -> float:
-    """(99th − 1st percentile) / median of a length over frames (0 for a rigid segment).
+def _length_stats(lengths: list[FloatArray]) -> list[tuple[float, float, float]]:
+    """(median, 1st, 99th percentile) of each length over its frames (NaN when it has none).
 
-    ``median`` is :func:`_median` of ``x`` (computed once by the caller).
+    Lengths of one frame count go through one ``numpy.median`` and one ``numpy.percentile``
+    call along the frames of their stack (each row's values are those of a call of its
+    own: order statistics and the same interpolation); others are taken one by one.
     """
-    if not x.size or not median > 0:
+    if len({x.size for x in lengths}) == 1 and lengths[0].size:
+        stack = np.stack(lengths)
+        medians = np.median(stack, axis=1)
+        p1, p99 = np.percentile(stack, [1.0, 99.0], axis=1)
+        return [(float(m), float(a), float(b)) for m, a, b in zip(medians, p1, p99,
+                                                                strict=True)]
+    stats = []
+    for x in lengths:
+        if not x.size:
+            stats.append((float("nan"),) * 3)
+            continue
+        a, b = np.percentile(x, [1.0, 99.0])
+        stats.append((_median(x), float(a), float(b)))
+    return stats
+
+
+def _spread(median: float, p1: float, p99: float) -> float:
+    """(99th − 1st percentile) / median of a length over frames (0 for a rigid segment)."""
+    if not median > 0:
         return float("nan")
-    p1, p99 = np.percentile(x, [1.0, 99.0])
     return float((p99 - p1) / median)
 
 
@@ -110,19 +129,19 @@ def quality_checks(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArray,
         (N,) frames where Φ is well defined, and the share of ill-defined frames a movement
         may hold (§Swivel conditioning); recorded, not a hard check.
     """
-    upper = _lengths(shoulder, elbow)
-    fore = _lengths(elbow, wrist)
-    hand = None if fingertip is None else _lengths(wrist, fingertip)
-    upper_m, fore_m = _median(upper), _median(fore)
+    segments = [_lengths(shoulder, elbow), _lengths(elbow, wrist)]
+    if fingertip is not None:
+        segments.append(_lengths(wrist, fingertip))
+    stats = _length_stats(segments)
+    upper_m, fore_m = stats[0][0], stats[1][0]
     checks = [_between("upper_arm_m", upper_m, upper_arm_m, "m"),
               _between("forearm_m", fore_m, forearm_m, "m")]
-    hand_median = float("nan") if hand is None else _median(hand)
-    if hand is not None:
-        checks.append(_between("hand_m", hand_median, hand_m, "m"))
-    checks += [_at_most("upper_arm_spread", _spread(upper, upper_m), max_length_spread),
-               _at_most("forearm_spread", _spread(fore, fore_m), max_length_spread)]
-    if hand is not None:
-        checks.append(_at_most("hand_spread", _spread(hand, hand_median), max_length_spread))
+    if fingertip is not None:
+        checks.append(_between("hand_m", stats[2][0], hand_m, "m"))
+    checks += [_at_most("upper_arm_spread", _spread(*stats[0]), max_length_spread),
+               _at_most("forearm_spread", _spread(*stats[1]), max_length_spread)]
+    if fingertip is not None:
+        checks.append(_at_most("hand_spread", _spread(*stats[2]), max_length_spread))
     ratio = fore_m / upper_m if upper_m > 0 else float("nan")
     checks.append(_between("forearm_ratio", ratio, forearm_ratio))
     if other_wrist is not None:

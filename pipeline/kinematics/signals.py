@@ -102,8 +102,12 @@ def angular_speed(q_wxyz: FloatArray, frame_time_s: float) -> FloatArray:
     n = q.shape[0]
     if n < 2:
         return np.zeros(n)
+    # the pairs (i−1, i+1) of the interior, (0, 1) and (N−2, N−1): one call (row by row
+    # the same angles as one call each)
+    angle = rotation_angle_between(np.concatenate([q[:-2], q[:1], q[-2:-1]]),
+                                   np.concatenate([q[2:], q[1:2], q[-1:]]))
     out = np.empty(n)
-    out[1:-1] = rotation_angle_between(q[:-2], q[2:]) / (2.0 * frame_time_s)
-    out[0] = rotation_angle_between(q[:1], q[1:2])[0] / frame_time_s
-    out[-1] = rotation_angle_between(q[-2:-1], q[-1:])[0] / frame_time_s
+    out[1:-1] = angle[:-2] / (2.0 * frame_time_s)
+    out[0] = angle[-2] / frame_time_s
+    out[-1] = angle[-1] / frame_time_s
     return out

@@ -63,10 +63,20 @@ def swivel_angle(
     sin = np.sum(np.cross(r_ref, r_e) * u, axis=-1)
     cos = np.sum(r_ref * r_e, axis=-1)
     phi = np.arctan2(sin, cos)
-    if unwrap and phi.ndim == 1 and phi.size > 1:
+    if unwrap and phi.ndim == 1:
+        phi = unwrap_finite(phi)
+    return np.asarray(phi, dtype=np.float64)
+
+
+def unwrap_finite(phi: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Φ (rad, (N,)) unwrapped over its finite frames (NaN frames skipped), in place.
+
+    The unwrapping of :func:`swivel_angle`; returns ``phi``.
+    """
+    if phi.size > 1:
         finite = np.isfinite(phi)
         phi[finite] = np.unwrap(phi[finite])
-    return np.asarray(phi, dtype=np.float64)
+    return phi
 
 
 def swivel_conditioning(s: ArrayLike, e: ArrayLike, w: ArrayLike, up: ArrayLike

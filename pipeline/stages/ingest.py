@@ -72,8 +72,8 @@ from pipeline.io.recording import (
     read_bvh_recordings,
     read_recording,
 )
-from pipeline.kinematics.arm_frames import arm_frame_columns
-from pipeline.kinematics.cleaning import clean_tracks
+from pipeline.kinematics.arm_frames import ArmTrack, arm_frame_columns_batch
+from pipeline.kinematics.cleaning import CleanedTracks, clean_tracks
 from pipeline.kinematics.quality import QualityCheck, quality_checks, suspect_reason
 from pipeline.kinematics.swivel import up_vector
 from pipeline.stages.base import IngestStage, Recordings
@@ -191,37 +191,74 @@ def recording_frames(recording: ArmRecording, config: Config) -> TrialData:
     :func:`~pipeline.kinematics.arm_frames.arm_frame_columns` gives the per-frame values
     with the ``[filter]`` low-pass over the span (``kind = "none"``: unfiltered) and the
     ``[swivel]`` conditioning; :func:`~pipeline.kinematics.quality.quality_checks` the
-    ``[quality]`` checks of the span.
+    ``[quality]`` checks of the span. :func:`recording_frames_batch` of one recording.
 
     Raises
     ------
     InputError
         Naming the recording: no valid frame, or a cutoff not below its Nyquist frequency.
     """
+    (trial,) = recording_frames_batch([recording], config)
+    if isinstance(trial, InputError):
+        raise trial
+    return trial
+
+
+def recording_frames_batch(recordings: list[ArmRecording], config: Config
+                           ) -> list[TrialData | InputError]:
+    """:func:`recording_frames` of several recordings, their per-frame values together.
+
+    Each is cleaned on its own; their ``arm_frames`` values come from one
+    :func:`~pipeline.kinematics.arm_frames.arm_frame_columns_batch` call (the per-frame
+    steps over all their frames at once, nothing along time crossing from one recording
+    into the next), then each gets its quality checks and object track. Each result is
+    the :class:`TrialData` :func:`recording_frames` returns, or the InputError it raises.
+    """
     ing = config.ingest
-    tracks = {"shoulder": recording.shoulder, "elbow": recording.elbow,
-              "wrist": recording.wrist, "fingertip": recording.fingertip}
-    try:
-        cleaned = clean_tracks(tracks, frame_time_s=recording.frame_time_s,
-                               valid=recording.valid, rotation=recording.wrist_rotation,
-                               max_gap_frames=ing.max_gap_frames,
-                               max_joint_speed_mps=ing.max_joint_speed_mps,
-                               max_abs_position_m=ing.max_abs_position_m,
-                               max_rest_pose_share=ing.max_rest_pose_share,
-                               jump_keys=JUMP_TRACKS)
-        rotation = cleaned.rotation if cleaned.rotation is not None else \
-            recording.wrist_rotation
-        t = cleaned.tracks
-        cutoff = None if config.filter.kind == "none" else config.filter.cutoff_hz
-        columns = arm_frame_columns(
-            t["shoulder"], t["elbow"], t["wrist"], t["fingertip"], rotation,
-            frame_time_s=recording.frame_time_s, up=up_vector(recording.up_axis),
-            cutoff_hz=cutoff, order=config.filter.order, span=cleaned.span,
-            interpolated=cleaned.interpolated,
-            min_elbow_flexion_deg=config.swivel.min_elbow_flexion_deg,
-            min_sw_tilt_deg=config.swivel.min_sw_tilt_deg)
-    except ValueError as exc:
-        raise InputError(recording.path, str(exc)) from exc
+    results: list[TrialData | InputError | None] = [None] * len(recordings)
+    cleaned: dict[int, CleanedTracks] = {}
+    tracks: dict[int, ArmTrack] = {}
+    for k, recording in enumerate(recordings):
+        try:
+            clean = clean_tracks({"shoulder": recording.shoulder, "elbow": recording.elbow,
+                                  "wrist": recording.wrist, "fingertip": recording.fingertip},
+                                 frame_time_s=recording.frame_time_s, valid=recording.valid,
+                                 rotation=recording.wrist_rotation,
+                                 max_gap_frames=ing.max_gap_frames,
+                                 max_joint_speed_mps=ing.max_joint_speed_mps,
+                                 max_abs_position_m=ing.max_abs_position_m,
+                                 max_rest_pose_share=ing.max_rest_pose_share,
+                                 jump_keys=JUMP_TRACKS)
+            rotation = clean.rotation if clean.rotation is not None else \
+                recording.wrist_rotation
+            t = clean.tracks
+            tracks[k] = ArmTrack(t["shoulder"], t["elbow"], t["wrist"], t["fingertip"],
+                                 rotation, recording.frame_time_s,
+                                 up_vector(recording.up_axis), clean.span,
+                                 clean.interpolated)
+        except ValueError as exc:
+            results[k] = InputError(recording.path, str(exc))
+            continue
+        cleaned[k] = clean
+    cutoff = None if config.filter.kind == "none" else config.filter.cutoff_hz
+    columns_of = dict(zip(tracks, arm_frame_columns_batch(
+        list(tracks.values()), cutoff_hz=cutoff, order=config.filter.order,
+        min_elbow_flexion_deg=config.swivel.min_elbow_flexion_deg,
+        min_sw_tilt_deg=config.swivel.min_sw_tilt_deg), strict=True))
+    for k, columns in columns_of.items():
+        recording = recordings[k]
+        if isinstance(columns, ValueError):
+            results[k] = InputError(recording.path, str(columns))
+            continue
+        results[k] = _trial_data(recording, config, cleaned[k], columns)
+    assert all(r is not None for r in results)
+    return [r for r in results if r is not None]
+
+
+def _trial_data(recording: ArmRecording, config: Config, cleaned: CleanedTracks,
+                columns: dict[str, NDArray[Any]]) -> TrialData:
+    """A cleaned recording's quality checks of its span and object track, with its columns."""
+    t = cleaned.tracks
     span = slice(cleaned.span[0], cleaned.span[1] + 1)
     own_tip = recording.tip_source in ("end_site", "finger_chain", "finger_joint")
     quality = config.quality
@@ -406,15 +443,17 @@ def _read_task(task: _Task) -> tuple[bytes | None, str, str]:
 
 def _process(task: _Task, config: Config, read: tuple[bytes | None, str, str] | None = None,
              parsed: BvhRecording | InputError | None = None,
-             arm: ArmRecording | InputError | None = None) -> _Outcome:
+             arm: ArmRecording | InputError | None = None,
+             trial: TrialData | InputError | None = None) -> _Outcome:
     """Hash one recording and, unless unchanged, read it: its trials row and frames.
 
     The file is read once: its bytes are hashed and, when the trial is new or changed,
     parsed (or ``parsed`` is its parse by :func:`pipeline.io.bvh.parse_bvh_batch`, or the
     error that parse gave; ``read`` its :func:`_read_task`; ``arm`` the arm read from it by
-    :func:`pipeline.io.recording.read_bvh_recordings`, or the error that gave). ``row`` is
-    None when the ``ingest_hash`` equals the stored one (nothing is parsed then);
-    ``frames`` is None when the trial is skipped.
+    :func:`pipeline.io.recording.read_bvh_recordings`, or the error that gave; ``trial``
+    its :func:`recording_frames_batch`, or the error that gave). ``row`` is None when the
+    ``ingest_hash`` equals the stored one (nothing is parsed then); ``frames`` is None when
+    the trial is skipped.
     """
     data, sha, ingest_hash = _read_task(task) if read is None else read
     if ingest_hash == task.known_hash:
@@ -437,7 +476,10 @@ def _process(task: _Task, config: Config, read: tuple[bytes | None, str, str] | 
                                  up_axis=e.up_axis, object_path=task.object_absolute,
                                  parsed=parsed)
         del data, parsed  # only the arrays from here on
-        trial = recording_frames(arm, config)
+        if isinstance(trial, InputError):
+            raise trial
+        if trial is None:
+            trial = recording_frames(arm, config)
     except InputError as exc:
         reason = exc.reason if exc.path == task.absolute else str(exc)
         return _Outcome(task.trial_id, e.path, row_of(status="skipped", error=reason), None)
@@ -482,8 +524,8 @@ def _process_chunk(chunk: _Chunk, config: Config) -> _ChunkResult:
     The tasks are read in batches (:func:`_parse_batches`); the changed BVH files of a batch
     are parsed together (:func:`pipeline.io.bvh.parse_bvh_batch`: one tokeniser call per
     channel count), their arms read together (:func:`pipeline.io.recording.read_bvh_recordings`:
-    one forward kinematics call per skeleton) and the batch's bytes are dropped before the
-    next is read.
+    one forward kinematics call per skeleton) and their per-frame values computed together
+    (:func:`recording_frames_batch`); the batch's bytes are dropped before the next is read.
     """
     outcomes: list[_Outcome] = []
     for indices in _parse_batches(chunk.tasks):
@@ -504,7 +546,12 @@ def _process_chunk(chunk: _Chunk, config: Config) -> _ChunkResult:
         arms = dict(zip(requests, read_bvh_recordings(list(requests.values()), config),
                         strict=True))
         del requests
-        outcomes += [_process(task, config, reads[k], parsed.pop(k, None), arms.pop(k, None))
+        read = {k: a for k, a in arms.items() if isinstance(a, ArmRecording)}
+        trials = dict(zip(read, recording_frames_batch(list(read.values()), config),
+                          strict=True))
+        del read
+        outcomes += [_process(task, config, reads[k], parsed.pop(k, None), arms.pop(k, None),
+                              trials.pop(k, None))
                      for k, task in enumerate(tasks)]
     if chunk.folder is None:
         return _ChunkResult(outcomes)

@@ -106,3 +106,17 @@ def test_filter_gain_pins_the_cutoff(f_hz, expected_gain) -> None:
     (a_sin, a_cos), *_ = np.linalg.lstsq(basis, out[mid], rcond=None)
     assert np.hypot(a_sin, a_cos) == pytest.approx(gain, abs=1e-3)
     assert abs(a_cos) < 1e-3  # zero lag: no phase shift
+
+
+def test_angular_speed_of_an_accelerating_turn_at_the_ends_and_inside() -> None:
+    """θ(t) = 40 t² about z: the end frames take the angle to their neighbour over Δt,
+    the interior frames the angle from i−1 to i+1 over 2Δt (closed form, 1e-12 rad/s)."""
+    dt, n = 1 / 120, 30
+    theta = 40.0 * (np.arange(n) * dt) ** 2
+    q = np.stack([np.cos(theta / 2), 0 * theta, 0 * theta, np.sin(theta / 2)], axis=1)
+    speed = angular_speed(q, dt)
+    assert abs(speed[0] - (theta[1] - theta[0]) / dt) < 1e-12
+    assert abs(speed[-1] - (theta[-1] - theta[-2]) / dt) < 1e-12
+    np.testing.assert_allclose(speed[1:-1], (theta[2:] - theta[:-2]) / (2 * dt), atol=1e-12)
+    two = angular_speed(q[:2], dt)
+    np.testing.assert_allclose(two, [(theta[1] - theta[0]) / dt] * 2, atol=1e-12)
