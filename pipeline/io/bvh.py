@@ -881,6 +881,8 @@ def forward_kinematics(
     recording: BvhRecording,
     joints: Sequence[int] | None = None,
     frames: slice | None = None,
+    *,
+    rotation_joints: Sequence[int] | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """World positions and rotations of joints over all frames at once.
 
@@ -903,16 +905,29 @@ def forward_kinematics(
         Joint indices wanted (default: all). Only they and their ancestors are evaluated.
     frames
         A slice of frames (default: all).
+    rotation_joints
+        The joints, among ``joints``, whose world rotations are returned (default: all of
+        ``joints``; fewer save copying rotations no one reads).
 
     Returns
     -------
     positions, rotations
-        Shapes (N, K, 3) in file units and (N, K, 3, 3), K = ``len(joints)``, in that order.
+        Shapes (N, K, 3) in file units and (N, L, 3, 3), K = ``len(joints)``, L =
+        ``len(rotation_joints)``, in that order.
+
+    Raises
+    ------
+    ValueError
+        A rotation joint that is not among ``joints``.
     """
     skeleton = recording.skeleton
     values = recording.values if frames is None else recording.values[frames]
     n = values.shape[0]
     wanted = list(range(len(skeleton.names))) if joints is None else [int(j) for j in joints]
+    turned = wanted if rotation_joints is None else [int(j) for j in rotation_joints]
+    if not set(turned) <= set(wanted):
+        raise ValueError(f"rotation joints {sorted(set(turned) - set(wanted))} are not among "
+                         f"the joints {wanted}")
     chain = _required_joints(skeleton, wanted)  # starts with the root
     slot = {j: i for i, j in enumerate(chain)}
     rotation_columns: list[int] = []
@@ -931,8 +946,9 @@ def forward_kinematics(
     levels = _fk_levels(skeleton, chain)
     offsets = np.asarray(skeleton.offsets, dtype=np.float64)
     out_p = np.empty((n, len(wanted), 3))
-    out_r = np.empty((n, len(wanted), 3, 3))
+    out_r = np.empty((n, len(turned), 3, 3))
     wanted_slots = [slot[j] for j in wanted]
+    turned_slots = [slot[j] for j in turned]
     for b0 in range(0, n, FK_BLOCK_FRAMES):
         b1 = min(n, b0 + FK_BLOCK_FRAMES)
         block = values[b0:b1]
@@ -972,18 +988,20 @@ def forward_kinematics(
                         r[members] = part
             world_r[slots] = r
         out_p[b0:b1] = world_p[wanted_slots].transpose(2, 0, 1)
-        out_r[b0:b1] = world_r[wanted_slots].transpose(3, 0, 1, 2)
+        out_r[b0:b1] = world_r[turned_slots].transpose(3, 0, 1, 2)
     return out_p, out_r
 
 
-def forward_kinematics_batch(recordings: Sequence[BvhRecording], joints: Sequence[int]
+def forward_kinematics_batch(recordings: Sequence[BvhRecording], joints: Sequence[int], *,
+                             rotation_joints: Sequence[int] | None = None
                              ) -> list[tuple[FloatArray, FloatArray]]:
     """:func:`forward_kinematics` of several recordings of one skeleton, in one call.
 
     Their frames are stacked and evaluated together (every step of the forward kinematics
     is per frame, so each frame's values are those of its own recording's call, bit for
-    bit: tests/io/test_bvh_fk_levels.py), then split back. Returns (positions, rotations)
-    of each recording, shapes (N_i, K, 3) and (N_i, K, 3, 3).
+    bit: tests/io/test_bvh_fk_batch.py), then split back. Returns (positions, rotations)
+    of each recording, shapes (N_i, K, 3) and (N_i, L, 3, 3) (``rotation_joints`` as for
+    :func:`forward_kinematics`).
 
     Raises
     ------
@@ -1000,10 +1018,12 @@ def forward_kinematics_batch(recordings: Sequence[BvhRecording], joints: Sequenc
                                 or not np.array_equal(sk.offsets, first.offsets)):
             raise ValueError(f"{rec.path}: another skeleton than {recordings[0].path}")
     if len(recordings) == 1:
-        return [forward_kinematics(recordings[0], joints=joints)]
+        return [forward_kinematics(recordings[0], joints=joints,
+                                   rotation_joints=rotation_joints)]
     stacked = BvhRecording(recordings[0].path, first, recordings[0].frame_time_s,
                            np.concatenate([r.values for r in recordings]))
-    positions, rotations = forward_kinematics(stacked, joints=joints)
+    positions, rotations = forward_kinematics(stacked, joints=joints,
+                                              rotation_joints=rotation_joints)
     bounds = np.cumsum([0, *(r.n_frames for r in recordings)]).tolist()
     return [(positions[a:b], rotations[a:b]) for a, b in itertools.pairwise(bounds)]
 

@@ -328,11 +328,14 @@ def _bvh_joints(path: str, rec: BvhRecording, config: Config, arm: str) -> _BvhJ
                       (s, e, w, tip, *extra.values(), *feet))
 
 
-def _bvh_kinematics(rec: BvhRecording, joints: tuple[int, ...]
-                    ) -> tuple[FloatArray, FloatArray]:
-    """:func:`~pipeline.io.bvh.forward_kinematics` of ``joints`` (overflow to inf allowed)."""
+def _bvh_kinematics(rec: BvhRecording, found: _BvhJoints) -> tuple[FloatArray, FloatArray]:
+    """:func:`~pipeline.io.bvh.forward_kinematics` of the joints (overflow to inf allowed).
+
+    The positions of ``found.joints``; the rotations of W and the fingertip joint.
+    """
     with np.errstate(invalid="ignore", over="ignore"):
-        return forward_kinematics(rec, joints=list(joints))
+        return forward_kinematics(rec, joints=list(found.joints),
+                                  rotation_joints=[found.wrist, found.tip])
 
 
 def _bvh_tracks(path: str, config: Config, data: bytes | None, arm: str,
@@ -340,6 +343,9 @@ def _bvh_tracks(path: str, config: Config, data: bytes | None, arm: str,
                 kinematics: tuple[BvhRecording, _BvhJoints, FloatArray, FloatArray] | None
                 = None) -> _Read:
     """The arm of a BVH recording; ``kinematics``: its parse, joints and their world poses.
+
+    The poses are :func:`_bvh_kinematics`'s: positions of every joint found, rotations of
+    W and the fingertip joint.
 
     ``kinematics`` is what :func:`read_bvh_recordings` computed for several recordings at
     once; without it the file is parsed (unless ``parsed``) and its joints evaluated here.
@@ -352,7 +358,7 @@ def _bvh_tracks(path: str, config: Config, data: bytes | None, arm: str,
         else:
             rec = read_bvh(path) if data is None else parse_bvh(path, data)
         found = _bvh_joints(path, rec, config, arm)
-        positions, rotations = _bvh_kinematics(rec, found.joints)
+        positions, rotations = _bvh_kinematics(rec, found)
     sk = rec.skeleton
     profile, w, tip, joints = found.profile, found.wrist, found.tip, found.joints
     feet = joints[len(joints) - found.n_feet:] if found.n_feet else ()
@@ -398,14 +404,14 @@ def _bvh_tracks(path: str, config: Config, data: bytes | None, arm: str,
                          "cannot derive the body forward direction")
     tip_source, note = _tip_source(sk, tip, w, upper_arm)
     if tip_source in ("finger_chain", "end_site"):
-        fingertip = end_site_positions(rec, tip, positions[:, 3], rotations[:, 3])
+        fingertip = end_site_positions(rec, tip, positions[:, 3], rotations[:, 1])
     else:
         fingertip = positions[:, 3]
     return ArmRecording(
         path=path, source_format="bvh", profile=profile.name, unit_scale_m=scale, up_axis=up,
         forward=forward, frame_time_s=rec.frame_time_s, shoulder=shoulder,
         elbow=positions[:, 1] * scale, wrist=positions[:, 2] * scale,
-        fingertip=fingertip * scale, wrist_rotation=rotations[:, 2], tip_source=tip_source,
+        fingertip=fingertip * scale, wrist_rotation=rotations[:, 0], tip_source=tip_source,
         notes=(*((note,) if note else ()), *notes, *_invalid_note(valid)), valid=valid,
         other_wrist=track["other_wrist"] * scale if "other_wrist" in track else None), \
         left, right
@@ -563,7 +569,9 @@ def read_bvh_recordings(requests: Sequence[BvhRequest], config: Config
         groups.setdefault((id(requests[k].parsed.skeleton), chosen.joints), []).append(k)
     for (_, joints), members in groups.items():
         with np.errstate(invalid="ignore", over="ignore"):
-            poses = forward_kinematics_batch([requests[k].parsed for k in members], joints)
+            chosen = found[members[0]]
+            poses = forward_kinematics_batch([requests[k].parsed for k in members], joints,
+                                             rotation_joints=[chosen.wrist, chosen.tip])
         for k, (positions, rotations) in zip(members, poses, strict=True):
             req = requests[k]
             try:

@@ -12,10 +12,9 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
 from pipeline.kinematics.rotations import make_sign_continuous, quaternion_from_matrix
@@ -28,6 +27,9 @@ from pipeline.kinematics.signals import (
 )
 from pipeline.kinematics.swivel import phi_conditioned, swivel_angle, unwrap_finite
 from pipeline.tables import ARM_FRAMES_COLUMNS
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 FloatArray = NDArray[np.float64]
 
@@ -308,6 +310,8 @@ def compute_arm_frames(shoulder: FloatArray, elbow: FloatArray, wrist: FloatArra
         When the cutoff is not below the Nyquist frequency, or for a bad span or
         ``interpolated``.
     """
+    import pandas as pd  # here: the ingest path builds NumPy columns, never a DataFrame
+
     columns = arm_frame_columns(shoulder, elbow, wrist, fingertip, wrist_rotation,
                                 frame_time_s=frame_time_s, up=up, cutoff_hz=cutoff_hz,
                                 order=order, span=span, interpolated=interpolated,

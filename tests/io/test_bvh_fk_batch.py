@@ -22,6 +22,7 @@ from pipeline.errors import InputError
 from pipeline.io import bvh
 from pipeline.io.bvh import (
     BvhRecording,
+    forward_kinematics,
     forward_kinematics_batch,
     make_skeleton,
     parse_bvh,
@@ -49,13 +50,17 @@ def test_batched_fk_is_each_recordings_own_fk(joints, lengths, block, seed) -> N
     try:
         bvh.FK_BLOCK_FRAMES = block
         poses = forward_kinematics_batch(recs, wanted)
+        root_turns = forward_kinematics_batch(recs, wanted, rotation_joints=[0])
     finally:
         bvh.FK_BLOCK_FRAMES = old
-    assert len(poses) == len(recs)
-    for rec, (p, r) in zip(recs, poses, strict=True):
+    assert len(poses) == len(recs) == len(root_turns)
+    for rec, (p, r), (p0, r0) in zip(recs, poses, root_turns, strict=True):
         ep, er = fk_joint_by_joint(rec, wanted)
         assert p.shape == ep.shape and r.shape == er.shape
         assert p.tobytes() == ep.tobytes() and r.tobytes() == er.tobytes()
+        # only the root's rotations (joint 0 is wanted[1]); the positions unchanged
+        assert r0.shape == (rec.n_frames, 1, 3, 3) and r0.tobytes() == er[:, 1:].tobytes()
+        assert p0.tobytes() == ep.tobytes()
 
 
 def test_recordings_of_another_skeleton_are_refused() -> None:
@@ -66,6 +71,10 @@ def test_recordings_of_another_skeleton_are_refused() -> None:
         forward_kinematics_batch([BvhRecording("a.bvh", a, 0.01, values),
                                   BvhRecording("b.bvh", b, 0.01, values)], [0])
     assert forward_kinematics_batch([], [0]) == []
+    with pytest.raises(ValueError, match=r"rotation joints \[1\] are not among"):
+        forward_kinematics(BvhRecording("c.bvh", make_skeleton(
+            [("a", -1, (0, 1, 0), bvh.ROOT_CHANNELS), ("b", 0, (1, 0, 0), bvh.JOINT_CHANNELS)]),
+            0.01, np.zeros((2, 9))), [0], rotation_joints=[1])
 
 
 def same_arm(a, b) -> None:
