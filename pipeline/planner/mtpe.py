@@ -172,11 +172,12 @@ def _energy_at_arm_angles(coef: dict[str, FloatArray], psi: FloatArray) -> Float
     """
     terms = coef if "cos4" in coef else _energy_terms(coef)
     extra = (slice(None),) + (None,) * (psi.ndim - 1)
-    k0, k1, k2 = terms["K"]
-    sin, cos = np.sin(psi), np.cos(psi)
+    k0, k1, k2 = (k[(slice(None), *extra)] for k in terms["K"])  # (8, N, 1…)
+    # the signed entries of _energy_terms' 8 at ψ, all at once: (8, *psi.shape)
+    e = k0 * np.sin(psi) + k1 * np.cos(psi) + k2
 
-    def entry(j: int) -> FloatArray:  # signed entry j of _energy_terms' 8 at ψ
-        return np.asarray(k0[j][extra] * sin + k1[j][extra] * cos + k2[j][extra])
+    def entry(j: int) -> FloatArray:
+        return np.asarray(e[j])
 
     gc2, gc6 = terms["gc2"][extra], terms["gc6"][extra]
     c2 = np.minimum(np.maximum(entry(2), -1.0), 1.0)
@@ -330,6 +331,39 @@ def track_local_minimum(energy_j: FloatArray) -> NDArray[np.intp]:
     return out if energy_j.ndim == 3 else out[0]
 
 
+#: Two GCs' stretch keys (:func:`minimum_energy_path`) within this relative difference are
+#: equal. Mirror GCs reach the same limiting joint speed (a GC6 flip leaves q1–q4 as they
+#: are; a GC2 flip turns q1, q3 by π): equal in exact arithmetic, their computed speeds
+#: differ by rounding (~1e-15 relative), which would otherwise pick the GC.
+STRETCH_TIE_REL = 1e-9
+#: Two GCs' mean energies (J) within this are equal. The energies are sums of ~100 J computed
+#: to ~1e-13 J; two GCs that truly differ differ by far more (the least gap seen on the
+#: identity requests is 7e-4 J).
+ENERGY_TIE_J = 1e-9
+
+
+def rank_configurations(keys: Sequence[tuple[float, float]]) -> list[int]:
+    """The order in which MTPE tries GCs: least stretch, then least energy, then the first.
+
+    ``keys`` are (stretch key, mean energy (J)) per GC, in :data:`GLOBAL_CONFIGURATIONS`
+    order. Repeatedly: among the GCs left, those whose stretch is within
+    :data:`STRETCH_TIE_REL` of the least count as tied; of these, the first (lowest GC
+    index) whose energy is within :data:`ENERGY_TIE_J` of their least comes next. Without
+    ties this is the lexicographic order; with them the rounding of two equal numbers no
+    longer picks the GC.
+    """
+    remaining = list(range(len(keys)))
+    order = []
+    while remaining:
+        least_stretch = min(keys[i][0] for i in remaining)
+        tied = [i for i in remaining if keys[i][0] <= least_stretch * (1.0 + STRETCH_TIE_REL)]
+        least_energy = min(keys[i][1] for i in tied)
+        pick = next(i for i in tied if keys[i][1] <= least_energy + ENERGY_TIE_J)
+        order.append(pick)
+        remaining.remove(pick)
+    return order
+
+
 def minimum_energy_path(poses: FloatArray, progress: FloatArray, fitts_duration_s: float,
                         config: PlannerConfig,
                         gcs: Sequence[tuple[int, int, int]] = GLOBAL_CONFIGURATIONS
@@ -340,7 +374,8 @@ def minimum_energy_path(poses: FloatArray, progress: FloatArray, fitts_duration_
     progress values) every GC's energy is evaluated on a ψ grid and its least-energy ψ
     followed from the start's global minimum through the nearest local minima
     (:func:`track_local_minimum`); GCs within the joint speed limits at Fitts' T come
-    first, then the least mean energy. The winner's ψ, interpolated to every grid point, is
+    first, then the least mean energy, equal ones (within rounding) in GC order
+    (:func:`rank_configurations`). The winner's ψ, interpolated to every grid point, is
     refined there by :func:`minimum_energy_arm_angle` (a local search), kept
     ``config.feasible_margin_rad`` inside the feasible set and smoothed over ±
     ``config.arm_angle_smoothing`` of the progress
@@ -396,7 +431,8 @@ def minimum_energy_path(poses: FloatArray, progress: FloatArray, fitts_duration_
         ranked.append((key, gc, psi))  # no stretch first, then least energy
     accept = config.max_stretch_factor_mtpe / config.mtpe_accept_margin
     fallback: tuple[float, JointPath] | None = None
-    for _, gc, psi_coarse in sorted(ranked, key=lambda r: r[0]):
+    for i in rank_configurations([key for key, _, _ in ranked]):
+        _, gc, psi_coarse = ranked[i]
         guess = np.interp(np.arange(n + 1), coarse_index, np.unwrap(psi_coarse))
         coef = arm_angle_coefficients(poses, gc)
         psi, energy = minimum_energy_arm_angle(poses, gc, psi_guess_rad=guess, coef=coef)
