@@ -112,24 +112,6 @@ def global_configuration(q: ArrayLike) -> NDArray[np.int_]:
     return np.where(q_[..., [1, 3, 5]] < 0.0, -1, 1)
 
 
-def _skew(u: FloatArray) -> FloatArray:
-    """Cross-product matrices [u]× of vectors (N, 3), shape (N, 3, 3)."""
-    k = np.zeros((*u.shape[:-1], 3, 3))
-    k[..., 0, 1], k[..., 0, 2] = -u[..., 2], u[..., 1]
-    k[..., 1, 0], k[..., 1, 2] = u[..., 2], -u[..., 0]
-    k[..., 2, 0], k[..., 2, 1] = -u[..., 1], u[..., 0]
-    return k
-
-
-def _r34(q4: FloatArray) -> FloatArray:
-    """Elbow rotation ``R_34``, shape (N, 3, 3)."""
-    c4, s4 = np.cos(q4), np.sin(q4)
-    r = np.zeros((*q4.shape, 3, 3))
-    r[..., 0, 0], r[..., 0, 2], r[..., 1, 0], r[..., 1, 2] = c4, -s4, s4, c4
-    r[..., 2, 1] = -1.0
-    return r
-
-
 def _as_poses(pose: ArrayLike) -> FloatArray:
     t = np.asarray(pose, dtype=np.float64)
     if t.shape[-2:] != (4, 4):
@@ -200,10 +182,10 @@ def arm_angle_coefficients(pose: ArrayLike, gc: GcLike) -> dict[str, FloatArray]
     -------
     dict
         ``flat`` (N, 3, 18): the matrices A, B, C of ``R_03 = A sin ψ + B cos ψ + C`` and of
-        ``R_47`` flattened side by side; ``q4`` (N,), ``u`` (N, 3) unit SW, ``S``, ``W``,
-        ``gc`` (N, 3), ``R_ref`` (N, 3, 3) = ``R_03°``, and the entries the joints are read
-        from (``K``, ``L``, signs). Pass it as ``coef`` to the functions below to reuse it for the
-        same poses and GC.
+        ``R_47`` flattened side by side (:func:`shimizu_matrices`); ``q4`` (N,), ``u`` (N, 3)
+        unit SW, ``S``, ``W``, ``gc`` (N, 3), ``R_ref`` (N, 3, 3) = ``R_03°``, and the
+        entries the joints are read from (``K``, ``L``, signs). Pass it as ``coef`` to the
+        functions below to reuse it for the same poses and GC.
     """
     t = _as_poses(pose)
     gcs = _gc_rows(gc, t.shape[0])
@@ -212,15 +194,46 @@ def arm_angle_coefficients(pose: ArrayLike, gc: GcLike) -> dict[str, FloatArray]
     q4 = elbow_joint_rad(x_sw, gcs[:, 1])
     u = x_sw / _norm(x_sw)
     r_ref = reference_shoulder_rotation(x_sw, q4)
-    k = _skew(u)
-    # As, Bs, Cs = [u]× R_03°, −[u]×² R_03°, u uᵀ R_03°; Aw, Bw, Cw = R_34ᵀ (·)ᵀ R_07
-    shoulder = np.stack([k, -(k @ k), u[:, :, None] * u[:, None, :]]) @ r_ref
-    wrist = np.swapaxes(_r34(q4), -1, -2) @ np.swapaxes(shoulder, -1, -2) @ t[:, :3, :3]
-    flat = np.concatenate([shoulder.reshape(3, -1, 9), wrist.reshape(3, -1, 9)], axis=2)
+    abc = shimizu_matrices(u, r_ref, q4, t[:, :3, :3])
     coef = {"q4": q4, "u": u, "S": s, "W": w, "gc": gcs.astype(np.float64), "R_ref": r_ref,
-            "flat": flat.transpose(1, 0, 2)}
-    coef.update(_compact_entries(flat, coef["gc"], q4))
+            "flat": abc.transpose(2, 0, 1)}
+    coef.update(_compact_entries(abc, coef["gc"], q4))
     return coef
+
+
+def shimizu_matrices(u: FloatArray, r_ref: FloatArray, q4: FloatArray, r_07: FloatArray
+                     ) -> FloatArray:
+    """A, B, C of ``R_03 = A sin ψ + B cos ψ + C`` and of ``R_47``, shape (3, 18, N).
+
+    Shimizu et al. (2008) eq. 13–14: ``R_03 = R_u(ψ) R_03°`` with Rodrigues' ``R_u(ψ) =
+    [u]× sin ψ − [u]×² cos ψ + (I + [u]×²)``, so ``A_s = [u]× R_03°``, ``B_s = −[u]×² R_03°
+    = R_03° − u uᵀ R_03°``, ``C_s = u uᵀ R_03°`` (|u| = 1); ``R_47 = R_34ᵀ R_03ᵀ R_07``, so
+    ``A_w, B_w, C_w = R_34ᵀ A_sᵀ R_07, …``. Written out entry by entry over the poses (the
+    last axis): ``u`` (N, 3) unit SW, ``r_ref`` (N, 3, 3) = R_03°, ``q4`` (N,), ``r_07``
+    (N, 3, 3) the flange rotation. Axis 1 holds R_03 then R_47, each row by row.
+    """
+    n = q4.shape[0]
+    uu = np.ascontiguousarray(u.T)  # (3, N)
+    r = np.ascontiguousarray(r_ref.transpose(1, 2, 0))  # (row, col, N)
+    rot = np.ascontiguousarray(r_07.transpose(1, 2, 0))
+    out = np.empty((3, 2, 3, 3, n))
+    shoulder = out[:, 0]  # (A/B/C, row, col, N)
+    shoulder[0, 0] = uu[1] * r[2] - uu[2] * r[1]  # [u]× R_03°, row by row
+    shoulder[0, 1] = uu[2] * r[0] - uu[0] * r[2]
+    shoulder[0, 2] = uu[0] * r[1] - uu[1] * r[0]
+    v = uu[0] * r[0] + uu[1] * r[1] + uu[2] * r[2]  # uᵀ R_03° (col, N)
+    np.multiply(uu[:, None, :], v[None, :, :], out=shoulder[2])
+    np.subtract(r, shoulder[2], out=shoulder[1])
+    # M = Sᵀ R_07 for S = A_s, B_s, C_s: M_ij = Σ_k S_ki R07_kj
+    m = (shoulder[:, 0, :, None, :] * rot[0, None, :, :]
+         + shoulder[:, 1, :, None, :] * rot[1, None, :, :]
+         + shoulder[:, 2, :, None, :] * rot[2, None, :, :])
+    c4, s4 = np.cos(q4), np.sin(q4)  # R_34ᵀ rows: (c4, s4, 0), (0, 0, −1), (−s4, c4, 0)
+    wrist = out[:, 1]
+    wrist[:, 0] = c4 * m[:, 0] + s4 * m[:, 1]
+    np.negative(m[:, 2], out=wrist[:, 1])
+    wrist[:, 2] = c4 * m[:, 1] - s4 * m[:, 0]
+    return out.reshape(3, 18, n)
 
 
 #: The entries of R_03 (0) and R_47 (1) the joints are read from: the atan2 numerators of
@@ -255,22 +268,24 @@ def _compact(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
     return {k: coef[k] for k in _COMPACT_KEYS}
 
 
-def _compact_entries(flat: FloatArray, gc: FloatArray, q4: FloatArray
+def _compact_entries(abc: FloatArray, gc: FloatArray, q4: FloatArray
                      ) -> dict[str, FloatArray]:
     """The 10 entries the joints need, ``K0, K1, K2`` (N, 10), and signs (N, 2).
 
     ``K0 sin ψ + K1 cos ψ + K2`` are those entries of R_03, R_47 with the GC signs of the
     atan2 arguments already applied (exact: they are ±1); ``acos_sign`` multiplies the
     arccos results. ``L0 sin ψ + L1 cos ψ + L2`` (N, 8) are the ``_SPLIT_MAP`` rows, read
-    only at aligned axes (:func:`_aligned_axes`). ``flat`` (3, N, 18): the A, B, C matrices
-    of R_03 and R_47 flattened side by side; ``gc`` (N, 3) and ``q4`` (N,) of the poses.
+    only at aligned axes (:func:`_aligned_axes`). ``abc`` (3, 18, N): the A, B, C matrices
+    of R_03 and R_47 flattened side by side (:func:`shimizu_matrices`); ``gc`` (N, 3) and
+    ``q4`` (N,) of the poses.
     """
     gc2, gc6 = gc[:, 0:1], gc[:, 2:3]
     atan_sign = np.concatenate([gc2, -gc2, gc6, gc6, gc2, -gc2, gc6, -gc6], axis=1)
-    k = flat[:, :, _FLAT]
+    k = abc[:, _FLAT].transpose(0, 2, 1).copy()  # (3, N, 10)
     k[:, :, :8] *= atan_sign
     # each _SPLIT_MAP row is ±1 times two entries: exactly the matrix product's sum
-    split = flat[:, :, _SPLIT_COL[0]] * _SPLIT_SIGN[0] + flat[:, :, _SPLIT_COL[1]] * _SPLIT_SIGN[1]
+    split = (abc[:, _SPLIT_COL[0]] * _SPLIT_SIGN[0][:, None]
+             + abc[:, _SPLIT_COL[1]] * _SPLIT_SIGN[1][:, None]).transpose(0, 2, 1)
     return {"K0": k[0], "K1": k[1], "K2": k[2], "L0": split[0], "L1": split[1],
             "L2": split[2], "acos_sign": np.concatenate([gc2, gc6], axis=1),
             "q4": q4, "q4_ok": np.abs(q4) <= Q_LIMIT_RAD[3]}
@@ -463,23 +478,52 @@ def swivel_from_joints(q: ArrayLike) -> FloatArray:
     return swivel_angle(pos[:, 0], pos[:, 2], pos[:, 4], UP)  # S, E, W (as arm_points)
 
 
+#: |atan2(y, x)| ≤ L ⟺ |y| ≥ x·(−tan(π − L)) for π/2 < L < π: slopes of q1, q3, q5, q7.
+_ATAN_SLOPE = -np.tan(np.pi - _LIMIT_ATAN)
+#: arccos c ≤ L ⟺ c ≥ cos L (q2, q6); the axes are aligned where |c| > cos ``ALIGNED_RAD``.
+_COS_LIMIT_ACOS, _COS_ALIGNED = np.cos(_LIMIT_ACOS), float(np.cos(ALIGNED_RAD))
+#: Inside this band (relative to |x| + |y|, or absolute for c) around a limit the tests above
+#: may round otherwise than atan2 and arccos (by a few ulps): there those are computed.
+_BAND = 1e-9
+
+
 def _feasible(coef: dict[str, FloatArray], psi: FloatArray,
               trig: tuple[FloatArray, FloatArray] | None = None) -> NDArray[np.bool_]:
     """Whether every joint at ψ (N,) or (N, M) is inside its limit; ``coef`` compact.
 
-    The same test as on :func:`_joints_from_coefficients`: |GC · arccos x| = arccos x, and
-    aligned axes re-read alike (:func:`_aligned_axes`).
+    The same test as on :func:`_joints_from_coefficients` (|GC · arccos c| = arccos c,
+    aligned axes re-read alike, :func:`_aligned_axes`), decided without the angles where
+    they are clear: |q| ≤ L of an atan2 joint ⟺ |y| ≥ −x tan(π − L), of an arccos joint ⟺
+    c ≥ cos L; within ``_BAND`` of a limit (and wherever an axis pair may be aligned) the
+    angles are computed and compared, so the answer is theirs.
     """
     r = _entries(coef, psi, trig)
-    ok = np.logical_and.reduce(np.abs(np.arctan2(r[..., 0:4], r[..., 4:8])) <= _LIMIT_ATAN,
-                               axis=-1)
-    acos = np.arccos(_clip_unit(r[..., 8:10]))
-    if _any_aligned(acos):  # rare: read (q1, q3, q5, q7) again, as the IK does
-        atan = np.arctan2(r[..., 0:4], r[..., 4:8])
-        _aligned_axes(coef, psi, r, atan, acos)
+    y, x, c = r[..., 0:4], r[..., 4:8], r[..., 8:10]
+    q4_ok = coef["q4_ok"][(slice(None),) + (None,) * (psi.ndim - 1)]
+    if np.any(np.abs(c) > _COS_ALIGNED - _BAND):  # rare: read the joints as the IK does
+        atan = np.arctan2(y, x)
+        acos = np.arccos(_clip_unit(c))
+        if _any_aligned(acos):
+            _aligned_axes(coef, psi, r, atan, acos)
         ok = np.logical_and.reduce(np.abs(atan) <= _LIMIT_ATAN, axis=-1)
-    ok &= np.logical_and.reduce(acos <= _LIMIT_ACOS, axis=-1)
-    return np.asarray(ok & coef["q4_ok"][(slice(None),) + (None,) * (psi.ndim - 1)])
+        ok &= np.logical_and.reduce(acos <= _LIMIT_ACOS, axis=-1)
+        return np.asarray(ok & q4_ok)
+    ay = np.abs(y)
+    d = ay - x * _ATAN_SLOPE  # ≥ 0 inside the limit
+    band = _BAND * (ay + np.abs(x))
+    inside = d > band
+    unsure = ~(inside | (d < -band))  # near the limit (or NaN)
+    if unsure.any():
+        limit = np.broadcast_to(_LIMIT_ATAN, y.shape)[unsure]
+        inside[unsure] = np.abs(np.arctan2(y[unsure], x[unsure])) <= limit
+    dc = c - _COS_LIMIT_ACOS
+    inside_c = dc > _BAND
+    unsure_c = ~(inside_c | (dc < -_BAND))
+    if unsure_c.any():
+        limit = np.broadcast_to(_LIMIT_ACOS, c.shape)[unsure_c]
+        inside_c[unsure_c] = np.arccos(_clip_unit(c[unsure_c])) <= limit
+    ok = np.logical_and.reduce(inside, axis=-1) & np.logical_and.reduce(inside_c, axis=-1)
+    return np.asarray(ok & q4_ok)
 
 
 def _grid_trig(grid: NDArray[np.floating]) -> tuple[FloatArray, FloatArray]:

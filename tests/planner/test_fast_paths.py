@@ -198,3 +198,19 @@ def test_the_heap_pad_is_set_once_and_left_to_the_environment():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, env=env).stdout.split()
     assert out[1] == "False"
+
+
+def test_feasibility_at_the_boundary_is_the_ik_joints_reading():
+    """At arm angles within ulps of a limit, ``_feasible`` is the limit test of the IK joints.
+
+    The ends of a 44-step bisection (2^-44 of 1°) and the ulps around them: where the
+    fast test of ``_feasible`` cannot tell, it reads the angles (atan2, arccos) as the IK
+    does; the reference is the IK's own joints against the limits.
+    """
+    poses, inside, outside = boundary_pairs(120, seed=11)
+    coef = _compact(arm_angle_coefficients(poses, GC))
+    lo, hi = _bisect(coef, inside.copy(), outside.copy(), 44)
+    for psi in (lo, hi, np.nextafter(lo, hi), np.nextafter(hi, lo), np.nextafter(lo, -hi)):
+        joints = inverse_kinematics(poses, psi, GC, check_limits=False)
+        np.testing.assert_array_equal(_feasible(coef, psi),
+                                      np.all(np.abs(joints) <= Q_LIMIT_RAD, axis=1))
