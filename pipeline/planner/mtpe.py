@@ -172,12 +172,11 @@ def _energy_at_arm_angles(coef: dict[str, FloatArray], psi: FloatArray) -> Float
     """
     terms = coef if "cos4" in coef else _energy_terms(coef)
     extra = (slice(None),) + (None,) * (psi.ndim - 1)
-    k0, k1, k2 = (k[(slice(None), *extra)] for k in terms["K"])  # (8, N, 1…)
-    # the signed entries of _energy_terms' 8 at ψ, all at once: (8, *psi.shape)
-    e = k0 * np.sin(psi) + k1 * np.cos(psi) + k2
+    k0, k1, k2 = terms["K"]
+    sin, cos = np.sin(psi), np.cos(psi)
 
-    def entry(j: int) -> FloatArray:
-        return np.asarray(e[j])
+    def entry(j: int) -> FloatArray:  # signed entry j of _energy_terms' 8 at ψ
+        return np.asarray(k0[j][extra] * sin + k1[j][extra] * cos + k2[j][extra])
 
     gc2, gc6 = terms["gc2"][extra], terms["gc6"][extra]
     c2 = np.minimum(np.maximum(entry(2), -1.0), 1.0)
