@@ -894,7 +894,8 @@ def forward_kinematics(
     column mix (:func:`_turn_columns`), vectorised over frames and over all the joints of
     one depth below the root (a trial-sized file costs a few numpy calls per level, not per
     joint; every value is the same as joint by joint). Only the channels of the evaluated
-    joints are touched; the cosines and sines of all their rotation channels come from one
+    joints are touched, and the rotation channels only of joints whose world rotation is
+    returned or moves a child; the cosines and sines of all of them come from one
     ``numpy.cos`` / ``numpy.sin`` call each. Frames go :data:`FK_BLOCK_FRAMES` at a time.
 
     Parameters
@@ -929,50 +930,57 @@ def forward_kinematics(
         raise ValueError(f"rotation joints {sorted(set(turned) - set(wanted))} are not among "
                          f"the joints {wanted}")
     chain = _required_joints(skeleton, wanted)  # starts with the root
-    slot = {j: i for i, j in enumerate(chain)}
     rotation_columns: list[int] = []
     turns: dict[int, list[tuple[int, int]]] = {}  # joint -> (axis, row of cos / sin) in order
     positions_of: dict[int, list[tuple[int, int]]] = {}  # joint -> (axis, value column)
+    # a joint's own rotation moves only its children and its returned rotation: a joint
+    # with neither (a leaf whose position alone is wanted) keeps its channels unturned
+    rotated = set(turned) | {int(skeleton.parents[j]) for j in chain[1:]}
     for j in chain:
         start = int(skeleton.channel_start[j])
         for i, c in enumerate(skeleton.channels[j]):
             if c.endswith("rotation"):
-                turns.setdefault(j, []).append((_AXIS[c[0]], len(rotation_columns)))
-                rotation_columns.append(start + i)
+                if j in rotated:
+                    turns.setdefault(j, []).append((_AXIS[c[0]], len(rotation_columns)))
+                    rotation_columns.append(start + i)
             else:
                 positions_of.setdefault(j, []).append((_AXIS[c[0]], start + i))
     angles_rad = np.radians(np.ascontiguousarray(values[:, rotation_columns].T))  # (R, N)
     cos, sin = np.cos(angles_rad), np.sin(angles_rad)
     levels = _fk_levels(skeleton, chain)
+    # where each joint's pose is kept: (depth, row) in the arrays of its level (a parent is
+    # always one level up, so a level's poses start as one gather from the level above)
+    where = {chain[0]: (0, 0)}
+    for depth, level in enumerate(levels, start=1):
+        where.update({j: (depth, i) for i, j in enumerate(level)})
     offsets = np.asarray(skeleton.offsets, dtype=np.float64)
     out_p = np.empty((n, len(wanted), 3))
     out_r = np.empty((n, len(turned), 3, 3))
-    wanted_slots = [slot[j] for j in wanted]
-    turned_slots = [slot[j] for j in turned]
     for b0 in range(0, n, FK_BLOCK_FRAMES):
         b1 = min(n, b0 + FK_BLOCK_FRAMES)
         block = values[b0:b1]
         m = b1 - b0
-        world_p = np.empty((len(chain), 3, m))
-        world_r = np.empty((len(chain), 3, 3, m))
         root = chain[0]
-        world_p[0] = offsets[root][:, None]
+        p = np.empty((1, 3, m))
+        p[0] = offsets[root][:, None]
         for axis, col in positions_of.get(root, []):
-            world_p[0, axis] = block[:, col]
-        world_r[0] = np.eye(3)[:, :, None]
+            p[0, axis] = block[:, col]
+        r = np.empty((1, 3, 3, m))
+        r[0] = np.eye(3)[:, :, None]
         for axis, row in turns.get(root, []):
-            _turn_columns(world_r[0], axis, cos[row, b0:b1], sin[row, b0:b1])
+            _turn_columns(r[0], axis, cos[row, b0:b1], sin[row, b0:b1])
+        world_p, world_r = [p], [r]  # per level: (L, 3, m), (L, 3, 3, m)
         for level in levels:
-            slots = [slot[j] for j in level]
-            r = world_r[[slot[int(skeleton.parents[j])] for j in level]]  # (L, 3, 3, m)
+            parents = [where[int(skeleton.parents[j])][1] for j in level]
+            r = world_r[-1][parents]  # the parents' rotations, then turned in place
             t = offsets[level][:, :, None]  # (L, 3, 1): OFFSETs, unless position channels
             if any(j in positions_of for j in level):
                 t = np.repeat(t, m, axis=2)
                 for i, j in enumerate(level):
                     for axis, col in positions_of.get(j, []):
                         t[i, axis] = block[:, col]
-            world_p[slots] = world_p[[slot[int(skeleton.parents[j])] for j in level]] + (
-                r[:, :, 0] * t[:, 0:1] + r[:, :, 1] * t[:, 1:2] + r[:, :, 2] * t[:, 2:3])
+            world_p.append(world_p[-1][parents] + (
+                r[:, :, 0] * t[:, 0:1] + r[:, :, 1] * t[:, 1:2] + r[:, :, 2] * t[:, 2:3]))
             for step in range(max((len(turns.get(j, [])) for j in level), default=0)):
                 groups: dict[int, list[int]] = {}  # axis -> members of the level
                 for i, j in enumerate(level):
@@ -986,9 +994,13 @@ def forward_kinematics(
                         part = r[members]
                         _turn_columns(part, axis, cos[rows, b0:b1], sin[rows, b0:b1])
                         r[members] = part
-            world_r[slots] = r
-        out_p[b0:b1] = world_p[wanted_slots].transpose(2, 0, 1)
-        out_r[b0:b1] = world_r[turned_slots].transpose(3, 0, 1, 2)
+            world_r.append(r)
+        for k, j in enumerate(wanted):
+            depth, i = where[j]
+            out_p[b0:b1, k] = world_p[depth][i].T
+        for k, j in enumerate(turned):
+            depth, i = where[j]
+            out_r[b0:b1, k] = world_r[depth][i].transpose(2, 0, 1)
     return out_p, out_r
 
 
