@@ -184,7 +184,7 @@ def arm_angle_coefficients(pose: ArrayLike, gc: GcLike) -> dict[str, FloatArray]
         ``flat`` (N, 3, 18): the matrices A, B, C of ``R_03 = A sin ψ + B cos ψ + C`` and of
         ``R_47`` flattened side by side (:func:`shimizu_matrices`); ``q4`` (N,), ``u`` (N, 3)
         unit SW, ``S``, ``W``, ``gc`` (N, 3), ``R_ref`` (N, 3, 3) = ``R_03°``, and the
-        entries the joints are read from (``K``, ``L``, signs). Pass it as ``coef`` to the
+        entries the joints are read from (``K0``–``K2``, signs). Pass it as ``coef`` to the
         functions below to reuse it for the same poses and GC.
     """
     t = _as_poses(pose)
@@ -260,7 +260,7 @@ _SPLIT_MAP[[0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7],
 _SPLIT_COL = np.array([np.flatnonzero(row) for row in _SPLIT_MAP]).T
 _SPLIT_SIGN = np.take_along_axis(_SPLIT_MAP, _SPLIT_COL.T, axis=1).T
 
-_COMPACT_KEYS = ("K0", "K1", "K2", "L0", "L1", "L2", "acos_sign", "q4", "q4_ok")
+_COMPACT_KEYS = ("K0", "K1", "K2", "flat", "acos_sign", "q4", "q4_ok")
 
 
 def _compact(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
@@ -274,8 +274,8 @@ def _compact_entries(abc: FloatArray, gc: FloatArray, q4: FloatArray
 
     ``K0 sin ψ + K1 cos ψ + K2`` are those entries of R_03, R_47 with the GC signs of the
     atan2 arguments already applied (exact: they are ±1); ``acos_sign`` multiplies the
-    arccos results. ``L0 sin ψ + L1 cos ψ + L2`` (N, 8) are the ``_SPLIT_MAP`` rows, read
-    only at aligned axes (:func:`_aligned_axes`). ``abc`` (3, 18, N): the A, B, C matrices
+    arccos results (the ``_SPLIT_MAP`` rows, read only at aligned axes, are formed there
+    from ``flat``: :func:`_aligned_axes`). ``abc`` (3, 18, N): the A, B, C matrices
     of R_03 and R_47 flattened side by side (:func:`shimizu_matrices`); ``gc`` (N, 3) and
     ``q4`` (N,) of the poses.
     """
@@ -283,11 +283,7 @@ def _compact_entries(abc: FloatArray, gc: FloatArray, q4: FloatArray
     atan_sign = np.concatenate([gc2, -gc2, gc6, gc6, gc2, -gc2, gc6, -gc6], axis=1)
     k = abc[:, _FLAT].transpose(0, 2, 1).copy()  # (3, N, 10)
     k[:, :, :8] *= atan_sign
-    # each _SPLIT_MAP row is ±1 times two entries: exactly the matrix product's sum
-    split = (abc[:, _SPLIT_COL[0]] * _SPLIT_SIGN[0][:, None]
-             + abc[:, _SPLIT_COL[1]] * _SPLIT_SIGN[1][:, None]).transpose(0, 2, 1)
-    return {"K0": k[0], "K1": k[1], "K2": k[2], "L0": split[0], "L1": split[1],
-            "L2": split[2], "acos_sign": np.concatenate([gc2, gc6], axis=1),
+    return {"K0": k[0], "K1": k[1], "K2": k[2], "acos_sign": np.concatenate([gc2, gc6], axis=1),
             "q4": q4, "q4_ok": np.abs(q4) <= Q_LIMIT_RAD[3]}
 
 
@@ -341,8 +337,11 @@ def _aligned_axes(compact: dict[str, FloatArray], psi: FloatArray, r: FloatArray
         a[noise] = np.where(np.hypot(d_num, d_den) < SPLIT_NOISE, 0.0,
                             np.arctan2(d_num, d_den))
     col = 4 * pair[:, None] + np.arange(4)[None, :]  # sin σ, cos σ, sin δ, cos δ
-    m = (compact["L0"][rows[:, None], col] * sin[:, None]
-         + compact["L1"][rows[:, None], col] * cos[:, None] + compact["L2"][rows[:, None], col])
+    flat, at = compact["flat"][rows], np.arange(rows.size)[:, None]
+    # each _SPLIT_MAP row is ±1 times two entries: exactly the matrix product's sum
+    split = [flat[at, abc, _SPLIT_COL[0][col]] * _SPLIT_SIGN[0][col]
+             + flat[at, abc, _SPLIT_COL[1][col]] * _SPLIT_SIGN[1][col] for abc in range(3)]
+    m = split[0] * sin[:, None] + split[1] * cos[:, None] + split[2]
     c = np.where(cos_b > 0.0, np.arctan2(m[:, 0], m[:, 1]) - a,
                  a - np.arctan2(m[:, 2], m[:, 3]))
     atan[(*lead, ra)] = a
