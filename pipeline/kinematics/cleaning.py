@@ -358,6 +358,10 @@ def clean_tracks(tracks: Mapping[str, ArrayLike], *, frame_time_s: float,
     teleport, segments = _glitches(jumping, ~bad, frame_time_s, max_joint_speed_mps,
                                    max_gap_frames)
     bad |= teleport
+    if segments is not None and segments[0].first.size == 1 and not bad.any():
+        # every frame valid and no jump: no glitch, rest pose or gap; nothing to fill
+        return CleanedTracks(tracks=arrays, rotation=rot, span=(0, n - 1), interpolated=bad,
+                             n_leading=0, n_trailing=0, long_gaps=(), notes=())
     # 4. long glitches: longer blocks jumped into and back out of
     b = blocks_of(~bad, segments)  # the glitch search's last split is that of ~bad
     g_first, g_last = _excursions(jumping, b, frame_time_s, max_joint_speed_mps,
