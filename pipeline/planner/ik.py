@@ -184,7 +184,7 @@ def arm_angle_coefficients(pose: ArrayLike, gc: GcLike) -> dict[str, FloatArray]
         ``flat`` (N, 3, 18): the matrices A, B, C of ``R_03 = A sin ψ + B cos ψ + C`` and of
         ``R_47`` flattened side by side (:func:`shimizu_matrices`); ``q4`` (N,), ``u`` (N, 3)
         unit SW, ``S``, ``W``, ``gc`` (N, 3), ``R_ref`` (N, 3, 3) = ``R_03°``, and the
-        entries the joints are read from (``K0``–``K2``, signs). Pass it as ``coef`` to the
+        entries the joints are read from (``K``, signs). Pass it as ``coef`` to the
         functions below to reuse it for the same poses and GC.
     """
     t = _as_poses(pose)
@@ -260,7 +260,7 @@ _SPLIT_MAP[[0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7],
 _SPLIT_COL = np.array([np.flatnonzero(row) for row in _SPLIT_MAP]).T
 _SPLIT_SIGN = np.take_along_axis(_SPLIT_MAP, _SPLIT_COL.T, axis=1).T
 
-_COMPACT_KEYS = ("K0", "K1", "K2", "flat", "acos_sign", "q4", "q4_ok")
+_COMPACT_KEYS = ("K", "flat", "acos_sign", "q4", "q4_ok")
 
 
 def _compact(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
@@ -270,9 +270,9 @@ def _compact(coef: dict[str, FloatArray]) -> dict[str, FloatArray]:
 
 def _compact_entries(abc: FloatArray, gc: FloatArray, q4: FloatArray
                      ) -> dict[str, FloatArray]:
-    """The 10 entries the joints need, ``K0, K1, K2`` (N, 10), and signs (N, 2).
+    """The 10 entries the joints need, ``K`` (3, 10, N), and signs (N, 2).
 
-    ``K0 sin ψ + K1 cos ψ + K2`` are those entries of R_03, R_47 with the GC signs of the
+    ``K[0] sin ψ + K[1] cos ψ + K[2]`` are those entries of R_03, R_47 with the GC signs of the
     atan2 arguments already applied (exact: they are ±1); ``acos_sign`` multiplies the
     arccos results (the ``_SPLIT_MAP`` rows, read only at aligned axes, are formed there
     from ``flat``: :func:`_aligned_axes`). ``abc`` (3, 18, N): the A, B, C matrices
@@ -281,25 +281,34 @@ def _compact_entries(abc: FloatArray, gc: FloatArray, q4: FloatArray
     """
     gc2, gc6 = gc[:, 0:1], gc[:, 2:3]
     atan_sign = np.concatenate([gc2, -gc2, gc6, gc6, gc2, -gc2, gc6, -gc6], axis=1)
-    k = abc[:, _FLAT].transpose(0, 2, 1).copy()  # (3, N, 10)
-    k[:, :, :8] *= atan_sign
-    return {"K0": k[0], "K1": k[1], "K2": k[2], "acos_sign": np.concatenate([gc2, gc6], axis=1),
-            "q4": q4, "q4_ok": np.abs(q4) <= Q_LIMIT_RAD[3]}
+    k = abc[:, _FLAT]  # (3, 10, N): the poses on the long, last axis
+    k[:, :8] *= atan_sign.T
+    return {"K": k, "acos_sign": np.concatenate([gc2, gc6], axis=1), "q4": q4,
+            "q4_ok": np.abs(q4) <= Q_LIMIT_RAD[3]}
 
 
 def _take(compact: dict[str, FloatArray], rows: NDArray[np.intp] | NDArray[np.bool_]
           ) -> dict[str, FloatArray]:
     """The compact coefficients of some poses."""
-    return {k: v[rows] for k, v in compact.items()}
+    return {k: _rows_of(k, v, rows) for k, v in compact.items()}
+
+
+def _rows_of(key: str, value: FloatArray, rows: NDArray[np.intp] | NDArray[np.bool_]
+             ) -> FloatArray:
+    """Some poses' part of a coefficient: ``K`` has the poses last, every other one first."""
+    return value[..., rows] if key == "K" else value[rows]
 
 
 def _entries(compact: dict[str, FloatArray], psi: FloatArray,
              trig: tuple[FloatArray, FloatArray] | None = None) -> FloatArray:
-    """The 10 signed entries (..., 10) at ψ (N,) or (N, M); ``trig`` = sin ψ, cos ψ if known."""
-    extra = (slice(None),) + (None,) * (psi.ndim - 1)
+    """The 10 signed entries (10, ...) at ψ (N,) or (N, M); ``trig`` = sin ψ, cos ψ if known.
+
+    The entries come first, so every operation runs along the poses (and arm angles).
+    """
+    extra = (slice(None), slice(None)) + (None,) * (psi.ndim - 1)
     sin, cos = (np.sin(psi), np.cos(psi)) if trig is None else trig
-    return np.asarray(compact["K0"][extra] * sin[..., None] + compact["K1"][extra]
-                      * cos[..., None] + compact["K2"][extra])
+    k0, k1, k2 = compact["K"]
+    return np.asarray(k0[extra] * sin + k1[extra] * cos + k2[extra])
 
 
 def _any_aligned(acos: FloatArray) -> bool:
@@ -313,10 +322,11 @@ def _aligned_axes(compact: dict[str, FloatArray], psi: FloatArray, r: FloatArray
     """Re-read the joints of aligned axes (|q2| or |q6| within ``ALIGNED_RAD`` of 0 or π).
 
     The module docstring's rule, in place: for each such joint pair (a, b, c) of ψ (N,) or
-    (N, M), with ``r`` its :func:`_entries`, ``atan`` = (q1, q3, q5, q7) and ``acos`` =
-    (|q2|, |q6|) as read regularly (arccos, no GC sign): |b| = atan2(|sin b|, cos b), a its
-    atan2 value or, where that is noise (< ``SPLIT_NOISE``), the ψ → ψ*⁺ limit, and c = σ − a
-    (cos b > 0) or a − δ (cos b < 0), wrapped to (−π, π]. Vectorised over the pairs found.
+    (N, M), with ``r`` its :func:`_entries` (entries last: a view), ``atan`` = (q1, q3, q5,
+    q7) and ``acos`` = (|q2|, |q6|) (last: views, written through) as read regularly
+    (arccos, no GC sign): |b| = atan2(|sin b|, cos b), a its atan2 value or, where that is
+    noise (< ``SPLIT_NOISE``), the ψ → ψ*⁺ limit, and c = σ − a (cos b > 0) or a − δ
+    (cos b < 0), wrapped to (−π, π]. Vectorised over the pairs found.
     """
     lead_pair = np.nonzero((acos < ALIGNED_RAD) | (acos > np.pi - ALIGNED_RAD))
     lead, pair = lead_pair[:-1], lead_pair[-1]
@@ -332,8 +342,9 @@ def _aligned_axes(compact: dict[str, FloatArray], psi: FloatArray, r: FloatArray
     noise = np.hypot(rr[k, ra], rr[k, 4 + ra]) < SPLIT_NOISE
     if noise.any():  # at ψ*: the ψ-derivatives K0 cos ψ − K1 sin ψ of a's arguments
         i, j = rows[noise], ra[noise]
-        d_num = compact["K0"][i, j] * cos[noise] - compact["K1"][i, j] * sin[noise]
-        d_den = compact["K0"][i, 4 + j] * cos[noise] - compact["K1"][i, 4 + j] * sin[noise]
+        k0, k1 = compact["K"][0], compact["K"][1]
+        d_num = k0[j, i] * cos[noise] - k1[j, i] * sin[noise]
+        d_den = k0[4 + j, i] * cos[noise] - k1[4 + j, i] * sin[noise]
         a[noise] = np.where(np.hypot(d_num, d_den) < SPLIT_NOISE, 0.0,
                             np.arctan2(d_num, d_den))
     col = 4 * pair[:, None] + np.arange(4)[None, :]  # sin σ, cos σ, sin δ, cos δ
@@ -351,14 +362,15 @@ def _aligned_axes(compact: dict[str, FloatArray], psi: FloatArray, r: FloatArray
 
 def _joint_parts(compact: dict[str, FloatArray], psi: FloatArray
                  ) -> tuple[FloatArray, FloatArray]:
-    """(q1, q3, q5, q7) and (q2, q6) for ψ (N,) or (N, M), shapes (..., 4) and (..., 2)."""
+    """(q1, q3, q5, q7) and (q2, q6) for ψ (N,) or (N, M), shapes (4, ...) and (2, ...)."""
     r = _entries(compact, psi)
-    atan = np.arctan2(r[..., 0:4], r[..., 4:8])
-    acos = np.arccos(_clip_unit(r[..., 8:10]))
+    atan = np.arctan2(r[0:4], r[4:8])
+    acos = np.arccos(_clip_unit(r[8:10]))
     if _any_aligned(acos):
-        _aligned_axes(compact, psi, r, atan, acos)
-    extra = (slice(None),) + (None,) * (psi.ndim - 1)
-    return atan, compact["acos_sign"][extra] * acos
+        _aligned_axes(compact, psi, np.moveaxis(r, 0, -1), np.moveaxis(atan, 0, -1),
+                      np.moveaxis(acos, 0, -1))
+    extra = (slice(None), slice(None)) + (None,) * (psi.ndim - 1)
+    return atan, compact["acos_sign"].T[extra] * acos
 
 
 def _joints_from_coefficients(coef: dict[str, FloatArray], psi: FloatArray) -> FloatArray:
@@ -368,8 +380,8 @@ def _joints_from_coefficients(coef: dict[str, FloatArray], psi: FloatArray) -> F
     """
     atan, acos = _joint_parts(coef, psi)
     q = np.empty((*psi.shape, 7))
-    q[..., [0, 2, 4, 6]] = atan
-    q[..., [1, 5]] = acos
+    q[..., [0, 2, 4, 6]] = np.moveaxis(atan, 0, -1)
+    q[..., [1, 5]] = np.moveaxis(acos, 0, -1)
     q[..., 3] = coef["q4"][(slice(None),) + (None,) * (psi.ndim - 1)]
     return q
 
@@ -497,31 +509,34 @@ def _feasible(coef: dict[str, FloatArray], psi: FloatArray,
     angles are computed and compared, so the answer is theirs.
     """
     r = _entries(coef, psi, trig)
-    y, x, c = r[..., 0:4], r[..., 4:8], r[..., 8:10]
+    y, x, c = r[0:4], r[4:8], r[8:10]
     q4_ok = coef["q4_ok"][(slice(None),) + (None,) * (psi.ndim - 1)]
+    per_joint = (slice(None),) + (None,) * psi.ndim  # a joint's constant over its entries
+    limit_atan, limit_acos = _LIMIT_ATAN[per_joint], _LIMIT_ACOS[per_joint]
     if np.any(np.abs(c) > _COS_ALIGNED - _BAND):  # rare: read the joints as the IK does
         atan = np.arctan2(y, x)
         acos = np.arccos(_clip_unit(c))
         if _any_aligned(acos):
-            _aligned_axes(coef, psi, r, atan, acos)
-        ok = np.logical_and.reduce(np.abs(atan) <= _LIMIT_ATAN, axis=-1)
-        ok &= np.logical_and.reduce(acos <= _LIMIT_ACOS, axis=-1)
+            _aligned_axes(coef, psi, np.moveaxis(r, 0, -1), np.moveaxis(atan, 0, -1),
+                          np.moveaxis(acos, 0, -1))
+        ok = np.logical_and.reduce(np.abs(atan) <= limit_atan, axis=0)
+        ok &= np.logical_and.reduce(acos <= limit_acos, axis=0)
         return np.asarray(ok & q4_ok)
     ay = np.abs(y)
-    d = ay - x * _ATAN_SLOPE  # ≥ 0 inside the limit
+    d = ay - x * _ATAN_SLOPE[per_joint]  # ≥ 0 inside the limit
     band = _BAND * (ay + np.abs(x))
     inside = d > band
     unsure = ~(inside | (d < -band))  # near the limit (or NaN)
     if unsure.any():
-        limit = np.broadcast_to(_LIMIT_ATAN, y.shape)[unsure]
+        limit = np.broadcast_to(limit_atan, y.shape)[unsure]
         inside[unsure] = np.abs(np.arctan2(y[unsure], x[unsure])) <= limit
-    dc = c - _COS_LIMIT_ACOS
+    dc = c - _COS_LIMIT_ACOS[per_joint]
     inside_c = dc > _BAND
     unsure_c = ~(inside_c | (dc < -_BAND))
     if unsure_c.any():
-        limit = np.broadcast_to(_LIMIT_ACOS, c.shape)[unsure_c]
+        limit = np.broadcast_to(limit_acos, c.shape)[unsure_c]
         inside_c[unsure_c] = np.arccos(_clip_unit(c[unsure_c])) <= limit
-    ok = np.logical_and.reduce(inside, axis=-1) & np.logical_and.reduce(inside_c, axis=-1)
+    ok = np.logical_and.reduce(inside, axis=0) & np.logical_and.reduce(inside_c, axis=0)
     return np.asarray(ok & q4_ok)
 
 
@@ -706,7 +721,7 @@ def near_arm_angle_boundary(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLike,
 def coefficients_of_rows(coef: dict[str, FloatArray], rows: NDArray[np.intp]
                          ) -> dict[str, FloatArray]:
     """The :func:`arm_angle_coefficients` of some of their poses (every entry is per pose)."""
-    return {key: value[rows] for key, value in coef.items()}
+    return {key: _rows_of(key, value, rows) for key, value in coef.items()}
 
 
 def _project(coef: dict[str, FloatArray], psi: FloatArray, margin_rad: float = 0.0,
