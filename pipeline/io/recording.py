@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -188,12 +189,30 @@ def _declared_up(path: str, up_axis: str | None, config_up: str, profile_up: str
     return None
 
 
-def _median_length(a: FloatArray, b: FloatArray, frames: BoolArray) -> float:
-    """Median |a − b| over ``frames`` (NaN when there is none; absurd frames drop out)."""
+def _lengths_over(a: FloatArray, b: FloatArray, frames: BoolArray) -> FloatArray:
+    """|a − b| over ``frames``, the non-finite ones (absurd frames) left out."""
     with np.errstate(over="ignore", invalid="ignore"):  # a 1e308 frame: inf, dropped below
         lengths = np.linalg.norm(a[frames] - b[frames], axis=1)
-    lengths = lengths[np.isfinite(lengths)]
+    return lengths[np.isfinite(lengths)]
+
+
+def _median_length(a: FloatArray, b: FloatArray, frames: BoolArray) -> float:
+    """Median |a − b| over ``frames`` (NaN when there is none; absurd frames drop out)."""
+    lengths = _lengths_over(a, b, frames)
     return float(np.median(lengths)) if lengths.size else float("nan")
+
+
+def _median_lengths(pairs: list[tuple[FloatArray, FloatArray]], frames: BoolArray
+                    ) -> list[float]:
+    """:func:`_median_length` of each pair; lengths of one frame count in one median call.
+
+    Row by row of their stack, ``numpy.median`` gives each length's own median (the same
+    order statistics and mean; lengths are never −0).
+    """
+    lengths = [_lengths_over(a, b, frames) for a, b in pairs]
+    if len({x.size for x in lengths}) == 1 and lengths[0].size:
+        return [float(m) for m in np.median(np.stack(lengths), axis=1)]
+    return [float(np.median(x)) if x.size else float("nan") for x in lengths]
 
 
 def _invalid_note(valid: BoolArray) -> tuple[str, ...]:
@@ -234,9 +253,16 @@ def _tip_source(sk: BvhSkeleton, tip: int, wrist: int, upper_arm: float
 
 
 def _rotation_channels(rec: BvhRecording) -> BoolArray:
-    """Which columns of the motion array are rotation channels."""
-    kinds = [c for chans in rec.skeleton.channels for c in chans]
-    return np.array([c.endswith("rotation") for c in kinds], dtype=bool)
+    """Which columns of the motion array are rotation channels (read-only)."""
+    return _rotation_mask(rec.skeleton.channels)
+
+
+@lru_cache(maxsize=16)
+def _rotation_mask(channels: tuple[tuple[str, ...], ...]) -> BoolArray:
+    """:func:`_rotation_channels` of a channel layout (the files of a capture share one)."""
+    mask = np.array([c.endswith("rotation") for chans in channels for c in chans], dtype=bool)
+    mask.flags.writeable = False
+    return mask
 
 
 def bvh_valid_frames(rec: BvhRecording, max_abs_angle_deg: float) -> BoolArray:
@@ -368,13 +394,13 @@ def _bvh_tracks(path: str, config: Config, data: bytes | None, arm: str,
     if not sane.any():
         raise InputError(path, "no valid frame: every frame has a non-finite or absurd channel "
                          "value ([ingest] max_abs_angle_deg)")
-    upper_arm = _median_length(positions[:, 1], positions[:, 0], sane)
-    head_pelvis = (_median_length(track["head"], track["pelvis"], sane)
-                   if "head" in track and "pelvis" in track else None)
+    pairs = [(positions[:, 1], positions[:, 0]), (positions[:, 2], positions[:, 1])]
+    if "head" in track and "pelvis" in track:
+        pairs.append((track["head"], track["pelvis"]))
+    upper_arm, forearm, *rest = _median_lengths(pairs, sane)
+    head_pelvis = rest[0] if rest else None
     unit = config.ingest.unit if config.ingest.unit != "auto" else profile.unit
-    _, scale = detect_unit(path, upper_arm, unit,
-                           forearm=_median_length(positions[:, 2], positions[:, 1], sane),
-                           head_pelvis=head_pelvis)
+    _, scale = detect_unit(path, upper_arm, unit, forearm=forearm, head_pelvis=head_pelvis)
     valid = sane & bvh_positions_within(rec, config.ingest.max_abs_position_m, scale)
     if not valid.any():
         raise InputError(path, "no valid frame: every frame has a non-finite or absurd channel "
