@@ -98,12 +98,17 @@ NEAR_LIMIT_RAD = np.deg2rad(10.0)
 
 def _norm(v: FloatArray) -> FloatArray:
     """Euclidean norms over the last axis, shape (..., 1): ``np.linalg.norm``'s arithmetic."""
-    return np.asarray(np.sqrt(np.sum(v * v, axis=-1, keepdims=True)))
+    return np.asarray(np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=True)))
 
 
 def _clip_unit(x: FloatArray) -> FloatArray:
     """``np.clip(x, -1, 1)`` (NaN stays NaN), without its wrapper's overhead."""
     return np.minimum(np.maximum(x, -1.0), 1.0)
+
+
+def _first_last(a: FloatArray) -> FloatArray:
+    """``np.moveaxis(a, 0, -1)`` (a view), without its wrapper's overhead."""
+    return a.transpose((*range(1, a.ndim), 0))
 
 
 def global_configuration(q: ArrayLike) -> NDArray[np.int_]:
@@ -123,7 +128,8 @@ def shoulder_wrist(pose: ArrayLike) -> tuple[FloatArray, FloatArray]:
     """Shoulder S (fixed, joint-2 centre) and wrist W = F − d7 z_7 of flange poses (N, 4, 4)."""
     t = _as_poses(pose)
     w = t[:, :3, 3] - D_WF_M * t[:, :3, 2]
-    s = np.broadcast_to(np.array([0.0, 0.0, D_BS_M]), w.shape)
+    s = np.empty_like(w)
+    s[:] = (0.0, 0.0, D_BS_M)
     return s, w
 
 
@@ -131,9 +137,9 @@ def elbow_joint_rad(x_sw: FloatArray, gc4: int | NDArray[np.int_]) -> FloatArray
     """q4 from the shoulder–wrist vectors (N, 3); :class:`PlanningError` when out of reach."""
     dist = _norm(x_sw)[:, 0]
     cos4 = (dist**2 - D_SE_M**2 - D_EW_M**2) / (2.0 * D_SE_M * D_EW_M)
-    bad = np.flatnonzero((cos4 > 1.0 + 1e-12) | (cos4 < -1.0 + 1e-9))
-    if bad.size:
-        i = int(bad[0])
+    out = (cos4 > 1.0 + 1e-12) | (cos4 < -1.0 + 1e-9)
+    if out.any():
+        i = int(np.flatnonzero(out)[0])
         raise PlanningError(
             f"pose {i}: wrist at {dist[i]:.4f} m from the shoulder is out of reach "
             f"(the arm spans {abs(D_SE_M - D_EW_M):.2f}–{D_SE_M + D_EW_M:.2f} m)")
@@ -164,8 +170,9 @@ GcLike = tuple[int, int, int] | NDArray[np.int_]
 
 def _gc_rows(gc: GcLike, n: int) -> NDArray[np.int_]:
     """Global configurations as an (n, 3) array of ±1 (one GC for all, or one per row)."""
-    rows = np.broadcast_to(np.asarray(gc, dtype=np.int_), (n, 3))
-    return np.asarray(rows, dtype=np.int_)
+    rows = np.empty((n, 3), dtype=np.int_)
+    rows[:] = gc
+    return rows
 
 
 def arm_angle_coefficients(pose: ArrayLike, gc: GcLike) -> dict[str, FloatArray]:
@@ -367,8 +374,8 @@ def _joint_parts(compact: dict[str, FloatArray], psi: FloatArray
     atan = np.arctan2(r[0:4], r[4:8])
     acos = np.arccos(_clip_unit(r[8:10]))
     if _any_aligned(acos):
-        _aligned_axes(compact, psi, np.moveaxis(r, 0, -1), np.moveaxis(atan, 0, -1),
-                      np.moveaxis(acos, 0, -1))
+        _aligned_axes(compact, psi, _first_last(r), _first_last(atan),
+                      _first_last(acos))
     extra = (slice(None), slice(None)) + (None,) * (psi.ndim - 1)
     return atan, compact["acos_sign"].T[extra] * acos
 
@@ -380,8 +387,8 @@ def _joints_from_coefficients(coef: dict[str, FloatArray], psi: FloatArray) -> F
     """
     atan, acos = _joint_parts(coef, psi)
     q = np.empty((*psi.shape, 7))
-    q[..., [0, 2, 4, 6]] = np.moveaxis(atan, 0, -1)
-    q[..., [1, 5]] = np.moveaxis(acos, 0, -1)
+    q[..., [0, 2, 4, 6]] = _first_last(atan)
+    q[..., [1, 5]] = _first_last(acos)
     q[..., 3] = coef["q4"][(slice(None),) + (None,) * (psi.ndim - 1)]
     return q
 
@@ -517,8 +524,8 @@ def _feasible(coef: dict[str, FloatArray], psi: FloatArray,
         atan = np.arctan2(y, x)
         acos = np.arccos(_clip_unit(c))
         if _any_aligned(acos):
-            _aligned_axes(coef, psi, np.moveaxis(r, 0, -1), np.moveaxis(atan, 0, -1),
-                          np.moveaxis(acos, 0, -1))
+            _aligned_axes(coef, psi, _first_last(r), _first_last(atan),
+                          _first_last(acos))
         ok = np.logical_and.reduce(np.abs(atan) <= limit_atan, axis=0)
         ok &= np.logical_and.reduce(acos <= limit_acos, axis=0)
         return np.asarray(ok & q4_ok)

@@ -27,6 +27,7 @@ inputs (wrist − shoulder)/arm length are the same dimensionless numbers for bo
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from typing import Any
@@ -140,7 +141,7 @@ def plan_motion(model: Mapping[str, Any] | Model, task: str, start: Sequence[flo
         for MTPE).
     """
     keep_heap_pad()
-    config = config or PlannerConfig()
+    config = config or _default_config()
     if method not in STRATEGIES:
         raise PlanningError(f"method must be {' or '.join(map(repr, STRATEGIES))}, got "
                             f"{method!r}")
@@ -160,6 +161,12 @@ def plan_motion(model: Mapping[str, Any] | Model, task: str, start: Sequence[flo
                            chosen.postures, list(chosen.rejected))
     diagnostics = replace(chosen.attempt.diagnostics, static=report)
     return replace(chosen.attempt.motion, info=diagnostics.to_info())
+
+
+@functools.cache
+def _default_config() -> PlannerConfig:
+    """The default constants, checked once (the dataclass is frozen)."""
+    return PlannerConfig()
 
 
 def _request(model: Model, task: str, start: Sequence[float] | None, target: Sequence[float],

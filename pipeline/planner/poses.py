@@ -41,17 +41,17 @@ def parse_pose(values: Sequence[float], name: str) -> tuple[FloatArray, FloatArr
         or a quaternion of (nearly) zero length.
     """
     v = np.asarray(values, dtype=np.float64).ravel()
-    if v.size not in (3, 7) or not np.all(np.isfinite(v)):
+    if v.size not in (3, 7) or not np.isfinite(v).all():
         raise PlanningError(f"{name}: expected X,Y,Z or X,Y,Z,QW,QX,QY,QZ (finite), got "
                             f"{v.size} values {v.tolist()}")
-    if np.any(np.abs(v[:3]) > MAX_POSITION_M):
+    if (np.abs(v[:3]) > MAX_POSITION_M).any():
         raise PlanningError(f"{name}: position {v[:3].tolist()} m is beyond ±{MAX_POSITION_M:g} "
                             "m of the robot base")
     quat = np.asarray(DEFAULT_ORIENTATION_WXYZ) if v.size == 3 else v[3:]
-    scale = float(np.max(np.abs(quat)))
+    scale = float(np.abs(quat).max())
     if scale > 1e150:  # components so large that the sum of squares would overflow
         quat = quat / scale
-    norm = float(np.linalg.norm(quat))
+    norm = float(np.sqrt(quat.dot(quat)))  # np.linalg.norm's arithmetic
     if norm < 1e-9:
         raise PlanningError(f"{name}: orientation quaternion has zero length")
     return v[:3].copy(), np.asarray(quat / norm, dtype=np.float64)

@@ -117,13 +117,11 @@ def static_posture_candidates(poses: FloatArray, phi_wanted_rad: FloatArray,
     psi_wanted = arm_angle_from_swivel(wanted, poses_all, gcs[:, 1], coef)
     psi = project_to_feasible_arm_angle(poses_all, psi_wanted, gcs, margin_rad, coef=coef)
     phi = (wanted + wrap_angle(psi - psi_wanted)).reshape(n_gc, -1)
-    out = []
-    for k, gc in enumerate(GLOBAL_CONFIGURATIONS):
-        if not np.all(np.isfinite(phi[k])):
-            continue
-        move = np.abs(phi[k] - phi_wanted_rad)
-        out.append(StaticPostures(gc, (float(phi[k, 0]), float(phi[k, 1]), float(phi[k, 2])),
-                                  float(move[0] + move[-1]), float(move[1:-1].sum())))
+    reached = np.all(np.isfinite(phi), axis=1)
+    move = np.abs(phi - phi_wanted_rad)
+    cost, mid_cost = (move[:, 0] + move[:, -1]).tolist(), move[:, 1:-1].sum(axis=1).tolist()
+    out = [StaticPostures(gc, tuple(phi[k].tolist()), cost[k], mid_cost[k])
+           for k, gc in enumerate(GLOBAL_CONFIGURATIONS) if reached[k]]
     return sorted(out, key=lambda c: c.key)
 
 

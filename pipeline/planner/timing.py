@@ -129,8 +129,8 @@ def peak_per_joint(values: NDArray[np.float64]) -> NDArray[np.float64]:
     inner = (k > 0) & (k < v.shape[0] - 1)
     if not inner.any():
         return peak
-    km = np.clip(k - 1, 0, v.shape[0] - 1)
-    kp = np.clip(k + 1, 0, v.shape[0] - 1)
+    km = np.maximum(k - 1, 0)  # k is an index into the rows: only the ends need a clip
+    kp = np.minimum(k + 1, v.shape[0] - 1)
     y0, y1, y2 = v[km, cols], peak, v[kp, cols]
     bend = 2.0 * y1 - y0 - y2
     with np.errstate(divide="ignore", invalid="ignore"):
