@@ -622,7 +622,9 @@ def _bisect(coef: dict[str, FloatArray], inside: FloatArray, outside: FloatArray
     infeasible end. Several steps are taken per :func:`_feasible` call: every midpoint
     the next ``depth`` steps can test (2^depth − 1, level by level, each from its own
     interval's ends as the step would compute it) is tested at once, then the path through
-    them is followed: the same midpoints, tests and results as one step at a time.
+    them is followed: the same midpoints, tests and results as one step at a time. The
+    intervals of a level are kept side by side, a node k's children at k (its inside, mid)
+    and k + 2^level (mid, its outside), so the path's leaf holds the ends reached.
     ``coef``: compact coefficients of the poses.
     """
     rows = np.arange(inside.size)
@@ -632,21 +634,15 @@ def _bisect(coef: dict[str, FloatArray], inside: FloatArray, outside: FloatArray
                                                           + 1))))
         lo, hi = inside[:, None], outside[:, None]
         levels = []
-        for _ in range(depth):  # children of a node: (its inside, mid) then (mid, its outside)
+        for _ in range(depth):
             mid = 0.5 * (lo + hi)
             levels.append(mid)
-            children = np.empty((2, rows.size, 2 * mid.shape[1]))
-            children[0, :, 0::2], children[0, :, 1::2] = lo, mid
-            children[1, :, 0::2], children[1, :, 1::2] = mid, hi
-            lo, hi = children
-        mids = np.concatenate(levels, axis=1)  # heap order: level by level
-        feasible = _feasible(coef, mids)
+            lo, hi = np.concatenate((lo, mid), axis=1), np.concatenate((mid, hi), axis=1)
+        feasible = _feasible(coef, np.concatenate(levels, axis=1))  # level by level
         node = np.zeros(rows.size, dtype=np.intp)
-        for level in range(depth):
-            at = 2**level - 1 + node
-            f, mid = feasible[rows, at], mids[rows, at]
-            inside, outside = np.where(f, mid, inside), np.where(f, outside, mid)
-            node = 2 * node + f
+        for level in range(depth):  # a feasible mid: on to the (mid, outside) child
+            node += feasible[rows, 2**level - 1 + node] * 2**level
+        inside, outside = lo[rows, node], hi[rows, node]
         done += depth
     return inside, outside
 
