@@ -716,9 +716,14 @@ def near_arm_angle_boundary(pose: ArrayLike, psi_rad: ArrayLike, gc: GcLike,
     if margin_rad > 0.0 and near_limit.any():
         rows = np.flatnonzero(near_limit)
         sub = _take(compact, rows)
-        out[rows] = _feasible(sub, psi[rows] - margin_rad) != _feasible(sub, psi[rows]
-                                                                        + margin_rad)
+        sides = _feasible(sub, _either_side(psi[rows], margin_rad))
+        out[rows] = sides[:, 0] != sides[:, 1]
     return np.asarray(out, dtype=bool)
+
+
+def _either_side(psi: FloatArray, margin_rad: float) -> FloatArray:
+    """ψ − margin and ψ + margin side by side, shape (N, 2), for one :func:`_feasible` call."""
+    return np.stack([psi - margin_rad, psi + margin_rad], axis=1)
 
 
 def coefficients_of_rows(coef: dict[str, FloatArray], rows: NDArray[np.intp]
@@ -746,8 +751,7 @@ def _project(coef: dict[str, FloatArray], psi: FloatArray, margin_rad: float = 0
     if margin_rad > 0.0 and near_limit.any():
         good = np.flatnonzero(near_limit)
         sub = _take(coef, good)
-        below = _feasible(sub, psi[good] - margin_rad)
-        above = _feasible(sub, psi[good] + margin_rad)
+        below, above = _feasible(sub, _either_side(psi[good], margin_rad)).T
         near = below != above  # one side infeasible (both: an interval narrower than 2 m)
         if near.any():
             rows = good[near]
