@@ -13,6 +13,8 @@ direction (median shoulder line). Positions are scaled to metres and stay in the
 world axes; a left arm is mirrored about the body's sagittal plane into the right-arm
 convention (docs/method.md §Left arm), so that the swivel angle Φ (paper eq. 1) and the
 hand orientation O are measured the same way for both (:mod:`pipeline.kinematics.arm_frames`).
+:func:`read_bvh_recordings` reads several parsed BVH files at once, the forward kinematics
+of those of one skeleton in one call, each result what :func:`read_recording` gives.
 """
 
 from __future__ import annotations

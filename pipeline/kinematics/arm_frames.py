@@ -6,6 +6,8 @@ the swivel angle Φ of the arm triangle about the shoulder–wrist line (paper e
 and the three speeds |dP/dt|, |dΦ/dt| and the hand's angular speed taken after a zero-lag
 low-pass (:func:`~pipeline.kinematics.signals.lowpass_zero_lag`). Everything is given as
 arrays and numbers; nothing here reads files or configuration.
+:func:`arm_frame_columns_batch` takes several recordings (:class:`ArmTrack`) at once, the
+per-frame steps over their stacked frames; :func:`arm_frame_columns` is it for one.
 """
 
 from __future__ import annotations
