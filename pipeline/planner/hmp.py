@@ -82,8 +82,10 @@ class HmpStrategy:
                 break  # only GCs as close to the human at start and target compete
             try:
                 attempt = self._either_way_round(plan, candidate)
-            except PlanningError as exc:
-                rejected.append(f"GC {candidate.gc}: {exc}")
+            except PlanningError as exc:  # path and continuity errors name the GC already
+                reason = str(exc)
+                named = reason.startswith(f"GC {candidate.gc}:")
+                rejected.append(reason if named else f"GC {candidate.gc}: {reason}")
                 continue
             if best is None or attempt.projected_rad < best[0].projected_rad:
                 best = (attempt, candidate)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from pipeline.domain.profiles import cosine_bell_progress
@@ -102,6 +102,26 @@ def least_moves(motion):
     return moves
 
 
+PATH_GRID = np.linspace(-np.pi, np.pi, 1440, endpoint=False)  # 0.25° of arm angle
+
+
+def reaches_the_path(motion, gc):
+    """Brute force: ``gc`` has a feasible arm angle on PATH_GRID at every pose of the path.
+
+    The flange path is the same in every GC, so a GC that misses one of its poses (here
+    typically near the phase boundary) cannot be planned, however well it fits the ends.
+    """
+    poses = pose_matrices(motion.p_m, motion.o_wxyz)
+    n, m = poses.shape[0], PATH_GRID.size
+    try:
+        q = inverse_kinematics(np.repeat(poses, m, axis=0), np.tile(PATH_GRID, n), gc,
+                               check_limits=False)
+    except PlanningError:
+        return False
+    ok = np.all(np.abs(q) <= Q_LIMIT_RAD, axis=1).reshape(n, m)
+    return bool(ok.any(axis=1).all())
+
+
 def check_tracking(motion):
     """The plan's Φ against the brute force (ends) and against its own bell (path)."""
     info = motion.info
@@ -109,12 +129,14 @@ def check_tracking(motion):
     error = np.abs(wrap(motion.phi_rad[[0, -1]] - wanted[[0, 2]]))
     moves = least_moves(motion)
     least_each = np.min(np.stack(list(moves.values())), axis=0)  # any GC, pose by pose
-    # one GC for both ends, of those whose plan did not fail (too fast, a singularity)
+    # start + target: no GC allows a smaller move at both ends (beyond margin and grid
+    # step) unless its plan failed (too fast, a singularity: the sidecar names it) or it
+    # misses a pose on the way
     rejected = " ".join(info["global_configurations_rejected"])
-    least_sum = min(float(m.sum()) for gc, m in moves.items() if f"GC {gc}:" not in rejected)
     grid_tol = np.deg2rad(0.05)
-    # start + target: the least move any single GC allows (plus margin and grid step)
-    assert error.sum() <= least_sum + 2 * (FEASIBLE_MARGIN_RAD + grid_tol) + 1e-9
+    bound = error.sum() - 2 * (FEASIBLE_MARGIN_RAD + grid_tol) - 1e-9
+    better = [gc for gc, m in moves.items() if m.sum() < bound and f"GC {gc}:" not in rejected]
+    assert not [gc for gc in better if reaches_the_path(motion, gc)], (error.sum(), moves)
     for k, pose in enumerate((0, 2)):
         if least_each[k] <= grid_tol:  # the human-like Φ is feasible: it is held
             assert error[k] <= TOL_RAD, (k, np.rad2deg(error[k]))
@@ -189,6 +211,9 @@ workspace_point = st.tuples(st.floats(0.25, 0.75), st.floats(-0.45, 0.45),
 @settings(max_examples=25, deadline=None)
 @given(workspace_point, workspace_point, st.sampled_from(["pickup", "delivery"]),
        st.integers(0, 100))
+# the two GCs that fit both ends best miss the poses around the phase boundary
+@example(start=(0.5, -0.3828125, 0.0), target=(0.375, 0.4375, -0.28125), task="delivery",
+         seed=0)
 def test_any_plan_tracks_the_human_like_swivel_as_far_as_the_limits_allow(start, target,
                                                                           task, seed):
     assume(np.linalg.norm(np.subtract(start, target)) > 0.1)
