@@ -156,6 +156,27 @@ def _statements(body: list[ast.stmt]) -> Iterator[ast.stmt]:
                 todo.extend(reversed(block))
 
 
+#: import statements of each module file parsed so far, by the sha256 of its bytes
+_IMPORT_STATEMENTS: dict[str, tuple[ast.Import | ast.ImportFrom, ...]] = {}
+
+
+def _import_statements(key: str, source: bytes, origin: str
+                       ) -> tuple[ast.Import | ast.ImportFrom, ...]:
+    """The ``import`` and ``from … import`` statements of a module's source, at any depth.
+
+    ``key`` is the sha256 of ``source``. Parsed once per file content in a process: a stage's
+    code key is asked for on every run, and parsing is most of its cost.
+    """
+    if key not in _IMPORT_STATEMENTS:
+        try:
+            tree = ast.parse(source, filename=origin)
+        except SyntaxError:
+            tree = ast.Module(body=[], type_ignores=[])
+        _IMPORT_STATEMENTS[key] = tuple(node for node in _statements(tree.body)
+                                        if isinstance(node, ast.Import | ast.ImportFrom))
+    return _IMPORT_STATEMENTS[key]
+
+
 class ImportGraph:
     """Static import graph of the modules of one package, each file read and parsed once.
 
@@ -213,17 +234,16 @@ class ImportGraph:
         origin = self._origin(name)
         edges: set[str] = set()
         if origin is not None and origin.endswith(".py"):
-            try:
-                tree = ast.parse(_module_source(origin), filename=origin)
-            except SyntaxError:
-                tree = ast.Module(body=[], type_ignores=[])
             is_package = Path(origin).name == "__init__.py"
             package = name if is_package else name.rpartition(".")[0]
 
             def own_submodule(candidate: str) -> bool:
                 return is_package and candidate.rpartition(".")[0] == name
 
-            for node in _statements(tree.body):
+            source = _module_source(origin)
+            digest = hashlib.sha256(source).hexdigest()
+            self._digests.setdefault(name, digest)  # read once for both
+            for node in _import_statements(digest, source, origin):
                 if isinstance(node, ast.Import):
                     edges.update(a.name for a in node.names
                                  if self._in_root(a.name) and not own_submodule(a.name))

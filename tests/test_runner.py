@@ -4,6 +4,7 @@ the registry on an in-memory DuckDB, export from a database."""
 from __future__ import annotations
 
 import argparse
+import ast
 import dataclasses
 import importlib
 import json
@@ -295,6 +296,27 @@ def test_the_graph_is_read_once_per_run(fake_package):
     (fake_package / "helper.py").write_text("def twice(x):\n    return x\n")
     assert stage_code_sha256(stage, graph) == first  # same run: the cached graph
     assert stage_code_sha256(stage, ImportGraph(FAKE)) != first  # next run sees the edit
+
+
+def test_a_file_is_parsed_once_per_content_across_runs(fake_package, monkeypatch):
+    """Later runs reuse the parse of an unchanged file; an edited one is parsed again."""
+    parsed: list[str] = []
+    real_parse = ast.parse
+
+    def counting_parse(source, filename="<unknown>", *args, **kwargs):
+        parsed.append(Path(filename).name)
+        return real_parse(source, filename, *args, **kwargs)
+
+    monkeypatch.setattr(runner.ast, "parse", counting_parse)
+    # a comment no other test writes, so no earlier parse of this content is cached
+    (fake_package / "deep.py").write_text("K = 0\n# parsed-once test\n")
+    first = _fake_code_hash()
+    assert parsed.count("deep.py") == 1
+    assert _fake_code_hash() == first and parsed.count("deep.py") == 1  # a new run: reused
+    (fake_package / "deep.py").write_text(f"from {FAKE} import late\nK = 0\n")
+    assert _fake_code_hash() != first
+    assert parsed.count("deep.py") == 2  # the new content, once
+    assert f"{FAKE}.late" in ImportGraph(FAKE).imports(f"{FAKE}.deep")  # and its new edge
 
 
 def test_editing_a_module_primitives_imports_reruns_the_stages_that_reach_it(
