@@ -369,11 +369,6 @@ def finite_difference_ratios(q_rad: FloatArray, dt_s: float) -> tuple[FloatArray
     return np.asarray(speed, dtype=np.float64), np.asarray(acc, dtype=np.float64)
 
 
-def joint_speed_ratio(q_rad: FloatArray, dt_s: float) -> float:
-    """Largest |q[i+1] − q[i]| / (Δt q̇_max) over samples and joints (> 1: too fast)."""
-    return float(np.max(finite_difference_ratios(q_rad, dt_s)[0]))
-
-
 def check_continuous(q_rad: FloatArray, gc: tuple[int, int, int], max_step_rad: float) -> None:
     """:class:`PlanningError` when a joint steps by more than ``max_step_rad`` between points."""
     step = np.abs(np.diff(q_rad, axis=0))
