@@ -123,3 +123,13 @@ def test_plan_motion_follows_the_models_decision(whole, expected):
     m = _with_decisions(m, "delivery", whole=whole)
     info = plan_motion(m, "delivery", WIDE_DELIVERY[0], (*WIDE_DELIVERY[1], *TURNED)).info
     assert info["decided_hamp_whole"] == expected
+
+
+def test_without_a_phase_duration_the_saturation_alone_decides():
+    """decide_hamp(phase, R_d, k) without T_k (default 0 s): Fig. 8 as the paper draws it,
+    R_d ≥ saturation_r_d gives ΦPO whatever the plateau, for (1 − R_Φ)·0 s leaves no Φ-free
+    part. Phase 2's plateau 0.8 over T_k = 0.5 s leaves 100 ms ≥ 50 ms: not ΦPO."""
+    phase = phase_of(["ΦPO-PO"], saturation=1.0, plateau=0.8)
+    assert decide_hamp(phase, 1.0, "2") == "ΦPO"
+    assert decide_hamp(phase, np.nextafter(1.0, 0.0), "2") == "ΦPO-PO"
+    assert decide_hamp(phase, 1.0, "2", 0.5, 0.05) == "ΦPO-PO"
