@@ -29,7 +29,7 @@ from pipeline.planner.ik import (
     project_path_to_feasible_arm_angle,
 )
 from pipeline.planner.motion import Attempt
-from pipeline.planner.posture import StaticPostures
+from pipeline.planner.posture import COST_TIE_RAD, SWIVEL_TIE_RAD, StaticPostures
 from pipeline.planner.request import PlanRequest
 from pipeline.planner.strategy import PhiPlan, PlanFn, Selection
 from pipeline.planner.timing import Timing, draw_phi_ratios
@@ -77,8 +77,9 @@ class HmpStrategy:
                                 "target within the joint limits")
         rejected: list[str] = []
         best: tuple[Attempt, StaticPostures] | None = None
+        least_cost = min(c.cost_rad for c in candidates)
         for candidate in candidates:
-            if best is not None and candidate.key[0] > best[1].key[0]:
+            if best is not None and candidate.cost_rad > least_cost + COST_TIE_RAD:
                 break  # only GCs as close to the human at start and target compete
             try:
                 attempt = self._either_way_round(plan, candidate)
@@ -87,7 +88,7 @@ class HmpStrategy:
                 named = reason.startswith(f"GC {candidate.gc}:")
                 rejected.append(reason if named else f"GC {candidate.gc}: {reason}")
                 continue
-            if best is None or attempt.projected_rad < best[0].projected_rad:
+            if best is None or attempt.projected_rad < best[0].projected_rad - SWIVEL_TIE_RAD:
                 best = (attempt, candidate)
             if best[0].projected_rad == 0.0:
                 break  # the planned Φ profile is followed exactly
@@ -122,7 +123,7 @@ class HmpStrategy:
                 assert error is not None
                 raise error from None
             return first
-        if first is None or second.projected_rad < first.projected_rad:
+        if first is None or second.projected_rad < first.projected_rad - SWIVEL_TIE_RAD:
             return second
         return first
 

@@ -43,7 +43,7 @@ from pipeline.planner.ik import (
 from pipeline.planner.kinematics import DH_ALPHA_RAD, DH_D_M, Q_LIMIT_RAD, QD_LIMIT_RADPS
 from pipeline.planner.posture import StaticPostures
 from pipeline.planner.request import PlanRequest
-from pipeline.planner.strategy import PlanFn, Selection
+from pipeline.planner.strategy import PlanFn, Selection, tolerant_order
 from pipeline.planner.timing import Timing, limit_stretch
 from pipeline.planner.trajectory import (
     FlangePath,
@@ -345,22 +345,10 @@ def rank_configurations(keys: Sequence[tuple[float, float]]) -> list[int]:
     """The order in which MTPE tries GCs: least stretch, then least energy, then the first.
 
     ``keys`` are (stretch key, mean energy (J)) per GC, in :data:`GLOBAL_CONFIGURATIONS`
-    order. Repeatedly: among the GCs left, those whose stretch is within
-    :data:`STRETCH_TIE_REL` of the least count as tied; of these, the first (lowest GC
-    index) whose energy is within :data:`ENERGY_TIE_J` of their least comes next. Without
-    ties this is the lexicographic order; with them the rounding of two equal numbers no
-    longer picks the GC.
+    order; stretches within :data:`STRETCH_TIE_REL` (relative) and energies within
+    :data:`ENERGY_TIE_J` count as equal (:func:`~pipeline.planner.strategy.tolerant_order`).
     """
-    remaining = list(range(len(keys)))
-    order = []
-    while remaining:
-        least_stretch = min(keys[i][0] for i in remaining)
-        tied = [i for i in remaining if keys[i][0] <= least_stretch * (1.0 + STRETCH_TIE_REL)]
-        least_energy = min(keys[i][1] for i in tied)
-        pick = next(i for i in tied if keys[i][1] <= least_energy + ENERGY_TIE_J)
-        order.append(pick)
-        remaining.remove(pick)
-    return order
+    return tolerant_order(keys, abs_tol=(0.0, ENERGY_TIE_J), rel_tol=(STRETCH_TIE_REL, 0.0))
 
 
 def minimum_energy_path(poses: FloatArray, progress: FloatArray, fitts_duration_s: float,

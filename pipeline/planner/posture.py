@@ -26,6 +26,7 @@ from pipeline.planner.ik import (
     project_to_feasible_arm_angle,
 )
 from pipeline.planner.kinematics import ARM_LENGTH_M, D_BS_M, Q_LIMIT_RAD
+from pipeline.planner.strategy import tolerant_order
 
 FloatArray = NDArray[np.float64]
 
@@ -81,10 +82,13 @@ class StaticPostures:
     cost_rad: float
     mid_cost_rad: float = 0.0
 
-    @property
-    def key(self) -> tuple[float, float]:
-        """Sort key: start + target first (to 1e-6 rad, so that ties fall to the middle)."""
-        return (round(self.cost_rad, 6), self.mid_cost_rad)
+
+#: Two GCs' moves at start + target (rad) within this are equal, so that the phase boundary
+#: decides between GCs that differ there by a hair only.
+COST_TIE_RAD = 1e-6
+#: Two moves at the phase boundary, or two projections of the Φ bell (rad), within this are
+#: equal: mirror GCs give the same Φ in exact arithmetic and differ by rounding (~1e-15).
+SWIVEL_TIE_RAD = 1e-9
 
 
 def static_posture_candidates(poses: FloatArray, phi_wanted_rad: FloatArray,
@@ -106,8 +110,10 @@ def static_posture_candidates(poses: FloatArray, phi_wanted_rad: FloatArray,
     list
         One entry per GC that reaches all three poses, sorted by the move at start and
         target Σ|Φ_robot − Φ_wanted| (0 when the human-like postures are feasible), then by
-        the move at the phase boundary: the first is the GC closest to the human at start
-        and target (within ``margin_rad`` of the least move any GC allows).
+        the move at the phase boundary, moves within :data:`COST_TIE_RAD` and
+        :data:`SWIVEL_TIE_RAD` counted equal, then in GC order: the first is the GC closest
+        to the human at start and target (within ``margin_rad`` of the least move any GC
+        allows).
     """
     n_gc = len(GLOBAL_CONFIGURATIONS)
     gcs = np.repeat(np.asarray(GLOBAL_CONFIGURATIONS), poses.shape[0], axis=0)
@@ -122,7 +128,9 @@ def static_posture_candidates(poses: FloatArray, phi_wanted_rad: FloatArray,
     cost, mid_cost = (move[:, 0] + move[:, -1]).tolist(), move[:, 1:-1].sum(axis=1).tolist()
     out = [StaticPostures(gc, tuple(phi[k].tolist()), cost[k], mid_cost[k])
            for k, gc in enumerate(GLOBAL_CONFIGURATIONS) if reached[k]]
-    return sorted(out, key=lambda c: c.key)
+    order = tolerant_order([(c.cost_rad, c.mid_cost_rad) for c in out],
+                           abs_tol=(COST_TIE_RAD, SWIVEL_TIE_RAD))
+    return [out[k] for k in order]
 
 
 def static_report(phi_wanted_rad: FloatArray, margin_rad: float, poses: FloatArray,

@@ -200,7 +200,8 @@ def test_a_feasible_target_is_not_given_up_for_another_configuration(demo_model)
         motion = plan_motion(demo_model, task, *poses)
         wanted = motion.info["phi_human_like_rad"][2]
         assert abs(wrap(motion.phi_rad[-1] - wanted)) <= TOL_RAD
-        assert motion.info["global_configuration_rank"] == 0
+        # GCs tied at the ends come in GC order, and one of them may fail on the way (a
+        # singularity): the rank is not pinned, the held target Φ is the regression's point
         assert motion.info["phi_human_like_feasible"][2] is True
 
 
