@@ -59,9 +59,12 @@ MUTATE_MINUTES ?= 60
 mutate: install
 	$(BIN)/python -m pip install --quiet -e '.[dev,mutation]'
 	mkdir -p mutants mutation && cp -r mutation/. mutants/
+	test -f mutants/mutmut-stats.json || test ! -f mutation/mutmut-stats.json.gz || \
+		gunzip -c mutation/mutmut-stats.json.gz > mutants/mutmut-stats.json
 	HAMP_SHARED_DATA=$(abspath ../shared/data) timeout --signal=INT $(MUTATE_MINUTES)m \
 		$(BIN)/mutmut run --max-children 2 || true
 	cd mutants && find . -name '*.meta' -exec cp --parents {} ../mutation \;
+	test ! -f mutants/mutmut-stats.json || gzip -9 -n -c mutants/mutmut-stats.json > mutation/mutmut-stats.json.gz
 	$(BIN)/python benchmarks/mutation_summary.py
 
 clean:
