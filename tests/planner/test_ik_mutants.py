@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.planner.ik import feasible_arm_angle_intervals, inverse_kinematics
+from pipeline.planner.ik import arm_angle, feasible_arm_angle_intervals, inverse_kinematics
 from pipeline.planner.kinematics import Q_LIMIT_RAD, forward_kinematics
 
 GC = (-1, 1, 1)
@@ -42,3 +42,17 @@ def test_intervals_of_a_batch_are_those_of_each_pose_and_of_the_ik():
         for lo, hi in batch[i]:
             member |= (psi - lo) % (2 * np.pi) <= hi - lo
         np.testing.assert_array_equal(member, _membership_by_ik(poses[i], psi))
+
+
+def test_arm_angle_reads_low_precision_joints_as_float64():
+    """ψ of float32 / float16 joints is ψ of the same numbers as float64, bit for bit.
+
+    The joints are read as float64 first (documented for every planner input), so the
+    precision of the caller's array cannot leak into ψ; reading q4 at float32 moved ψ by
+    ~1e-11 rad.
+    """
+    rng = np.random.default_rng(7)
+    q = rng.uniform(-2.0, 2.0, size=(50, 7))
+    for dtype in (np.float32, np.float16):
+        low = q.astype(dtype)
+        np.testing.assert_array_equal(arm_angle(low), arm_angle(low.astype(np.float64)))
