@@ -41,9 +41,9 @@ from pipeline.planner.ik import (
     project_path_to_feasible_arm_angle,
 )
 from pipeline.planner.kinematics import DH_ALPHA_RAD, DH_D_M, Q_LIMIT_RAD, QD_LIMIT_RADPS
-from pipeline.planner.posture import StaticPostures
+from pipeline.planner.posture import StaticPostures, tolerant_order
 from pipeline.planner.request import PlanRequest
-from pipeline.planner.strategy import PlanFn, Selection, tolerant_order
+from pipeline.planner.strategy import PlanFn, Selection
 from pipeline.planner.timing import Timing, limit_stretch
 from pipeline.planner.trajectory import (
     FlangePath,
@@ -346,7 +346,7 @@ def rank_configurations(keys: Sequence[tuple[float, float]]) -> list[int]:
 
     ``keys`` are (stretch key, mean energy (J)) per GC, in :data:`GLOBAL_CONFIGURATIONS`
     order; stretches within :data:`STRETCH_TIE_REL` (relative) and energies within
-    :data:`ENERGY_TIE_J` count as equal (:func:`~pipeline.planner.strategy.tolerant_order`).
+    :data:`ENERGY_TIE_J` count as equal (:func:`~pipeline.planner.posture.tolerant_order`).
     """
     return tolerant_order(keys, abs_tol=(0.0, ENERGY_TIE_J), rel_tol=(STRETCH_TIE_REL, 0.0))
 

@@ -8,6 +8,7 @@ robot holds the feasible Φ nearest to it (:func:`static_posture_candidates`), a
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,7 +27,6 @@ from pipeline.planner.ik import (
     project_to_feasible_arm_angle,
 )
 from pipeline.planner.kinematics import ARM_LENGTH_M, D_BS_M, Q_LIMIT_RAD
-from pipeline.planner.strategy import tolerant_order
 
 FloatArray = NDArray[np.float64]
 
@@ -81,6 +81,31 @@ class StaticPostures:
     phi_rad: tuple[float, float, float]
     cost_rad: float
     mid_cost_rad: float = 0.0
+
+
+def tolerant_order(keys: Sequence[Sequence[float]], abs_tol: Sequence[float],
+                   rel_tol: Sequence[float] | None = None) -> list[int]:
+    """Indices of ``keys`` in lexicographic order, values within a tolerance counted equal.
+
+    Repeatedly, among the entries left: those whose first value is within
+    ``abs_tol[0] + rel_tol[0] * |least|`` of the least are tied; of these, those whose second
+    value is within its tolerance of their least; and so on; the first (lowest index) of
+    the last tied set comes next. Why: GCs that mirror each other give equal costs in exact
+    arithmetic, and without a tolerance the rounding of two equal numbers picks the GC (and
+    any change to the arithmetic changes the plan). Without ties this is the lexicographic
+    order.
+    """
+    rel = rel_tol if rel_tol is not None else [0.0] * len(abs_tol)
+    remaining = list(range(len(keys)))
+    order = []
+    while remaining:
+        tied = remaining
+        for level, (a, r) in enumerate(zip(abs_tol, rel, strict=True)):
+            least = min(keys[i][level] for i in tied)
+            tied = [i for i in tied if keys[i][level] <= least + a + r * abs(least)]
+        order.append(tied[0])
+        remaining.remove(tied[0])
+    return order
 
 
 #: Two GCs' moves at start + target (rad) within this are equal, so that the phase boundary

@@ -15,8 +15,12 @@ import pytest
 from pipeline.errors import PlanningError
 from pipeline.planner.config import PlannerConfig
 from pipeline.planner.hmp import HmpStrategy
-from pipeline.planner.posture import COST_TIE_RAD, SWIVEL_TIE_RAD, StaticPostures
-from pipeline.planner.strategy import tolerant_order
+from pipeline.planner.posture import (
+    COST_TIE_RAD,
+    SWIVEL_TIE_RAD,
+    StaticPostures,
+    tolerant_order,
+)
 
 
 def test_tolerant_order_by_hand():
