@@ -27,10 +27,17 @@ COLUMNS = ("killed", "survived", "equivalent", "timeout", "no tests", "not check
 
 
 def load_results(mutants: Path) -> dict[str, dict[str, int | None]]:
-    """Mutant name → exit code, per source module (dotted name)."""
+    """Mutant name → exit code, per source module (dotted name).
+
+    mutmut keeps the results of a module whose file has since been removed; those are not
+    counted (their mutants no longer exist).
+    """
     out: dict[str, dict[str, int | None]] = {}
     for meta in sorted(mutants.rglob("*.py.meta")):
-        module = meta.relative_to(mutants).with_suffix("").with_suffix("").as_posix()
+        source = meta.relative_to(mutants).with_suffix("")
+        if not (ROOT / source).is_file():
+            continue
+        module = source.with_suffix("").as_posix()
         data = json.loads(meta.read_text(encoding="utf-8"))
         out[module.replace("/", ".")] = data["exit_code_by_key"]
     return out
