@@ -389,7 +389,6 @@ def _bvh_tracks(path: str, config: Config, data: bytes | None, arm: str,
         positions, rotations = _bvh_kinematics(rec, found)
     sk = rec.skeleton
     profile, w, tip, joints = found.profile, found.wrist, found.tip, found.joints
-    feet = joints[len(joints) - found.n_feet:] if found.n_feet else ()
     column = {key: 4 + i for i, key in enumerate(found.extra)}
     track = {key: positions[:, col] for key, col in column.items()}
     sane = bvh_valid_frames(rec, config.ingest.max_abs_angle_deg)
@@ -410,7 +409,8 @@ def _bvh_tracks(path: str, config: Config, data: bytes | None, arm: str,
     declared = _declared_up(path, up_axis, config.ingest.up_axis, profile.up_axis)
     notes: list[str] = []
     if "head" in track and "pelvis" in track:
-        foot = positions[valid, len(joints) - len(feet):].mean(axis=1) if feet else None
+        foot = positions[valid, len(joints) - found.n_feet:].mean(axis=1) if found.n_feet \
+            else None
         up, up_notes = detect_up_axis(path, track["head"][valid], track["pelvis"][valid],
                                       foot, declared)
         notes += up_notes

@@ -219,13 +219,10 @@ def arm_frame_columns_batch(tracks: Sequence[ArmTrack], *, cutoff_hz: float | No
         # Φ of the span's conditioned frames, unwrapped over them (a jump of more than π
         # across an ill-conditioned stretch is the reference turning, not the elbow); gaps
         # filled
-        phi_in = np.where(conditioning[k][inside], phis[k][inside], np.nan)
-        finite = np.isfinite(phi_in)
-        if finite.any():
-            phi_in[finite] = np.unwrap(phi_in[finite])
+        phi_in = unwrap_finite(np.where(conditioning[k][inside], phis[k][inside], np.nan))
         phi_span[k] = phi_in
         parts = [np.asarray(tracks[k].fingertip)[inside], q[inside]]
-        if finite.any():
+        if np.isfinite(phi_in).any():
             parts.append(fill_gaps(phi_in)[:, None])
         signals[k] = np.hstack(parts)
     by_length: dict[tuple[int, float], list[int]] = {}
